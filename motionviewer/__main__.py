@@ -1,0 +1,3 @@
+from motionviewer.cli import main
+
+raise SystemExit(main())

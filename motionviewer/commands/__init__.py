@@ -1,0 +1,1 @@
+"""Sub-commands of the ``motionviewer`` command line: one module each, with ``register(subparsers)``."""

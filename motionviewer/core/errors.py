@@ -1,0 +1,97 @@
+"""The project's exception types.
+
+Every failure a user can cause (a bad file, an unmappable skeleton, a parameter out of range)
+raises one of these, so that the command line can print one line and the viewer a dialog.
+"""
+
+from __future__ import annotations
+
+__all__ = ["MotionViewerError", "MotionFormatError", "MappingError", "ParameterError"]
+
+
+class MotionViewerError(Exception):
+    """Base of every error motionviewer raises on purpose."""
+
+
+class MotionFormatError(MotionViewerError):
+    """A motion file could not be read.
+
+    Parameters
+    ----------
+    message : str
+        What is wrong.
+    path : str or None
+        The file.
+    line : int or None
+        1-based line number where the problem is, when it is known.
+    expected : str or None
+        What the reader expected to find there.
+    """
+
+    def __init__(self, message, path=None, line=None, expected=None):
+        self.message = message
+        self.path = None if path is None else str(path)
+        self.line = line
+        self.expected = expected
+        super().__init__(self._format())
+
+    def _format(self):
+        where = ""
+        if self.path is not None:
+            where = self.path
+            if self.line is not None:
+                where += f":{self.line}"
+            where += ": "
+        elif self.line is not None:
+            where = f"line {self.line}: "
+        text = where + self.message
+        if self.expected:
+            text += f" (expected {self.expected})"
+        return text
+
+
+class MappingError(MotionViewerError):
+    """A skeleton could not be mapped onto the canonical joints.
+
+    Parameters
+    ----------
+    message : str
+        What is wrong.
+    missing : sequence of str
+        Canonical joints that could not be placed.
+    """
+
+    def __init__(self, message, missing=()):
+        self.missing = tuple(missing)
+        super().__init__(message)
+
+
+class ParameterError(MotionViewerError, ValueError):
+    """A parameter is outside its allowed range; the message states the range."""
+
+
+def check_range(name, value, low=None, high=None, *, integer=False, low_open=False):
+    """Validate a scalar parameter and return it as float or int.
+
+    Raises
+    ------
+    ParameterError
+        With a message that states the allowed range.
+    """
+    import math
+
+    rng = f"{'(' if low_open else '['}{'-inf' if low is None else low}, {'inf' if high is None else high}]"
+    kind = "an integer" if integer else "a number"
+    try:
+        if isinstance(value, bool):
+            raise TypeError
+        v = int(value) if integer else float(value)
+        if integer and v != value:
+            raise TypeError
+    except (TypeError, ValueError):
+        raise ParameterError(f"{name} must be {kind} in {rng}, got {value!r}") from None
+    if not integer and not math.isfinite(v):
+        raise ParameterError(f"{name} must be a finite number in {rng}, got {value!r}")
+    if (low is not None and (v < low or (low_open and v == low))) or (high is not None and v > high):
+        raise ParameterError(f"{name} must be in {rng}, got {value!r}")
+    return v
