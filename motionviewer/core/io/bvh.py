@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import os
 import re
+import stat
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -24,7 +25,8 @@ from scipy.spatial.transform import Rotation
 
 from motionviewer.core.errors import MotionFormatError
 
-__all__ = ["BvhData", "read_bvh", "parse_bvh", "forward_kinematics", "write_bvh", "format_bvh"]
+__all__ = ["BvhData", "read_bvh", "parse_bvh", "forward_kinematics", "write_bvh", "format_bvh",
+           "read_file_bytes", "decode_text", "split_lines"]
 
 _CHANNELS = {
     "xposition": ("pos", 0), "yposition": ("pos", 1), "zposition": ("pos", 2),
@@ -34,6 +36,7 @@ _CANON_CHANNEL = {k: k[0].upper() + k[1:] for k in _CHANNELS}
 #: how many frames a declared count may promise; beyond this the file is refused rather than
 #: letting a hostile header drive a huge allocation
 MAX_FRAMES = 10_000_000
+_LINE_END = re.compile(r"\r\n|\r|\n")
 
 
 @dataclass
@@ -94,36 +97,84 @@ def read_bvh(path) -> BvhData:
         If the file cannot be opened or is not valid BVH.
     """
     path = os.fspath(path)
+    raw = read_file_bytes(path, "BVH")
+    return parse_bvh(raw, path)
+
+
+def read_file_bytes(path, kind="motion") -> bytes:
+    """The bytes of a motion file, with every way of failing turned into a MotionFormatError.
+
+    Parameters
+    ----------
+    path : str
+    kind : str
+        Format name for the messages ("BVH", "ASF" ...).
+
+    Notes
+    -----
+    Only regular files are opened: a FIFO or a device would block ``open`` or stream forever,
+    so they are refused from their ``stat`` before any read.
+    """
+    try:
+        st = os.stat(path)
+    except FileNotFoundError:
+        msg = "is a broken symbolic link" if os.path.islink(path) else "no such file"
+        raise MotionFormatError(msg, path) from None
+    except PermissionError:
+        raise MotionFormatError("permission denied", path) from None
+    except OSError as exc:
+        raise MotionFormatError(f"cannot be read: {exc.strerror or exc}", path) from None
+    if stat.S_ISDIR(st.st_mode):
+        raise MotionFormatError(f"is a directory, not a {kind} file", path)
+    if not stat.S_ISREG(st.st_mode):
+        raise MotionFormatError(f"is not a regular file (a pipe, socket or device), not a {kind} file", path)
     try:
         with open(path, "rb") as fh:
-            raw = fh.read()
+            return fh.read()
     except IsADirectoryError:
-        raise MotionFormatError("is a directory, not a BVH file", path) from None
+        raise MotionFormatError(f"is a directory, not a {kind} file", path) from None
     except PermissionError:
         raise MotionFormatError("permission denied", path) from None
     except FileNotFoundError:
         raise MotionFormatError("no such file", path) from None
     except OSError as exc:
         raise MotionFormatError(f"cannot be read: {exc.strerror or exc}", path) from None
-    return parse_bvh(raw, path)
 
 
-def _decode(raw: bytes, path):
-    if b"\x00" in raw[:4096]:
-        raise MotionFormatError("is a binary file, not BVH text", path, 1, "the word HIERARCHY")
+def split_lines(text: str) -> list:
+    """Lines split at CRLF, CR or LF only (``str.splitlines`` also splits at form feeds and
+    Unicode separators, which would make the reported line numbers disagree with editors)."""
+    lines = _LINE_END.split(text)
+    if lines and lines[-1] == "":
+        lines.pop()
+    return lines
+
+
+def decode_text(raw: bytes, path, kind="BVH", expected="the word HIERARCHY") -> str:
+    """UTF-8 text of ``raw`` (a BOM is dropped).
+
+    Raises
+    ------
+    MotionFormatError
+        For binary data (a NUL byte in the first 4 KiB) or bytes that are not UTF-8, with the line.
+    """
+    nul = raw.find(b"\x00", 0, 4096)
+    if nul >= 0:
+        line = raw[:nul].count(b"\n") + 1
+        raise MotionFormatError(f"is a binary file (NUL byte at offset {nul}), not {kind} text", path, line, expected)
     try:
         return raw.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
         line = raw[: exc.start].count(b"\n") + 1
         raise MotionFormatError(
-            f"is not UTF-8 text (byte 0x{raw[exc.start]:02x} at offset {exc.start})", path, line
+            f"is not UTF-8 text (byte 0x{raw[exc.start]:02x} at offset {exc.start})", path, line, f"UTF-8 {kind} text"
         ) from None
 
 
 def parse_bvh(data, path=None) -> BvhData:
     """Parse BVH text (``str`` or ``bytes``); ``path`` only names the source in errors."""
-    text = _decode(data, path) if isinstance(data, (bytes, bytearray)) else str(data)
-    lines = text.splitlines()
+    text = decode_text(bytes(data), path) if isinstance(data, (bytes, bytearray, memoryview)) else str(data)
+    lines = split_lines(text)
     if not any(line.strip() for line in lines):
         raise MotionFormatError("is empty", path, 1, "the word HIERARCHY")
     parser = _HierarchyParser(lines, path)
@@ -251,6 +302,8 @@ class _HierarchyParser:
         for _ in range(count):
             ctok, cl = self.next(f"{count} channel names")
             key = ctok.lower()
+            if key not in _CHANNELS and ctok.upper() in ("JOINT", "END", "}", "{", "OFFSET", "CHANNELS", "MOTION"):
+                self.error(f"CHANNELS declares {count} channels but names {len(chans)}", f"{count} channel names", cl)
             if key not in _CHANNELS:
                 self.error(f"unknown channel {ctok!r}", "Xposition, Yposition, Zposition, Xrotation, Yrotation or Zrotation", cl)
             if _CANON_CHANNEL[key] in chans:
@@ -307,22 +360,22 @@ def _parse_motion(lines, motion_line, n_channels, path):
             f"declares {n_frames} frames but has {len(rows)} lines of motion", path, row_lines[n_frames], f"{n_frames} lines")
     if n_channels == 0:
         return frame_time, np.zeros((n_frames, 0))
-    tokens = " ".join(rows).split()
-    if len(tokens) != n_frames * n_channels:
-        for s, ln in zip(rows, row_lines):
-            c = len(s.split())
-            if c != n_channels:
-                raise MotionFormatError(f"a frame has {c} values", path, ln, f"{n_channels} values, one per channel")
+    split = [s.split() for s in rows]
+    # checked per row, not only in total: a short row followed by a long one would otherwise
+    # reshape silently into shifted channels
+    for parts, ln in zip(split, row_lines):
+        if len(parts) != n_channels:
+            raise MotionFormatError(f"a frame has {len(parts)} values", path, ln, f"{n_channels} values, one per channel")
     try:
-        values = np.array(tokens, dtype=np.float64).reshape(n_frames, n_channels)
+        values = np.array(split, dtype=np.float64)
     except ValueError:
-        for s, ln in zip(rows, row_lines):
-            for t in s.split():
+        values = np.empty((n_frames, n_channels))
+        for r, (parts, ln) in enumerate(zip(split, row_lines)):
+            for c, t in enumerate(parts):
                 try:
-                    float(t)
+                    values[r, c] = float(t)
                 except ValueError:
                     raise MotionFormatError(f"value {t[:30]!r} is not a number", path, ln, "numbers") from None
-        raise  # pragma: no cover - unreachable: some token failed above
     bad = ~np.isfinite(values)
     if bad.any():
         r = int(np.argwhere(bad)[0, 0])
@@ -390,26 +443,29 @@ def format_bvh(bvh: BvhData, precision: int = 6) -> str:
         ends.setdefault(p, []).append(off)
     fmt = f"{{:.{precision}f}}"
 
-    def emit(j, depth):
+    # an explicit stack rather than recursion: a 5,000-deep chain must not hit Python's limit
+    stack = [("open", 0, 0)]
+    while stack:
+        what, j, depth = stack.pop()
         ind = "\t" * depth
+        if what == "close":
+            offs = ends.get(j, [])
+            if not children[j] and not offs:
+                offs = [np.zeros(3)]  # every leaf carries an End Site, as readers expect
+            for off in offs:
+                out.append(f"{ind}\tEnd Site")
+                out.append(f"{ind}\t{{")
+                out.append(f"{ind}\t\tOFFSET " + " ".join(fmt.format(v) for v in off))
+                out.append(f"{ind}\t}}")
+            out.append(ind + "}")
+            continue
         out.append(f"{ind}{'ROOT' if bvh.parents[j] < 0 else 'JOINT'} {bvh.names[j]}")
         out.append(ind + "{")
         out.append(f"{ind}\tOFFSET " + " ".join(fmt.format(v) for v in bvh.offsets[j]))
         out.append(f"{ind}\tCHANNELS {len(bvh.channels[j])} " + " ".join(bvh.channels[j]))
-        for c in children[j]:
-            emit(c, depth + 1)
-        offs = ends.get(j, [])
-        if not children[j] and not offs:
-            offs = [np.zeros(3)]  # every leaf carries an End Site, as readers expect
-        for off in offs:
-            out.append(f"{ind}\tEnd Site")
-            out.append(f"{ind}\t{{")
-            out.append(f"{ind}\t\tOFFSET " + " ".join(fmt.format(v) for v in off))
-            out.append(f"{ind}\t}}")
-        out.append(ind + "}")
-
-    # explicit recursion depth is the tree depth, bounded by the joints we wrote ourselves
-    emit(0, 0)
+        stack.append(("close", j, depth))
+        for c in reversed(children[j]):
+            stack.append(("open", c, depth + 1))
     out.append("MOTION")
     out.append(f"Frames: {bvh.n_frames}")
     out.append(f"Frame Time: {bvh.frame_time:.8f}")
