@@ -1,0 +1,222 @@
+"""Dynamic Time Warping of two clips on a foot signal.
+
+DTW here is the classical one: squared-difference local cost, symmetric step pattern
+``(i-1, j), (i, j-1), (i-1, j-1)`` with unit weights, optional Sakoe-Chiba window, and on the way
+back ties broken diagonal, then up ``(i-1, j)``, then left ``(i, j-1)``.
+
+Kernel choice, by measurement (``benchmarks/dtw.py``): dtaidistance's C code
+(``warping_path(..., use_c=True)``) computes exactly this DTW with its path in about 2-3 ms for
+600 x 600, imports in ~0.1 s and needs no JIT warm-up, so it is the kernel. Its pure-Python
+default (``use_c=False``) is hundreds of times slower, so we always pass ``use_c=True`` and refuse
+to run silently without the compiled module. :func:`dtw_numpy` is a short vectorised numpy version
+(a min-plus prefix scan per row) kept as the test oracle: the two agree path for path.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from motionviewer.core.errors import MotionViewerError, ParameterError
+
+__all__ = ["Alignment", "align", "dtw_numpy", "dtw_c", "warp_index", "warp", "foot_signal", "FEATURES"]
+
+FEATURES = ("height", "height+velocity", "position", "pose")
+
+
+@dataclass(frozen=True)
+class Alignment:
+    """Result of aligning clip B onto clip A.
+
+    Attributes
+    ----------
+    cost : float
+        Accumulated squared-difference cost along the path.
+    path : ndarray, shape (n_steps, 2), int
+        Matched frame pairs ``(i in A, j in B)``, from ``(0, 0)`` to ``(F1 - 1, F2 - 1)``.
+    signal_a : ndarray, shape (F1,) or (F1, d)
+    signal_b : ndarray, shape (F2,) or (F2, d)
+    index_b : ndarray, shape (F1,)
+        Fractional frame of B matched to each frame of A (mean of the path's ``j`` for that ``i``).
+    """
+
+    cost: float
+    path: np.ndarray
+    signal_a: np.ndarray
+    signal_b: np.ndarray
+    index_b: np.ndarray
+
+    @property
+    def signal_b_warped(self) -> np.ndarray:
+        """B's signal in A's timing, shape like ``signal_a``."""
+        return warp(self.signal_b, self.index_b)
+
+
+def _as_2d(s):
+    s = np.ascontiguousarray(s, dtype=np.float64)
+    return s[:, None] if s.ndim == 1 else s
+
+
+def _check(a, b, window):
+    if a.shape[0] < 2 or b.shape[0] < 2:
+        raise MotionViewerError(f"DTW needs at least 2 frames per clip, got {a.shape[0]} and {b.shape[0]}")
+    if a.ndim != b.ndim or (a.ndim == 2 and a.shape[1] != b.shape[1]):
+        raise MotionViewerError("the two DTW signals have different dimensions")
+    if not (np.all(np.isfinite(a)) and np.all(np.isfinite(b))):
+        raise MotionViewerError("a DTW signal holds NaN or infinite values")
+    if window is not None:
+        if int(window) != window or window < 1:
+            raise ParameterError(f"dtw window must be a whole number of frames >= 1, got {window!r}")
+
+
+def dtw_c(a, b, window=None):
+    """DTW cost and path with dtaidistance's compiled kernel.
+
+    Parameters
+    ----------
+    a : ndarray, shape (F1,) or (F1, d)
+    b : ndarray, shape (F2,) or (F2, d)
+    window : int, optional
+        Sakoe-Chiba half-width in frames (dtaidistance's definition: measured from the diagonal
+        extended by the length difference).
+
+    Returns
+    -------
+    cost : float
+    path : ndarray, shape (n_steps, 2), int
+    """
+    from dtaidistance import dtw as dd_dtw, dtw_ndim
+
+    if not dd_dtw.try_import_c(verbose=False):
+        raise MotionViewerError("dtaidistance's compiled C module is missing; reinstall dtaidistance")
+    kw = {"use_c": True, "include_distance": True}
+    if window is not None:
+        kw["window"] = int(window)
+    a = np.ascontiguousarray(a, dtype=np.float64)
+    b = np.ascontiguousarray(b, dtype=np.float64)
+    if a.ndim == 1:
+        path, dist = dd_dtw.warping_path(a, b, **kw)
+    else:
+        path, dist = dtw_ndim.warping_path(a, b, **kw)
+    return float(dist) ** 2, np.asarray(path, dtype=np.int64)
+
+
+def dtw_numpy(a, b, window=None):
+    """The same DTW in plain numpy (test oracle; ~30x slower than :func:`dtw_c`).
+
+    Same parameters and returns as :func:`dtw_c`.
+    """
+    a2, b2 = _as_2d(a), _as_2d(b)
+    r, c = len(a2), len(b2)
+    cost = ((a2[:, None, :] - b2[None, :, :]) ** 2).sum(-1)
+    w = max(r, c) if window is None else int(window)
+    D = np.full((r + 1, c + 1), np.inf)
+    D[0, 0] = 0.0
+    for i in range(r):
+        lo = max(0, i - max(0, r - c) - w + 1)
+        hi = min(c, i + max(0, c - r) + w)
+        if hi <= lo:
+            continue
+        ci = cost[i, lo:hi]
+        # diagonal and up come from the previous row; left is a min-plus prefix scan in this row
+        t = ci + np.minimum(D[i, lo:hi], D[i, lo + 1:hi + 1])
+        S = np.cumsum(ci)
+        D[i + 1, lo + 1:hi + 1] = S + np.minimum.accumulate(t - S)
+    if not np.isfinite(D[r, c]):
+        raise MotionViewerError("the DTW window is too narrow to join the two clips' ends")
+    i, j = r, c
+    path = [(i - 1, j - 1)]
+    while i > 1 or j > 1:
+        if i == 1:
+            j -= 1
+        elif j == 1:
+            i -= 1
+        else:
+            k = int(np.argmin([D[i - 1, j - 1], D[i - 1, j], D[i, j - 1]]))
+            if k == 0:
+                i, j = i - 1, j - 1
+            elif k == 1:
+                i -= 1
+            else:
+                j -= 1
+        path.append((i - 1, j - 1))
+    return float(D[r, c]), np.array(path[::-1], dtype=np.int64)
+
+
+def warp_index(path, n_a) -> np.ndarray:
+    """Fractional frame of B for each frame of A: the mean ``j`` of the path's pairs ``(i, j)``, shape (n_a,)."""
+    counts = np.bincount(path[:, 0], minlength=n_a)
+    return np.bincount(path[:, 0], weights=path[:, 1], minlength=n_a) / np.maximum(counts, 1)
+
+
+def warp(x, index) -> np.ndarray:
+    """``x`` (shape (F2, ...)) at fractional frames ``index`` (shape (F1,)), linearly interpolated."""
+    x = np.asarray(x, dtype=float)
+    lo = np.clip(np.floor(index).astype(int), 0, len(x) - 1)
+    hi = np.minimum(lo + 1, len(x) - 1)
+    w = (index - lo).reshape((-1,) + (1,) * (x.ndim - 1))
+    return x[lo] * (1 - w) + x[hi] * w
+
+
+def foot_signal(local, joint_names, joint="l_ankle", feature="height", fps=30.0) -> np.ndarray:
+    """The signal DTW aligns on.
+
+    Parameters
+    ----------
+    local : ndarray, shape (n_frames, n_joints, 3)
+        Root-relative positions (Y up).
+    joint : str
+        Canonical joint (default the left ankle, as in the paper).
+    feature : {"height", "height+velocity", "position", "pose"}
+        ``height``: the joint's height; ``height+velocity``: height and its vertical velocity
+        (m/s scaled by 0.1 s so both are in metres); ``position``: its 3 coordinates; ``pose``:
+        every joint's coordinates.
+
+    Returns
+    -------
+    ndarray, shape (n_frames,) or (n_frames, d)
+    """
+    if feature not in FEATURES:
+        raise ParameterError(f"dtw feature must be one of {', '.join(FEATURES)}, got {feature!r}")
+    if feature == "pose":
+        return local.reshape(local.shape[0], -1)
+    if joint not in joint_names:
+        raise ParameterError(f"dtw joint {joint!r} is not among the clips' joints ({', '.join(joint_names)})")
+    p = local[:, joint_names.index(joint)]
+    if feature == "height":
+        return p[:, 1].copy()
+    if feature == "position":
+        return p.copy()
+    vel = np.gradient(p[:, 1]) * fps * 0.1
+    return np.column_stack([p[:, 1], vel])
+
+
+def align(signal_a, signal_b, window=None, method="c") -> Alignment:
+    """Align clip B onto clip A by DTW of their signals.
+
+    Parameters
+    ----------
+    signal_a : ndarray, shape (F1,) or (F1, d)
+    signal_b : ndarray, shape (F2,) or (F2, d)
+    window : int, optional
+        Sakoe-Chiba half-width in frames.
+    method : {"c", "numpy"}
+        Kernel: dtaidistance's C code (default) or the numpy oracle.
+
+    Returns
+    -------
+    Alignment
+    """
+    a = np.asarray(signal_a, dtype=float)
+    b = np.asarray(signal_b, dtype=float)
+    _check(a, b, window)
+    if method == "c":
+        cost, path = dtw_c(a, b, window)
+    elif method == "numpy":
+        cost, path = dtw_numpy(a, b, window)
+    else:
+        raise ParameterError(f"dtw method must be 'c' or 'numpy', got {method!r}")
+    if len(path) == 0 or tuple(path[0]) != (0, 0) or tuple(path[-1]) != (len(a) - 1, len(b) - 1):
+        raise MotionViewerError("DTW found no path joining both clips' ends (is the window too narrow?)")
+    return Alignment(cost, path, a, b, warp_index(path, len(a)))

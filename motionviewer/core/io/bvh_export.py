@@ -1,0 +1,469 @@
+"""Joint positions back to a BVH rotation hierarchy on the canonical skeleton.
+
+:func:`motion_to_bvh` turns any :class:`~motionviewer.core.motion.Motion` on the canonical joints
+(a clip after :func:`~motionviewer.core.skeleton.map_to_canonical`, or a synthesised result) into
+a :class:`~motionviewer.core.io.bvh.BvhData` that Blender-style readers accept: a standard
+``HIERARCHY``/``MOTION`` file, position channels on the root only, three rotation channels (ZXY or
+ZYX) on every joint, End Sites at the leaves.
+
+Design choices, and why
+-----------------------
+* **Rest pose.** A T-pose facing +Z with Y up (BVH's usual convention; the figure's left is +X):
+  spine, neck and head straight up, arms out sideways, legs straight down, feet forward. Each
+  rest offset is the reference bone length (the median over frames by default) along that
+  direction.
+* **Exact positions at joints with several children.** One rotation can carry only one rest
+  bone exactly onto its direction. The hips (spine, both hips) and the neck (head, both
+  shoulders) have three children whose angles to each other drift in real capture, so each side
+  bone hangs from a zero-length helper joint at its parent (``l_pelvis``/``r_pelvis`` at the
+  hips, ``l_collar``/``r_collar`` at the neck), exactly as the CMU skeleton's ``LHipJoint`` does.
+  The helpers' names match no canonical slot, so a re-import maps back onto the same 20 slots.
+* **Stable twist.** The positions fix each bone's direction, not its roll about itself, which is
+  chosen so that nothing flips between frames: the hips roll with the hip line, spine and neck
+  with the shoulder line (never parallel to the bone they turn); limbs roll with the plane of the
+  bone and the next one (so elbows and knees turn about one hinge axis), blended into the minimal
+  swing from the parent's frame where the limb is nearly straight and that plane is undefined;
+  helpers and the bones whose next bone is absent use that minimal swing alone.
+* **Euler angles** come from :class:`scipy.spatial.transform.Rotation`; per frame the one of the
+  two equivalent Tait-Bryan triples nearer the previous frame is kept and then ``np.unwrap`` makes
+  every curve continuous (no 360 degree jumps), so curve editors show smooth curves.
+* **Units.** BVH has no unit field and no comments. Files are written in centimetres (``unit="cm"``,
+  like most tools); :func:`motionviewer.core.io.guess_scale` recognises them on re-import.
+
+A re-import (``read_bvh`` + ``motion_from_bvh`` + ``map_to_canonical``) gives back
+:func:`fixed_length_positions` of the input: every bone direction exactly, with the bone lengths
+made constant (a BVH cannot store a bone whose length changes).
+"""
+
+from __future__ import annotations
+
+import logging
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from motionviewer.core.errors import MotionViewerError, ParameterError
+from motionviewer.core.io.bvh import BvhData
+from motionviewer.core.motion import Motion, bone_lengths
+from motionviewer.core.skeleton import CANONICAL_JOINTS, CANONICAL_PARENTS
+
+__all__ = ["motion_to_bvh", "fixed_length_positions", "reference_bone_lengths", "REST_DIRECTIONS", "UNIT_SCALE"]
+
+log = logging.getLogger(__name__)
+
+#: file units per metre
+UNIT_SCALE = {"m": 1.0, "cm": 100.0, "mm": 1000.0}
+
+_X, _Y, _Z = np.eye(3)
+#: rest direction of the bone from each canonical joint's parent to it (T-pose, facing +Z, left +X)
+REST_DIRECTIONS = {
+    "spine": _Y, "neck": _Y, "head": _Y,
+    "l_shoulder": _X, "l_elbow": _X, "l_wrist": _X, "l_hand": _X,
+    "r_shoulder": -_X, "r_elbow": -_X, "r_wrist": -_X, "r_hand": -_X,
+    "l_hip": _X, "l_knee": -_Y, "l_ankle": -_Y, "l_toe": _Z,
+    "r_hip": -_X, "r_knee": -_Y, "r_ankle": -_Y, "r_toe": _Z,
+}
+# Rest normal of the bend plane (this bone x next bone) for limb joints: elbows bend forward,
+# knees backward, ankles with the foot forward; by the right-hand rule for the rest directions.
+_REST_BEND_NORMAL = {
+    "l_shoulder": -_Y, "l_elbow": -_Y, "r_shoulder": _Y, "r_elbow": _Y,
+    "l_wrist": -_Y, "r_wrist": _Y,
+    "l_hip": _X, "l_knee": _X, "r_hip": _X, "r_knee": _X,
+    "l_ankle": -_X, "r_ankle": -_X,
+}
+# (joint, next joint) whose bone with the joint's own bone defines the bend plane of a limb joint
+_BEND_NEXT = {
+    "l_shoulder": ("l_elbow", "l_wrist"), "l_elbow": ("l_elbow", "l_wrist"), "l_wrist": ("l_wrist", "l_hand"),
+    "r_shoulder": ("r_elbow", "r_wrist"), "r_elbow": ("r_elbow", "r_wrist"), "r_wrist": ("r_wrist", "r_hand"),
+    "l_hip": ("l_knee", "l_ankle"), "l_knee": ("l_knee", "l_ankle"), "l_ankle": ("l_ankle", "l_toe"),
+    "r_hip": ("r_knee", "r_ankle"), "r_knee": ("r_knee", "r_ankle"), "r_ankle": ("r_ankle", "r_toe"),
+}
+# primary child of each joint (the bone its rotation carries)
+_PRIMARY = {
+    "hips": "spine", "spine": "neck", "neck": "head",
+    "l_shoulder": "l_elbow", "l_elbow": "l_wrist", "l_wrist": "l_hand",
+    "r_shoulder": "r_elbow", "r_elbow": "r_wrist", "r_wrist": "r_hand",
+    "l_hip": "l_knee", "l_knee": "l_ankle", "l_ankle": "l_toe",
+    "r_hip": "r_knee", "r_knee": "r_ankle", "r_ankle": "r_toe",
+}
+# helper joints: name -> (parent slot, the child slot it carries)
+_HELPERS = {"l_pelvis": ("hips", "l_hip"), "r_pelvis": ("hips", "r_hip"),
+            "l_collar": ("neck", "l_shoulder"), "r_collar": ("neck", "r_shoulder")}
+_HELPER_OF = {child: h for h, (_, child) in _HELPERS.items()}
+#: sine of the bend angle above which a limb rolls with its bend plane, and below which it takes
+#: the minimal swing from its parent (blended smoothly between)
+_BEND_SIN = 0.35
+_BEND_SIN_LOW = 0.05
+_EPS = 1e-9
+#: metres below which a reference bone counts as having no length
+_MIN_BONE = 1e-6
+_ORDERS = ("ZXY", "ZYX", "XYZ", "XZY", "YXZ", "YZX")
+
+
+def _unit(v):
+    n = np.linalg.norm(v, axis=-1, keepdims=True)
+    return v / np.maximum(n, _EPS), n[..., 0]
+
+
+def reference_bone_lengths(motion: Motion) -> dict:
+    """Median length of every bone, in metres, keyed by the child joint's name (root left out)."""
+    lengths = np.median(motion.bone_lengths(), axis=0)
+    return {n: float(lengths[j]) for j, n in enumerate(motion.joint_names) if motion.parents[j] >= 0}
+
+
+def fixed_length_positions(positions, parents, lengths, rest_dirs=None):
+    """Joint positions with every bone's direction kept and its length set to ``lengths``.
+
+    Rebuilt from the root outward, which is what a BVH hierarchy stores.
+
+    Parameters
+    ----------
+    positions : ndarray, shape (n_frames, n_joints, 3)
+    parents : sequence of int, length n_joints
+    lengths : ndarray, shape (n_joints,)
+        Length of the bone ending at each joint (ignored for the root).
+    rest_dirs : ndarray, shape (n_joints, 3), optional
+        Direction used in a frame where a bone has zero length (default +Y).
+
+    Returns
+    -------
+    ndarray, shape (n_frames, n_joints, 3)
+    """
+    positions = np.asarray(positions, dtype=float)
+    out = np.empty_like(positions)
+    for j, p in enumerate(parents):
+        if p < 0:
+            out[:, j] = positions[:, j]
+            continue
+        d, n = _unit(positions[:, j] - positions[:, p])
+        if np.any(n <= _EPS):
+            fallback = _Y if rest_dirs is None else rest_dirs[j]
+            d[n <= _EPS] = fallback
+        out[:, j] = out[:, p] + lengths[j] * d
+    return out
+
+
+def _frame(primary, secondary):
+    """Orthonormal frames (columns e1 = primary, e2 = secondary made orthogonal, e3), (F, 3, 3)."""
+    e1, _ = _unit(primary)
+    s = secondary - np.sum(secondary * e1, axis=-1, keepdims=True) * e1
+    e2, _ = _unit(s)
+    e3 = np.cross(e1, e2)
+    return np.stack([e1, e2, e3], axis=-1)
+
+
+def _aim(d0, t0, d, t):
+    """World rotations carrying rest direction ``d0`` onto ``d`` with ``t0`` rolled toward ``t``."""
+    rest = _frame(np.broadcast_to(d0, d.shape), np.broadcast_to(t0, d.shape))
+    return _frame(d, t) @ np.swapaxes(rest, -1, -2)
+
+
+def _swing(r_parent, d0, d):
+    """World rotations ``S @ r_parent`` where S is the smallest rotation taking ``r_parent d0`` to ``d``."""
+    a = r_parent @ d0
+    b, _ = _unit(d)
+    axis = np.cross(a, b)
+    s = np.linalg.norm(axis, axis=-1)
+    c = np.clip(np.sum(a * b, axis=-1), -1.0, 1.0)
+    angle = np.arctan2(s, c)
+    # anti-parallel: any axis orthogonal to a will do (not met by walking limbs)
+    flip = s < 1e-12
+    if np.any(flip):
+        alt = np.cross(a[flip], _X)
+        bad = np.linalg.norm(alt, axis=-1) < 1e-6
+        alt[bad] = np.cross(a[flip][bad], _Y)
+        axis[flip] = alt
+    axis, _ = _unit(axis)
+    return Rotation.from_rotvec(axis * angle[:, None]).as_matrix() @ r_parent
+
+
+def _roll_into_bend_plane(fallback, d, bone1, bone2):
+    """Rotations about the bone ``d`` that roll the minimal-swing frame into the limb's bend plane.
+
+    ``fallback`` (F, 3) is where the swing frame puts the rest bend normal; the bend plane's normal
+    is ``bone1 x bone2`` (both orthogonal to ``d``). The roll angle from the one to the other is
+    taken doubled (a plane's normal has no sign, so ``n`` and ``-n`` give the same doubled angle),
+    unwrapped over each run of frames where the limb is bent enough for the plane to be defined,
+    re-anchored at the start of each run to within 90 degrees of the swing, halved, and faded to
+    zero by the bend (sine below 0.05: pure swing; above 0.35: all bend plane). Every step is
+    continuous in time, so the roll cannot flip; a straightening limb unrolls back to the swing.
+
+    Returns
+    -------
+    ndarray, shape (F, 3, 3)
+    """
+    d_hat, _ = _unit(d)
+    u1, _ = _unit(bone1)
+    u2, _ = _unit(bone2)
+    bend = np.cross(u1, u2)
+    # the part of the normal across the bone is what sets the roll (all of it for a limb's own
+    # bend plane; most of it for the foot plane seen from the thigh)
+    bend = bend - np.sum(bend * d_hat, axis=-1, keepdims=True) * d_hat
+    sin = np.linalg.norm(bend, axis=-1)
+    n_hat, _ = _unit(bend)
+    theta = np.arctan2(np.sum(np.cross(fallback, n_hat) * d_hat, axis=-1), np.sum(fallback * n_hat, axis=-1))
+    valid = sin > _BEND_SIN_LOW
+    phi = 2.0 * theta
+    wrap = lambda x: (x + np.pi) % (2 * np.pi) - np.pi  # noqa: E731 - a one-line helper
+    cs = np.concatenate([[0.0], np.cumsum(wrap(np.diff(phi)))])
+    frames = np.arange(len(phi))
+    starts = valid & ~np.concatenate([[False], valid[:-1]])
+    start_of = np.maximum.accumulate(np.where(starts, frames, 0))
+    phi_c = wrap(phi[start_of]) + cs - cs[start_of]
+    w = np.clip((sin - _BEND_SIN_LOW) / (_BEND_SIN - _BEND_SIN_LOW), 0.0, 1.0)
+    w = np.where(valid, w * w * (3 - 2 * w), 0.0)
+    return Rotation.from_rotvec(d_hat * (w * phi_c / 2.0)[:, None]).as_matrix()
+
+
+def _check_canonical(motion: Motion):
+    names = motion.joint_names
+    unknown = [n for n in names if n not in CANONICAL_JOINTS]
+    if unknown or names[0] != "hips":
+        raise MotionViewerError(
+            f"{motion.name}: BVH export needs a motion on the canonical joints (hips first); "
+            f"found {', '.join(unknown[:5]) or names[0]!r}: map it with map_to_canonical (convert --canonical)")
+    for j, n in enumerate(names):
+        cp = CANONICAL_PARENTS[CANONICAL_JOINTS.index(n)]
+        want = CANONICAL_JOINTS[cp] if cp >= 0 else None
+        got = names[motion.parents[j]] if motion.parents[j] >= 0 else None
+        if want != got:
+            raise MotionViewerError(f"{motion.name}: joint {n!r} has parent {got!r}, the canonical skeleton says {want!r}")
+
+
+def _euler_continuous(local, order: str) -> np.ndarray:
+    """Euler angles in degrees of rotation matrices ``local`` (F, J, 3, 3), shape (F, J, 3),
+    continuous across frames.
+
+    Each rotation has two Tait-Bryan triples, ``(a, b, c)`` and ``(a + 180, 180 - b, c + 180)``;
+    per frame the one nearer the previous frame is kept (which removes the jumps near gimbal lock
+    that unwrapping alone cannot), then ``np.unwrap`` removes the 360 degree wraps.
+    """
+    n_frames, n_joints = local.shape[:2]
+    e = Rotation.from_matrix(local.reshape(-1, 3, 3)).as_euler(order, degrees=True).reshape(n_frames, n_joints, 3)
+    alt = np.stack([e[..., 0] + 180.0, 180.0 - e[..., 1], e[..., 2] + 180.0], axis=-1)
+    alt = (alt + 180.0) % 360.0 - 180.0
+
+    def dist(x, y):
+        return np.abs((x - y + 180.0) % 360.0 - 180.0).sum(axis=-1)
+
+    out = e.copy()
+    for f in range(1, n_frames):  # sequential by nature: each choice depends on the last
+        use = dist(alt[f], out[f - 1]) < dist(e[f], out[f - 1]) - 1e-9
+        out[f, use] = alt[f, use]
+    return np.unwrap(out, period=360.0, axis=0)
+
+
+def motion_to_bvh(motion: Motion, *, reference_lengths=None, order: str = "ZXY", unit: str = "cm",
+                  stretch: bool = True, stretch_tolerance: float = 1e-4) -> BvhData:
+    """A BVH hierarchy on the canonical skeleton that reproduces ``motion``'s joint positions.
+
+    Parameters
+    ----------
+    motion : Motion
+        Joint positions in metres on canonical joints (any subset that keeps every joint's parent;
+        absent hands and toes are fine), ``hips`` first.
+    reference_lengths : dict of str to float, or ndarray shape (n_joints,), optional
+        Bone lengths in metres (keyed by the child joint, or per joint in ``motion`` order); the
+        median length of each bone over the frames by default (see :func:`reference_bone_lengths`).
+    order : str
+        Rotation channel order, ``"ZXY"`` (default, the BVH habit) or ``"ZYX"`` (CMU's); any
+        Tait-Bryan order is accepted. Intrinsic, as the reader composes them.
+    unit : {"cm", "m", "mm"}
+        File unit (centimetres by default).
+    stretch : bool
+        Real capture mapped onto the canonical slots has bones whose length drifts (up to a few
+        millimetres where a slot skips a source joint, e.g. the Bandai shoulders). With ``True``
+        (default) the joints whose bone length strays more than ``stretch_tolerance`` from the
+        reference also get ``Xposition Yposition Zposition`` channels holding the bone's length
+        per frame along its rest direction, so a re-import gives the motion's own joint positions;
+        a motion with constant bones (every synthesised result, whose bone lengths are restored)
+        needs none. ``False`` writes rotations only: the re-import is then
+        :func:`fixed_length_positions` of the motion (each bone's direction, the reference length).
+    stretch_tolerance : float
+        Metres of length drift below which a bone gets no position channels.
+
+    Returns
+    -------
+    BvhData
+        Joints: the motion's canonical joints plus the zero-length helpers ``l_pelvis``,
+        ``r_pelvis``, ``l_collar``, ``r_collar`` (see the module notes); the root carries
+        ``Xposition Yposition Zposition`` and every joint three rotation channels.
+
+    Raises
+    ------
+    MotionViewerError
+        If the motion is not on the canonical joints.
+    ParameterError
+        For an unknown ``order`` or ``unit`` or a non-positive reference length.
+    """
+    order = str(order).upper()
+    if order not in _ORDERS:
+        raise ParameterError(f"order must be one of {', '.join(_ORDERS)}, got {order!r}")
+    if unit not in UNIT_SCALE:
+        raise ParameterError(f"unit must be one of {', '.join(UNIT_SCALE)}, got {unit!r}")
+    _check_canonical(motion)
+    names = motion.joint_names
+    idx = {n: j for j, n in enumerate(names)}
+    pos = motion.positions
+    n_frames = motion.n_frames
+    if reference_lengths is None:
+        ref = reference_bone_lengths(motion)
+    elif isinstance(reference_lengths, dict):
+        ref = {n: float(reference_lengths[n]) for n in names[1:] if n in reference_lengths}
+        missing = [n for n in names[1:] if n not in ref]
+        if missing:
+            raise ParameterError(f"reference_lengths has no length for {', '.join(missing)}")
+    else:
+        arr = np.asarray(reference_lengths, dtype=float)
+        if arr.shape != (len(names),):
+            raise ParameterError(f"reference_lengths must have shape ({len(names)},), got {arr.shape}")
+        ref = {n: float(arr[j]) for j, n in enumerate(names) if j > 0}
+    bad = [n for n, v in ref.items() if not np.isfinite(v) or v < 0]
+    if bad:
+        raise ParameterError(f"reference bone lengths must be finite and not negative; not so for {', '.join(bad)}")
+
+    def vec(a, b):  # world vector from joint a to joint b, (F, 3)
+        return pos[:, idx[b]] - pos[:, idx[a]]
+
+    def target(child):
+        """The joint a rotation aims at: ``child``, or past it while its bone has no length (the
+        CMU Neck sits on Spine1), so that a zero-length bone cannot leave the rotation undefined."""
+        while child is not None and child in idx and ref[child] < _MIN_BONE:
+            child = _PRIMARY.get(child)
+        return child if child in idx else None
+
+    world = {}
+    # hips: carry the spine, roll with the hip line
+    hip_line = vec("r_hip", "l_hip")
+    shoulder_line = vec("r_shoulder", "l_shoulder")
+    for j, twist, parent_rot in (("hips", hip_line, None), ("spine", shoulder_line, "hips"), ("neck", shoulder_line, "spine")):
+        t = target(_PRIMARY[j])
+        if t is None:  # spine, neck and head all on one point: keep the parent's frame
+            world[j] = world[parent_rot] if parent_rot else _aim(_Y, _X, np.broadcast_to(_Y, hip_line.shape), hip_line)
+        else:
+            world[j] = _aim(_Y, _X, vec(j, t), twist)
+    for h, (parent, child) in _HELPERS.items():
+        world[h] = _swing(world[parent], REST_DIRECTIONS[child], vec(parent, child))
+    for side in "lr":
+        for chain in (("shoulder", "elbow", "wrist", "hand"), ("hip", "knee", "ankle", "toe")):
+            for part in chain:
+                j = f"{side}_{part}"
+                if j not in idx:
+                    break
+                parent_rot = world[_HELPER_OF.get(j, names[motion.parents[idx[j]]])]
+                child = target(_PRIMARY.get(j))
+                if child is None:
+                    world[j] = parent_rot  # a leaf: no bone below to aim
+                    continue
+                d0 = REST_DIRECTIONS[child]
+                d = vec(j, child)
+                swing = _swing(parent_rot, d0, d)
+                a, b = _BEND_NEXT[j]
+                n0 = _REST_BEND_NORMAL[j]
+                base = swing
+                if j[2:] in ("hip", "knee") and all(ref.get(f"{side}_{q}", 0.0) >= _MIN_BONE for q in ("ankle", "toe")):
+                    # a straight leg has no bend plane; the foot still says which way the leg faces
+                    base = _roll_into_bend_plane(base @ n0, d, vec(f"{side}_knee", f"{side}_ankle"),
+                                                 vec(f"{side}_ankle", f"{side}_toe")) @ base
+                if b not in idx or ref[a] < _MIN_BONE or ref[b] < _MIN_BONE:
+                    world[j] = base
+                    continue
+                world[j] = _roll_into_bend_plane(base @ n0, d, vec(names[motion.parents[idx[a]]], a), vec(a, b)) @ base
+    world["head"] = world["neck"]
+
+    # joint list in depth-first file order: canonical joints with helpers before their child
+    bvh_names, bvh_parents, offsets = [], [], []
+    children = {n: [] for n in names}
+    for j, n in enumerate(names):
+        if motion.parents[j] >= 0:
+            children[names[motion.parents[j]]].append(n)
+    scale = UNIT_SCALE[unit]
+
+    def add(name, parent, offset):
+        bvh_names.append(name)
+        bvh_parents.append(parent)
+        offsets.append(offset)
+        return len(bvh_names) - 1
+
+    stack = [("hips", -1)]
+    while stack:
+        n, parent = stack.pop()
+        if n in _HELPER_OF:
+            hp = add(_HELPER_OF[n], parent, np.zeros(3))
+            parent = hp
+        off = np.zeros(3) if parent < 0 else REST_DIRECTIONS[n] * ref[n] * scale
+        me = add(n, parent, off)
+        for c in reversed(children[n]):
+            stack.append((c, me))
+    # root OFFSET: the rest pose stands on the ground (only readers' rest display uses it)
+    leg = sum(ref.get(n, 0.0) for n in ("l_knee", "l_ankle"))
+    offsets[0] = np.array([0.0, leg * scale, 0.0])
+
+    rot_chans = tuple(f"{a}rotation" for a in order)
+    pos_chans = ("Xposition", "Yposition", "Zposition")
+    actual = motion.bone_lengths()
+    channels = []
+    cols = []
+    stretched = []
+    local = np.stack([world[n] if p < 0 else np.swapaxes(world[bvh_names[p]], -1, -2) @ world[n]
+                      for n, p in zip(bvh_names, bvh_parents)], axis=1)
+    eulers = _euler_continuous(local, order)
+    for k, n in enumerate(bvh_names):
+        p = bvh_parents[k]
+        euler = eulers[:, k]
+        if p < 0:
+            channels.append(pos_chans + rot_chans)
+            cols.append(pos[:, idx["hips"]] * scale)
+        elif stretch and n in idx and np.abs(actual[:, idx[n]] - ref[n]).max() > stretch_tolerance:
+            # the parent's rotation carries the rest direction onto the bone, so the bone's
+            # length per frame along that rest direction puts the joint where it was
+            stretched.append(n)
+            channels.append(pos_chans + rot_chans)
+            cols.append(actual[:, idx[n], None] * REST_DIRECTIONS[n] * scale)
+        else:
+            channels.append(rot_chans)
+        cols.append(euler)
+    if stretched:
+        log.info("%s: bone length drifts more than %.2g mm at %s: written as position channels",
+                 motion.name, stretch_tolerance * 1000, ", ".join(stretched))
+    end_sites = []
+    for k, n in enumerate(bvh_names):
+        if k in bvh_parents:
+            continue
+        # a canonical leaf gets a short tip along its bone (readers draw it); a joint that is a
+        # leaf only because its hand/toe is absent gets a zero End Site, which re-imports as no
+        # joint, so the re-import has the same slots
+        if n in ("head", "l_hand", "r_hand", "l_toe", "r_toe"):
+            tip = offsets[k] * 0.5
+        else:
+            tip = np.zeros(3)
+        end_sites.append((k, tip))
+    log.debug("BVH export of %s: %d joints (%d helpers), %d frames, order %s, unit %s",
+              motion.name, len(bvh_names), len(bvh_names) - len(names), n_frames, order, unit)
+    return BvhData(bvh_names, bvh_parents, np.array(offsets, dtype=float), channels, end_sites,
+                   1.0 / motion.fps, np.concatenate(cols, axis=1))
+
+
+def lengths_array(motion: Motion, reference_lengths=None) -> np.ndarray:
+    """Reference bone lengths as an array in ``motion``'s joint order, shape (n_joints,) (0 for the root)."""
+    ref = reference_bone_lengths(motion) if reference_lengths is None else reference_lengths
+    if isinstance(ref, dict):
+        return np.array([0.0] + [ref[n] for n in motion.joint_names[1:]])
+    return np.asarray(ref, dtype=float)
+
+
+def export_error(motion: Motion, reimported: Motion) -> dict:
+    """How far a re-imported export is from ``motion``, in millimetres.
+
+    Returns
+    -------
+    dict
+        ``max_mm``/``rms_mm`` against the bone-length-fixed motion (what a BVH can hold) and
+        ``max_raw_mm`` against the motion as given (includes its bone-length drift).
+    """
+    fixed = fixed_length_positions(motion.positions, motion.parents, lengths_array(motion))
+    sub = reimported.subset(motion.joint_names).positions
+    d = np.linalg.norm(sub - fixed, axis=-1) * 1000
+    raw = np.linalg.norm(sub - motion.positions, axis=-1) * 1000
+    return {"max_mm": float(d.max()), "rms_mm": float(np.sqrt((d ** 2).mean())), "max_raw_mm": float(raw.max()),
+            "bone_length_std_mm": float(bone_lengths(motion.positions, motion.parents)[:, 1:].std(axis=0).max() * 1000)}

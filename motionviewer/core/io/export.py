@@ -1,0 +1,148 @@
+"""Write a motion to any supported format, picked by the file's suffix, with an optional JSON sidecar.
+
+Formats: ``.bvh`` (a rotation hierarchy on the canonical skeleton, see
+:mod:`motionviewer.core.io.bvh_export`), ``.npz`` and ``.csv`` (joint positions, see
+:mod:`motionviewer.core.io.positions`). Every write is atomic: a temporary file beside the target,
+then a rename, so an existing file is never half overwritten and a failed write leaves nothing.
+
+The sidecar ``<out>.json`` (e.g. ``walk.bvh.json``) holds whatever the caller passes, typically
+every parameter and metric that produced a result, so that ``motionviewer synth --params
+walk.bvh.json`` reproduces it. It is written after the motion file, atomically too.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+
+import numpy as np
+
+from motionviewer.core.errors import MotionFormatError
+from motionviewer.core.io.atomic import atomic_write_text
+from motionviewer.core.motion import Motion
+
+__all__ = ["save_motion", "sidecar_path", "write_sidecar", "WRITE_SUFFIXES", "to_jsonable", "default_mode"]
+
+log = logging.getLogger(__name__)
+
+#: suffixes :func:`save_motion` writes
+WRITE_SUFFIXES = (".bvh", ".npz", ".csv")
+
+
+def _umask() -> int:
+    # read, not set: os.umask() changes the process state, which other threads would see
+    try:
+        with open("/proc/self/status") as fh:
+            for line in fh:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    except (OSError, ValueError):
+        pass
+    return 0o022
+
+
+def default_mode(path) -> None:
+    """Give a freshly written file the mode a plain ``open()`` would have (``0o666 & ~umask``).
+
+    The atomic writer's temporary file comes from ``tempfile.mkstemp``, which makes it private
+    (0600); an exported motion or video is meant to be shared like any other file.
+    """
+    try:
+        os.chmod(path, 0o666 & ~_umask())
+    except OSError as exc:  # a file system without modes (FAT, some network mounts)
+        log.debug("could not set the mode of %s: %s", path, exc)
+
+
+def sidecar_path(path) -> str:
+    """``<path>.json``: the sidecar beside an output file (the full name is kept, so ``walk.bvh``
+    and ``walk.npz`` get different sidecars)."""
+    return os.fspath(path) + ".json"
+
+
+def to_jsonable(value):
+    """``value`` with numpy scalars/arrays, tuples and paths turned into plain JSON types."""
+    if isinstance(value, dict):
+        return {str(k): to_jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [to_jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return to_jsonable(value.tolist())
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, float) and not np.isfinite(value):
+        return None  # JSON has no NaN/inf
+    if isinstance(value, os.PathLike):
+        return os.fspath(value)
+    if value is None or isinstance(value, (str, int, float, bool)):
+        return value
+    if hasattr(value, "__dataclass_fields__"):
+        import dataclasses
+
+        return to_jsonable(dataclasses.asdict(value))
+    return str(value)
+
+
+def write_sidecar(path, data: dict) -> str:
+    """Write ``data`` as JSON to :func:`sidecar_path` of ``path`` (atomically); returns its path."""
+    out = sidecar_path(path)
+    atomic_write_text(out, json.dumps(to_jsonable(data), indent=2, sort_keys=False) + "\n")
+    default_mode(out)
+    return out
+
+
+def save_motion(motion: Motion, path, *, sidecar: dict | None = None, order: str = "ZXY",
+                reference_lengths=None, stretch: bool = True) -> str:
+    """Write ``motion`` to ``path``, the format chosen by its suffix.
+
+    Parameters
+    ----------
+    motion : Motion
+        Joint positions in metres; for ``.bvh`` on the canonical joints (map it first with
+        :func:`~motionviewer.core.skeleton.map_to_canonical`).
+    path : str or os.PathLike
+        ``.bvh``, ``.npz`` or ``.csv``.
+    sidecar : dict, optional
+        Written as JSON to ``<path>.json`` after the motion (parameters and metrics).
+    order, reference_lengths, stretch
+        BVH only: see :func:`~motionviewer.core.io.bvh_export.motion_to_bvh`.
+
+    Returns
+    -------
+    str
+        The path written.
+
+    Raises
+    ------
+    MotionFormatError
+        For a suffix that cannot be written.
+    MotionViewerError
+        For a BVH of a non-canonical motion.
+    OSError
+        When the folder does not exist or is not writable (the target is left as it was).
+    """
+    path = os.fspath(path)
+    ext = os.path.splitext(path)[1].lower()
+    if ext not in WRITE_SUFFIXES:
+        raise MotionFormatError(f"cannot write {ext or '(no suffix)'!r} files", path, None,
+                                "a .bvh, .npz or .csv output name")
+    if os.path.isdir(path):
+        raise MotionFormatError("is a directory", path, None, "a file name")
+    if ext == ".bvh":
+        from motionviewer.core.io.bvh import write_bvh
+        from motionviewer.core.io.bvh_export import motion_to_bvh
+
+        write_bvh(motion_to_bvh(motion, order=order, reference_lengths=reference_lengths, stretch=stretch), path)
+    elif ext == ".npz":
+        from motionviewer.core.io.positions import write_npz
+
+        write_npz(motion, path)
+    else:
+        from motionviewer.core.io.positions import write_csv
+
+        write_csv(motion, path)
+    default_mode(path)
+    log.info("wrote %s (%d frames, %d joints)", path, motion.n_frames, motion.n_joints)
+    if sidecar is not None:
+        write_sidecar(path, sidecar)
+    return path

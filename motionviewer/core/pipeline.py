@@ -1,0 +1,567 @@
+"""The whole method as cached stages: :class:`Params` and :class:`Session`.
+
+Data flow (DESIGN.md): file -> ``Motion`` -> map to the canonical joints -> keep the joints both
+clips have -> retarget both to clip A's bone lengths -> resample to 30 fps -> split off the root
+trajectory and heading -> DTW of B onto A on the left-foot signal -> warp B to A's frames ->
+normalise (one deviation pooled over both, each clip centred on its own mean pose) -> decompose
+each (a chain of ``levels`` basic motions) -> blend (``alpha``) or exchange (``level``) -> denormalise -> put back on A's trajectory ->
+restore A's bone lengths -> ``Motion``.
+
+Mean pose (a choice the paper leaves open): each clip is centred on its own mean pose before it is
+decomposed, and the blend moves the mean pose from A's to B's with the same ``alpha`` as the core
+components. Centring on a pooled mean instead would leave a dense offset (the difference of the
+two mean postures) for the sparse components to carry: on the Bandai normal/old pair it made the
+error 5x the SVD bound at f = 0.1 instead of 2.9x. An exchange keeps A's mean pose.
+
+A :class:`Session` caches each stage keyed on the parameters it depends on, so a change of
+``alpha`` re-runs only the blend and the post-processing; ``k``/``f``/``levels`` the decomposition;
+the DTW settings the alignment. :meth:`Session.decompose` is thread-safe (the viewer calls it in
+a worker thread) and :meth:`Session.synthesize` is fast once the decomposition is cached.
+
+BLAS threads: the matrices of this method are small, and two BLAS threads make them slower and
+erratic on this kind of machine (DESIGN.md), so a Session limits BLAS to one thread for the
+process (``limit_blas=False`` opts out).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import threading
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from motionviewer.core import dtw as dtw_mod
+from motionviewer.core.decomposition import STEPS, THRESHOLDINGS, WEIGHTS, BasicMotions, decompose_levels, svd_bound
+from motionviewer.core.errors import MotionViewerError, ParameterError, check_range
+from motionviewer.core.metrics import bone_error_mm, displacement_mm, foot_skate_mm, rmse_mm
+from motionviewer.core.motion import Motion
+from motionviewer.core.preprocess import (
+    MIN_FRAMES, Normaliser, RootTrajectory, fit_normaliser, flatten, join_root, reference_lengths, resample,
+    retarget, split_root, unflatten,
+)
+from motionviewer.core.skeleton import CANONICAL_JOINTS, map_to_canonical
+from motionviewer.core.synthesis import MODES, READINGS, Blender, restore_bone_lengths
+
+__all__ = ["Params", "Session", "Prepared", "Result", "ClipDecomposition", "decompose_clip", "canonical_clip",
+           "limit_blas_threads", "PARAM_RANGES"]
+
+log = logging.getLogger(__name__)
+
+#: documented ranges of the numeric parameters (inclusive)
+PARAM_RANGES = {"alpha": (0.0, 1.0), "k": (1, 100), "f": (0.0, 1.0), "levels": (1, 10),
+                "max_iter": (1, 10000), "tol": (0.0, 0.1), "fps": (1.0, 240.0)}
+
+_blas_limited = False
+
+
+def limit_blas_threads() -> None:
+    """Limit BLAS to one thread for the whole process (once)."""
+    global _blas_limited
+    if _blas_limited:
+        return
+    try:
+        from threadpoolctl import threadpool_limits
+
+        threadpool_limits(1, user_api="blas")
+    except Exception:  # pragma: no cover - threadpoolctl is a dependency; never fail over a speed tweak
+        log.debug("could not limit BLAS threads", exc_info=True)
+    _blas_limited = True
+
+
+@dataclass(frozen=True)
+class Params:
+    """Every parameter of the method, with its documented range.
+
+    Attributes
+    ----------
+    mode : {"blend", "exchange"}
+    alpha : float in [0, 1]
+        Blend amount (in ``exchange`` mode, how far the chosen basic motion moves; 1 = swapped).
+    k : int in [1, 100]
+        Components per basic motion (the paper's ``k``).
+    f : float in [0, 1]
+        Sparsity: fraction of ``C`` non-zero.
+    levels : int in [1, 10]
+        Number of basic motions ``m``.
+    level : int in [0, levels - 1]
+        Exchanged basic motion (0-based).
+    reading : {"consistent", "literal"}
+        Reading of eq. 5 (see :mod:`motionviewer.core.synthesis`).
+    thresholding : {"joint", "entry"}
+    weights : {"signed", "nonneg"}
+    step : {"adaptive", "fixed"}
+    dtw_joint : str
+        Canonical joint whose signal DTW aligns (default the left ankle).
+    dtw_feature : {"height", "height+velocity", "position", "pose"}
+    dtw_window : int or None
+        Sakoe-Chiba half-width in frames.
+    max_iter : int, tol : float
+        Decomposition stopping rule.
+    fps : float
+        Working frame rate (30 as in the paper).
+    """
+
+    mode: str = "blend"
+    alpha: float = 0.5
+    k: int = 10
+    f: float = 0.1
+    levels: int = 1
+    level: int = 0
+    reading: str = "consistent"
+    thresholding: str = "joint"
+    weights: str = "signed"
+    step: str = "adaptive"
+    dtw_joint: str = "l_ankle"
+    dtw_feature: str = "height"
+    dtw_window: int | None = None
+    max_iter: int = 300
+    tol: float = 1e-5
+    fps: float = 30.0
+
+    def validate(self) -> "Params":
+        """Check every field; returns ``self`` with numbers coerced to their types.
+
+        Raises
+        ------
+        ParameterError
+            Naming the parameter and its allowed range or values.
+        """
+        def choice(name, value, options):
+            if value not in options:
+                raise ParameterError(f"{name} must be one of {', '.join(options)}, got {value!r}")
+
+        choice("mode", self.mode, MODES)
+        choice("reading", self.reading, READINGS)
+        choice("thresholding", self.thresholding, THRESHOLDINGS)
+        choice("weights", self.weights, WEIGHTS)
+        choice("step", self.step, STEPS)
+        choice("dtw_feature", self.dtw_feature, dtw_mod.FEATURES)
+        choice("dtw_joint", self.dtw_joint, CANONICAL_JOINTS)
+        r = PARAM_RANGES
+        levels = check_range("levels", self.levels, *r["levels"], integer=True)
+        changes = dict(
+            alpha=check_range("alpha", self.alpha, *r["alpha"]),
+            k=check_range("k", self.k, *r["k"], integer=True),
+            f=check_range("f", self.f, *r["f"]),
+            levels=levels,
+            level=check_range(f"level (0 to levels-1 = {levels - 1})", self.level, 0, levels - 1, integer=True),
+            max_iter=check_range("max_iter", self.max_iter, *r["max_iter"], integer=True),
+            tol=check_range("tol", self.tol, *r["tol"]),
+            fps=check_range("fps", self.fps, *r["fps"]),
+        )
+        if self.dtw_window is not None:
+            changes["dtw_window"] = check_range("dtw_window", self.dtw_window, 1, 100000, integer=True)
+        return dataclasses.replace(self, **changes)
+
+    def replace(self, **changes) -> "Params":
+        """A copy with some fields changed (not validated; call :meth:`validate`)."""
+        return dataclasses.replace(self, **changes)
+
+    def as_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+    # which fields each stage depends on (cache keys)
+    def _prep_key(self):
+        return (self.fps, self.dtw_joint, self.dtw_feature, self.dtw_window)
+
+    def _decomp_key(self):
+        return self._prep_key() + (self.k, self.f, self.levels, self.thresholding, self.weights, self.step,
+                                   self.max_iter, self.tol)
+
+    def _blend_key(self):
+        return self._decomp_key() + (self.mode, self.reading, self.level if self.mode == "exchange" else 0)
+
+
+def canonical_clip(motion: Motion, user_mapping=None) -> Motion:
+    """``motion`` mapped onto the canonical joints (a clip already on them passes through)."""
+    if set(motion.joint_names) <= set(CANONICAL_JOINTS) and "mapping" in motion.meta:
+        return motion
+    return map_to_canonical(motion, user=user_mapping)
+
+
+def _check_frames(m: Motion, stage: str):
+    if m.n_frames < MIN_FRAMES:
+        raise MotionViewerError(
+            f"{m.name} has {m.n_frames} frame{'s' if m.n_frames != 1 else ''} {stage}; the method needs at least "
+            f"{MIN_FRAMES} frames ({MIN_FRAMES / 30:.2f} s at 30 fps)")
+
+
+@dataclass(frozen=True, eq=False)
+class Prepared:
+    """Both clips pre-processed and aligned (everything before the decomposition).
+
+    Attributes
+    ----------
+    joint_names : tuple of str
+        Canonical slots both clips have, in canonical order (N of them).
+    parents : tuple of int
+    absent : tuple of str
+        Canonical slots left out because a clip lacks them.
+    lengths : ndarray, shape (N,)
+        Reference bone lengths (clip A's medians), metres.
+    a, b : Motion
+        Both clips retargeted to ``lengths`` and at the working rate, world space.
+    b_warped : Motion
+        B's motion in A's timing (DTW), on A's trajectory.
+    traj_a, traj_b : RootTrajectory
+    local_a : ndarray, shape (F1, N, 3)
+    local_b : ndarray, shape (F2, N, 3)
+        Root-relative motion (see :func:`motionviewer.core.preprocess.split_root`).
+    alignment : Alignment
+    normaliser : Normaliser
+        One global deviation pooled over A and warped B, with A's mean pose.
+    mean_b : ndarray, shape (3N,)
+        Warped B's own mean pose.
+    X1, X2 : ndarray, shape (F1, 3N)
+        Normalised motion of A and of warped B, each centred on its own mean pose.
+    timings_ms : dict
+    """
+
+    joint_names: tuple
+    parents: tuple
+    absent: tuple
+    lengths: np.ndarray
+    a: Motion
+    b: Motion
+    b_warped: Motion
+    traj_a: RootTrajectory
+    traj_b: RootTrajectory
+    local_a: np.ndarray
+    local_b: np.ndarray
+    alignment: dtw_mod.Alignment
+    normaliser: Normaliser
+    mean_b: np.ndarray
+    X1: np.ndarray
+    X2: np.ndarray
+    timings_ms: dict = field(default_factory=dict)
+
+    @property
+    def n_frames(self) -> int:
+        return self.X1.shape[0]
+
+    def mean_pose(self, alpha=0.0) -> np.ndarray:
+        """``(1 - alpha) mean_A + alpha mean_B``, shape (3N,)."""
+        return self.normaliser.mean + alpha * (self.mean_b - self.normaliser.mean)
+
+    def to_world(self, Xn, alpha=0.0) -> np.ndarray:
+        """Normalised motion (F1, 3N) -> world positions (F1, N, 3) on A's trajectory (no restoration).
+
+        The mean pose added back is :meth:`mean_pose` of ``alpha``.
+        """
+        X = np.asarray(Xn) * self.normaliser.std + self.mean_pose(alpha)
+        return join_root(unflatten(X), self.traj_a)
+
+
+@dataclass(frozen=True, eq=False)
+class Result:
+    """A synthesised motion and what measures it.
+
+    Attributes
+    ----------
+    motion : Motion
+        Synthesised clip, world space, canonical joints, A's timing, bone lengths restored.
+    before_restoration : ndarray, shape (F1, N, 3)
+        The same before bone-length restoration.
+    metrics : dict
+        JSON-ready numbers (see :meth:`Session.synthesize`).
+    timings_ms : dict
+        Milliseconds per stage of this call (0 for cached stages).
+    params : Params
+    prepared : Prepared
+    basic_motions : tuple of (BasicMotions, BasicMotions)
+        Decompositions of A and of warped B.
+    """
+
+    motion: Motion
+    before_restoration: np.ndarray
+    metrics: dict
+    timings_ms: dict
+    params: Params
+    prepared: Prepared
+    basic_motions: tuple
+
+
+class Session:
+    """Two clips and the cached stages of the method between them.
+
+    Parameters
+    ----------
+    motion_a, motion_b : Motion
+        Clip A (the timing, trajectory and bone lengths of the result) and clip B (the style
+        blended in). Any skeleton the mapping understands; any frame rate.
+    user_mapping : dict, optional
+        Joint-mapping overrides for both clips (see :func:`motionviewer.core.skeleton.load_mapping_file`).
+    limit_blas : bool
+        Limit BLAS to one thread (see the module docstring).
+    """
+
+    def __init__(self, motion_a: Motion, motion_b: Motion, user_mapping=None, limit_blas=True):
+        if limit_blas:
+            limit_blas_threads()
+        self.motion_a = motion_a
+        self.motion_b = motion_b
+        self.user_mapping = user_mapping
+        self._lock = threading.RLock()
+        self._canon = {}
+        self._prepared = {}
+        self._decomp = {}
+        self._blend = {}
+        self._decomp_metrics = {}
+
+    # -- stages ---------------------------------------------------------------------------
+    def _canonical(self, fps):
+        with self._lock:
+            if fps in self._canon:
+                return self._canon[fps]
+        t0 = time.perf_counter()
+        a = canonical_clip(self.motion_a, self.user_mapping)
+        b = canonical_clip(self.motion_b, self.user_mapping)
+        common = tuple(n for n in CANONICAL_JOINTS if n in a.joint_names and n in b.joint_names)
+        absent = tuple(n for n in CANONICAL_JOINTS if n not in common)
+        a, b = a.subset(common), b.subset(common)
+        _check_frames(a, "as read")
+        _check_frames(b, "as read")
+        lengths = reference_lengths(a)
+        a = resample(retarget(a, lengths), fps)
+        b = resample(retarget(b, lengths), fps)
+        _check_frames(a, f"at {fps:g} fps")
+        _check_frames(b, f"at {fps:g} fps")
+        local_a, traj_a = split_root(a)
+        local_b, traj_b = split_root(b)
+        out = (common, absent, lengths, a, b, local_a, traj_a, local_b, traj_b, (time.perf_counter() - t0) * 1e3)
+        with self._lock:
+            self._canon[fps] = out
+        return out
+
+    def prepared(self, params: Params | None = None) -> Prepared:
+        """Pre-processing and DTW for ``params`` (cached on fps and the DTW settings)."""
+        params = (params or Params()).validate()
+        key = params._prep_key()
+        with self._lock:
+            if key in self._prepared:
+                return self._prepared[key]
+        common, absent, lengths, a, b, local_a, traj_a, local_b, traj_b, t_canon = self._canonical(params.fps)
+        t0 = time.perf_counter()
+        sa = dtw_mod.foot_signal(local_a, common, params.dtw_joint, params.dtw_feature, params.fps)
+        sb = dtw_mod.foot_signal(local_b, common, params.dtw_joint, params.dtw_feature, params.fps)
+        alignment = dtw_mod.align(sa, sb, params.dtw_window)
+        t_dtw = (time.perf_counter() - t0) * 1e3
+        t0 = time.perf_counter()
+        local_bw = dtw_mod.warp(local_b, alignment.index_b)
+        X1, X2 = flatten(local_a), flatten(local_bw)
+        # one deviation pooled over both puts the components in one space; each clip is centred
+        # on its own mean pose, so that no dense offset between the two mean poses has to be
+        # carried by sparse components (it is blended on its own, see ``mean_pose``)
+        pooled = fit_normaliser(X1, X2)
+        norm = Normaliser(X1.mean(axis=0), pooled.std)
+        mean_b = X2.mean(axis=0)
+        b_warped = Motion(join_root(local_bw, traj_a), params.fps, common, a.parents, f"{b.name} (in {a.name}'s timing)",
+                          b.source, dict(b.meta))
+        prep = Prepared(common, a.parents, absent, lengths, a, b, b_warped, traj_a, traj_b, local_a, local_b,
+                        alignment, norm, mean_b, norm.normalise(X1), (X2 - mean_b) / norm.std,
+                        {"preprocess": t_canon, "dtw": t_dtw, "normalise": (time.perf_counter() - t0) * 1e3})
+        with self._lock:
+            self._prepared.setdefault(key, prep)
+            return self._prepared[key]
+
+    def has_decomposition(self, params: Params) -> bool:
+        """True when :meth:`decompose` for ``params`` would return at once."""
+        with self._lock:
+            return params.validate()._decomp_key() in self._decomp
+
+    def decompose(self, params: Params | None = None):
+        """Basic motions of A and of warped B (cached on k, f, levels and the options).
+
+        Returns
+        -------
+        (BasicMotions, BasicMotions)
+        """
+        params = (params or Params()).validate()
+        key = params._decomp_key()
+        with self._lock:
+            if key in self._decomp:
+                return self._decomp[key]
+        prep = self.prepared(params)
+        t0 = time.perf_counter()
+        kw = dict(thresholding=params.thresholding, weights=params.weights, step=params.step,
+                  max_iter=params.max_iter, tol=params.tol)
+        bm1 = decompose_levels(prep.X1, params.levels, params.k, params.f, **kw)
+        bm2 = decompose_levels(prep.X2, params.levels, params.k, params.f, **kw)
+        elapsed = (time.perf_counter() - t0) * 1e3
+        with self._lock:
+            if key not in self._decomp:
+                self._decomp[key] = (bm1, bm2)
+                self._decomp_metrics[key] = self._decomposition_metrics(prep, params, bm1, bm2, elapsed)
+            return self._decomp[key]
+
+    @staticmethod
+    def _decomposition_metrics(prep, params, bm1, bm2, elapsed_ms):
+        rank = params.k * params.levels
+        std = prep.normaliser.std
+        F, D = prep.X1.shape
+        scale = std * 1000.0 / np.sqrt(F * D)
+        r1 = rmse_mm(prep.X1, bm1.reconstruct(), std)
+        r2 = rmse_mm(prep.X2, bm2.reconstruct(), std)
+        b1 = float(svd_bound(prep.X1, rank) * scale)
+        b2 = float(svd_bound(prep.X2, rank) * scale)
+        C = np.vstack([d.C for d in bm1.levels])
+        return {
+            "rmse_mm": r1, "svd_bound_mm": b1, "ratio_to_svd_bound": (r1 / b1) if b1 > 0 else (1.0 if r1 == 0 else float("inf")),
+            "rmse_b_mm": r2, "svd_bound_b_mm": b2,
+            "nnz_fraction": float(np.count_nonzero(C)) / C.size,
+            "joint_fraction": float(np.mean([d.joint_fraction for d in bm1.levels])),
+            "n_iter": bm1.n_iter, "n_iter_b": bm2.n_iter,
+            "converged": bool(all(d.converged for d in bm1.levels + bm2.levels)),
+            "energy_share": [float(x) for x in bm1.energy_share],
+            "decompose_ms": elapsed_ms,
+        }
+
+    def blender(self, params: Params) -> Blender:
+        """The precomputed blend for ``params`` (everything but ``alpha``)."""
+        params = params.validate()
+        key = params._blend_key()
+        with self._lock:
+            if key in self._blend:
+                return self._blend[key]
+        bm1, bm2 = self.decompose(params)
+        bl = Blender.build(bm1, bm2, params.mode, params.reading, params.level)
+        with self._lock:
+            self._blend.setdefault(key, bl)
+            return self._blend[key]
+
+    def synthesize(self, params: Params | None = None) -> Result:
+        """Run (or reuse) every stage for ``params`` and synthesise.
+
+        Returns
+        -------
+        Result
+            ``metrics`` holds: ``rmse_mm`` (A's reconstruction by its basic motions, RMSE over
+            coordinates), ``svd_bound_mm`` (rank ``k * levels`` truncated-SVD error of A),
+            ``ratio_to_svd_bound``, the same for B (``rmse_b_mm``, ``svd_bound_b_mm``),
+            ``nnz_fraction`` and ``joint_fraction`` of A's components, ``bone_error_before_mm`` /
+            ``bone_error_after_mm`` (synthesised, against A's lengths), ``restore_mean_mm`` /
+            ``restore_max_mm`` (what restoration moved), ``foot_skate_mm`` (synthesised, after
+            restoration), ``foot_skate_before_mm``, ``foot_skate_a_mm`` (clip A itself),
+            ``dtw_cost``, ``n_iter``, ``converged``, ``energy_share``, ``joints``, ``absent_joints``,
+            ``n_frames``, ``fps``, ``matching``.
+        """
+        params = (params or Params()).validate()
+        timings = {}
+        t0 = time.perf_counter()
+        prep = self.prepared(params)
+        timings["prepare"] = (time.perf_counter() - t0) * 1e3
+        t0 = time.perf_counter()
+        bms = self.decompose(params)
+        timings["decompose"] = (time.perf_counter() - t0) * 1e3
+        t0 = time.perf_counter()
+        bl = self.blender(params)
+        timings["blend_setup"] = (time.perf_counter() - t0) * 1e3
+        t0 = time.perf_counter()
+        Xs = bl(params.alpha)
+        timings["blend"] = (time.perf_counter() - t0) * 1e3
+        t0 = time.perf_counter()
+        # posture (a stoop, a lowered head) lives in the mean pose: it moves with alpha in blend mode;
+        # an exchange swaps one basic motion only and keeps A's mean pose
+        before = prep.to_world(Xs, params.alpha if params.mode == "blend" else 0.0)
+        timings["denormalise"] = (time.perf_counter() - t0) * 1e3
+        t0 = time.perf_counter()
+        after = restore_bone_lengths(before, prep.parents, prep.lengths)
+        timings["restore"] = (time.perf_counter() - t0) * 1e3
+        t0 = time.perf_counter()
+        with self._lock:
+            dm = dict(self._decomp_metrics[params._decomp_key()])
+        fps = params.fps
+        names = prep.joint_names
+        rm, rx = displacement_mm(before, after)
+        metrics = dict(dm)
+        metrics.update({
+            "bone_error_before_mm": bone_error_mm(before, prep.parents, prep.lengths),
+            "bone_error_after_mm": bone_error_mm(after, prep.parents, prep.lengths),
+            "restore_mean_mm": rm, "restore_max_mm": rx,
+            "foot_skate_mm": foot_skate_mm(after, names, fps),
+            "foot_skate_before_mm": foot_skate_mm(before, names, fps),
+            "foot_skate_a_mm": foot_skate_mm(prep.a.positions, names, fps),
+            "dtw_cost": float(prep.alignment.cost),
+            "joints": list(names), "absent_joints": list(prep.absent),
+            "n_frames": prep.n_frames, "fps": fps,
+            "matching": [{"order": m["order"].tolist(), "similarity": [round(float(s), 4) for s in m["similarity"]]}
+                         for m in bl.matching],
+        })
+        timings["metrics"] = (time.perf_counter() - t0) * 1e3
+        name = f"{params.mode}({prep.a.name}, {prep.b.name}, alpha={params.alpha:g})"
+        meta = {"format": "synthesised", "params": params.as_dict(), "mapping": prep.a.meta.get("mapping")}
+        motion = Motion(after, fps, names, prep.parents, name, None, meta)
+        return Result(motion, before, metrics, timings, params, prep, bms)
+
+
+@dataclass(frozen=True, eq=False)
+class ClipDecomposition:
+    """One clip decomposed on its own (``motionviewer decompose``).
+
+    Attributes
+    ----------
+    motion : Motion
+        The canonical clip at the working rate, retargeted to its own median bone lengths.
+    basic_motions : BasicMotions
+    reconstruction : Motion
+        Its reconstruction from the basic motions, bone lengths restored.
+    metrics, timings_ms : dict
+    """
+
+    motion: Motion
+    basic_motions: BasicMotions
+    reconstruction: Motion
+    normaliser: Normaliser
+    metrics: dict
+    timings_ms: dict
+
+
+def decompose_clip(motion: Motion, params: Params | None = None, user_mapping=None) -> ClipDecomposition:
+    """Decompose one clip into ``levels`` basic motions and measure the reconstruction."""
+    limit_blas_threads()
+    params = (params or Params()).validate()
+    timings = {}
+    t0 = time.perf_counter()
+    m = canonical_clip(motion, user_mapping)
+    _check_frames(m, "as read")
+    lengths = reference_lengths(m)
+    m = resample(retarget(m, lengths), params.fps)
+    _check_frames(m, f"at {params.fps:g} fps")
+    local, traj = split_root(m)
+    X = flatten(local)
+    norm = fit_normaliser(X)
+    Xn = norm.normalise(X)
+    timings["preprocess"] = (time.perf_counter() - t0) * 1e3
+    t0 = time.perf_counter()
+    bm = decompose_levels(Xn, params.levels, params.k, params.f, thresholding=params.thresholding,
+                          weights=params.weights, step=params.step, max_iter=params.max_iter, tol=params.tol)
+    timings["decompose"] = (time.perf_counter() - t0) * 1e3
+    t0 = time.perf_counter()
+    rec = bm.reconstruct()
+    before = join_root(unflatten(norm.denormalise(rec)), traj)
+    after = restore_bone_lengths(before, m.parents, lengths)
+    F, D = Xn.shape
+    scale = norm.std * 1000.0 / np.sqrt(F * D)
+    r = rmse_mm(Xn, rec, norm.std)
+    b = float(svd_bound(Xn, params.k * params.levels) * scale)
+    C = np.vstack([d.C for d in bm.levels])
+    metrics = {
+        "rmse_mm": r, "svd_bound_mm": b, "ratio_to_svd_bound": (r / b) if b > 0 else (1.0 if r == 0 else float("inf")),
+        "nnz_fraction": float(np.count_nonzero(C)) / C.size,
+        "joint_fraction": float(np.mean([d.joint_fraction for d in bm.levels])),
+        "bone_error_before_mm": bone_error_mm(before, m.parents, lengths),
+        "bone_error_after_mm": bone_error_mm(after, m.parents, lengths),
+        "foot_skate_mm": foot_skate_mm(after, m.joint_names, params.fps),
+        "foot_skate_input_mm": foot_skate_mm(m.positions, m.joint_names, params.fps),
+        "dtw_cost": None, "n_iter": bm.n_iter, "converged": bool(all(d.converged for d in bm.levels)),
+        "energy_share": [float(x) for x in bm.energy_share],
+        "joints": list(m.joint_names), "absent_joints": [n for n in CANONICAL_JOINTS if n not in m.joint_names],
+        "n_frames": m.n_frames, "fps": params.fps,
+    }
+    timings["postprocess"] = (time.perf_counter() - t0) * 1e3
+    rec_m = Motion(after, params.fps, m.joint_names, m.parents, f"reconstruction of {m.name}", m.source,
+                   {"format": "reconstruction", "params": params.as_dict()})
+    return ClipDecomposition(m, bm, rec_m, norm, metrics, timings)

@@ -1,0 +1,241 @@
+"""Pre-processing: retarget, resample, split off the root motion, normalise (each step invertible).
+
+Choices (see ``docs/method.md``):
+
+* **Retargeting** keeps each bone's per-frame direction and sets its length, rebuilding from the root
+  outward (:func:`set_bone_lengths`). The reference lengths are the per-bone medians of the
+  reference clip (clip A by default).
+* **Resampling** uses a cubic spline through the frames at the new times. When the rate falls (120 ->
+  30 fps) the signal is first low-passed with a Gaussian whose cut-off sits at the new Nyquist rate,
+  so that no aliasing folds foot impacts into the slow motion.
+* **Root motion**: the method decomposes root-relative motion. :func:`split_root` removes the root's
+  ground-plane translation per frame and the *heading* (yaw about Y). The heading is the walking
+  direction, taken from the hip line and low-passed over about a second, so the pelvis's own
+  swing in each step (a style cue) stays in the motion while the walk's turning goes to the
+  trajectory. The root height stays in the motion (vertical bob is style too).
+* **Normalisation** subtracts the mean pose and divides by *one* global standard deviation (a
+  per-column z-score would give every joint equal energy and make the greedy initialisation
+  degenerate). Two clips to be combined share statistics pooled over both.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.interpolate import CubicSpline
+from scipy.ndimage import gaussian_filter1d
+
+from motionviewer.core.errors import MotionViewerError, check_range
+from motionviewer.core.motion import Motion, bone_lengths
+
+__all__ = [
+    "reference_lengths", "set_bone_lengths", "retarget", "resample", "RootTrajectory", "split_root",
+    "join_root", "Normaliser", "fit_normaliser", "MIN_FRAMES",
+]
+
+#: shortest clip the pipeline takes: DTW, the SVD and the foot-contact metrics need a few frames
+MIN_FRAMES = 4
+
+
+def reference_lengths(motion: Motion) -> np.ndarray:
+    """Median length of each bone over the clip, shape (n_joints,), 0 for the root."""
+    return np.median(motion.bone_lengths(), axis=0)
+
+
+def set_bone_lengths(positions, parents, lengths) -> np.ndarray:
+    """Give every bone its length while keeping its per-frame direction.
+
+    Parameters
+    ----------
+    positions : ndarray, shape (n_frames, n_joints, 3)
+    parents : sequence of int, length n_joints (parents first)
+    lengths : ndarray, shape (n_joints,)
+        Target length of the bone from each joint's parent to it (ignored for the root).
+
+    Returns
+    -------
+    ndarray, shape (n_frames, n_joints, 3)
+        The root stays where it is; each joint is placed from its (already placed) parent along
+        the original bone direction. A bone of zero length keeps zero length (no direction).
+    """
+    pos = np.asarray(positions, dtype=float)
+    out = np.empty_like(pos)
+    out[:, 0] = pos[:, 0]
+    for j in range(1, pos.shape[1]):
+        p = parents[j]
+        d = pos[:, j] - pos[:, p]
+        n = np.linalg.norm(d, axis=-1, keepdims=True)
+        safe = n > 1e-12
+        out[:, j] = out[:, p] + np.where(safe, d * (lengths[j] / np.where(safe, n, 1.0)), 0.0)
+    return out
+
+
+def retarget(motion: Motion, lengths) -> Motion:
+    """The clip with bone lengths ``lengths`` (shape (n_joints,)); see :func:`set_bone_lengths`."""
+    return motion.with_positions(set_bone_lengths(motion.positions, motion.parents, np.asarray(lengths)))
+
+
+def resample(motion: Motion, fps: float = 30.0) -> Motion:
+    """The clip at ``fps`` frames per second, over the same duration.
+
+    New frames sit at ``t = i / fps`` for ``i = 0 .. floor(duration * fps)``; a cubic spline
+    interpolates positions (after an anti-alias low-pass when the rate falls).
+
+    Raises
+    ------
+    MotionViewerError
+        For a clip of fewer than two frames (nothing to interpolate).
+    """
+    fps = check_range("fps", fps, 1, 1000)
+    if motion.n_frames < 2:
+        raise MotionViewerError(f"{motion.name}: a clip of {motion.n_frames} frame cannot be resampled; it needs at least 2 frames")
+    if abs(motion.fps - fps) < 1e-9:
+        return motion
+    pos = motion.positions
+    ratio = motion.fps / fps
+    if ratio > 1.0:
+        # Gaussian with its -3 dB point near the new Nyquist rate
+        sigma = 0.35 * ratio
+        pos = gaussian_filter1d(pos, sigma, axis=0, mode="nearest")
+    t_old = np.arange(motion.n_frames) / motion.fps
+    n_new = int(np.floor(motion.duration * fps + 1e-6)) + 1
+    t_new = np.arange(n_new) / fps
+    spline = CubicSpline(t_old, pos, axis=0)
+    meta = dict(motion.meta, source_fps=motion.meta.get("source_fps", motion.fps))
+    return Motion(spline(t_new), fps, motion.joint_names, motion.parents, motion.name, motion.source, meta)
+
+
+@dataclass(frozen=True)
+class RootTrajectory:
+    """Ground-plane root motion taken out of a clip.
+
+    Attributes
+    ----------
+    xz : ndarray, shape (n_frames, 2)
+        Root position on the ground plane (metres).
+    heading : ndarray, shape (n_frames,)
+        Walking direction as yaw about +Y (radians, unwrapped, smoothed), 0 facing +Z.
+    """
+
+    xz: np.ndarray
+    heading: np.ndarray
+
+    @property
+    def n_frames(self) -> int:
+        return self.xz.shape[0]
+
+    def resampled(self, index) -> "RootTrajectory":
+        """The trajectory at fractional frame indices ``index`` (shape (n,)), linearly."""
+        idx = np.arange(self.n_frames)
+        return RootTrajectory(
+            np.column_stack([np.interp(index, idx, self.xz[:, 0]), np.interp(index, idx, self.xz[:, 1])]),
+            np.interp(index, idx, self.heading))
+
+
+def _yaw_matrices(angle):
+    c, s = np.cos(angle), np.sin(angle)
+    z, o = np.zeros_like(c), np.ones_like(c)
+    # rotation about +Y by ``angle``: (0, 0, 1) -> (sin, 0, cos)
+    return np.stack([np.stack([c, z, s], -1), np.stack([z, o, z], -1), np.stack([-s, z, c], -1)], -2)
+
+
+def heading_of(positions, joint_names, smooth_s: float = 1.0, fps: float = 30.0) -> np.ndarray:
+    """Walking direction per frame from the hip line (radians, unwrapped), shape (n_frames,).
+
+    The hip line ``l_hip - r_hip`` on the ground plane is the character's left; its forward is
+    ``left x up``. Low-passed with a Gaussian of ``smooth_s / 2`` seconds so the pelvis's swing
+    within a step is not taken as turning.
+    """
+    li, ri = joint_names.index("l_hip"), joint_names.index("r_hip")
+    left = positions[:, li] - positions[:, ri]
+    fwd_x, fwd_z = -left[:, 2], left[:, 0]  # left x up, with up = +Y
+    ang = np.unwrap(np.arctan2(fwd_x, fwd_z))
+    if smooth_s > 0 and len(ang) > 1:
+        ang = gaussian_filter1d(ang, 0.5 * smooth_s * fps, mode="nearest")
+    return ang
+
+
+def split_root(motion: Motion, smooth_s: float = 1.0):
+    """Remove the root's ground-plane translation and heading.
+
+    Parameters
+    ----------
+    motion : Motion
+        Canonical clip (needs ``l_hip`` and ``r_hip``).
+    smooth_s : float
+        Heading low-pass width in seconds (0: per-frame heading).
+
+    Returns
+    -------
+    local : ndarray, shape (n_frames, n_joints, 3)
+        Positions with the root above the origin (its height kept), facing +Z.
+    trajectory : RootTrajectory
+    """
+    pos = motion.positions
+    heading = heading_of(pos, motion.joint_names, smooth_s, motion.fps)
+    xz = pos[:, 0, [0, 2]].copy()
+    shifted = pos.copy()
+    shifted[..., 0] -= xz[:, None, 0]
+    shifted[..., 2] -= xz[:, None, 1]
+    local = np.einsum("fij,fkj->fki", _yaw_matrices(-heading), shifted)
+    return local, RootTrajectory(xz, heading)
+
+
+def join_root(local, trajectory: RootTrajectory) -> np.ndarray:
+    """Inverse of :func:`split_root`: put root-relative positions (n_frames, n_joints, 3) back on the trajectory."""
+    out = np.einsum("fij,fkj->fki", _yaw_matrices(trajectory.heading), local)
+    out[..., 0] += trajectory.xz[:, None, 0]
+    out[..., 2] += trajectory.xz[:, None, 1]
+    return out
+
+
+@dataclass(frozen=True)
+class Normaliser:
+    """Mean pose and one global standard deviation.
+
+    Attributes
+    ----------
+    mean : ndarray, shape (3 * n_joints,)
+    std : float
+    """
+
+    mean: np.ndarray
+    std: float
+
+    def normalise(self, X) -> np.ndarray:
+        """``(X - mean) / std`` for ``X`` of shape (n_frames, 3 * n_joints)."""
+        return (np.asarray(X) - self.mean) / self.std
+
+    def denormalise(self, Xn) -> np.ndarray:
+        """``Xn * std + mean``: the exact inverse of :meth:`normalise`."""
+        return np.asarray(Xn) * self.std + self.mean
+
+
+def fit_normaliser(*Xs) -> Normaliser:
+    """Statistics pooled over one or more clips, each of shape (n_frames_i, 3 * n_joints).
+
+    Raises
+    ------
+    MotionViewerError
+        If the pooled motion does not move at all (zero deviation: nothing to decompose).
+    """
+    allx = np.concatenate([np.asarray(x, dtype=float) for x in Xs], axis=0)
+    mean = allx.mean(axis=0)
+    std = float(np.sqrt(np.mean((allx - mean) ** 2)))
+    if not np.isfinite(std) or std < 1e-9:
+        raise MotionViewerError("the clips do not move (every pose is the same): there is no motion to decompose")
+    return Normaliser(mean, std)
+
+
+def flatten(local) -> np.ndarray:
+    """(n_frames, n_joints, 3) -> (n_frames, 3 * n_joints), columns ``x1 y1 z1 x2 ...``."""
+    return np.ascontiguousarray(local).reshape(local.shape[0], -1)
+
+
+def unflatten(X) -> np.ndarray:
+    """(n_frames, 3 * n_joints) -> (n_frames, n_joints, 3)."""
+    return np.asarray(X).reshape(X.shape[0], -1, 3)
+
+
+__all__ += ["heading_of", "flatten", "unflatten", "bone_lengths"]
