@@ -3,8 +3,9 @@
 :func:`motion_to_bvh` turns any :class:`~motionviewer.core.motion.Motion` on the canonical joints
 (a clip after :func:`~motionviewer.core.skeleton.map_to_canonical`, or a synthesised result) into
 a :class:`~motionviewer.core.io.bvh.BvhData` that Blender-style readers accept: a standard
-``HIERARCHY``/``MOTION`` file, position channels on the root only, three rotation channels (ZXY or
-ZYX) on every joint, End Sites at the leaves.
+``HIERARCHY``/``MOTION`` file, position channels on the root (and, by default, on the few joints
+whose bone length drifts in the capture), three rotation channels (ZXY or ZYX) on every joint,
+End Sites at the leaves.
 
 Design choices, and why
 -----------------------
@@ -30,9 +31,16 @@ Design choices, and why
 * **Units.** BVH has no unit field and no comments. Files are written in centimetres (``unit="cm"``,
   like most tools); :func:`motionviewer.core.io.guess_scale` recognises them on re-import.
 
-A re-import (``read_bvh`` + ``motion_from_bvh`` + ``map_to_canonical``) gives back
-:func:`fixed_length_positions` of the input: every bone direction exactly, with the bone lengths
-made constant (a BVH cannot store a bone whose length changes).
+* **Bone lengths.** A pure rotation hierarchy has constant bones, but a real clip mapped onto the
+  canonical slots has a few that drift by millimetres (a slot that skips a source joint, e.g.
+  the Bandai shoulders: up to 3.4 mm from the median). By default those joints also carry
+  position channels with their length per frame (``stretch=True``), so the re-import is the clip
+  itself; ``stretch=False`` writes rotations only.
+
+A re-import (``read_bvh`` + ``motion_from_bvh`` + ``map_to_canonical``) gives back the input's joint
+positions (measured on the Bandai and CMU 142 walks: at most 0.07 mm off), or with
+``stretch=False`` :func:`fixed_length_positions` of the input: every bone direction exactly, the
+bone lengths made constant.
 """
 
 from __future__ import annotations
@@ -67,14 +75,16 @@ REST_DIRECTIONS = {
 # knees backward, ankles with the foot forward; by the right-hand rule for the rest directions.
 _REST_BEND_NORMAL = {
     "l_shoulder": -_Y, "l_elbow": -_Y, "r_shoulder": _Y, "r_elbow": _Y,
-    "l_wrist": -_Y, "r_wrist": _Y,
+    "l_wrist": -_Y, "r_wrist": _Y,  # wrists take the minimal swing (see _BEND_NEXT)
     "l_hip": _X, "l_knee": _X, "r_hip": _X, "r_knee": _X,
     "l_ankle": -_X, "r_ankle": -_X,
 }
-# (joint, next joint) whose bone with the joint's own bone defines the bend plane of a limb joint
+# (joint, next joint) whose bone with the joint's own bone defines the bend plane of a limb joint.
+# Wrists are left out: a hand bends little and its capture is noisy (CMU's index finger swings 10
+# degrees a frame at times), so its bend plane would spin; they take the minimal swing.
 _BEND_NEXT = {
-    "l_shoulder": ("l_elbow", "l_wrist"), "l_elbow": ("l_elbow", "l_wrist"), "l_wrist": ("l_wrist", "l_hand"),
-    "r_shoulder": ("r_elbow", "r_wrist"), "r_elbow": ("r_elbow", "r_wrist"), "r_wrist": ("r_wrist", "r_hand"),
+    "l_shoulder": ("l_elbow", "l_wrist"), "l_elbow": ("l_elbow", "l_wrist"),
+    "r_shoulder": ("r_elbow", "r_wrist"), "r_elbow": ("r_elbow", "r_wrist"),
     "l_hip": ("l_knee", "l_ankle"), "l_knee": ("l_knee", "l_ankle"), "l_ankle": ("l_ankle", "l_toe"),
     "r_hip": ("r_knee", "r_ankle"), "r_knee": ("r_knee", "r_ankle"), "r_ankle": ("r_ankle", "r_toe"),
 }
@@ -92,8 +102,8 @@ _HELPERS = {"l_pelvis": ("hips", "l_hip"), "r_pelvis": ("hips", "r_hip"),
 _HELPER_OF = {child: h for h, (_, child) in _HELPERS.items()}
 #: sine of the bend angle above which a limb rolls with its bend plane, and below which it takes
 #: the minimal swing from its parent (blended smoothly between)
-_BEND_SIN = 0.35
-_BEND_SIN_LOW = 0.05
+_BEND_SIN = 0.5
+_BEND_SIN_LOW = 0.1
 _EPS = 1e-9
 #: metres below which a reference bone counts as having no length
 _MIN_BONE = 1e-6
@@ -180,12 +190,15 @@ def _swing(r_parent, d0, d):
 def _roll_into_bend_plane(fallback, d, bone1, bone2):
     """Rotations about the bone ``d`` that roll the minimal-swing frame into the limb's bend plane.
 
+    A limb passing close to straight has a bend plane that turns fast, which is why the plane only
+    takes over from the swing gradually, from a bend of 6 degrees to one of 30.
+
     ``fallback`` (F, 3) is where the swing frame puts the rest bend normal; the bend plane's normal
     is ``bone1 x bone2`` (both orthogonal to ``d``). The roll angle from the one to the other is
     taken doubled (a plane's normal has no sign, so ``n`` and ``-n`` give the same doubled angle),
     unwrapped over each run of frames where the limb is bent enough for the plane to be defined,
     re-anchored at the start of each run to within 90 degrees of the swing, halved, and faded to
-    zero by the bend (sine below 0.05: pure swing; above 0.35: all bend plane). Every step is
+    zero by the bend (sine below 0.1: pure swing; above 0.5: all bend plane). Every step is
     continuous in time, so the roll cannot flip; a straightening limb unrolls back to the swing.
 
     Returns
@@ -358,7 +371,7 @@ def motion_to_bvh(motion: Motion, *, reference_lengths=None, order: str = "ZXY",
                 d0 = REST_DIRECTIONS[child]
                 d = vec(j, child)
                 swing = _swing(parent_rot, d0, d)
-                a, b = _BEND_NEXT[j]
+                a, b = _BEND_NEXT.get(j, (None, None))
                 n0 = _REST_BEND_NORMAL[j]
                 base = swing
                 if j[2:] in ("hip", "knee") and all(ref.get(f"{side}_{q}", 0.0) >= _MIN_BONE for q in ("ankle", "toe")):
