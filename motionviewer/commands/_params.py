@@ -1,0 +1,85 @@
+"""Command-line options shared by the commands that run the method (synth, decompose, video, sweep)."""
+
+from __future__ import annotations
+
+import json
+
+from motionviewer.core.errors import MotionViewerError
+
+#: option dest -> Params field
+_FIELDS = {"mode": "mode", "alpha": "alpha", "k": "k", "f": "f", "levels": "levels", "level": "level",
+           "reading": "reading", "thresholding": "thresholding", "weights": "weights", "step": "step",
+           "dtw_joint": "dtw_joint", "dtw_feature": "dtw_feature", "dtw_window": "dtw_window",
+           "max_iter": "max_iter", "tol": "tol"}
+
+
+def add_method_options(p, *, synthesis=True):
+    """Add the method's parameters to parser ``p`` (defaults come from :class:`Params`)."""
+    g = p.add_argument_group("method parameters (defaults: the paper's f=0.1, k=10, alpha=0.5)")
+    if synthesis:
+        g.add_argument("--mode", choices=["blend", "exchange"], help="components blend (default) or basic-motion exchange")
+        g.add_argument("--alpha", type=float, help="blend amount in [0, 1] (default 0.5; 1 in exchange mode)")
+        g.add_argument("--level", type=int, help="exchanged basic motion, 0-based (default 0)")
+        g.add_argument("--reading", choices=["consistent", "literal"], help="reading of eq. 5 (default consistent)")
+        g.add_argument("--dtw-joint", dest="dtw_joint", help="canonical joint DTW aligns on (default l_ankle)")
+        g.add_argument("--dtw-feature", dest="dtw_feature", choices=["height", "height+velocity", "position", "pose"],
+                       help="signal DTW aligns (default height)")
+        g.add_argument("--dtw-window", dest="dtw_window", type=int, help="Sakoe-Chiba window half-width in frames")
+    g.add_argument("-k", type=int, help="components per basic motion, 1-100 (default 10)")
+    g.add_argument("-f", type=float, help="sparsity: fraction of C non-zero, 0-1 (default 0.1)")
+    g.add_argument("--levels", "-m", type=int, help="number of basic motions, 1-10 (default 1)")
+    g.add_argument("--thresholding", choices=["joint", "entry"], help="threshold joint groups (default) or entries")
+    g.add_argument("--weights", choices=["signed", "nonneg"], help="weight projection (default signed)")
+    g.add_argument("--step", choices=["adaptive", "fixed"], help="IHT step (default adaptive)")
+    g.add_argument("--max-iter", dest="max_iter", type=int, help="iteration cap (default 300)")
+    g.add_argument("--tol", type=float, help="relative energy change to stop at (default 1e-5)")
+    p.add_argument("--mapping", metavar="TOML", help="user joint mapping file for both clips")
+
+
+def params_from_args(args, base=None):
+    """:class:`Params` from parsed options (over ``base``, e.g. a ``--params`` file); validated."""
+    from motionviewer.core.pipeline import Params
+
+    changes = {}
+    for dest, fld in _FIELDS.items():
+        v = getattr(args, dest, None)
+        if v is not None:
+            changes[fld] = v
+    params = base or Params()
+    if changes.get("mode") == "exchange" and getattr(args, "alpha", None) is None and (base is None or base.mode != "exchange"):
+        changes["alpha"] = 1.0  # an exchange swaps the basic motion unless told otherwise
+    return params.replace(**changes).validate()
+
+
+def load_params_file(path):
+    """Inputs and :class:`Params` from a JSON sidecar written by ``synth --out``.
+
+    Returns
+    -------
+    (dict, Params)
+        ``{"a": spec, "b": spec}`` (may be empty) and the parameters.
+    """
+    from motionviewer.core.pipeline import Params
+
+    try:
+        with open(path, encoding="utf-8") as fh:
+            data = json.load(fh)
+    except OSError as exc:
+        raise MotionViewerError(f"{path}: cannot read parameters file: {exc.strerror or exc}") from None
+    except json.JSONDecodeError as exc:
+        raise MotionViewerError(f"{path}: not valid JSON: line {exc.lineno}: {exc.msg}") from None
+    if not isinstance(data, dict) or not isinstance(data.get("params", {}), dict):
+        raise MotionViewerError(f"{path}: expected a JSON object with a 'params' object")
+    fields = set(Params.__dataclass_fields__)
+    raw = data.get("params", {})
+    unknown = sorted(set(raw) - fields)
+    if unknown:
+        raise MotionViewerError(f"{path}: unknown parameters {', '.join(unknown)}")
+    inputs = data.get("inputs", {}) if isinstance(data.get("inputs", {}), dict) else {}
+    return inputs, Params(**raw).validate()
+
+
+def load_user_mapping(args):
+    from motionviewer.core.skeleton import load_mapping_file
+
+    return load_mapping_file(args.mapping) if getattr(args, "mapping", None) else None

@@ -1,0 +1,58 @@
+"""``motionviewer decompose FILE``: sparse decomposition of one clip and its reconstruction metrics."""
+
+from __future__ import annotations
+
+import json
+
+from motionviewer.commands._params import add_method_options, load_user_mapping, params_from_args
+
+
+def register(sub):
+    p = sub.add_parser("decompose", help="decompose one clip into sparse components and basic motions",
+                       description="Decompose one clip X = sum_i W_i C_i and report the reconstruction error "
+                                   "against the rank-K SVD bound, sparsity, bone and foot-skating errors.")
+    p.add_argument("file", help="a .bvh/.amc file, demo:<style> or <dataset>:<clip>")
+    add_method_options(p, synthesis=False)
+    p.add_argument("--out", "-o", metavar="FILE", help="write the reconstruction (.npz, .csv or .bvh)")
+    p.add_argument("--json", action="store_true", help="print the metrics as JSON")
+    p.set_defaults(func=run)
+
+
+def run(args):
+    from motionviewer.core.decomposition import joint_energy
+    from motionviewer.core.io.export import to_jsonable
+    from motionviewer.core.pipeline import decompose_clip
+    from motionviewer.sources import open_motion
+
+    params = params_from_args(args)
+    res = decompose_clip(open_motion(args.file), params, load_user_mapping(args))
+    rec = dict(res.metrics)
+    names = res.motion.joint_names
+    rec["levels_detail"] = [
+        {"n_iter": d.n_iter, "converged": d.converged, "nnz_fraction": d.nnz_fraction,
+         "components": [[names[j] for j in (e > 0).nonzero()[0]] for e in joint_energy(d.C)]}
+        for d in res.basic_motions.levels]
+    rec["params"] = {k: v for k, v in params.as_dict().items()
+                     if k in ("k", "f", "levels", "thresholding", "weights", "step", "max_iter", "tol", "fps")}
+    rec["inputs"] = {"file": str(args.file)}
+    rec["timings_ms"] = {k: round(v, 3) for k, v in res.timings_ms.items()}
+    if args.out:
+        from motionviewer.core.io.export import save_motion
+
+        save_motion(res.reconstruction, args.out, sidecar=to_jsonable(rec))
+    rec = to_jsonable(rec)
+    if args.json:
+        print(json.dumps(rec, indent=2))
+        return 0
+    print(f"{args.file}: {rec['n_frames']} frames at {rec['fps']:g} fps on {len(rec['joints'])} joints")
+    print(f"  k {params.k}  f {params.f:g}  levels {params.levels}  ({params.thresholding} thresholding, {params.weights} weights)")
+    print(f"  reconstruction   {rec['rmse_mm']:.2f} mm RMSE, {rec['ratio_to_svd_bound']:.2f}x the SVD bound ({rec['svd_bound_mm']:.2f} mm)")
+    print(f"  sparsity         {rec['nnz_fraction']:.3f} of C non-zero")
+    print(f"  bone error       {rec['bone_error_before_mm']:.2f} mm before restoration, {rec['bone_error_after_mm']:.2g} mm after")
+    print(f"  foot skating     {rec['foot_skate_mm']:.2f} mm/frame (input {rec['foot_skate_input_mm']:.2f})")
+    print(f"  iterations       {rec['n_iter']}; energy share per level " + ", ".join(f"{x:.3f}" for x in rec["energy_share"]))
+    for i, lv in enumerate(rec["levels_detail"]):
+        print(f"  level {i}: " + "; ".join("+".join(c) if c else "-" for c in lv["components"]))
+    if args.out:
+        print(f"  wrote            {args.out}")
+    return 0

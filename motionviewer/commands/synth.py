@@ -1,0 +1,96 @@
+"""``motionviewer synth A B``: run the whole method headless and print its metrics."""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+
+from motionviewer.commands._params import add_method_options, load_params_file, load_user_mapping, params_from_args
+
+
+def register(sub):
+    p = sub.add_parser(
+        "synth", help="synthesise a motion from two clips and print the metrics",
+        description="Run the whole pipeline on clips A (timing, trajectory, bone lengths) and B (style): "
+                    "pre-processing, DTW, sparse decomposition, blend or exchange, bone-length restoration.")
+    p.add_argument("a", nargs="?", help="clip A: a .bvh/.amc file, demo:<style> or <dataset>:<clip>")
+    p.add_argument("b", nargs="?", help="clip B")
+    add_method_options(p)
+    p.add_argument("--params", metavar="JSON", help="take inputs and parameters from a sidecar written by --out "
+                   "(options given on the command line override it)")
+    p.add_argument("--out", "-o", metavar="FILE", help="write the synthesised motion (.npz, .csv or .bvh) and a "
+                   "FILE.json sidecar with every parameter and metric")
+    p.add_argument("--json", action="store_true", help="print the metrics as JSON (a stable interface)")
+    p.set_defaults(func=run)
+
+
+def result_record(result, inputs) -> dict:
+    """The JSON record of a synthesis: metrics at the top level, plus params, inputs and timings."""
+    from motionviewer.core.io.export import to_jsonable
+
+    rec = dict(result.metrics)
+    rec["params"] = result.params.as_dict()
+    rec["inputs"] = inputs
+    rec["timings_ms"] = result.timings_ms
+    return to_jsonable(rec)
+
+
+def print_metrics(rec, out=sys.stdout):
+    p = rec["params"]
+    print(f"{rec['inputs'].get('a')}  +  {rec['inputs'].get('b')}", file=out)
+    print(f"  mode {p['mode']}  alpha {p['alpha']:g}  k {p['k']}  f {p['f']:g}  levels {p['levels']}"
+          + (f"  level {p['level']}" if p["mode"] == "exchange" else "") + f"  reading {p['reading']}", file=out)
+    print(f"  frames           {rec['n_frames']} at {rec['fps']:g} fps on {len(rec['joints'])} joints"
+          + (f" (absent: {', '.join(rec['absent_joints'])})" if rec["absent_joints"] else ""), file=out)
+    print(f"  reconstruction   {rec['rmse_mm']:.2f} mm RMSE, {rec['ratio_to_svd_bound']:.2f}x the SVD bound "
+          f"({rec['svd_bound_mm']:.2f} mm)", file=out)
+    print(f"  sparsity         {rec['nnz_fraction']:.3f} of C non-zero ({rec['joint_fraction']:.3f} of joint groups)", file=out)
+    print(f"  bone error       {rec['bone_error_before_mm']:.2f} mm before restoration, "
+          f"{rec['bone_error_after_mm']:.2g} mm after", file=out)
+    print(f"  foot skating     {rec['foot_skate_mm']:.2f} mm/frame (before restoration "
+          f"{rec['foot_skate_before_mm']:.2f}, clip A {rec['foot_skate_a_mm']:.2f})", file=out)
+    print(f"  DTW cost         {rec['dtw_cost']:.4g}", file=out)
+    print(f"  iterations       {rec['n_iter']} ({'converged' if rec['converged'] else 'hit the cap'})", file=out)
+    t = rec["timings_ms"]
+    print("  timings (ms)     " + ", ".join(f"{k} {v:.1f}" for k, v in t.items()), file=out)
+
+
+def run(args):
+    from motionviewer.core.errors import MotionViewerError
+    from motionviewer.core.pipeline import Session
+    from motionviewer.sources import open_motion
+
+    t_start = time.perf_counter()
+    inputs, base = ({}, None)
+    if args.params:
+        inputs, base = load_params_file(args.params)
+    a = args.a or inputs.get("a")
+    b = args.b or inputs.get("b")
+    if not a or not b:
+        raise MotionViewerError("give two clips A and B (or --params with their names)")
+    params = params_from_args(args, base)
+    user = load_user_mapping(args)
+    t0 = time.perf_counter()
+    ma, mb = open_motion(a), open_motion(b)
+    t_load = (time.perf_counter() - t0) * 1e3
+    result = Session(ma, mb, user_mapping=user).synthesize(params)
+    timings = {"load": t_load, **result.timings_ms}
+    inputs = {"a": str(a), "b": str(b)}
+    rec = result_record(result, inputs)
+    rec["timings_ms"] = {k: round(v, 3) for k, v in timings.items()}
+    if args.out:
+        from motionviewer.core.io.export import save_motion
+
+        t0 = time.perf_counter()
+        save_motion(result.motion, args.out, sidecar=rec)
+        rec["timings_ms"]["write"] = round((time.perf_counter() - t0) * 1e3, 3)
+        rec["out"] = str(args.out)
+    rec["timings_ms"]["total"] = round((time.perf_counter() - t_start) * 1e3, 3)
+    if args.json:
+        print(json.dumps(rec, indent=2))
+    else:
+        print_metrics(rec)
+        if args.out:
+            print(f"  wrote            {args.out} (+ {args.out}.json)")
+    return 0
