@@ -221,7 +221,7 @@ class Stage:
     """
 
     def __init__(self, plotter, motion, *, subplot=None, caption=None, color=None, trails=True,
-                 trail_seconds=1.5, follow=True, floor=True, font_size=11):
+                 trail_seconds=1.5, follow=True, floor=True, font_size=10):
         self.plotter = plotter
         self.subplot = subplot
         self._color = color
@@ -238,6 +238,7 @@ class Stage:
         self.trails = []
         self.camera = None
         self._caption_actor = None
+        self._caption_text = None
         self.frame = 0
         self.set_motion(motion, caption=caption, follow=follow)
 
@@ -296,10 +297,25 @@ class Stage:
         self.show_frame(0)
 
     def set_caption(self, text: str) -> None:
-        """Replace the upper-left caption."""
+        """Replace the upper-left caption.
+
+        A text actor at a fixed font size in normalised viewport coordinates, anchored by its
+        top-left corner: pyvista's corner annotation (``position="upper_left"``) shrinks long
+        captions, so captions of different lengths would get different sizes.
+        """
         self._activate()
-        self._caption_actor = self.plotter.add_text(str(text), position="upper_left", font_size=self._font_size,
-                                                    color="white", name=f"{self._name}-caption")
+        text = str(text)
+        if self._caption_actor is not None and self._caption_text == text:
+            return
+        if self._caption_actor is not None:
+            self.plotter.remove_actor(self._caption_actor, render=False)
+        actor = self.plotter.add_text(text, position=(0.015, 0.985), viewport=True, font_size=self._font_size,
+                                      color="white", name=f"{self._name}-caption", render=False)
+        prop = actor.GetTextProperty()
+        prop.SetVerticalJustificationToTop()
+        prop.SetJustificationToLeft()
+        self._caption_actor = actor
+        self._caption_text = text
 
     def clamp(self, frame) -> int:
         """``frame`` limited to the clip's frames."""

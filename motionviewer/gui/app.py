@@ -1,0 +1,229 @@
+"""Starting the viewer: the QApplication, an X display for headless screenshots, ``run_viewer``.
+
+Qt viewports need an X server with OpenGL (pyvistaqt draws through a ``QOpenGLWidget``; Qt's
+``offscreen`` platform has no OpenGL). For ``--screenshot`` on a machine without ``DISPLAY``,
+:func:`ensure_display` starts a private ``Xvfb`` (24-bit, 1920x1080) for the life of the process
+when the binary is installed, so scripts and CI need no ``xvfb-run`` wrapper; the interactive
+viewer without a display is an error that says what to do.
+"""
+
+from __future__ import annotations
+
+import atexit
+import logging
+import os
+import shutil
+import subprocess
+import sys
+
+from motionviewer.core.errors import MotionViewerError, ParameterError
+
+__all__ = ["make_app", "run_viewer", "ensure_display", "DEMO_PAIR", "VIEWPORTS"]
+
+log = logging.getLogger(__name__)
+
+#: the paper's demo: a normal walk against a one-leg-hurt walk
+DEMO_PAIR = ("demo:neutral", "demo:limp-left")
+VIEWPORTS = ("window", "a", "b", "synth", "plot")
+_XVFB = None
+
+
+def ensure_display(start_xvfb=True) -> None:
+    """Make sure Qt can open an X display with OpenGL.
+
+    Parameters
+    ----------
+    start_xvfb : bool
+        Without ``DISPLAY``, start ``Xvfb -displayfd`` (a free display number chosen by the
+        server) and point ``DISPLAY`` at it; it is terminated at exit.
+
+    Raises
+    ------
+    MotionViewerError
+        No display and no Xvfb.
+    """
+    global _XVFB
+    if os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"):
+        return
+    xvfb = shutil.which("Xvfb")
+    if not start_xvfb or xvfb is None:
+        raise MotionViewerError("the viewer needs a display: no DISPLAY is set "
+                                "(run it under xvfb-run -a -s \"-screen 0 1920x1080x24\" on a headless machine)")
+    r, w = os.pipe()
+    proc = subprocess.Popen([xvfb, "-displayfd", str(w), "-screen", "0", "1920x1080x24", "-nolisten", "tcp"],
+                            pass_fds=(w,), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    os.close(w)
+    with os.fdopen(r) as fh:
+        number = fh.readline().strip()
+    if not number:
+        proc.kill()
+        raise MotionViewerError("could not start Xvfb for the headless screenshot")
+    _XVFB = proc
+    os.environ["DISPLAY"] = f":{number}"
+    os.environ.setdefault("QT_QPA_PLATFORM", "xcb")
+    atexit.register(_stop_xvfb)
+    log.info("started Xvfb on :%s", number)
+
+
+def _stop_xvfb():
+    global _XVFB
+    if _XVFB is not None:
+        _XVFB.terminate()
+        try:
+            _XVFB.wait(5)
+        except subprocess.TimeoutExpired:
+            _XVFB.kill()
+        _XVFB = None
+
+
+def make_app():
+    """The QApplication (created once), with the organisation/application names QSettings uses."""
+    from qtpy import QtWidgets
+
+    app = QtWidgets.QApplication.instance()
+    if app is None:
+        app = QtWidgets.QApplication(sys.argv[:1])
+    app.setOrganizationName("motionviewer")
+    app.setApplicationName("motionviewer")
+    return app
+
+
+class _SlotErrors:
+    """``sys.excepthook`` while the viewer runs: an exception escaping a Qt slot (a bug) is
+    logged and shown as a dialog instead of a traceback on stderr, and the window stays up.
+    In screenshot mode it is kept and re-raised as an error once rendering is done."""
+
+    def __init__(self, interactive):
+        self.interactive = interactive
+        self.errors = []
+        self._previous = sys.excepthook
+
+    def __call__(self, etype, value, tb):
+        log.error("unexpected error in the viewer", exc_info=(etype, value, tb))
+        self.errors.append(value)
+        if self.interactive:
+            from qtpy import QtWidgets
+
+            QtWidgets.QMessageBox.critical(None, "Unexpected error", f"{etype.__name__}: {value}")
+
+    def __enter__(self):
+        sys.excepthook = self
+        return self
+
+    def __exit__(self, *exc):
+        sys.excepthook = self._previous
+
+    def check(self):
+        if self.errors:
+            e = self.errors[0]
+            raise MotionViewerError(f"viewer failed: {type(e).__name__}: {e}")
+
+
+def _wait_idle(window, timeout_s=120.0):
+    """Process events until the worker has delivered the newest result."""
+    import time
+
+    from qtpy import QtWidgets
+
+    t0 = time.perf_counter()
+    while window.worker.busy or (window.session is not None and window.result is None):
+        QtWidgets.QApplication.processEvents()
+        if time.perf_counter() - t0 > timeout_s:
+            raise MotionViewerError(f"synthesis did not finish within {timeout_s:.0f} s")
+        time.sleep(0.005)
+
+
+def teardown(window) -> None:
+    """Close the window and its plotters in the order that does not crash (see DESIGN.md)."""
+    import pyvista as pv
+    from qtpy import QtCore, QtWidgets
+
+    window.close()
+    for _ in range(2):
+        QtWidgets.QApplication.processEvents()
+        QtWidgets.QApplication.sendPostedEvents(None, QtCore.QEvent.Type.DeferredDelete)
+    pv.close_all()
+
+
+def run_viewer(a=None, b=None, params=None, screenshot=None, frame=None, viewport=None, size=None) -> int:
+    """Open the viewer on clips ``a`` and ``b`` (the demo pair when both are None).
+
+    Parameters
+    ----------
+    a, b : str, path-like or Motion, optional
+    params : motionviewer.core.pipeline.Params, optional
+        Default: the parameters saved in the settings, else ``Params()``.
+    screenshot : path-like, optional
+        Render and write this PNG, then exit without showing a window on screen.
+    frame : int, optional
+        Frame (of A's 30 fps timing) for the screenshot; default 0.
+    viewport : {"window", "a", "b", "synth", "plot"}, optional
+        What the screenshot shows (default the whole window).
+    size : (int, int), optional
+        Window size in pixels (default: saved geometry, else 1500x950).
+
+    Returns
+    -------
+    int
+        Exit status (0).
+
+    Raises
+    ------
+    MotionViewerError
+        In screenshot mode, for clips that cannot be opened (interactively: a dialog instead).
+    """
+    if (a is None) != (b is None):
+        raise ParameterError("give two clips (A and B) or none for the demo pair")
+    if a is None:
+        a, b = DEMO_PAIR
+    viewport = viewport or "window"
+    if viewport not in VIEWPORTS:
+        raise ParameterError(f"--viewport must be one of {', '.join(VIEWPORTS)}; got {viewport!r}")
+    if frame is not None and int(frame) < 0:
+        raise ParameterError(f"--frame must be >= 0, got {frame}")
+    headless = screenshot is not None
+    if headless:
+        folder = os.path.dirname(os.path.abspath(os.fspath(screenshot)))
+        if not os.path.isdir(folder):
+            raise MotionViewerError(f"folder does not exist: {folder}")
+    ensure_display(start_xvfb=headless)
+    app = make_app()
+    from qtpy import QtCore
+
+    from motionviewer.gui.main_window import MainWindow
+
+    window = MainWindow(restore=not headless)
+    if size is not None:
+        window.resize(int(size[0]), int(size[1]))
+    if not headless:
+        with _SlotErrors(interactive=True):
+            saved = window.saved_params() if params is None else None
+            ok = window.open_pair(a, b, params if params is not None else saved)
+            window.show()
+            if not ok:
+                log.warning("starting without clips")
+            return int(app.exec())
+    errors = _SlotErrors(interactive=False)
+    try:
+        errors.__enter__()
+        # rendered and grabbed but never mapped on a screen
+        window.setAttribute(QtCore.Qt.WidgetAttribute.WA_DontShowOnScreen, True)
+        window.show()
+        app.processEvents()
+        window.open_pair(a, b, params, report=False)
+        _wait_idle(window)
+        n = window.clock.n_frames
+        f = 0 if frame is None else int(frame)
+        if f >= n:
+            raise ParameterError(f"--frame {f} is past the last frame ({n - 1}) of the clip")
+        window.clock.seek(f)
+        window.show_frame(f)
+        for _ in range(3):
+            app.processEvents()
+        errors.check()
+        window.save_screenshot(screenshot, viewport)
+        log.info("wrote %s (%s, frame %d)", screenshot, viewport, f)
+    finally:
+        teardown(window)
+        errors.__exit__()
+    return 0

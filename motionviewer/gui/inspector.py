@@ -1,0 +1,160 @@
+"""The component inspector: which joints a component (or a whole basic motion) uses, and when.
+
+Pick a clip, a basic motion (level) and a component; the joints are coloured on that clip's
+skeleton by :func:`motionviewer.core.decomposition.joint_energy` (brighter = more energy), the
+weight curve ``W[:, k]`` is plotted over the clip's frames, and the joints are listed by share.
+"All components" shows the level's total per-joint energy. Nothing is computed here beyond
+reading the decomposition core made.
+"""
+
+from __future__ import annotations
+
+import logging
+
+import numpy as np
+from qtpy import QtCore, QtWidgets
+
+__all__ = ["ComponentInspector", "joint_values"]
+
+log = logging.getLogger(__name__)
+
+
+def joint_values(basic_motions, joint_names, level, component, view_joint_names):
+    """Per-joint energy of one component (or all, ``component=None``) on a view's joints.
+
+    Parameters
+    ----------
+    basic_motions : BasicMotions
+        ``.levels[level].C`` of shape (K, 3 N).
+    joint_names : sequence of str, length N
+        The joints of the decomposition (``Prepared.joint_names``).
+    level : int
+    component : int or None
+    view_joint_names : sequence of str, length J
+        Joints of the skeleton to colour; joints the decomposition does not have get 0.
+
+    Returns
+    -------
+    ndarray, shape (J,)
+    """
+    from motionviewer.core.decomposition import joint_energy
+
+    C = np.asarray(basic_motions.levels[level].C)
+    energy = joint_energy(C)  # (K, N)
+    e = energy.sum(0) if component is None else energy[component]
+    names = list(joint_names)
+    out = np.zeros(len(view_joint_names))
+    for i, n in enumerate(view_joint_names):
+        if n in names:
+            out[i] = e[names.index(n)]
+    return out
+
+
+class ComponentInspector(QtWidgets.QWidget):
+    """Controls and weight plot of the inspector.
+
+    Signals
+    -------
+    selection_changed()
+        The clip, level, component or on/off changed; the window re-colours the skeleton.
+    """
+
+    selection_changed = QtCore.Signal()
+
+    def __init__(self, parent=None):
+        import pyqtgraph as pg
+
+        super().__init__(parent)
+        lay = QtWidgets.QVBoxLayout(self)
+        row = QtWidgets.QHBoxLayout()
+        self.enabled = QtWidgets.QCheckBox("colour joints by energy")
+        self.clip = QtWidgets.QComboBox()
+        self.clip.addItem("clip A", "a")
+        self.clip.addItem("clip B", "b")
+        self.level = QtWidgets.QSpinBox()
+        self.level.setRange(1, 1)
+        self.level.setPrefix("basic motion ")
+        self.component = QtWidgets.QComboBox()
+        for w in (self.enabled, self.clip, self.level, self.component):
+            row.addWidget(w)
+        row.addStretch(1)
+        lay.addLayout(row)
+        self.plot = pg.PlotWidget()
+        self.plot.setMinimumHeight(90)
+        self.plot.setLabel("bottom", "frame")
+        self.plot.setLabel("left", "weight")
+        self.plot.showGrid(x=True, y=True, alpha=0.15)
+        self.curve = self.plot.plot([], [], pen=pg.mkPen((250, 200, 80), width=2))
+        self.cursor = pg.InfiniteLine(0, angle=90, pen=pg.mkPen((255, 255, 255)), movable=False)
+        self.plot.addItem(self.cursor)
+        lay.addWidget(self.plot, 1)
+        self.joints = QtWidgets.QLabel("")
+        self.joints.setWordWrap(True)
+        lay.addWidget(self.joints)
+        self._pair = None
+        self.joint_names = ()
+        self.enabled.toggled.connect(lambda _: self.selection_changed.emit())
+        self.clip.currentIndexChanged.connect(lambda _: self._refresh())
+        self.level.valueChanged.connect(lambda _: self._refresh())
+        self.component.currentIndexChanged.connect(lambda _: self._refresh(components=False))
+
+    @property
+    def view_name(self) -> str:
+        return self.clip.currentData()
+
+    def selection(self):
+        """(clip ``"a"``/``"b"``, level, component or None) or None when off or nothing decomposed."""
+        if not self.enabled.isChecked() or self._pair is None:
+            return None
+        return self.view_name, self.level.value() - 1, self.component.currentData()
+
+    def basic_motions(self):
+        if self._pair is None:
+            return None
+        return self._pair[0 if self.view_name == "a" else 1]
+
+    def set_decomposition(self, pair, joint_names=()) -> None:
+        """The pair of BasicMotions (A's, B's) of the current result over ``joint_names``, or None."""
+        self._pair = pair
+        self.joint_names = tuple(joint_names)
+        if pair is None:
+            self.curve.setData([], [])
+            self.joints.setText("no decomposition yet")
+            self.selection_changed.emit()
+            return
+        n_levels = len(pair[0].levels)
+        blocked = self.level.blockSignals(True)
+        self.level.setRange(1, n_levels)
+        self.level.blockSignals(blocked)
+        self._refresh()
+
+    def _refresh(self, components=True):
+        bm = self.basic_motions()
+        if bm is None:
+            return
+        level = min(self.level.value() - 1, len(bm.levels) - 1)
+        dec = bm.levels[level]
+        if components:
+            current = self.component.currentData()
+            blocked = self.component.blockSignals(True)
+            self.component.clear()
+            self.component.addItem("all components", None)
+            for k in range(np.asarray(dec.W).shape[1]):
+                self.component.addItem(f"component {k + 1}", k)
+            i = self.component.findData(current)
+            self.component.setCurrentIndex(i if i >= 0 else 0)
+            self.component.blockSignals(blocked)
+        k = self.component.currentData()
+        W = np.asarray(dec.W)
+        y = W.sum(1) if k is None else W[:, k]
+        self.curve.setData(np.arange(len(y)), y)
+        self.plot.setLabel("left", "sum of weights" if k is None else f"weight {k + 1}")
+        e = joint_values(bm, self.joint_names, level, k, self.joint_names)
+        total = e.sum()
+        order = np.argsort(-e)
+        parts = [f"{self.joint_names[i]} {100 * e[i] / total:.0f}%" for i in order[:6] if total > 0 and e[i] > 0]
+        self.joints.setText("joints used: " + (", ".join(parts) if parts else "none"))
+        self.selection_changed.emit()
+
+    def set_frame(self, frame: int) -> None:
+        self.cursor.setValue(frame)

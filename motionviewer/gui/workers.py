@@ -1,0 +1,130 @@
+"""Background computation for the window: one worker thread, newest request wins.
+
+A decomposition (changing ``k``, ``f`` or ``m``) runs in a ``QThreadPool`` of **one** thread: the
+second core stays with the renderer, and two decompositions at once would only slow each other
+(BLAS and the GIL). Requests are numbered (a generation counter): while one runs, a newer one
+replaces any waiting one (the waiting one is dropped unrun), and a result whose generation is
+not the newest is dropped when it arrives. So when the user keeps dragging, at most one stale
+job finishes and nothing stale reaches the screen.
+"""
+
+from __future__ import annotations
+
+import logging
+
+from qtpy import QtCore
+
+from motionviewer.core.errors import MotionViewerError
+
+__all__ = ["Worker"]
+
+log = logging.getLogger(__name__)
+
+
+class _Signals(QtCore.QObject):
+    finished = QtCore.Signal(int, object)
+    failed = QtCore.Signal(int, str)
+
+
+class _Task(QtCore.QRunnable):
+    def __init__(self, generation, fn):
+        super().__init__()
+        self.generation = generation
+        self.fn = fn
+        self.signals = _Signals()
+
+    def run(self):
+        try:
+            result = self.fn()
+        except MotionViewerError as exc:
+            self.signals.failed.emit(self.generation, str(exc))
+        except Exception as exc:  # a bug must not kill the worker thread silently
+            log.exception("background task failed")
+            self.signals.failed.emit(self.generation, f"{type(exc).__name__}: {exc}")
+        else:
+            self.signals.finished.emit(self.generation, result)
+
+
+class Worker(QtCore.QObject):
+    """Runs callables off the GUI thread; only the newest request's outcome is delivered.
+
+    Signals
+    -------
+    finished(int, object)
+        Generation and return value of the newest request.
+    failed(int, str)
+        Generation and message when the newest request raised.
+    busy_changed(bool)
+    """
+
+    finished = QtCore.Signal(int, object)
+    failed = QtCore.Signal(int, str)
+    busy_changed = QtCore.Signal(bool)
+
+    def __init__(self, parent=None):
+        super().__init__(parent)
+        self.pool = QtCore.QThreadPool(self)
+        self.pool.setMaxThreadCount(1)
+        self.generation = 0
+        self._running = None
+        self._pending = None
+        self.n_dropped = 0
+
+    @property
+    def busy(self) -> bool:
+        return self._running is not None or self._pending is not None
+
+    def submit(self, fn) -> int:
+        """Queue ``fn()``; returns its generation. An older waiting request is dropped."""
+        self.generation += 1
+        task = _Task(self.generation, fn)
+        task.signals.finished.connect(self._on_finished, QtCore.Qt.ConnectionType.QueuedConnection)
+        task.signals.failed.connect(self._on_failed, QtCore.Qt.ConnectionType.QueuedConnection)
+        was_busy = self.busy
+        if self._running is None:
+            self._start(task)
+        else:
+            if self._pending is not None:
+                self.n_dropped += 1
+            self._pending = task
+        if not was_busy:
+            self.busy_changed.emit(True)
+        return self.generation
+
+    def cancel(self) -> None:
+        """Forget everything queued or running (results still arriving are dropped)."""
+        self.generation += 1
+        self._pending = None
+
+    def _start(self, task):
+        self._running = task
+        task.setAutoDelete(False)  # we keep the reference until its signals arrive
+        self.pool.start(task)
+
+    def _next(self):
+        self._running = None
+        if self._pending is not None:
+            task, self._pending = self._pending, None
+            self._start(task)
+        if not self.busy:
+            self.busy_changed.emit(False)
+
+    def _on_finished(self, generation, result):
+        stale = generation != self.generation
+        self._next()
+        if stale:
+            self.n_dropped += 1
+            log.debug("dropped stale result of generation %d", generation)
+            return
+        self.finished.emit(generation, result)
+
+    def _on_failed(self, generation, message):
+        stale = generation != self.generation
+        self._next()
+        if not stale:
+            self.failed.emit(generation, message)
+
+    def wait(self, msecs=5000) -> bool:
+        """Block until the running task ends (used on close)."""
+        self._pending = None
+        return self.pool.waitForDone(int(msecs))
