@@ -23,8 +23,10 @@ Design choices, and why
   chosen so that nothing flips between frames: the hips roll with the hip line, spine and neck
   with the shoulder line (never parallel to the bone they turn); limbs roll with the plane of the
   bone and the next one (so elbows and knees turn about one hinge axis), blended into the minimal
-  swing from the parent's frame where the limb is nearly straight and that plane is undefined;
-  helpers and the bones whose next bone is absent use that minimal swing alone.
+  swing from the parent's frame where the limb is nearly straight and that plane is undefined
+  (for the legs, into the plane of shin and foot, which a straight leg still has); the ankle rolls
+  with the shin-foot plane outright; helpers, wrists and the bones whose next bone is absent use
+  the minimal swing alone.
 * **Euler angles** come from :class:`scipy.spatial.transform.Rotation`; per frame the one of the
   two equivalent Tait-Bryan triples nearer the previous frame is kept and then ``np.unwrap`` makes
   every curve continuous (no 360 degree jumps), so curve editors show smooth curves.
@@ -77,7 +79,7 @@ _REST_BEND_NORMAL = {
     "l_shoulder": -_Y, "l_elbow": -_Y, "r_shoulder": _Y, "r_elbow": _Y,
     "l_wrist": -_Y, "r_wrist": _Y,  # wrists take the minimal swing (see _BEND_NEXT)
     "l_hip": _X, "l_knee": _X, "r_hip": _X, "r_knee": _X,
-    "l_ankle": -_X, "r_ankle": -_X,
+    "l_ankle": -_X, "r_ankle": -_X,  # (the ankle aims at the foot plane directly, see motion_to_bvh)
 }
 # (joint, next joint) whose bone with the joint's own bone defines the bend plane of a limb joint.
 # Wrists are left out: a hand bends little and its capture is noisy (CMU's index finger swings 10
@@ -187,7 +189,7 @@ def _swing(r_parent, d0, d):
     return Rotation.from_rotvec(axis * angle[:, None]).as_matrix() @ r_parent
 
 
-def _roll_into_bend_plane(fallback, d, bone1, bone2):
+def _roll_into_bend_plane(fallback, d, bone1, bone2, signed=False):
     """Rotations about the bone ``d`` that roll the minimal-swing frame into the limb's bend plane.
 
     A limb passing close to straight has a bend plane that turns fast, which is why the plane only
@@ -200,6 +202,10 @@ def _roll_into_bend_plane(fallback, d, bone1, bone2):
     re-anchored at the start of each run to within 90 degrees of the swing, halved, and faded to
     zero by the bend (sine below 0.1: pure swing; above 0.5: all bend plane). Every step is
     continuous in time, so the roll cannot flip; a straightening limb unrolls back to the swing.
+
+    With ``signed`` the normal's sign counts (the foot plane: a foot points forward, and a leg
+    frame turned to face backward would make the ankle's swing nearly 180 degrees, where it is
+    undefined): the angle itself is unwrapped, anchored within 180 degrees, and not halved.
 
     Returns
     -------
@@ -216,7 +222,7 @@ def _roll_into_bend_plane(fallback, d, bone1, bone2):
     n_hat, _ = _unit(bend)
     theta = np.arctan2(np.sum(np.cross(fallback, n_hat) * d_hat, axis=-1), np.sum(fallback * n_hat, axis=-1))
     valid = sin > _BEND_SIN_LOW
-    phi = 2.0 * theta
+    phi = theta if signed else 2.0 * theta
     wrap = lambda x: (x + np.pi) % (2 * np.pi) - np.pi  # noqa: E731 - a one-line helper
     cs = np.concatenate([[0.0], np.cumsum(wrap(np.diff(phi)))])
     frames = np.arange(len(phi))
@@ -225,7 +231,7 @@ def _roll_into_bend_plane(fallback, d, bone1, bone2):
     phi_c = wrap(phi[start_of]) + cs - cs[start_of]
     w = np.clip((sin - _BEND_SIN_LOW) / (_BEND_SIN - _BEND_SIN_LOW), 0.0, 1.0)
     w = np.where(valid, w * w * (3 - 2 * w), 0.0)
-    return Rotation.from_rotvec(d_hat * (w * phi_c / 2.0)[:, None]).as_matrix()
+    return Rotation.from_rotvec(d_hat * (w * (phi_c if signed else phi_c / 2.0))[:, None]).as_matrix()
 
 
 def _check_canonical(motion: Motion):
@@ -370,14 +376,20 @@ def motion_to_bvh(motion: Motion, *, reference_lengths=None, order: str = "ZXY",
                     continue
                 d0 = REST_DIRECTIONS[child]
                 d = vec(j, child)
+                if part == "ankle" and child.endswith("toe") and ref[j] >= _MIN_BONE:
+                    # the foot and the shin are never parallel, so the foot plane fixes the ankle's
+                    # roll outright, whatever the leg above does
+                    world[j] = _aim(d0, -_X, d, np.cross(vec(f"{side}_knee", j), d))
+                    continue
                 swing = _swing(parent_rot, d0, d)
                 a, b = _BEND_NEXT.get(j, (None, None))
                 n0 = _REST_BEND_NORMAL[j]
                 base = swing
                 if j[2:] in ("hip", "knee") and all(ref.get(f"{side}_{q}", 0.0) >= _MIN_BONE for q in ("ankle", "toe")):
                     # a straight leg has no bend plane; the foot still says which way the leg faces
-                    base = _roll_into_bend_plane(base @ n0, d, vec(f"{side}_knee", f"{side}_ankle"),
-                                                 vec(f"{side}_ankle", f"{side}_toe")) @ base
+                    # (foot x shin is the rest bend normal n0, +X, in the T-pose)
+                    base = _roll_into_bend_plane(base @ n0, d, vec(f"{side}_ankle", f"{side}_toe"),
+                                                 vec(f"{side}_knee", f"{side}_ankle"), signed=True) @ base
                 if b not in idx or ref[a] < _MIN_BONE or ref[b] < _MIN_BONE:
                     world[j] = base
                     continue
