@@ -101,8 +101,7 @@ _EPS = 1e-9
 
 # Neutral joint-angle key values on the leg phase p (0 = heel strike, 0.6 = toe off), degrees,
 # after Winter's normal-gait averages; positive = flexion (thigh forward, shank back).
-_HIP_KEYS = ((0.0, 27.0), (0.12, 24.0), (0.3, 9.0), (0.5, -9.0), (0.6, -3.0), (0.75, 19.0), (0.87, 30.0))
-_ANKLE_KEYS = ((0.0, 0.0), (0.08, -5.0), (0.45, 9.0), (0.6, -16.0), (0.7, -8.0), (0.8, 1.0), (0.9, 2.0))
+_HIP_KEYS = ((0.0, 23.0), (0.12, 20.0), (0.3, 6.0), (0.5, -10.0), (0.6, -5.0), (0.75, 15.0), (0.87, 25.0))
 
 
 @dataclass(frozen=True)
@@ -125,16 +124,22 @@ class GaitStyle:
         Knee flexion at heel strike, its extra flexion in loading response, and its swing peak.
     left_knee_rest, left_knee_load, left_knee_swing : float or None
         Left-knee overrides (the guarded knee of ``limp-left``).
-    left_hip_range : float
-        Extra scale of the left hip swing.
+    left_hip_range, right_hip_range : float
+        Extra scale of each hip's swing (a limp shortens the sound leg's step).
     heel_pitch, toe_pitch, heel_off : float
         Foot pitch at heel strike (toes up), at toe off (toes down), and leg phase of heel-off.
     ankle_swing : float
         Added dorsiflexion in swing (foot clearance).
     hip_abduction : float
         Peak hip adduction in stance (shifts the body over the stance foot).
-    swing_abduction : float
+    swing_abduction : tuple of float
         Hip abduction in swing (circumduction), per leg ``(left, right)``.
+    left_hip_hike : float
+        Pelvis raised on the left during left swing (clears a stiff leg's foot).
+    toe_clearance : float
+        Metres: the lowest point of a swing foot is kept at least this far above the ground in
+        mid swing (a sine bump over the swing); where the angles would bring it lower, the ankle is
+        lifted by IK.
     pelvis_yaw, pelvis_roll, pelvis_tilt : float
         Pelvis rotation amplitude, obliquity amplitude, anterior tilt.
     trunk_lean, trunk_lateral, head_pitch : float
@@ -160,12 +165,15 @@ class GaitStyle:
     left_knee_load: float | None = None
     left_knee_swing: float | None = None
     left_hip_range: float = 1.0
+    right_hip_range: float = 1.0
     heel_pitch: float = 14.0
     toe_pitch: float = 30.0
     heel_off: float = 0.4
     ankle_swing: float = 0.0
     hip_abduction: float = 3.0
     swing_abduction: tuple = (0.0, 0.0)
+    left_hip_hike: float = 0.0
+    toe_clearance: float = 0.025
     pelvis_yaw: float = 5.0
     pelvis_roll: float = 4.0
     pelvis_tilt: float = 3.0
@@ -184,9 +192,9 @@ STYLES = {s.name: s for s in (
     GaitStyle(
         "limp-left", "painful left knee: short, stiff left stance with a guarded, barely bending "
         "left knee; the left leg swings out to clear the foot and the trunk leans over it",
-        cadence=100.0, double_support=0.12, left_single_support=0.3, left_hip_range=0.8,
-        left_knee_rest=12.0, left_knee_load=2.0, left_knee_swing=30.0, ankle_swing=4.0,
-        swing_abduction=(7.0, 0.0), trunk_lateral=5.0, pelvis_roll=5.0, arm_swing=14.0, noise=1.0),
+        cadence=100.0, double_support=0.12, left_single_support=0.3, left_hip_range=0.85, right_hip_range=0.7,
+        left_knee_rest=12.0, left_knee_load=2.0, left_knee_swing=28.0, ankle_swing=6.0,
+        swing_abduction=(9.0, 0.0), left_hip_hike=6.0, toe_clearance=0.012, trunk_lateral=5.0, pelvis_roll=5.0, arm_swing=14.0, noise=1.0),
     GaitStyle(
         "old", "elderly: stooped trunk, head forward, short slow shuffling steps, flat feet, "
         "little arm swing", cadence=94.0, double_support=0.15, left_single_support=0.35,
@@ -197,9 +205,9 @@ STYLES = {s.name: s for s in (
     GaitStyle(
         "happy", "happy: bouncy springy steps with strong push-off, wide arm swing, head up",
         cadence=122.0, double_support=0.09, left_single_support=0.41, hip_range=1.1,
-        knee_load=22.0, knee_swing=65.0, heel_pitch=16.0, toe_pitch=42.0, heel_off=0.34,
+        knee_load=33.0, knee_swing=65.0, heel_pitch=16.0, toe_pitch=42.0, heel_off=0.34,
         pelvis_yaw=7.0, pelvis_roll=5.0, trunk_lean=-2.0, head_pitch=-6.0, arm_swing=34.0,
-        arm_abduction=10.0, elbow_flex=20.0, elbow_swing=0.8),
+        arm_abduction=10.0, elbow_flex=20.0, elbow_swing=0.5),
     GaitStyle(
         "sad", "sad: slow dragging steps, slumped trunk, head hanging down, arms barely swinging",
         cadence=88.0, double_support=0.13, left_single_support=0.37, hip_range=0.75,
@@ -372,14 +380,21 @@ def _pivot_type(p, heel_off):
 
 
 def _foot_pitch(p, style):
-    """World pitch of a stance foot (degrees, toes up +): heel rocker, flat, toe rocker.
+    """World pitch of the foot over the whole cycle (degrees, toes up +).
 
-    Outside stance the value holds its toe-off / heel-strike end, as the blend windows need."""
+    Stance: heel rocker (``heel_pitch`` -> 0 by p = 0.1, pivot on the heel), flat foot, toe
+    rocker (0 -> ``-toe_pitch`` from heel-off to toe off, pivot on the ball). Swing: from the
+    toe-off pitch back to ``heel_pitch`` by p = 0.95, plus ``ankle_swing`` of extra dorsiflexion
+    in mid swing. The ankle angle is whatever puts the foot there: driving the foot's *world*
+    pitch (not the ankle's angle to the shank) is what keeps the toes off the ground after toe off
+    and the sole on it in stance, whatever the hip and knee do."""
     p = np.mod(p, 1.0)
     rocker = style.heel_pitch * (1 - _smoothstep(p / 0.1))
     push = -style.toe_pitch * _smoothstep((p - style.heel_off) / (_TOE_OFF_P - style.heel_off))
-    pitch = np.where(p < 0.1, rocker, np.where(p < style.heel_off, 0.0, push))
-    return np.where(p >= 0.8, style.heel_pitch, pitch)
+    s = (p - _TOE_OFF_P) / (0.95 - _TOE_OFF_P)
+    swing = (-style.toe_pitch + (style.toe_pitch + style.heel_pitch) * _smoothstep(s)
+             + style.ankle_swing * np.sin(np.pi * np.clip(s, 0, 1)))
+    return np.where(p < 0.1, rocker, np.where(p < style.heel_off, 0.0, np.where(p < _TOE_OFF_P, push, swing)))
 
 
 def _stance_blend(p):
@@ -489,11 +504,15 @@ def generate(style="neutral", *, seed=0, speed=1.0, step_length=1.0, noise=None,
     opts = _check_options(speed, step_length, st.noise if noise is None else noise, duration, fps, seed)
     fps = opts["fps"]
     noise = opts["noise"]
-    n = max(2, int(round(opts["duration"] * fps)))
+    n_out = max(2, int(round(opts["duration"] * fps)))
     rng = np.random.default_rng([opts["seed"], zlib.crc32(st.name.encode())])
+    cyc_rate = st.cadence / 120.0 * opts["speed"]  # cycles per second
+    # one cycle more on either side, cut off at the end: every stance and swing in the clip is
+    # then whole, so footprints and the corrections that fade in and out never meet an edge
+    pad = int(math.ceil(fps / cyc_rate))
+    n = n_out + 2 * pad
 
     # --- timing: cadence with smooth cycle-to-cycle variation, random start phase
-    cyc_rate = st.cadence / 120.0 * opts["speed"]  # cycles per second
     rate = cyc_rate * (1 + 0.02 * _smooth_noise(rng, n, 1, fps * 1.2, noise)[:, 0])
     tau = rng.uniform(0, 1) + np.concatenate([[0.0], np.cumsum(rate[:-1]) / fps])
     p_l, p_r, t_l, t_r, h, d = _leg_phases(tau, st)
@@ -509,15 +528,13 @@ def generate(style="neutral", *, seed=0, speed=1.0, step_length=1.0, noise=None,
         return hip_keys_mean + st.hip_offset + (base - hip_keys_mean) * hip_scale * extra_scale * a
 
     hip_l = hip_flex(p_l, st.left_hip_range, amp[:, 0]) + jitter[:, 0]
-    hip_r = hip_flex(p_r, 1.0, amp[:, 1]) + jitter[:, 1]
+    hip_r = hip_flex(p_r, st.right_hip_range, amp[:, 1]) + jitter[:, 1]
     kl = [st.knee_rest if st.left_knee_rest is None else st.left_knee_rest,
           st.knee_load if st.left_knee_load is None else st.left_knee_load,
           st.knee_swing if st.left_knee_swing is None else st.left_knee_swing]
     knee_l = np.maximum(_knee_curve(p_l, *kl) * (1 + 0.5 * (amp[:, 2] - 1)) + 0.5 * jitter[:, 2], 0.5)
     knee_r = np.maximum(_knee_curve(p_r, st.knee_rest, st.knee_load, st.knee_swing)
                         * (1 + 0.5 * (amp[:, 3] - 1)) + 0.5 * jitter[:, 3], 0.5)
-    ankle_l = _periodic(_ANKLE_KEYS, p_l) + st.ankle_swing
-    ankle_r = _periodic(_ANKLE_KEYS, p_r) + st.ankle_swing
     w_l = _anchor_weight(t_l, h, d)
     w_r = _anchor_weight(t_r, 1 - h, d)
     swing_l = 1 - _stance_blend(p_l)
@@ -529,7 +546,8 @@ def generate(style="neutral", *, seed=0, speed=1.0, step_length=1.0, noise=None,
     # --- pelvis, trunk, head (degrees)
     neutral_half_range = (max(k[1] for k in _HIP_KEYS) - min(k[1] for k in _HIP_KEYS)) / 2
     yaw = -st.pelvis_yaw * (hip_l - hip_r) / (2 * neutral_half_range) + 0.5 * jitter[:, 4]
-    roll = st.pelvis_roll * gaussian_filter1d(w_l - w_r, fps * 0.03 + 0.5, mode="nearest")
+    roll = (st.pelvis_roll * gaussian_filter1d(w_l - w_r, fps * 0.03 + 0.5, mode="nearest")
+            + st.left_hip_hike * gaussian_filter1d(swing_l, fps * 0.03 + 0.5, mode="nearest"))
     tilt = st.pelvis_tilt + 1.5 * np.cos(4 * np.pi * tau) * st.pelvis_tilt / 3 + 0.3 * jitter[:, 5]
     lean = st.trunk_lean + 0.5 * jitter[:, 6]
     lateral = st.trunk_lateral * gaussian_filter1d(w_l - w_r, fps * 0.05 + 0.5, mode="nearest")
@@ -550,24 +568,24 @@ def generate(style="neutral", *, seed=0, speed=1.0, step_length=1.0, noise=None,
         local[:, _J[f"{side}_elbow"]] = _rx(-np.maximum(elbow, 0.0))
         local[:, _J[f"{side}_wrist"]] = _rx(-0.3 * elbow)
     legs = {
-        "l": dict(hip=hip_l, knee=knee_l, ankle=ankle_l, add=add_l, p=p_l, w=w_l, sign=1.0),
-        "r": dict(hip=hip_r, knee=knee_r, ankle=ankle_r, add=add_r, p=p_r, w=w_r, sign=-1.0),
+        "l": dict(hip=hip_l, knee=knee_l, add=add_l, p=p_l, w=w_l, sign=1.0, jit=jitter[:, 10]),
+        "r": dict(hip=hip_r, knee=knee_r, add=add_r, p=p_r, w=w_r, sign=-1.0, jit=jitter[:, 11]),
     }
     toe_out = 6.0
     for side, g in legs.items():
         # thigh world pitch follows the curve: the local hip angle takes back the pelvis tilt
         local[:, _J[f"{side}_hip"]] = _mm(_rz(-g["sign"] * g["add"]), _rx(-g["hip"] - tilt))
         local[:, _J[f"{side}_knee"]] = _rx(g["knee"])
-        g["foot_stance"] = _mm(_ry(g["sign"] * toe_out), _rx(-_foot_pitch(g["p"], st)))
+        stance = np.mod(g["p"], 1.0) < _TOE_OFF_P
+        # noise on the foot only in swing: a planted foot's sole stays on the ground
+        pitch = _foot_pitch(g["p"], st) + np.where(stance, 0.0, 0.5 * g["jit"] * (1 - _stance_blend(g["p"])))
+        g["foot_world"] = _mm(_ry(np.full(n, g["sign"] * toe_out)), _rx(-pitch))
         g["blend"] = _stance_blend(g["p"])
 
     def set_feet(loc, rot):
-        # stance: the foot's world orientation follows the roll-over profile; swing: ankle curve
         for side, g in legs.items():
             shank = rot[:, _J[f"{side}_knee"]]
-            swing_foot = shank @ _rx(-g["ankle"])
-            foot = _slerp(swing_foot, g["foot_stance"], g["blend"])
-            g["foot_world"] = foot
+            foot = g["foot_world"]
             loc[:, _J[f"{side}_ankle"]] = _tr(shank) @ foot
             flat = _ry(np.full(n, g["sign"] * toe_out))
             loc[:, _J[f"{side}_toe"]] = _tr(foot) @ _slerp(foot, flat, g["blend"])
@@ -596,7 +614,7 @@ def generate(style="neutral", *, seed=0, speed=1.0, step_length=1.0, noise=None,
     # --- footprints and the ankle targets that roll each stance foot over its footprint
     l1 = float(np.linalg.norm(_OFFSETS[_J["l_knee"]]))
     l2 = float(np.linalg.norm(_OFFSETS[_J["l_ankle"]]))
-    reach = math.sqrt(l1 ** 2 + l2 ** 2 + 2 * l1 * l2 * math.cos(math.radians(4.0)))
+    reach = math.sqrt(l1 ** 2 + l2 ** 2 + 2 * l1 * l2 * math.cos(math.radians(1.0)))
     for side, g in legs.items():
         p = np.mod(g["p"], 1.0)
         stance = p < _TOE_OFF_P
@@ -615,7 +633,7 @@ def generate(style="neutral", *, seed=0, speed=1.0, step_length=1.0, noise=None,
             q_heel = ankle_flat + flat @ _HEEL
             q_ball = ankle_flat + flat @ _BALL
             idx = np.arange(s, e + 1)
-            r_st = g["foot_stance"][idx]
+            r_st = g["foot_world"][idx]
             on_ball = g["on_ball"][idx]
             tgt = np.where(on_ball[:, None], q_ball - _apply(r_st, _BALL), q_heel - _apply(r_st, _HEEL))
             target[idx] = tgt
@@ -629,9 +647,23 @@ def generate(style="neutral", *, seed=0, speed=1.0, step_length=1.0, noise=None,
             corr_before[before] = (tgt[0] - ankle_orig[s]) * _smoothstep((p[before] - 0.86) / 0.12)[:, None]
         swing = ~stance
         target[swing] = ankle_orig[swing] + corr_after[swing] + corr_before[swing]
+        # toe clearance: where the swing foot would come closer to the ground than a bump of
+        # up to 2.5 cm over the swing, lift the ankle target (the IK then bends hip and knee more)
+        low = target[:, 1] + np.minimum(_apply(g["foot_world"], _HEEL)[:, 1], _apply(g["foot_world"], _BALL)[:, 1])
+        s = np.clip((p - _TOE_OFF_P) / (1 - _TOE_OFF_P), 0, 1)
+        need = np.where(swing, np.maximum(0.0, st.toe_clearance * np.sin(np.pi * s) - low), 0.0)
+        if np.any(need > 0):
+            k = max(1, int(fps * 0.04))
+            lift = gaussian_filter1d(maximum_filter1d(need, 6 * k + 1), k, mode="nearest")
+            # in at once after toe off (a stiff knee's toes would scrape the ground before any
+            # fade-in finished), out before heel strike
+            fade = 1 - _smoothstep((p - 0.9) / 0.1)
+            target[:, 1] += lift * np.where(swing, fade, 0.0)
         g["target"] = target
 
-    # --- lower the root where a target would need a straight knee, then solve the legs
+    # --- lower the root where a target would need a straight knee (a leading leg reaching for
+    # the ground at heel strike), spread over a tenth of a cycle either side so that the body
+    # sinks into double support as a walker's does, then solve the legs
     r_pelvis = local[:, _J["hips"]]
     drop = np.zeros(n)
     for side, g in legs.items():
@@ -641,8 +673,8 @@ def generate(style="neutral", *, seed=0, speed=1.0, step_length=1.0, noise=None,
         need = -v[:, 1] - np.sqrt(np.maximum(reach ** 2 - horiz, 0.0))
         drop = np.maximum(drop, need)
     if np.any(drop > 0):
-        k = max(1, int(fps * 0.1))
-        drop = gaussian_filter1d(maximum_filter1d(np.maximum(drop, 0), 4 * k + 1), k, mode="nearest")
+        k = max(1.0, 0.05 * fps / cyc_rate)
+        drop = gaussian_filter1d(maximum_filter1d(np.maximum(drop, 0), 2 * int(k) + 1), k, mode="nearest")
         root[:, 1] -= drop
     log.debug("%s: root lowered by up to %.1f mm for reach", st.name, 1000 * float(drop.max(initial=0)))
     for side, g in legs.items():
@@ -653,7 +685,10 @@ def generate(style="neutral", *, seed=0, speed=1.0, step_length=1.0, noise=None,
     _, rot1 = _fk(root, local)
     set_feet(local, rot1)
 
-    # --- channels
+    # --- channels of the frames kept, the walk starting above the origin
+    local = local[pad:pad + n_out]
+    root = root[pad:pad + n_out] - np.array([root[pad, 0], 0.0, root[pad, 2]])
+    n = n_out
     names = list(CANONICAL_JOINTS)
     channels = [("Xposition", "Yposition", "Zposition", "Zrotation", "Xrotation", "Yrotation")]
     channels += [("Zrotation", "Xrotation", "Yrotation")] * (len(names) - 1)
