@@ -143,13 +143,17 @@ class MainWindow(QtWidgets.QMainWindow):
         lay.addWidget(self.bar)
         self.setCentralWidget(central)
 
-        self.controls_dock = self._dock("Controls", self.controls, QtCore.Qt.DockWidgetArea.RightDockWidgetArea)
+        scroll = QtWidgets.QScrollArea()  # the panel is tall: let it scroll rather than set the window's minimum height
+        scroll.setWidget(self.controls)
+        scroll.setWidgetResizable(True)
+        scroll.setFrameShape(QtWidgets.QFrame.Shape.NoFrame)
+        self.controls_dock = self._dock("Controls", scroll, QtCore.Qt.DockWidgetArea.RightDockWidgetArea)
         self.inspector_dock = self._dock("Component inspector", self.inspector,
                                          QtCore.Qt.DockWidgetArea.RightDockWidgetArea)
         self.demo_text = QtWidgets.QTextBrowser()
         self.demo_dock = self._dock("Demo", self.demo_text, QtCore.Qt.DockWidgetArea.RightDockWidgetArea)
         self.demo_dock.hide()
-        self.controls.setMinimumWidth(300)
+        scroll.setMinimumWidth(320)
         # the docks share the right column; the 3D views get the rest of the width
         self.resizeDocks([self.controls_dock], [340], QtCore.Qt.Orientation.Horizontal)
         self.resizeDocks([self.controls_dock, self.inspector_dock], [560, 300], QtCore.Qt.Orientation.Vertical)

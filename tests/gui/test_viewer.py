@@ -1,0 +1,251 @@
+"""The viewer end to end under Xvfb (pytest-xvfb + Qt xcb + Mesa): real clips, real Session."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from qtpy import QtCore, QtGui, QtWidgets
+
+from motionviewer.core.io import load_motion
+from motionviewer.core.pipeline import Params, Session
+from motionviewer.render import side_pixel_counts, values_to_rgb
+
+pytestmark = pytest.mark.timeout(240)
+
+
+def synth_points(window):
+    """Joint positions the synthesised viewport currently draws, shape (J, 3)."""
+    return np.array(window.views["synth"].stage.skeleton._points)
+
+
+def expected_positions(a_path, b_path, params):
+    """What core computes for these clips and parameters, in a Session of its own."""
+    return Session(load_motion(a_path), load_motion(b_path)).synthesize(params).motion.positions
+
+
+@pytest.fixture
+def bandai_window(wait_result, make_window, bandai_normal, bandai_old, qtbot):
+    w = make_window(str(bandai_normal), str(bandai_old))
+    wait_result(w)
+    return w
+
+
+def test_opens_on_the_demo_pair(wait_result, make_window, qtbot):
+    from motionviewer.gui.app import DEMO_PAIR
+    from motionviewer.sources import open_motion
+
+    w = make_window(*DEMO_PAIR)
+    r = wait_result(w)
+    want = Session(open_motion(DEMO_PAIR[0]), open_motion(DEMO_PAIR[1])).synthesize(r.params).motion.positions
+    assert np.allclose(r.motion.positions, want)
+    assert np.allclose(synth_points(w), want[w.clock.frame])
+    assert w.controls.metric_labels["rmse_mm"].text().endswith("mm")
+    # the plot draws the alignment core made
+    x, _ = w.plot.curve_a.getData()
+    assert len(x) == len(r.prepared.alignment.signal_a)
+
+
+def test_alpha_slider_updates_the_synthesis_at_once(bandai_window, bandai_normal, bandai_old, qtbot):
+    w = bandai_window
+    w.clock.seek(25)
+    slider = w.controls.alpha.slider
+    slider.setFocus()
+    qtbot.keyClick(slider, QtCore.Qt.Key.Key_PageUp)  # 0.50 -> 0.60, as a user would
+    # no waiting: an alpha change is synthesised and drawn in the same event
+    assert w.result.params.alpha == pytest.approx(0.6)
+    want = expected_positions(bandai_normal, bandai_old, Params(alpha=0.6))
+    assert np.allclose(w.result.motion.positions, want)
+    assert np.allclose(synth_points(w), want[25])
+    before = want[25]
+    qtbot.keyClick(slider, QtCore.Qt.Key.Key_End)  # alpha = 1
+    assert w.result.params.alpha == 1.0
+    after = expected_positions(bandai_normal, bandai_old, Params(alpha=1.0))[25]
+    assert np.allclose(synth_points(w), after)
+    assert np.abs(after - before).max() > 1e-3  # the skeleton moved
+
+
+def test_k_change_runs_in_the_worker_and_drops_stale_results(wait_result, bandai_window, bandai_normal, bandai_old, qtbot):
+    w = bandai_window
+    shown = []
+    w.result_shown.connect(lambda r: shown.append(r.params.k))
+    old = w.result
+    spin = w.controls.k
+    spin.setFocus()
+    qtbot.keyClick(spin, QtCore.Qt.Key.Key_Up)  # k 10 -> 11
+    assert w.worker.busy and w.controls.busy.isVisible()
+    assert w.result is old  # the last result stays on screen until the new one arrives
+    for _ in range(3):  # keep "dragging": 12, 13, 14
+        qtbot.keyClick(spin, QtCore.Qt.Key.Key_Up)
+    r = wait_result(w, k=14)
+    assert shown == [14], "stale results must not reach the screen"
+    assert w.worker.n_dropped >= 2
+    assert not w.controls.busy.isVisible()
+    want = expected_positions(bandai_normal, bandai_old, Params(k=14))
+    assert np.allclose(r.motion.positions, want)
+    assert np.allclose(synth_points(w), want[w.clock.frame])
+
+
+def test_bad_file_shows_a_dialog_and_keeps_the_clips(bandai_window, dialogs, tmp_path, qtbot):
+    w = bandai_window
+    bad = tmp_path / "garbage.bvh"
+    bad.write_bytes(b"HIERARCHY\nROOT Hips\n{\n  OFFSET 0 zero 0\n\x00\xff")
+    result, specs = w.result, dict(w.specs)
+    assert not w.open_clip("b", str(bad))
+    assert len(dialogs) == 1
+    title, text = dialogs[0]
+    assert "clip B" in title and "garbage.bvh" in text
+    assert w.result is result and w.specs == specs
+    # still usable
+    w.set_params(alpha=0.25)
+    assert w.result.params.alpha == 0.25
+    assert not w.open_clip("a", str(tmp_path / "missing.bvh"))
+    assert "no such file" in dialogs[-1][1]
+
+
+def test_impossible_parameter_shows_a_dialog(bandai_window, dialogs):
+    w = bandai_window
+    params = w.params
+    assert not w.set_params(k=0)
+    assert not w.set_params(levels=2, level=5)
+    assert len(dialogs) == 2 and "k" in dialogs[0][1] and "level" in dialogs[1][1]
+    assert w.params == params and w.controls.k.value() == params.k
+
+
+def test_screenshots_show_a_skeleton_in_every_viewport(bandai_window, tmp_path):
+    from PIL import Image
+
+    w = bandai_window
+    w.clock.seek(40)
+    path = tmp_path / "window.png"
+    img = w.save_screenshot(path, "window")
+    assert np.array_equal(np.asarray(Image.open(path).convert("RGB")), img)
+    ratio = img.shape[1] / w.width()  # device pixel ratio
+    for name, view in w.views.items():
+        top_left = view.mapTo(w, QtCore.QPoint(0, 0))
+        x0, y0 = int(top_left.x() * ratio), int(top_left.y() * ratio)
+        region = img[y0:y0 + int(view.height() * ratio), x0:x0 + int(view.width() * ratio)]
+        counts = side_pixel_counts(region)
+        assert counts["left"] > 200 and counts["right"] > 200, (name, counts)
+    one = w.save_screenshot(tmp_path / "synth.png", "synth")
+    assert side_pixel_counts(one)["left"] > 200
+    assert not list(tmp_path.glob("*.part*"))
+    from motionviewer.core.errors import MotionViewerError
+
+    with pytest.raises(MotionViewerError, match="viewport"):
+        w.save_screenshot(tmp_path / "x.png", "nowhere")
+    with pytest.raises(MotionViewerError, match="folder does not exist"):
+        w.save_screenshot(tmp_path / "no" / "x.png")
+
+
+def test_settings_round_trip(wait_result, make_window, bandai_normal, bandai_old, settings_path, qtbot):
+    w = make_window(str(bandai_normal), str(bandai_old))
+    wait_result(w)
+    w.set_params(alpha=0.3, k=8)
+    w.resize(1100, 700)
+    w.act_trails.setChecked(False)
+    wait_result(w, k=8)
+    size = (w.width(), w.height())  # as the window manager granted it
+    w.close()
+    assert settings_path.exists()
+    w2 = make_window(size=None)
+    assert w2.params.alpha == pytest.approx(0.3) and w2.params.k == 8
+    assert w2.controls.k.value() == 8
+    assert (w2.width(), w2.height()) == size and size[0] == 1100
+    assert not w2.act_trails.isChecked()
+    assert w2.recent()[:2] == [str(bandai_old), str(bandai_normal)]
+    assert json.loads(w2.settings.value("last_pair")) == [str(bandai_normal), str(bandai_old)]
+
+
+def test_playback_follows_one_clock(bandai_window, qtbot):
+    w = bandai_window
+    w.activateWindow()
+    qtbot.waitUntil(w.isActiveWindow, timeout=5000)  # window shortcuts need the active window
+    qtbot.keyClick(w, QtCore.Qt.Key.Key_Right)
+    assert w.clock.frame == 1
+    qtbot.keyClick(w, QtCore.Qt.Key.Key_Left)
+    assert w.clock.frame == 0
+    qtbot.keyClick(w, QtCore.Qt.Key.Key_Space)
+    assert w.clock.playing
+    qtbot.waitUntil(lambda: w.clock.frame >= 10, timeout=5000)
+    qtbot.keyClick(w, QtCore.Qt.Key.Key_Space)
+    assert not w.clock.playing
+    f = w.clock.frame
+    assert w.views["a"].stage.frame == f and w.views["synth"].stage.frame == f
+    assert w.views["b"].stage.frame == w.plot.matched_frame(f)
+    assert w.bar.slider.value() == f
+    assert np.allclose(np.array(w.views["a"].stage.skeleton._points), w.prepared.a.positions[f])
+    # the B view shows B's own frame that DTW matched to A's frame
+    path = np.asarray(w.prepared.alignment.path)
+    assert w.plot.matched_frame(f) in set(path[path[:, 0] == f, 1])
+
+
+def test_inspector_colours_the_joints_a_component_uses(bandai_window):
+    from motionviewer.core.decomposition import joint_energy
+
+    w = bandai_window
+    w.inspector.enabled.setChecked(True)
+    w.inspector.component.setCurrentIndex(w.inspector.component.findData(2))
+    C = w.result.basic_motions[0].levels[0].C
+    energy = joint_energy(C)[2]
+    view = w.views["a"]
+    names = w.result.prepared.joint_names
+    values = np.array([energy[names.index(n)] if n in names else 0 for n in view.motion.joint_names])
+    rgb = np.array(view.stage.skeleton._joints.point_data["rgb"])
+    assert np.array_equal(rgb, values_to_rgb(values))
+    x, y = w.inspector.curve.getData()
+    assert np.allclose(y, w.result.basic_motions[0].levels[0].W[:, 2])
+    w.inspector.enabled.setChecked(False)
+    rgb = np.array(view.stage.skeleton._joints.point_data["rgb"])
+    assert not np.array_equal(rgb, values_to_rgb(values))
+
+
+def test_drop_two_files_opens_them(wait_result, bandai_window, shared_data, qtbot):
+    w = bandai_window
+    files = [shared_data / "bandai-walks" / "dataset-1_walk_happy_001.bvh",
+             shared_data / "bandai-walks" / "dataset-1_walk_sad_001.bvh"]
+    mime = QtCore.QMimeData()
+    mime.setUrls([QtCore.QUrl.fromLocalFile(str(f)) for f in files])
+    pos = QtCore.QPointF(50, 50)
+    enter = QtGui.QDragEnterEvent(pos.toPoint(), QtCore.Qt.DropAction.CopyAction, mime,
+                                  QtCore.Qt.MouseButton.LeftButton, QtCore.Qt.KeyboardModifier.NoModifier)
+    w.dragEnterEvent(enter)
+    assert enter.isAccepted()
+    drop = QtGui.QDropEvent(pos, QtCore.Qt.DropAction.CopyAction, mime, QtCore.Qt.MouseButton.LeftButton,
+                            QtCore.Qt.KeyboardModifier.NoModifier)
+    w.dropEvent(drop)
+    wait_result(w)
+    assert w.specs == {"a": str(files[0]), "b": str(files[1])}
+    assert w.result.prepared.a.name == w.motions["a"].name
+
+
+def test_view_command_writes_a_screenshot(tmp_path, bandai_normal, bandai_old):
+    out = tmp_path / "out.png"
+    env = dict(os.environ)
+    assert env.get("DISPLAY"), "pytest-xvfb sets DISPLAY"
+    proc = subprocess.run([sys.executable, "-m", "motionviewer", "view", str(bandai_normal), str(bandai_old),
+                           "--screenshot", str(out), "--frame", "30", "--size", "1280x800"],
+                          capture_output=True, text=True, env=env, timeout=180)
+    assert proc.returncode == 0, proc.stderr
+    from PIL import Image
+
+    img = np.asarray(Image.open(out).convert("RGB"))
+    assert img.shape[:2] == (800, 1280)
+    counts = side_pixel_counts(img)
+    assert counts["left"] > 600 and counts["right"] > 600
+    bad = subprocess.run([sys.executable, "-m", "motionviewer", "view", str(bandai_normal), str(tmp_path / "no.bvh"),
+                          "--screenshot", str(tmp_path / "x.png")], capture_output=True, text=True, env=env,
+                         timeout=180)
+    assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1 and "no.bvh" in bad.stderr
+    assert not (tmp_path / "x.png").exists()
+
+
+def test_render_package_imports_no_qt():
+    code = ("import sys, motionviewer.render, motionviewer.gui; "
+            "bad = [m for m in ('qtpy', 'PySide6', 'pyvistaqt') if m in sys.modules]; print(bad); sys.exit(bool(bad))")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
