@@ -8,7 +8,7 @@ from motionviewer.core.errors import MotionViewerError
 
 #: option dest -> Params field
 _FIELDS = {"mode": "mode", "alpha": "alpha", "k": "k", "f": "f", "levels": "levels", "level": "level",
-           "reading": "reading", "thresholding": "thresholding", "weights": "weights", "step": "step",
+           "reading": "reading", "thresholding": "thresholding", "weights": "weights", "step": "step", "init": "init",
            "dtw_joint": "dtw_joint", "dtw_feature": "dtw_feature", "dtw_window": "dtw_window",
            "max_iter": "max_iter", "tol": "tol"}
 
@@ -31,6 +31,7 @@ def add_method_options(p, *, synthesis=True):
     g.add_argument("--thresholding", choices=["joint", "entry"], help="threshold joint groups (default) or entries")
     g.add_argument("--weights", choices=["signed", "nonneg"], help="weight projection (default signed)")
     g.add_argument("--step", choices=["adaptive", "fixed"], help="IHT step (default adaptive)")
+    g.add_argument("--init", choices=["best", "greedy", "greedy-dense"], help="decomposition initialisation (default best)")
     g.add_argument("--max-iter", dest="max_iter", type=int, help="iteration cap (default 300)")
     g.add_argument("--tol", type=float, help="relative energy change to stop at (default 1e-5)")
     p.add_argument("--mapping", metavar="TOML", help="user joint mapping file for both clips")

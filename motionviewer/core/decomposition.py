@@ -29,9 +29,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from scipy.linalg.lapack import dposv as _dposv, dsyevd as _dsyevd
+
 from motionviewer.core.errors import ParameterError, check_range
 
-__all__ = ["STEPS", "Decomposition", "BasicMotions", "decompose", "decompose_levels", "hard_threshold",
+__all__ = ["STEPS", "INITS", "Decomposition", "BasicMotions", "decompose", "decompose_levels", "hard_threshold",
            "joint_energy", "svd_bound", "THRESHOLDINGS", "WEIGHTS"]
 
 log = logging.getLogger(__name__)
@@ -122,7 +124,7 @@ def joint_energy(C) -> np.ndarray:
 
 
 def _n_keep(sparsity, n_groups):
-    return int(np.clip(round(sparsity * n_groups), 0, n_groups))
+    return min(max(int(round(sparsity * n_groups)), 0), n_groups)
 
 
 def hard_threshold(C, sparsity, thresholding="joint") -> np.ndarray:
@@ -190,6 +192,14 @@ def _check(X, n_components, sparsity, thresholding, weights, max_iter, tol):
     return X
 
 
+def _largest_eigenvalue(G) -> float:
+    """``||G||_2`` of a symmetric positive semi-definite matrix."""
+    if G.shape[0] == 1:
+        return float(G[0, 0])
+    w, _, info = _dsyevd(G, compute_v=0)
+    return float(w[-1]) if info == 0 else float(np.linalg.eigvalsh(G)[-1])
+
+
 def _energy(xx, G, B, C):
     """``||X - W C||^2`` from ``||X||^2``, ``G = W^T W`` and ``B = W^T X`` (no (F, 3N) product)."""
     return max(xx - 2.0 * float(np.einsum("ij,ij->", B, C)) + float(np.einsum("ij,ij->", G @ C, C)), 0.0)
@@ -205,11 +215,10 @@ def _update_weights(X, W, C, weights):
         if live.any():
             all_live = live.all()
             sub = CCt if all_live else CCt[np.ix_(live, live)]
-            XCt = X @ (C.T if all_live else C[live].T)
-            try:
-                Wl = XCt @ np.linalg.inv(sub)
-            except np.linalg.LinAlgError:
-                Wl = np.linalg.lstsq(sub, XCt.T, rcond=None)[0].T
+            CX = (C if all_live else C[live]) @ X.T
+            # LAPACK's SPD solver directly: numpy's wrappers cost more than the 10 x 10 solve itself
+            _, sol, info = _dposv(sub, CX)
+            Wl = sol.T if info == 0 else np.linalg.lstsq(sub, CX, rcond=None)[0].T
             scale = np.abs(Wl).max(axis=0)
             ok = scale > _TINY
             Wl /= np.where(ok, scale, 1.0)
@@ -246,7 +255,7 @@ def _update_components(xx, G, B, C, sparsity, thresholding, step):
     steps let supports change where the short one is stuck: on the Bandai walks at f = 0.3 the
     error falls from 2.0x to 1.7x the SVD bound.
     """
-    L = float(np.linalg.eigvalsh(G)[-1]) if G.shape[0] > 1 else float(G[0, 0])
+    L = _largest_eigenvalue(G)
     if L <= _TINY:
         return C, _energy(xx, G, B, C)
     g = G @ C - B
@@ -268,10 +277,62 @@ def _update_components(xx, G, B, C, sparsity, thresholding, step):
 
 
 STEPS = ("adaptive", "fixed")
+INITS = ("best", "greedy", "greedy-dense")
+
+
+def _greedy_init(X, K, sparsity, thresholding, weights, restrict):
+    """METHOD.md's greedy initialisation on the residual, K times.
+
+    ``restrict=True`` limits each new component to the ``f``-sparse support of its own row before it
+    is subtracted (the paper's "restricted to a sparse support"); ``False`` subtracts the dense
+    component and leaves the sparsity to the global threshold that follows.
+    """
+    F, D = X.shape
+    N = D // 3
+    W = np.zeros((F, K))
+    C = np.zeros((K, D))
+    xx = float(np.einsum("ij,ij->", X, X))
+    row_keep = max(1, _n_keep(sparsity, N))
+    R = X.copy()
+    for k in range(K):
+        e = (R.reshape(F, N, 3) ** 2).sum(axis=(0, 2))
+        j = int(np.argmax(e))
+        if e[j] <= _TINY * max(xx, 1.0):
+            break  # the residual is exhausted: the remaining components stay zero
+        u, s, _ = np.linalg.svd(R[:, 3 * j:3 * j + 3], full_matrices=False)
+        w = u[:, 0] * s[0]
+        if weights == "nonneg" and w.max() < -w.min():
+            w = -w  # the rank-1 factor's sign is arbitrary: take the one the projection keeps
+        w, _ = _project(w, weights)
+        if not np.any(w):
+            break
+        c = (w @ R) / (w @ w)
+        if restrict and row_keep < N:
+            c = hard_threshold(c[None], row_keep / N, thresholding)[0]
+        W[:, k], C[k] = w, c
+        R -= np.outer(w, c)
+    return W, hard_threshold(C, sparsity, thresholding)
+
+
+def _iterate(X, xx, W, C, energies, n_max, sparsity, thresholding, weights, step, tol):
+    """Alternate weight and component updates up to ``n_max`` times; returns (W, C, n_run, converged)."""
+    for it in range(n_max):
+        _update_weights(X, W, C, weights)
+        G, B = W.T @ W, W.T @ X
+        C, e = _update_components(xx, G, B, C, sparsity, thresholding, step)
+        energies.append(e)
+        prev = energies[-2]
+        if prev <= _TINY * max(xx, 1.0) or abs(prev - e) <= tol * prev:
+            return W, C, it + 1, True
+    return W, C, n_max, False
+
+
+#: iterations each initialisation runs before ``init="best"`` keeps the better one
+RACE_ITERATIONS = 25
 
 
 def decompose(X, n_components=10, sparsity=0.1, *, thresholding="joint", weights="signed",
-              step="adaptive", max_iter=300, tol=1e-5) -> Decomposition:
+              step="adaptive", init="best", max_iter=300, tol=1e-5) -> Decomposition:
     """Sparse decomposition ``X ~= W C``.
 
     Parameters
@@ -288,8 +349,15 @@ def decompose(X, n_components=10, sparsity=0.1, *, thresholding="joint", weights
     step : {"adaptive", "fixed"}
         IHT step: ``fixed`` is ``1 / ||W^T W||_2`` only; ``adaptive`` (default) also tries the
         normalised-IHT step and keeps whichever lowers the energy more (see ``_update_components``).
+    init : {"best", "greedy", "greedy-dense"}
+        ``greedy`` is the paper's initialisation (each new component restricted to a sparse
+        support before it is subtracted); ``greedy-dense`` subtracts dense components and leaves
+        sparsity to the global threshold. Neither wins everywhere (on the Bandai walks at f = 0.3
+        the happy walk ends at 2.1x the SVD bound from ``greedy`` and 1.8x from ``greedy-dense``;
+        at f = 0.1 ``greedy`` is better on every clip), so ``best`` (default) runs both for
+        ``RACE_ITERATIONS`` iterations and carries on with the one of lower energy.
     max_iter : int
-        Cap on outer iterations (weights, then components).
+        Cap on outer iterations (weights, then components), counting the race.
     tol : float
         Stop when the relative energy change of an iteration is below this.
 
@@ -300,47 +368,30 @@ def decompose(X, n_components=10, sparsity=0.1, *, thresholding="joint", weights
     X = _check(X, n_components, sparsity, thresholding, weights, max_iter, tol)
     if step not in STEPS:
         raise ParameterError(f"step must be one of {', '.join(STEPS)}, got {step!r}")
+    if init not in INITS:
+        raise ParameterError(f"init must be one of {', '.join(INITS)}, got {init!r}")
     F, D = X.shape
-    N = D // 3
     K = int(n_components)
-    W = np.zeros((F, K))
-    C = np.zeros((K, D))
     xx = float(np.einsum("ij,ij->", X, X))
-    row_keep = max(1, _n_keep(sparsity, N))
-    R = X.copy()
-    for k in range(K if sparsity > 0 else 0):
-        e = (R.reshape(F, N, 3) ** 2).sum(axis=(0, 2))
-        j = int(np.argmax(e))
-        if e[j] <= _TINY * max(xx, 1.0):
-            break  # the residual is exhausted: the remaining components stay zero
-        u, s, _ = np.linalg.svd(R[:, 3 * j:3 * j + 3], full_matrices=False)
-        w = u[:, 0] * s[0]
-        if weights == "nonneg" and w.max() < -w.min():
-            w = -w  # the rank-1 factor's sign is arbitrary: take the one the projection keeps
-        w, _ = _project(w, weights)
-        if not np.any(w):
-            break
-        c = (w @ R) / (w @ w)
-        if row_keep < N:
-            c = hard_threshold(c[None], row_keep / N, thresholding)[0]
-        W[:, k], C[k] = w, c
-        R -= np.outer(w, c)
-    C = hard_threshold(C, sparsity, thresholding)
-    energies = [_energy(xx, W.T @ W, W.T @ X, C)]
-    converged = False
-    n_iter = 0
-    for it in range(int(max_iter) if sparsity > 0 else 0):
-        n_iter = it + 1
-        _update_weights(X, W, C, weights)
-        G, B = W.T @ W, W.T @ X
-        C, e = _update_components(xx, G, B, C, sparsity, thresholding, step)
-        energies.append(e)
-        prev = energies[-2]
-        if prev <= _TINY * max(xx, 1.0) or abs(prev - e) <= tol * prev:
-            converged = True
-            break
     if sparsity == 0:
-        converged = True
+        W, C = np.zeros((F, K)), np.zeros((K, D))
+        return Decomposition(W, C, 0.0, thresholding, weights, 0, True, np.array([xx]))
+    opts = (sparsity, thresholding, weights, step, tol)
+    if init == "best":
+        race = min(RACE_ITERATIONS, int(max_iter))
+        runs = []
+        for restrict in (True, False):
+            W, C = _greedy_init(X, K, sparsity, thresholding, weights, restrict)
+            energies = [_energy(xx, W.T @ W, W.T @ X, C)]
+            runs.append((energies, *_iterate(X, xx, W, C, energies, race, *opts)))
+        energies, W, C, n_iter, converged = min(runs, key=lambda r: r[0][-1])
+    else:
+        W, C = _greedy_init(X, K, sparsity, thresholding, weights, init == "greedy")
+        energies = [_energy(xx, W.T @ W, W.T @ X, C)]
+        n_iter, converged = 0, False
+    if not converged and n_iter < max_iter:
+        W, C, n_more, converged = _iterate(X, xx, W, C, energies, int(max_iter) - n_iter, *opts)
+        n_iter += n_more
     log.debug("decompose: K=%d f=%.3f %d iterations, energy %.4g -> %.4g", K, sparsity, n_iter, energies[0], energies[-1])
     return Decomposition(W, C, float(sparsity), thresholding, weights, n_iter, converged, np.array(energies))
 

@@ -34,7 +34,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from motionviewer.core import dtw as dtw_mod
-from motionviewer.core.decomposition import STEPS, THRESHOLDINGS, WEIGHTS, BasicMotions, decompose_levels, svd_bound
+from motionviewer.core.decomposition import INITS, STEPS, THRESHOLDINGS, WEIGHTS, BasicMotions, decompose_levels, svd_bound
 from motionviewer.core.errors import MotionViewerError, ParameterError, check_range
 from motionviewer.core.metrics import bone_error_mm, displacement_mm, foot_skate_mm, rmse_mm
 from motionviewer.core.motion import Motion
@@ -93,6 +93,8 @@ class Params:
     thresholding : {"joint", "entry"}
     weights : {"signed", "nonneg"}
     step : {"adaptive", "fixed"}
+    init : {"best", "greedy", "greedy-dense"}
+        Decomposition initialisation (see :func:`motionviewer.core.decomposition.decompose`).
     dtw_joint : str
         Canonical joint whose signal DTW aligns (default the left ankle).
     dtw_feature : {"height", "height+velocity", "position", "pose"}
@@ -114,6 +116,7 @@ class Params:
     thresholding: str = "joint"
     weights: str = "signed"
     step: str = "adaptive"
+    init: str = "best"
     dtw_joint: str = "l_ankle"
     dtw_feature: str = "height"
     dtw_window: int | None = None
@@ -138,6 +141,7 @@ class Params:
         choice("thresholding", self.thresholding, THRESHOLDINGS)
         choice("weights", self.weights, WEIGHTS)
         choice("step", self.step, STEPS)
+        choice("init", self.init, INITS)
         choice("dtw_feature", self.dtw_feature, dtw_mod.FEATURES)
         choice("dtw_joint", self.dtw_joint, CANONICAL_JOINTS)
         r = PARAM_RANGES
@@ -169,7 +173,7 @@ class Params:
 
     def _decomp_key(self):
         return self._prep_key() + (self.k, self.f, self.levels, self.thresholding, self.weights, self.step,
-                                   self.max_iter, self.tol)
+                                   self.init, self.max_iter, self.tol)
 
     def _blend_key(self):
         return self._decomp_key() + (self.mode, self.reading, self.level if self.mode == "exchange" else 0)
@@ -386,7 +390,7 @@ class Session:
                 return self._decomp[key]
         prep = self.prepared(params)
         t0 = time.perf_counter()
-        kw = dict(thresholding=params.thresholding, weights=params.weights, step=params.step,
+        kw = dict(thresholding=params.thresholding, weights=params.weights, step=params.step, init=params.init,
                   max_iter=params.max_iter, tol=params.tol)
         bm1 = decompose_levels(prep.X1, params.levels, params.k, params.f, **kw)
         bm2 = decompose_levels(prep.X2, params.levels, params.k, params.f, **kw)
@@ -537,7 +541,8 @@ def decompose_clip(motion: Motion, params: Params | None = None, user_mapping=No
     timings["preprocess"] = (time.perf_counter() - t0) * 1e3
     t0 = time.perf_counter()
     bm = decompose_levels(Xn, params.levels, params.k, params.f, thresholding=params.thresholding,
-                          weights=params.weights, step=params.step, max_iter=params.max_iter, tol=params.tol)
+                          weights=params.weights, step=params.step, init=params.init, max_iter=params.max_iter,
+                          tol=params.tol)
     timings["decompose"] = (time.perf_counter() - t0) * 1e3
     t0 = time.perf_counter()
     rec = bm.reconstruct()

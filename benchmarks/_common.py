@@ -1,0 +1,37 @@
+"""Helpers shared by the benchmark scripts: where the real clips are, and a median timer."""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+SHARED_DATA = Path(os.environ.get("MOTIONVIEWER_SHARED_DATA", ROOT.parent / "shared" / "data"))
+
+
+def shared(rel: str) -> Path:
+    """Path of a real clip in ../shared/data; exits with a message when the folder is absent."""
+    p = SHARED_DATA / rel
+    if not p.is_file():
+        sys.exit(f"benchmark needs the real clips: {p} not found (set MOTIONVIEWER_SHARED_DATA)")
+    return p
+
+
+def median_ms(fn, repeat=20, warmup=2):
+    """Median wall time of ``fn()`` in ms over ``repeat`` runs after ``warmup`` runs; also returns the last value."""
+    out = None
+    for _ in range(warmup):
+        out = fn()
+    times = []
+    for _ in range(repeat):
+        t = time.perf_counter()
+        out = fn()
+        times.append((time.perf_counter() - t) * 1e3)
+    times.sort()
+    return times[len(times) // 2], out
+
+
+def row(label, value, unit="ms", note=""):
+    print(f"  {label:<46} {value:>10.3f} {unit:<3} {note}")
