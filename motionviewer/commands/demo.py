@@ -1,0 +1,89 @@
+"""``motionviewer demo``: the built-in styled walks and the demo presets.
+
+``demo --list`` lists the clips (styles) and presets; ``demo PRESET`` opens the viewer on a
+preset; ``demo PRESET --check`` opens both clips and validates the parameters without a window;
+``demo --bvh SPEC OUT.bvh`` writes a built-in walk as the generator's own BVH (joint rotations, not
+a fit to positions).
+"""
+
+from __future__ import annotations
+
+
+def register(sub):
+    p = sub.add_parser("demo", help="list or open the built-in demos",
+                       description="Built-in styled walks (demo:<style>[?seed=..&speed=..]) and demo presets "
+                       "(two clips and the method's parameters).")
+    p.add_argument("preset", nargs="?", help="preset to open in the viewer (see --list)")
+    p.add_argument("--list", action="store_true", help="list the built-in clips and the presets")
+    p.add_argument("--check", action="store_true",
+                   help="open the preset's clips and validate its parameters, print them, and exit (no window)")
+    p.add_argument("--bvh", nargs=2, metavar=("SPEC", "OUT"),
+                   help="write built-in clip SPEC (e.g. demo:limp-left?seed=2) as a BVH file")
+    p.set_defaults(func=run)
+
+
+def _list():
+    from motionviewer.core.gait import OPTION_RANGES, STYLES, load_presets
+
+    print("built-in clips (open as demo:<style>, e.g. demo:neutral?seed=3&speed=1.2):")
+    for name, st in STYLES.items():
+        print(f"  demo:{name:<10} {st.description}")
+    print("  options: " + ", ".join(f"{k} in [{lo}, {hi}]" if integer else f"{k} in [{lo:g}, {hi:g}]"
+                                    for k, (lo, hi, integer) in OPTION_RANGES.items()))
+    print("presets (motionviewer demo NAME):")
+    for name, pr in load_presets().items():
+        params = f"{pr.mode} alpha={pr.alpha:g} k={pr.k} f={pr.f:g}"
+        if pr.mode == "exchange" or pr.levels > 1:
+            params += f" levels={pr.levels} level={pr.level}"
+        print(f"  {name:<15} {pr.a} vs {pr.b}  [{params}]")
+        if pr.description:
+            print(f"  {'':<15} {pr.description}")
+    return 0
+
+
+def _preset(name):
+    from motionviewer.core.errors import ParameterError
+    from motionviewer.core.gait import load_presets
+
+    presets = load_presets()
+    if name not in presets:
+        raise ParameterError(f"unknown preset {name!r}; the presets are {', '.join(presets)} (motionviewer demo --list)")
+    return presets[name]
+
+
+def run(args):
+    from motionviewer.core.errors import ParameterError
+
+    if args.list:
+        return _list()
+    if args.bvh:
+        from motionviewer.core.gait import generate, parse_demo_spec
+        from motionviewer.core.io.bvh import write_bvh
+
+        spec, out = args.bvh
+        style, options = parse_demo_spec(spec)
+        write_bvh(generate(style, **options), out)
+        print(f"wrote {out}")
+        return 0
+    if not args.preset:
+        raise ParameterError("name a preset to open (motionviewer demo --list shows them), or give --list")
+    preset = _preset(args.preset)
+    from motionviewer.core.pipeline import Params
+    from motionviewer.sources import open_motion
+
+    params = Params(**preset.params_dict()).validate()
+    a = open_motion(preset.a)
+    b = open_motion(preset.b)
+    if args.check:
+        print(f"{preset.name}: {a.name} ({a.n_frames} frames at {a.fps:g} fps) vs {b.name} "
+              f"({b.n_frames} frames at {b.fps:g} fps)")
+        print("  " + ", ".join(f"{k}={v}" for k, v in preset.params_dict().items()))
+        return 0
+    try:
+        from motionviewer.gui.app import run_viewer
+    except ImportError as exc:
+        from motionviewer.core.errors import MotionViewerError
+
+        raise MotionViewerError(f"the viewer is not available ({exc}); `motionviewer demo {preset.name} --check` "
+                                "checks the preset without it") from None
+    return run_viewer(a, b, params=params)
