@@ -63,24 +63,37 @@ def main():
     ours_ms, d = median_ms(lambda: decompose(X, 10, 0.1), repeat=15)
     err = np.linalg.norm(X - d.reconstruct())
     bound = svd_bound(X, 10)
-    row("motionviewer decompose", ours_ms, "ms", f"target < 50 ms; {d.n_iter} iterations")
+    row("motionviewer decompose (joint groups, default)", ours_ms, "ms", f"target < 50 ms; {d.n_iter} iterations")
     row("  RMSE", err * to_mm, "mm", f"{err / bound:.2f}x the SVD bound ({bound * to_mm:.2f} mm); nnz {d.nnz_fraction:.3f}")
-    import time
+    entry_ms, de = median_ms(lambda: decompose(X, 10, 0.1, thresholding="entry"), repeat=15)
+    err_e = np.linalg.norm(X - de.reconstruct())
+    row("motionviewer decompose (entry thresholding)", entry_ms, "ms", f"{de.n_iter} iterations")
+    row("  RMSE", err_e * to_mm, "mm", f"{err_e / bound:.2f}x the SVD bound; nnz {de.nnz_fraction:.3f}")
 
-    t = time.perf_counter()
-    a, nnz, perr = sparse_pca(X, d.nnz_fraction)
-    t_search = (time.perf_counter() - t) * 1e3
+    print("\nagainst scikit-learn SparsePCA at the same non-zero fraction of the components (entry-wise;")
+    print("SparsePCA's penalty bisected to hit it; its codes refit by least squares, its fairest error)")
+    print(f"  {'clip':<22} {'frames':>6} {'SparsePCA':>16} {'ours: entry':>16} {'ours: joint':>16}   time ratio (entry/SparsePCA)")
     from sklearn.decomposition import SparsePCA
 
-    def fit():
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            return SparsePCA(n_components=10, alpha=a, random_state=0, max_iter=200, tol=1e-6).fit(X)
+    clips = [("CMU 142_08 (600)", X), ("Bandai normal", normalised(shared("bandai-walks/dataset-1_walk_normal_001.bvh"))[0]),
+             ("Bandai happy", normalised(shared("bandai-walks/dataset-1_walk_happy_001.bvh"))[0])]
+    for label, Xc in clips:
+        b = svd_bound(Xc, 10)
+        a, nnz, perr = sparse_pca(Xc, 0.1)
 
-    spca_ms, _ = median_ms(fit, repeat=3, warmup=1)
-    row("scikit-learn SparsePCA (baseline)", spca_ms, "ms", f"alpha {a:.3g} found in {t_search:.0f} ms of bisection")
-    row("  RMSE", perr * to_mm, "mm", f"{perr / bound:.2f}x the SVD bound; nnz {nnz:.3f}")
-    print(f"  ratio: time {ours_ms / spca_ms:.3f}x SparsePCA's; error {err / perr:.3f}x SparsePCA's")
+        def fit(a=a, Xc=Xc):
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                return SparsePCA(n_components=10, alpha=a, random_state=0, max_iter=200, tol=1e-6).fit(Xc)
+
+        spca_ms, _ = median_ms(fit, repeat=3, warmup=0)
+        e_ms, de = median_ms(lambda Xc=Xc: decompose(Xc, 10, nnz, thresholding="entry"), repeat=5)
+        dj = decompose(Xc, 10, nnz)
+        re = np.linalg.norm(Xc - de.reconstruct()) / b
+        rj = np.linalg.norm(Xc - dj.reconstruct()) / b
+        print(f"  {label:<22} {Xc.shape[0]:>6} {perr / b:>7.3f}x {spca_ms:>6.0f}ms {re:>7.3f}x {e_ms:>6.1f}ms {rj:>7.3f}x {'':>7}   {e_ms / spca_ms:.3f}"
+              f"  (nnz {nnz:.3f})")
+    print("  (x = error as a multiple of the rank-10 SVD bound; joint groups are a stricter constraint than entries)")
 
     print("\naccuracy on the Bandai-Namco walks (K = 10, joint groups, signed weights; METHOD.md targets)")
     print(f"  {'clip':<16} {'bound mm':>8} {'f=1':>6} {'f=0.3':>6} {'f=0.1':>6}   f=0.3 with: {'fixed step':>10} {'paper init':>10}")

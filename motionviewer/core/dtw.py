@@ -88,8 +88,12 @@ def dtw_c(a, b, window=None):
     """
     from dtaidistance import dtw as dd_dtw, dtw_ndim
 
-    if not dd_dtw.try_import_c(verbose=False):
-        raise MotionViewerError("dtaidistance's compiled C module is missing; reinstall dtaidistance")
+    # check the compiled module directly: dtaidistance's own try_import_c() imports matplotlib
+    # (a quarter of a second of start-up, and a plotting library the core must not pull in)
+    try:
+        from dtaidistance import dtw_cc  # noqa: F401
+    except ImportError:
+        raise MotionViewerError("dtaidistance's compiled C module is missing; reinstall dtaidistance") from None
     kw = {"use_c": True, "include_distance": True}
     if window is not None:
         kw["window"] = int(window)

@@ -20,7 +20,8 @@ Choices (see ``docs/method.md``):
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import functools
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.interpolate import CubicSpline
@@ -60,15 +61,30 @@ def set_bone_lengths(positions, parents, lengths) -> np.ndarray:
         the original bone direction. A bone of zero length keeps zero length (no direction).
     """
     pos = np.asarray(positions, dtype=float)
+    par = np.asarray(parents)
+    bones = pos - pos[:, np.where(par < 0, 0, par)]
+    n = np.sqrt(np.einsum("fjc,fjc->fj", bones, bones))[..., None]
+    safe = n > 1e-12
+    unit = np.where(safe, bones * (np.asarray(lengths, dtype=float)[:, None] / np.where(safe, n, 1.0)), 0.0)
     out = np.empty_like(pos)
-    out[:, 0] = pos[:, 0]
-    for j in range(1, pos.shape[1]):
-        p = parents[j]
-        d = pos[:, j] - pos[:, p]
-        n = np.linalg.norm(d, axis=-1, keepdims=True)
-        safe = n > 1e-12
-        out[:, j] = out[:, p] + np.where(safe, d * (lengths[j] / np.where(safe, n, 1.0)), 0.0)
+    out[:, par < 0] = pos[:, par < 0]
+    # place the joints one tree level at a time (a handful of levels, not one step per joint)
+    for js, ps in _tree_levels(tuple(int(p) for p in par)):
+        out[:, js] = out[:, ps] + unit[:, js]
     return out
+
+
+@functools.lru_cache(maxsize=64)
+def _tree_levels(parents):
+    """Joints grouped by depth below the root, as (joints, their parents) index arrays per level."""
+    depth = []
+    for j, p in enumerate(parents):
+        depth.append(0 if p < 0 else depth[p] + 1)
+    levels = []
+    for d in range(1, max(depth) + 1 if depth else 1):
+        js = np.array([j for j in range(len(parents)) if depth[j] == d])
+        levels.append((js, np.array([parents[j] for j in js])))
+    return tuple(levels)
 
 
 def retarget(motion: Motion, lengths) -> Motion:
@@ -120,6 +136,13 @@ class RootTrajectory:
 
     xz: np.ndarray
     heading: np.ndarray
+    cos: np.ndarray = field(init=False, repr=False)
+    sin: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self):
+        # cached: every alpha change puts the synthesised motion back on this trajectory
+        object.__setattr__(self, "cos", np.cos(self.heading))
+        object.__setattr__(self, "sin", np.sin(self.heading))
 
     @property
     def n_frames(self) -> int:
@@ -133,11 +156,15 @@ class RootTrajectory:
             np.interp(index, idx, self.heading))
 
 
-def _yaw_matrices(angle):
-    c, s = np.cos(angle), np.sin(angle)
-    z, o = np.zeros_like(c), np.ones_like(c)
-    # rotation about +Y by ``angle``: (0, 0, 1) -> (sin, 0, cos)
-    return np.stack([np.stack([c, z, s], -1), np.stack([z, o, z], -1), np.stack([-s, z, c], -1)], -2)
+def _rotate_yaw(points, cos, sin):
+    """Rotate (F, J, 3) points about +Y by the per-frame angle whose cosine and sine are given (F,)."""
+    c, s = cos[:, None], sin[:, None]
+    x, z = points[..., 0], points[..., 2]
+    out = np.empty_like(points)
+    out[..., 0] = c * x + s * z
+    out[..., 1] = points[..., 1]
+    out[..., 2] = c * z - s * x
+    return out
 
 
 def heading_of(positions, joint_names, smooth_s: float = 1.0, fps: float = 30.0) -> np.ndarray:
@@ -178,13 +205,13 @@ def split_root(motion: Motion, smooth_s: float = 1.0):
     shifted = pos.copy()
     shifted[..., 0] -= xz[:, None, 0]
     shifted[..., 2] -= xz[:, None, 1]
-    local = np.einsum("fij,fkj->fki", _yaw_matrices(-heading), shifted)
+    local = _rotate_yaw(shifted, np.cos(heading), -np.sin(heading))
     return local, RootTrajectory(xz, heading)
 
 
 def join_root(local, trajectory: RootTrajectory) -> np.ndarray:
     """Inverse of :func:`split_root`: put root-relative positions (n_frames, n_joints, 3) back on the trajectory."""
-    out = np.einsum("fij,fkj->fki", _yaw_matrices(trajectory.heading), local)
+    out = _rotate_yaw(np.asarray(local, dtype=float), trajectory.cos, trajectory.sin)
     out[..., 0] += trajectory.xz[:, None, 0]
     out[..., 2] += trajectory.xz[:, None, 1]
     return out

@@ -133,8 +133,8 @@ def test_dtw_recovers_time_stretch(cmu_happy):
 
 def test_dtw_c_matches_numpy_oracle_and_is_compiled(monkeypatch, X_bandai, X_cmu):
     from dtaidistance import dtw as dd
+    from dtaidistance import dtw_cc  # noqa: F401 - the compiled kernel is installed
 
-    assert dd.try_import_c(verbose=False)
     calls = []
     real = dd.warping_path
 

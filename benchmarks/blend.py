@@ -1,0 +1,71 @@
+"""Speed of an alpha change (issue 2): blend + denormalise + bone-length restoration, 600 frames.
+
+Baseline, measured in the same run: the straightforward implementation, which redoes the core
+components, the component matching and the basis products for every alpha (no precomputed
+Blender) and restores bone lengths by walking the tree one joint at a time. Run: python benchmarks/blend.py   Target: under 2 ms.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from _common import median_ms, row, shared
+from motionviewer.core.io import load_motion
+from motionviewer.core.pipeline import Params, Session
+from motionviewer.core.preprocess import resample
+from motionviewer.core.skeleton import map_to_canonical
+from motionviewer.core.synthesis import Blender, restore_bone_lengths
+
+
+def clip(path, n=600):
+    m = resample(map_to_canonical(load_motion(path)), 30)
+    return m.with_positions(m.positions[:n])
+
+
+def restore_joint_by_joint(positions, parents, lengths):
+    """The plain tree walk (one joint at a time), as the baseline implementation."""
+    out = np.empty_like(positions)
+    out[:, 0] = positions[:, 0]
+    for j in range(1, positions.shape[1]):
+        p = parents[j]
+        d = positions[:, j] - positions[:, p]
+        out[:, j] = out[:, p] + d * (lengths[j] / np.linalg.norm(d, axis=-1, keepdims=True))
+    return out
+
+
+def main():
+    a, b = clip(shared("cmu-142/142_08.bvh")), clip(shared("cmu-142/142_09.bvh"))
+    s = Session(a, b)
+    p = Params(k=10, f=0.1)
+    r = s.synthesize(p)
+    prep = r.prepared
+    bl = s.blender(p)
+    bm1, bm2 = r.basic_motions
+    alphas = iter(np.tile(np.linspace(0, 1, 37), 100))
+    print(f"alpha change, {prep.n_frames} frames x {len(prep.joint_names)} joints, K = 10 (CMU 142_08 + 142_09)")
+
+    def ours():
+        al = next(alphas)
+        return restore_bone_lengths(prep.to_world(bl(al), al), prep.parents, prep.lengths)
+
+    def naive():
+        al = next(alphas)
+        fresh = Blender.build(bm1, bm2, p.mode, p.reading, p.level)
+        return restore_joint_by_joint(prep.to_world(fresh(al), al), prep.parents, prep.lengths)
+
+    ours_ms, _ = median_ms(ours, repeat=200, warmup=10)
+    blend_ms, _ = median_ms(lambda: bl(0.5), repeat=200)
+    den_ms, X = median_ms(lambda: prep.to_world(bl(0.5), 0.5), repeat=200)
+    res_ms, _ = median_ms(lambda: restore_bone_lengths(X, prep.parents, prep.lengths), repeat=200)
+    naive_ms, _ = median_ms(naive, repeat=100, warmup=5)
+    full_ms, _ = median_ms(lambda: s.synthesize(p.replace(alpha=next(alphas))), repeat=100, warmup=5)
+    row("blend + denormalise + restore (precomputed)", ours_ms, "ms", "target < 2 ms")
+    row("  of which blend", blend_ms, "ms")
+    row("  blend + denormalise", den_ms, "ms")
+    row("  restoration", res_ms, "ms")
+    row("baseline: rebuild blend, walk tree joint by joint", naive_ms, "ms", f"ratio {ours_ms / naive_ms:.3f}")
+    row("Session.synthesize (all metrics, cached stages)", full_ms, "ms")
+
+
+if __name__ == "__main__":
+    main()
