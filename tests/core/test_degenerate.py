@@ -209,3 +209,51 @@ def test_asf_amc_clip_through_the_pipeline(shared_data, normal):
     amc = load_motion(shared_data / "cmu-asf-amc" / "11_01.amc")
     r = _finite(Session(amc, normal, user_mapping=CMU_ASF_MAPPING).synthesize(Params(**FAST)))
     assert r.motion.n_frames == round(596 / 4) + 1
+
+
+# ---- any parameters in their documented ranges give finite output -------------------------
+
+@pytest.fixture(scope="module")
+def short_session(normal, old):
+    """A real pair cut to 60 frames so that each new (k, f, levels) decomposes in milliseconds."""
+    return Session(normal.with_positions(normal.positions[:60]), old.with_positions(old.positions[:90]))
+
+
+def test_any_parameters_in_range_give_finite_output(short_session):
+    from hypothesis import HealthCheck, given, settings
+    from hypothesis import strategies as st
+
+    @settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+    @given(st.data())
+    def check(data):
+        levels = data.draw(st.integers(1, 3))
+        p = Params(
+            mode=data.draw(st.sampled_from(["blend", "exchange"])),
+            alpha=data.draw(st.floats(0, 1)),
+            k=data.draw(st.integers(1, 100)),
+            f=data.draw(st.floats(0, 1)),
+            levels=levels,
+            level=data.draw(st.integers(0, levels - 1)),
+            reading=data.draw(st.sampled_from(["consistent", "literal"])),
+            thresholding=data.draw(st.sampled_from(["joint", "entry"])),
+            weights=data.draw(st.sampled_from(["signed", "nonneg"])),
+            dtw_window=data.draw(st.one_of(st.none(), st.integers(40, 200))),
+            max_iter=data.draw(st.integers(1, 40)),
+        )
+        _finite(short_session.synthesize(p))
+
+    check()
+
+
+def test_any_out_of_range_number_is_refused_with_its_range(short_session):
+    from hypothesis import given, settings
+    from hypothesis import strategies as st
+
+    @settings(max_examples=60, deadline=None)
+    @given(st.sampled_from(["alpha", "f"]), st.one_of(st.floats(max_value=-1e-9), st.floats(min_value=1 + 1e-9),
+                                                      st.just(float("nan")), st.just(float("inf"))))
+    def check(name, value):
+        with pytest.raises(ParameterError, match=r"\[0\.0, 1\.0\]"):
+            short_session.synthesize(Params(**{name: value}))
+
+    check()

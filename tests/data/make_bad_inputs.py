@@ -308,7 +308,7 @@ def cases():
     yield from text("asf_bad_dof.asf", replace_line(ASF, "dof rx", "    dof rx rw", 2).replace("dof rx rw\n    limits (-10.0 170.0)",
                     "dof rx rw\n    limits (-10.0 170.0)\n           (0 1)"), "dof 'rw' of ltibia", "rx, ry, rz")
     yield from text("asf_limits_count.asf", replace_line(ASF, "limits (-10.0 170.0)", "    limits (-10.0 170.0) (0 1)"),
-                    "limits of ltibia give 2 pairs", "1 pairs")
+                    "limits of ltibia give 2 pairs", "1 pair '(low high)'")
     yield from text("asf_limits_word.asf", replace_line(ASF, "limits (-10.0 170.0)", "    limits (-10.0 high)"),
                     "is not a pair of numbers", "'(low high)'")
     yield from text("asf_bone_not_closed.asf",
@@ -348,7 +348,7 @@ def cases():
     yield from text("tiny_unknown_bone.amc", replace_line(good_amc, "lowerback", "rhumerus 1 2 3", 2),
                     "bone 'rhumerus' is not in the skeleton", "a bone of the skeleton tiny.asf")
     yield from text("tiny_wrong_dof_count.amc", replace_line(good_amc, "ltibia", "ltibia 20 30", 3),
-                    "bone 'ltibia' has 2 values", "1 values (dof rx)")
+                    "bone 'ltibia' has 2 values", "1 value (dof rx)")
     yield from text("tiny_root_dof_count.amc", replace_line(good_amc, "root", "root 1 17 2 0 0", 1),
                     "bone 'root' has 5 values", "6 values (dof tx ty tz rx ry rz)")
     missing = good_amc.replace("ltibia 20\nlowerback 1 2 3\n2\n", "lowerback 1 2 3\n@@2\n")

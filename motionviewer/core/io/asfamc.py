@@ -173,6 +173,10 @@ class AmcData:
         return len(self.frame_numbers)
 
 
+def _plural(n: int, word: str) -> str:
+    return f"{n} {word}{'' if n == 1 else 's'}"
+
+
 def _strip_comment(line: str) -> str:
     k = line.find("#")
     return line if k < 0 else line[:k]
@@ -256,7 +260,8 @@ def parse_asf(data, path=None) -> AsfSkeleton:
 
 def _parse_units(sk, section, path):
     n0, head, body = section
-    for n, toks in [(n0, head[1:])] * (len(head) > 1) + body:
+    entries = ([(n0, head[1:])] if len(head) > 1 else []) + body  # ":units length 0.45" on one line too
+    for n, toks in entries:
         if len(toks) < 2:
             raise MotionFormatError(f"units entry {' '.join(toks)!r} has no value", path, n, "'mass|length|angle <value>'")
         what, value = toks[0].lower(), toks[1]
@@ -400,8 +405,9 @@ def _make_bone(fields, begin, path):
         pairs = _LIMIT.findall(text)
         rest = _LIMIT.sub("", text).strip()
         if rest or len(pairs) != len(dofs):
-            raise MotionFormatError(f"limits of {name} give {len(pairs)} pairs{' and ' + repr(rest[:30]) if rest else ''}",
-                                    path, n, f"{len(dofs)} pairs '(low high)', one per dof")
+            raise MotionFormatError(f"limits of {name} give {_plural(len(pairs), 'pair')}"
+                                    f"{' and ' + repr(rest[:30]) if rest else ''}",
+                                    path, n, f"{_plural(len(dofs), 'pair')} '(low high)', one per dof")
         for lo, hi in pairs:
             try:
                 limits.append((float(lo), float(hi)))
@@ -585,8 +591,8 @@ def parse_amc(data, skeleton: AsfSkeleton, path=None) -> AmcData:
             raise MotionFormatError(f"bone {head!r} appears twice in frame {frame_numbers[-1]}", path, n, "each bone once per frame")
         if len(toks) - 1 != counts[head]:
             dofs = " ".join(skeleton.root_order if head == "root" else skeleton.bones[head].dofs) or "none"
-            raise MotionFormatError(f"bone {head!r} has {len(toks) - 1} values", path, n,
-                                    f"{counts[head]} values (dof {dofs})")
+            raise MotionFormatError(f"bone {head!r} has {_plural(len(toks) - 1, 'value')}", path, n,
+                                    f"{_plural(counts[head], 'value')} (dof {dofs})")
         current.add(head)
         rows[head].append(toks[1:])
         where[head].append(n)
@@ -740,6 +746,13 @@ def load_asf_amc(path, asf=None, scale=None, fps=DEFAULT_FPS) -> Motion:
         raise MotionFormatError(f"frame rate {fps!r} is not a number", path, None, "a positive fps") from None
     if not np.isfinite(fps) or fps <= 0:
         raise MotionFormatError(f"frame rate {fps}", path, None, "a positive fps")
+    if scale is not None:
+        try:
+            scale = float(scale)
+        except (TypeError, ValueError):
+            raise MotionFormatError(f"scale {scale!r} is not a number", path, None, "metres per file unit > 0") from None
+        if not np.isfinite(scale) or scale <= 0:
+            raise MotionFormatError(f"scale {scale}", path, None, "metres per file unit > 0")
     is_asf = path.lower().endswith(".asf")
     if os.path.isdir(path):
         raise MotionFormatError(f"is a directory, not an {'ASF' if is_asf else 'AMC'} file", path)
