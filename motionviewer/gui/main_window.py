@@ -112,6 +112,7 @@ class MainWindow(QtWidgets.QMainWindow):
         self._link_cameras = True
         self._closing = False
         self.n_frames_shown = 0
+        self._plot_shown_at = 0.0
 
         self.views = {
             "a": SkeletonView("a", "A"),
@@ -164,6 +165,7 @@ class MainWindow(QtWidgets.QMainWindow):
         self.controls.set_params(self.params)
         self.controls.params_changed.connect(self._on_params_changed)
         self.clock.frame_changed.connect(self._on_frame)
+        self.clock.playing_changed.connect(lambda playing: playing or self.show_frame(self.clock.frame))
         self.plot.frame_clicked.connect(self.clock.seek)
         self.inspector.selection_changed.connect(self._on_inspector)
         self.worker.finished.connect(self._on_decomposed)
@@ -389,7 +391,11 @@ class MainWindow(QtWidgets.QMainWindow):
         if pair is not self.basic_motions:
             self.basic_motions = pair
             self.inspector.set_decomposition(pair, result.prepared.joint_names)
-        self.show_frame(self.clock.frame)
+        # only the synthesised view changed: pose and render it alone (an alpha change must be
+        # on screen within a frame)
+        synth = self.views["synth"]
+        synth.show_frame(self.clock.frame)
+        synth.render()
         self.result_shown.emit(result)
 
     @staticmethod
@@ -414,20 +420,35 @@ class MainWindow(QtWidgets.QMainWindow):
         self.statusBar().showMessage("decomposing..." if busy else "ready")
 
     # -- frames ------------------------------------------------------------------------------
-    def show_frame(self, frame: int) -> None:
-        """Pose every view at ``frame`` of A's timing and render each once."""
+    #: during playback the 2D plots' markers move at most this often (seconds); see show_frame
+    PLOT_INTERVAL_S = 0.1
+
+    def show_frame(self, frame: int, playing: bool = False) -> None:
+        """Pose every view at ``frame`` of A's timing and render each once.
+
+        While playing, the DTW plot's and the inspector's frame markers are moved at most every
+        :attr:`PLOT_INTERVAL_S` (10 times a second), not every frame: measured here, repainting
+        the two pyqtgraph widgets costs 15-40 ms on the software renderer (each repaint also
+        re-composites the window's GL viewports), as much as the three 3D views together. Paused,
+        seeking or stepping, they follow every frame.
+        """
+        import time
+
         frame = int(frame)
         self.views["a"].show_frame(frame)
         self.views["b"].show_frame(self.plot.matched_frame(frame))
         self.views["synth"].show_frame(frame)
-        self.plot.set_frame(frame)
-        self.inspector.set_frame(frame)
+        now = time.perf_counter()
+        if not playing or now - self._plot_shown_at >= self.PLOT_INTERVAL_S:
+            self.plot.set_frame(frame)
+            self.inspector.set_frame(frame)
+            self._plot_shown_at = now
         for v in self.views.values():
             v.render()
         self.n_frames_shown += 1
 
     def _on_frame(self, frame):
-        self.show_frame(frame)
+        self.show_frame(frame, playing=self.clock.playing)
 
     def render_all(self) -> None:
         for v in self.views.values():

@@ -62,6 +62,7 @@ class Scene:
     trails, follow : bool
         Foot trails; follow cameras (see :class:`~motionviewer.render.stage.Stage`).
     font_size : int
+        Caption height in pixels.
 
     Examples
     --------
@@ -70,7 +71,7 @@ class Scene:
     ...     scene.save_png("frame10.png", 10)
     """
 
-    def __init__(self, motions, captions=None, size=(1280, 480), *, trails=True, follow=True, font_size=11):
+    def __init__(self, motions, captions=None, size=(1280, 480), *, trails=True, follow=True, font_size=15):
         import pyvista as pv
 
         motions = list(motions)

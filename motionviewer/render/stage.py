@@ -81,6 +81,14 @@ def add_floor(plotter, motion, *, margin=1.0, spacing=0.5, name="floor"):
     return a1, a2
 
 
+def _floor_key(motion, spacing=0.5, margin=1.0):
+    """What the floor of :func:`add_floor` depends on: its grid-snapped extent and height (cm)."""
+    pos = motion.positions
+    lo = np.floor((pos[:, :, [0, 2]].min(axis=(0, 1)) - margin) / spacing)
+    hi = np.ceil((pos[:, :, [0, 2]].max(axis=(0, 1)) + margin) / spacing)
+    return tuple(lo.astype(int)) + tuple(hi.astype(int)) + (int(round(floor_height(motion) * 100)),)
+
+
 def _smooth(x, half):
     """Moving average along axis 0 with edge padding (window ``2 * half + 1`` frames)."""
     if half <= 0 or len(x) < 2:
@@ -218,10 +226,12 @@ class Stage:
         120 fps draw trails of the same duration).
     follow : bool
         Start with a follow camera (else free).
+    font_size : int
+        Caption height in pixels.
     """
 
     def __init__(self, plotter, motion, *, subplot=None, caption=None, color=None, trails=True,
-                 trail_seconds=1.5, follow=True, floor=True, font_size=10):
+                 trail_seconds=1.5, follow=True, floor=True, font_size=15):
         self.plotter = plotter
         self.subplot = subplot
         self._color = color
@@ -239,6 +249,7 @@ class Stage:
         self.camera = None
         self._caption_actor = None
         self._caption_text = None
+        self._floor_key = None
         self.frame = 0
         self.set_motion(motion, caption=caption, follow=follow)
 
@@ -280,7 +291,12 @@ class Stage:
                                                   max(2, int(round(self._trail_seconds * motion.fps))), f"{self._name}-trail-{side}"))
         self.motion = motion
         if self._floor_on:
-            add_floor(self.plotter, motion, name=f"{self._name}-floor")
+            # a new result for the same walk (an alpha change) keeps its floor: rebuilding the
+            # floor meshes would cost more than the synthesis itself
+            key = _floor_key(motion)
+            if key != self._floor_key:
+                add_floor(self.plotter, motion, name=f"{self._name}-floor")
+                self._floor_key = key
         if self.camera is None:
             self.camera = FollowCamera(self.renderer, motion, follow=True if follow is None else follow)
         else:
@@ -308,10 +324,13 @@ class Stage:
         if self._caption_actor is not None and self._caption_text == text:
             return
         if self._caption_actor is not None:
-            self.plotter.remove_actor(self._caption_actor, render=False)
+            self._caption_actor.SetInput(text)
+            self._caption_text = text
+            return
         actor = self.plotter.add_text(text, position=(0.015, 0.985), viewport=True, font_size=self._font_size,
                                       color="white", name=f"{self._name}-caption", render=False)
         prop = actor.GetTextProperty()
+        prop.SetFontSize(self._font_size)  # pyvista doubles font_size on this path; set pixels directly
         prop.SetVerticalJustificationToTop()
         prop.SetJustificationToLeft()
         self._caption_actor = actor
