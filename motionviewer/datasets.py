@@ -284,7 +284,6 @@ def fetch(name, *, data_dir=None, base_url=None, progress=True, timeout=60) -> P
         written.
     """
     import pooch
-    import requests
 
     ds = _dataset(name)
     folder = dataset_dir(name, data_dir)
@@ -297,7 +296,24 @@ def fetch(name, *, data_dir=None, base_url=None, progress=True, timeout=60) -> P
     store = pooch.create(path=folder, base_url=url, registry=registry, retry_if_failed=0)
     downloader = pooch.HTTPDownloader(progressbar=bool(progress), timeout=timeout)
     log.info("%s: %s, licence %s", ds.name, ds.title, ds.licence)
+    # pooch announces every download on its own stderr handler; our caller reports instead
+    pooch_log = pooch.get_logger()
+    level = pooch_log.level
+    pooch_log.setLevel(logging.WARNING)
+    try:
+        _fetch_files(ds, folder, url, store, downloader)
+    finally:
+        pooch_log.setLevel(level)
+    _write_notices(ds, folder)
+    log.info("%s: %d files in %s", ds.name, len(ds.files), folder)
+    return folder
+
+
+def _fetch_files(ds, folder, url, store, downloader):
+    import requests
+
     for fname in ds.files:
+        log.info("%s: %s", ds.name, fname)
         try:
             store.fetch(fname, downloader=downloader)
         except requests.exceptions.HTTPError as exc:
@@ -317,9 +333,6 @@ def fetch(name, *, data_dir=None, base_url=None, progress=True, timeout=60) -> P
             raise
         except OSError as exc:
             raise DatasetError(f"cannot write {folder / fname}: {exc.strerror or exc}") from None
-    _write_notices(ds, folder)
-    log.info("%s: %d files in %s", ds.name, len(ds.files), folder)
-    return folder
 
 
 def parse_name(spec: str):

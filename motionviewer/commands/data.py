@@ -47,7 +47,7 @@ def run_list(args):
 
 
 def run_fetch(args):
-    from motionviewer.datasets import DATASETS, DatasetError, fetch
+    from motionviewer.datasets import DATASETS, DatasetError, fetch, status
 
     names = list(DATASETS) if args.name.strip().lower() == "all" else [args.name]
     if args.url and len(names) > 1:
@@ -59,6 +59,12 @@ def run_fetch(args):
             print(f"  licence: {ds.licence}")
             for line in ds.citation.strip().splitlines():
                 print(f"  cite:    {line}")
+        if ds is not None:
+            st = status(ds.name, args.dir)
+            todo = st["missing"] + st["bad"]
+            if todo:
+                mb = sum(ds.files[f][1] for f in todo) / 1e6
+                print(f"  downloading {len(todo)} of {len(ds.files)} files ({mb:.1f} MB) into {st['path']}")
         folder = fetch(name, data_dir=args.dir, base_url=args.url, progress=not args.no_progress)
         print(f"  {len(DATASETS[name.strip().lower()].files)} files verified in {folder} (LICENSE.txt and CITATION.txt beside them)")
     return 0

@@ -1,7 +1,7 @@
 """``motionviewer demo``: the built-in styled walks and the demo presets.
 
 ``demo --list`` lists the clips (styles) and presets; ``demo PRESET`` opens the viewer on a
-preset; ``demo PRESET --check`` opens both clips and validates the parameters without a window;
+preset (``--screenshot OUT.png`` renders it headless instead); ``demo PRESET --check`` opens both clips and validates the parameters without a window;
 ``demo --bvh SPEC OUT.bvh`` writes a built-in walk as the generator's own BVH (joint rotations, not
 a fit to positions).
 """
@@ -17,6 +17,8 @@ def register(sub):
     p.add_argument("--list", action="store_true", help="list the built-in clips and the presets")
     p.add_argument("--check", action="store_true",
                    help="open the preset's clips and validate its parameters, print them, and exit (no window)")
+    p.add_argument("--screenshot", metavar="OUT.png",
+                   help="render the viewer on the preset to a PNG and exit without showing a window")
     p.add_argument("--bvh", nargs=2, metavar=("SPEC", "OUT"),
                    help="write built-in clip SPEC (e.g. demo:limp-left?seed=2) as a BVH file")
     p.set_defaults(func=run)
@@ -86,4 +88,6 @@ def run(args):
 
         raise MotionViewerError(f"the viewer is not available ({exc}); `motionviewer demo {preset.name} --check` "
                                 "checks the preset without it") from None
+    if args.screenshot:
+        return run_viewer(a, b, params=params, screenshot=args.screenshot)
     return run_viewer(a, b, params=params)
