@@ -70,3 +70,21 @@ def test_info_subprocess(name):
     assert proc.stdout == ""
     text = _one_error_line(proc.stderr, name, MANIFEST[name]["line"])
     assert f"{name}:{MANIFEST[name]['line']}: " in text
+
+
+@pytest.mark.parametrize("name", ["nan_value.bvh", "motion_half.bvh", "tiny_wrong_dof_count.amc", "not_utf8.bvh",
+                                  "frames_zero.bvh"])
+def test_synth_decompose_convert_on_bad_file(name, bandai_normal, tmp_path, capsys):
+    """The other commands that read files give the same one line, whichever argument is bad."""
+    bad = str(BAD / name)
+    good = str(bandai_normal)
+    out = tmp_path / "out.npz"
+    for argv in (["synth", bad, good], ["synth", good, bad, "--out", str(out)], ["decompose", bad],
+                 ["convert", bad, str(out)]):
+        rc = main(argv)
+        _, err = capsys.readouterr()
+        assert rc == 2, argv
+        lines = err.strip().splitlines()
+        assert len(lines) == 1 and lines[0].startswith(f"motionviewer {argv[0]}: error: "), err
+        assert f"{name}:{MANIFEST[name]['line']}: {MANIFEST[name]['error']}" in lines[0] or MANIFEST[name]["error"] in lines[0]
+        assert not out.exists()  # nothing half written
