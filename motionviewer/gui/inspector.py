@@ -92,6 +92,7 @@ class ComponentInspector(QtWidgets.QWidget):
         self.joints.setWordWrap(True)
         lay.addWidget(self.joints)
         self._pair = None
+        self._wanted = None
         self.joint_names = ()
         self.enabled.toggled.connect(lambda _: self.selection_changed.emit())
         self.clip.currentIndexChanged.connect(lambda _: self._refresh())
@@ -112,6 +113,15 @@ class ComponentInspector(QtWidgets.QWidget):
         if self._pair is None:
             return None
         return self._pair[0 if self.view_name == "a" else 1]
+
+    def select(self, clip="a", component=None) -> None:
+        """Choose the clip and component (0-based; None for all); a component that does not exist
+        yet (the decomposition is still running) is chosen when it arrives."""
+        self._wanted = component
+        self.clip.setCurrentIndex(max(0, self.clip.findData(clip)))
+        i = self.component.findData(component)
+        if i >= 0:
+            self.component.setCurrentIndex(i)
 
     def set_decomposition(self, pair, joint_names=()) -> None:
         """The pair of BasicMotions (A's, B's) of the current result over ``joint_names``, or None."""
@@ -141,7 +151,10 @@ class ComponentInspector(QtWidgets.QWidget):
             self.component.addItem("all components", None)
             for k in range(np.asarray(dec.W).shape[1]):
                 self.component.addItem(f"component {k + 1}", k)
-            i = self.component.findData(current)
+            want = current if self._wanted is None else self._wanted
+            i = self.component.findData(want)
+            if i >= 0 and self._wanted is not None:
+                self._wanted = None
             self.component.setCurrentIndex(i if i >= 0 else 0)
             self.component.blockSignals(blocked)
         k = self.component.currentData()

@@ -113,6 +113,8 @@ class MainWindow(QtWidgets.QMainWindow):
         self._closing = False
         self.n_frames_shown = 0
         self._plot_shown_at = 0.0
+        self.current_demo = None
+        self._highlighted = []
 
         self.views = {
             "a": SkeletonView("a", "A"),
@@ -226,7 +228,8 @@ class MainWindow(QtWidgets.QMainWindow):
         self.demos = _load_demos()
         for demo in self.demos:
             title = _get(demo, "title") or _get(demo, "name", "demo")
-            self.demos_menu.addAction(str(title), lambda d=demo: self.apply_demo(d))
+            act = self.demos_menu.addAction(str(title), lambda d=demo: self.apply_demo(d))
+            act.setObjectName(f"demo-{_get(demo, 'name', title)}")
         self.demos_menu.setEnabled(bool(self.demos))
         help_.addAction("&About", self._about)
         self._refresh_recent_menu()
@@ -500,15 +503,22 @@ class MainWindow(QtWidgets.QMainWindow):
 
     # -- demos -------------------------------------------------------------------------------
     def apply_demo(self, demo) -> bool:
-        """Set a demo's parameters (and clips, if it names them) and show its explanation."""
+        """Open a guided demo (:mod:`motionviewer.demos`): its clips and parameters, its paragraph
+        with the numbers measured live on those clips, and what it asks to look at highlighted.
+
+        Accepts a :class:`motionviewer.demos.Demo` or a parameter preset of
+        :mod:`motionviewer.core.gait` (``a``, ``b``, ``params_dict()``, ``description``).
+        """
         from motionviewer.core.pipeline import Params
 
-        raw = _get(demo, "params") or {}
         try:
-            if isinstance(raw, Params):
-                params = raw.validate()
+            if hasattr(demo, "make_params"):
+                params = demo.make_params()
+            elif hasattr(demo, "params_dict"):
+                params = Params(**demo.params_dict()).validate()
             else:
-                params = self.params.replace(**dict(raw)).validate()
+                raw = _get(demo, "params") or {}
+                params = raw.validate() if isinstance(raw, Params) else Params(**dict(raw)).validate()
         except (MotionViewerError, TypeError) as exc:
             self.show_error("Cannot apply demo", str(exc))
             return False
@@ -519,14 +529,63 @@ class MainWindow(QtWidgets.QMainWindow):
         elif not self.set_params(params):
             return False
         title = _get(demo, "title") or _get(demo, "name", "")
-        text = _get(demo, "text") or ""
+        text = _get(demo, "text") or _get(demo, "description") or ""
+        if hasattr(demo, "make_params"):
+            QtWidgets.QApplication.setOverrideCursor(QtCore.Qt.CursorShape.WaitCursor)
+            try:
+                from motionviewer.demos import explain
+
+                _, text, _ = explain(demo.name, session=self.session)
+            except (MotionViewerError, KeyError, IndexError, ValueError) as exc:
+                log.warning("demo %s: could not measure its numbers: %s", demo.name, exc)
+            finally:
+                QtWidgets.QApplication.restoreOverrideCursor()
         highlight = _get(demo, "highlight")
         html = f"<h3>{title}</h3><p>{text}</p>"
         if highlight:
-            html += f"<p><b>Look at:</b> {highlight if isinstance(highlight, str) else ', '.join(map(str, highlight))}</p>"
+            try:
+                from motionviewer.demos import HIGHLIGHTS
+
+                where = HIGHLIGHTS.get(highlight, highlight)
+            except ImportError:
+                where = highlight
+            html += f"<p><b>Look at:</b> {where}</p>"
         self.demo_text.setHtml(html)
         self.demo_dock.show()
+        self.demo_dock.raise_()
+        self.highlight(highlight, _get(demo, "options") or {})
+        self.current_demo = demo
         return True
+
+    #: colour of a highlighted widget (Help > Demos)
+    HIGHLIGHT_STYLE = "background-color: #fff1a8;"
+
+    def highlight(self, key, options=None) -> list:
+        """Point at the widgets a demo names (a key of ``motionviewer.demos.HIGHLIGHTS``).
+
+        Returns the highlighted widgets (earlier highlights are cleared first).
+        """
+        for w in self._highlighted:
+            w.setStyleSheet("")
+        options = options or {}
+        c = self.controls
+        widgets = {
+            "alignment": [self.plot],
+            "component": [self.inspector],
+            "sparsity": [c.f, c.metric_labels["rmse_mm"], c.metric_labels["ratio_to_svd_bound"]],
+            "alpha": [c.alpha],
+            "level": [c.mode, c.levels, c.level],
+            "bones": [c.metric_labels[k] for k in ("bone_error_before_mm", "bone_error_after_mm", "foot_skate_mm")],
+        }.get(key, [])
+        for w in widgets:
+            w.setStyleSheet(self.HIGHLIGHT_STYLE if w is not self.plot else "border: 3px solid #fff1a8;")
+        if key == "component":
+            self.inspector_dock.show()
+            self.inspector_dock.raise_()
+            self.inspector.select("a", options.get("component"))
+            self.inspector.enabled.setChecked(True)
+        self._highlighted = widgets
+        return widgets
 
     def _about(self):
         QtWidgets.QMessageBox.about(

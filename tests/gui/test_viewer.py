@@ -249,3 +249,25 @@ def test_render_package_imports_no_qt():
             "bad = [m for m in ('qtpy', 'PySide6', 'pyvistaqt') if m in sys.modules]; print(bad); sys.exit(bool(bad))")
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert proc.returncode == 0, proc.stdout + proc.stderr
+
+
+def test_help_demos_apply_a_scene(wait_result, make_window, qtbot):
+    from motionviewer.demos import DEMOS, HIGHLIGHTS
+
+    w = make_window()
+    titles = [a.text() for a in w.demos_menu.actions()]
+    assert titles == [d.title for d in DEMOS]
+    demo = next(d for d in DEMOS if d.highlight == "component")
+    w.demos_menu.findChild(QtGui.QAction, f"demo-{demo.name}").trigger()
+    r = wait_result(w)
+    assert (w.specs["a"], w.specs["b"]) == (demo.a, demo.b)
+    want = demo.make_params()
+    assert (r.params.k, r.params.f, r.params.mode) == (want.k, want.f, want.mode)
+    text = w.demo_text.toPlainText()
+    assert demo.title in text and HIGHLIGHTS["component"] in text and "{" not in text
+    assert w.demo_dock.isVisible()
+    assert w.inspector.selection() == ("a", 0, demo.options["component"])
+    # and another scene changes only the parameters, highlighting the alpha slider
+    alpha_demo = next(d for d in DEMOS if d.highlight == "alpha")
+    assert w.apply_demo(alpha_demo)
+    assert w.controls.alpha.styleSheet() and not w.inspector.styleSheet()
