@@ -62,7 +62,6 @@ from __future__ import annotations
 import functools
 import logging
 import math
-import tomllib
 import zlib
 from dataclasses import dataclass, fields, replace
 from pathlib import Path
@@ -870,6 +869,8 @@ def load_presets(path=None) -> dict:
     MotionViewerError
         If the file is missing or invalid, naming the preset and key at fault.
     """
+    import tomllib
+
     path = Path(path) if path is not None else presets_path()
     try:
         with open(path, "rb") as fh:
