@@ -91,6 +91,10 @@ class AlignmentPlot(QtWidgets.QWidget):
             p.setMouseEnabled(x=True, y=False)
             p.hideButtons()
         self.bottom.setXLink(self.top)
+        # the top plot's heights are offset (A up, B down) for legibility: their values would mislead
+        self.top.getAxis("left").setStyle(showValues=False)
+        self.top.setLabel("left", "A / B")
+        self.bottom.setLabel("left", "height (m)")
         pen_a = pg.mkPen((90, 170, 255), width=2)
         pen_b = pg.mkPen((255, 150, 60), width=2)
         self.lines = self.top.plot([], [], pen=pg.mkPen((150, 150, 160, 90), width=1), connect="pairs")
