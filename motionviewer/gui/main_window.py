@@ -281,7 +281,19 @@ class MainWindow(QtWidgets.QMainWindow):
             pair = dict(self.motions)
             pair[which] = m
             if pair["a"] is None or pair["b"] is None:
-                raise MotionViewerError("open both clips first")
+                # the other clip is not there yet (the first pair failed to open): show this one
+                # as read and wait for the other
+                from motionviewer.core.pipeline import canonical_clip
+
+                shown = canonical_clip(m)
+                self.motions[which] = m
+                self.specs[which] = self._spec(spec, m)
+                self._add_recent(self.specs[which])
+                self.views[which].set_motion(shown, caption=f"{which.upper()}: {m.name}", reset_camera=True)
+                self.views[which].render()
+                other = "B" if which == "a" else "A"
+                self.statusBar().showMessage(f"open clip {other} to synthesise")
+                return True
             self._set_pair(pair["a"], pair["b"], self.params)
         except MotionViewerError as exc:
             self.show_error(f"Cannot open clip {which.upper()}", str(exc))
@@ -629,11 +641,9 @@ class MainWindow(QtWidgets.QMainWindow):
         try:
             from motionviewer import datasets
 
-            for fn in ("list_names", "names", "available"):
-                if callable(getattr(datasets, fn, None)):
-                    names += [str(n) for n in getattr(datasets, fn)()]
-                    break
-        except Exception:  # the dataset registry is optional for this dialog
+            for ds in getattr(datasets, "DATASETS", {}).values():
+                names += [f"{ds.name}:{clip}" for clip in ds.clips]
+        except Exception:  # the dataset registry only fills this list; never fail the dialog over it
             log.debug("no dataset names", exc_info=True)
         return names or ["demo:neutral", "demo:limp-left"]
 

@@ -271,3 +271,59 @@ def test_help_demos_apply_a_scene(wait_result, make_window, qtbot):
     alpha_demo = next(d for d in DEMOS if d.highlight == "alpha")
     assert w.apply_demo(alpha_demo)
     assert w.controls.alpha.styleSheet() and not w.inspector.styleSheet()
+
+
+def test_named_clip_and_screenshot_dialogs(wait_result, bandai_window, monkeypatch, tmp_path):
+    w = bandai_window
+    answers = iter([("demo:old", True), ("demo:happy", True)])
+    asked = []
+
+    def get_item(parent, title, label, items, current, editable):
+        asked.append(list(items))
+        return next(answers)
+
+    monkeypatch.setattr(QtWidgets.QInputDialog, "getItem", staticmethod(get_item))
+    w.open_named_dialog()
+    r = wait_result(w)
+    assert w.specs == {"a": "demo:old", "b": "demo:happy"}
+    assert "demo:limp-left" in asked[0] and "bandai:walk_old_001" in asked[0]
+    assert r.prepared.a.name == w.motions["a"].name
+    target = tmp_path / "shot"
+    monkeypatch.setattr(QtWidgets.QFileDialog, "getSaveFileName",
+                        staticmethod(lambda *a, **k: (str(target), "PNG image (*.png)")))
+    w.screenshot_dialog("plot")
+    from PIL import Image
+
+    img = np.asarray(Image.open(str(target) + ".png").convert("RGB"))
+    assert img.shape[1] >= w.plot.width() and img.shape[0] >= w.plot.height()
+    assert len(np.unique(img.reshape(-1, 3), axis=0)) > 20  # curves, lines, text: not a blank widget
+
+
+def test_linked_cameras_follow_a_rotation(bandai_window):
+    w = bandai_window
+    a, synth = w.views["a"], w.views["synth"]
+    cam = a.plotter.renderer.camera
+    cam.azimuth = 40  # as a mouse drag would
+    a.camera_moved.emit("a")
+    off_a, _ = a.camera_offset()
+    off_s, _ = synth.camera_offset()
+    assert np.allclose(off_a, off_s)
+    w.act_link.setChecked(False)
+    cam.azimuth = -30
+    a.camera_moved.emit("a")
+    assert not np.allclose(a.camera_offset()[0], synth.camera_offset()[0])
+    # following keeps the user's rotation while the focal point moves with the walker
+    w.show_frame(100)
+    offset, f0 = a.camera_offset()[0], np.array(cam.focal_point)
+    w.show_frame(150)
+    assert np.allclose(a.camera_offset()[0], offset)
+    assert np.linalg.norm(np.array(cam.focal_point) - f0) > 0.5
+
+
+def test_one_clip_waits_for_the_other(wait_result, make_window, bandai_normal, bandai_old, dialogs, qtbot):
+    w = make_window()
+    assert w.open_clip("a", str(bandai_normal))
+    assert w.result is None and w.views["a"].motion is not None and not dialogs
+    assert w.open_clip("b", str(bandai_old))
+    r = wait_result(w)
+    assert np.allclose(r.motion.positions, expected_positions(bandai_normal, bandai_old, w.params))
