@@ -156,15 +156,19 @@ def plot_errors(path, records, param, title=""):
         ax.plot(x, [r["rmse_b_mm"] for r in records], "s-", color="#e0521c", label="B: reconstruction RMSE")
         ax.plot(x, [r["svd_bound_b_mm"] for r in records], "--", color="#e0521c", alpha=0.7, label="B: rank-K SVD bound")
     ax.set_xlabel(param)
+    if all(isinstance(v, int) for v in x):
+        from matplotlib.ticker import MaxNLocator
+
+        ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     ax.set_ylabel("error (mm)")
     ys = [r[k] for r in records for k in ("rmse_mm", "svd_bound_mm") if r.get(k)]
     if ys and min(ys) > 0 and max(ys) / min(ys) > 20:
         from matplotlib.ticker import FuncFormatter
 
         ax.set_yscale("log")  # f = 0 is 20x the rest: a linear axis would flatten every other value
-        plain = FuncFormatter(lambda v, _: f"{v:g}")
-        ax.yaxis.set_major_formatter(plain)
-        ax.yaxis.set_minor_formatter(plain)
+        ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+        # label the 2s, 3s and 5s between the powers of ten, not every minor tick (they would collide)
+        ax.yaxis.set_minor_formatter(FuncFormatter(lambda v, _: f"{v:g}" if f"{v:.0e}"[0] in "235" else ""))
     else:
         ax.set_ylim(bottom=0)
     ax.grid(True, alpha=0.3)

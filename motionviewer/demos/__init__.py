@@ -106,7 +106,7 @@ DEMOS = [
         "component may use every joint, and the {k} components reproduce walk A as well as any {k} "
         "patterns can: {rmse_dense:.1f} mm of error, the limit set by the singular value "
         "decomposition ({bound:.1f} mm). Squeeze to f = 0.1 and each component keeps a tenth of "
-        "its entries: the error grows to {rmse_sparse:.1f} mm ({ratio_sparse:.1f} times the "
+        "the joints ({sparse_joints:.0f} of {n_joints}): the error grows to {rmse_sparse:.1f} mm ({ratio_sparse:.1f} times the "
         "limit), but each component now belongs to a body part and can be read, compared and "
         "swapped. Move the f slider and watch the error and the lit joints change together.",
         {"f": 0.1, "k": 10}, highlight="sparsity", options={"compare": [1.0, 0.1]}),
@@ -243,7 +243,8 @@ def measure(demo: Demo, session=None) -> dict:
     elif demo.name == "sparsity":
         dense, sparse = (s.synthesize(params.replace(f=v).validate()).metrics for v in demo.options["compare"])
         out.update(rmse_dense=dense["rmse_mm"], bound=dense["svd_bound_mm"], rmse_sparse=sparse["rmse_mm"],
-                   ratio_sparse=sparse["ratio_to_svd_bound"])
+                   ratio_sparse=sparse["ratio_to_svd_bound"],
+                   sparse_joints=sparse["joint_fraction"] * len(prep.joint_names))
     elif demo.name == "blend":
         motions = {a: s.synthesize(params.replace(alpha=a).validate()).motion.positions for a in demo.options["compare"]}
         b = prep.b_warped.positions

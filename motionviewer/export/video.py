@@ -190,7 +190,8 @@ def write_video(path, motions, captions=None, *, size=(1280, 480), fps=None, fra
     trails : bool
         Draw the ankles' trails.
     font_size : int, optional
-        Caption size (default: scaled to the width of one panel, 10 to 16).
+        Caption size (default: scaled to the width of one panel, 10 to 20; pyvista draws
+        about 0.6 font units of width per character).
 
     Returns
     -------
@@ -219,7 +220,7 @@ def write_video(path, motions, captions=None, *, size=(1280, 480), fps=None, fra
         raise ParameterError("nothing to render: give at least one motion")
     out_fps = float(fps) if fps is not None else float(segments[0][0][0].fps)
     if font_size is None:
-        font_size = int(np.clip(size[0] / max(len(ms) for ms, _ in segments) / 26, 10, 16))
+        font_size = int(np.clip(size[0] / max(len(ms) for ms, _ in segments) / 18, 10, 20))
     plans = [video_frame_indices(ms[0], out_fps, frames) for ms, _ in segments]
     total = int(sum(len(p) for p in plans))
     if total > MAX_FRAMES:
@@ -312,7 +313,7 @@ def sweep_video(path, results, param, **kwargs) -> dict:
     for r in results:
         motions, captions = synthesis_panels(r)
         m = r.metrics
-        captions[2] = (f"{param} = {getattr(r.params, param):g}: {params_caption(r.params)}\n"
+        captions[2] = (f"{param} = {getattr(r.params, param):g}\n{params_caption(r.params)}\n"
                        f"RMSE {m['rmse_mm']:.1f} mm ({m['ratio_to_svd_bound']:.2f}x SVD)")
         segments.append((motions, captions))
     return write_video(path, None, segments=segments, **kwargs)

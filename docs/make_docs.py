@@ -1,0 +1,116 @@
+"""Regenerate the images of the user guide (docs/guide.md) with the project's own commands.
+
+    python docs/make_docs.py            # everything (about two minutes on two cores)
+    python docs/make_docs.py --quick    # skip the viewer GIF (ten viewer launches)
+
+Every image is made by running ``motionviewer`` itself, exactly as a user would:
+
+- ``viewer.png``, ``viewer-plot.png``: ``motionviewer view A B --screenshot ...`` (the viewer
+  starts its own Xvfb when there is no display);
+- ``viewer.gif``: ten ``view --screenshot --frame N`` frames of the whole window, joined;
+- ``walk.gif``: ``motionviewer video A B --out docs/walk.gif``;
+- ``sweep-f.png``, ``sweep-k.png``: ``motionviewer sweep A B --param ... --plot ...``;
+- the "Guided demos" section of guide.md (between its ``demos:start``/``demos:end`` markers):
+  each demo's paragraph with the numbers measured on the built-in walks.
+
+Clips: the Bandai-Namco normal and old walks from the shared test data when they are there
+(``$MOTIONVIEWER_SHARED_DATA`` or ``../shared/data`` beside the checkout), else the built-in
+``demo:neutral`` and ``demo:old`` walks, so the script runs on a fresh clone too.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+import tempfile
+import textwrap
+import time
+from pathlib import Path
+
+DOCS = Path(__file__).resolve().parent
+ROOT = DOCS.parent
+
+
+def clips():
+    data = Path(os.environ.get("MOTIONVIEWER_SHARED_DATA", ROOT.parent / "shared" / "data")) / "bandai-walks"
+    a, b = data / "dataset-1_walk_normal_001.bvh", data / "dataset-1_walk_old_001.bvh"
+    if a.is_file() and b.is_file():
+        return str(a), str(b), "the Bandai-Namco normal and old walks"
+    return "demo:neutral", "demo:old", "the built-in neutral and old walks"
+
+
+def mv(*args):
+    """Run ``motionviewer ARGS`` and fail loudly if it fails."""
+    cmd = [sys.executable, "-m", "motionviewer", *map(str, args)]
+    t0 = time.perf_counter()
+    done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
+    if done.returncode != 0:
+        sys.exit(f"failed ({done.returncode}): {' '.join(cmd)}\n{done.stderr}")
+    print(f"  {time.perf_counter() - t0:5.1f} s  motionviewer {' '.join(str(a) for a in args[:1])} ... {args[-1] if args else ''}")
+    return done.stdout
+
+
+def viewer_gif(a, b, out, n=10, step=6, scale=0.5):
+    """A short GIF of the viewer window: ``n`` screenshots ``step`` frames apart, joined."""
+    from PIL import Image
+
+    from motionviewer.core.io.atomic import atomic_path
+
+    frames = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for i in range(n):
+            png = Path(tmp) / f"{i:02d}.png"
+            mv("view", a, b, "--screenshot", png, "--frame", 30 + i * step, "--size", "1400x860")
+            img = Image.open(png).convert("RGB")
+            frames.append(img.resize((int(img.width * scale), int(img.height * scale)), Image.LANCZOS))
+    palette = frames[0].quantize(colors=255, method=Image.Quantize.MEDIANCUT)
+    frames = [f.quantize(palette=palette, dither=Image.Dither.NONE) for f in frames]
+    with atomic_path(out, suffix=".gif") as tmp:
+        frames[0].save(tmp, format="GIF", save_all=True, append_images=frames[1:], duration=int(1000 * step / 30),
+                       loop=0, disposal=1)
+
+
+def demos_section() -> str:
+    from motionviewer.demos import DEMOS, explain
+
+    parts = []
+    for d in DEMOS:
+        _, text, _ = explain(d.name)
+        parts.append(f"### {d.title} (`{d.name}`)\n\n" + textwrap.fill(text, 100) + "\n")
+    return "\n".join(parts)
+
+
+def update_guide(section: str):
+    guide = DOCS / "guide.md"
+    text = guide.read_text(encoding="utf-8")
+    start, end = "<!-- demos:start -->", "<!-- demos:end -->"
+    if start not in text or end not in text:
+        sys.exit(f"{guide}: the markers {start} / {end} are missing")
+    head, rest = text.split(start, 1)
+    _, tail = rest.split(end, 1)
+    from motionviewer.core.io.atomic import atomic_write_text
+
+    atomic_write_text(guide, f"{head}{start}\n{section}\n{end}{tail}")
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--quick", action="store_true", help="skip the viewer GIF")
+    args = p.parse_args(argv)
+    a, b, what = clips()
+    print(f"clips: {what}")
+    mv("view", a, b, "--screenshot", DOCS / "viewer.png", "--frame", 40, "--size", "1400x860")
+    mv("view", a, b, "--screenshot", DOCS / "viewer-plot.png", "--frame", 40, "--size", "1400x860", "--viewport", "plot")
+    mv("video", a, b, "--out", DOCS / "walk.gif", "--size", "840x315", "--fps", "15", "--frames", "45", "--no-progress")
+    mv("sweep", a, b, "--param", "f", "--values", "0,0.1,...,1", "--plot", DOCS / "sweep-f.png")
+    mv("sweep", a, b, "--param", "k", "--values", "2,4,...,20", "--plot", DOCS / "sweep-k.png")
+    if not args.quick:
+        viewer_gif(a, b, DOCS / "viewer.gif")
+    update_guide(demos_section())
+    print("done: " + ", ".join(sorted(p.name for p in DOCS.iterdir() if p.suffix in (".png", ".gif"))))
+
+
+if __name__ == "__main__":
+    main()
