@@ -206,3 +206,25 @@ def test_real_11_loads(shared_data):
     assert len(c.joint_names) == 20
     # the ankles stay below the hips in every frame of a walk
     assert np.all(c.positions[:, c.joint_names.index("l_ankle"), 1] < c.positions[:, 0, 1])
+
+
+def test_length_and_translation_dofs():
+    """``l`` adds to the bone's length; ``tx ty tz`` move its tip in the bone's axis frame."""
+    text = TINY_ASF.replace("    dof rz\n    limits (-180 180)\n", "    dof l tx\n")
+    sk = parse_asf(text)
+    assert sk.bones["upper"].dofs == ("l", "tx")
+    amc = "1\nroot 0 0 0 0 0 0\nupper 0.5 0.25\nlower 0 0\n"
+    pos, _, _ = forward_kinematics(sk, parse_amc(amc, sk))
+    # upper: length 2 + 0.5 along x, plus tx = 0.25 along the (identity) axis frame's x
+    np.testing.assert_allclose(pos[0, 2], [2.75, 0, 0], atol=1e-12)
+
+
+def test_root_order_and_orientation():
+    """The root's values follow its ``order``; ``orientation`` is the frame its rotation acts in."""
+    text = TINY_ASF.replace("order TX TY TZ RX RY RZ", "order RZ TX TY TZ")
+    sk = parse_asf(text)
+    assert sk.root_order == ("rz", "tx", "ty", "tz")
+    amc = "1\nroot 90 1 0 0\nupper 0\nlower 0 0\n"
+    pos, _, _ = forward_kinematics(sk, parse_amc(amc, sk))
+    np.testing.assert_allclose(pos[0, 0], [1, 0, 0], atol=1e-12)
+    np.testing.assert_allclose(pos[0, 2], [1, 2, 0], atol=1e-9)  # upper turned to +y with the root
