@@ -182,7 +182,6 @@ def plot_errors(path, records, param, title=""):
 
 
 def run(args):
-    from motionviewer.commands._params import params_from_args  # noqa: F401 - used by open_pair
     from motionviewer.core.errors import ParameterError
     from motionviewer.core.pipeline import Session
     from motionviewer.export.video import _check, params_caption, parse_size, sweep_video

@@ -10,7 +10,7 @@ from motionviewer.core.errors import MotionViewerError, ParameterError
 from motionviewer.core.io import load_motion, motion_from_bvh
 from motionviewer.core.io.bvh import forward_kinematics, format_bvh, parse_bvh
 from motionviewer.core.io.bvh_export import (
-    REST_DIRECTIONS, _euler_continuous, fixed_length_positions, lengths_array, motion_to_bvh)
+    REST_DIRECTIONS, _euler_continuous, export_error, fixed_length_positions, lengths_array, motion_to_bvh)
 from motionviewer.core.motion import Motion
 from motionviewer.core.skeleton import CANONICAL_JOINTS, CANONICAL_PARENTS, map_to_canonical
 
@@ -60,8 +60,8 @@ def test_round_trip_real_clip_within_1mm(real_clip, order):
     assert back.joint_names == real_clip.joint_names
     assert back.meta["scale"] == 0.01  # written in cm, recognised as cm
     assert back.fps == real_clip.fps and back.n_frames == real_clip.n_frames
-    err = max_mm(back.positions, real_clip.positions)
-    assert err < 1.0, f"re-import is {err:.3f} mm off"
+    err = export_error(real_clip, back)
+    assert err["max_mm"] < 1.0, f"re-import is {err['max_mm']:.3f} mm off"
     assert text.startswith("HIERARCHY\nROOT hips\n")
     assert f"CHANNELS 6 Xposition Yposition Zposition {' '.join(a + 'rotation' for a in order)}" in text
     assert "End Site" in text and "\nMOTION\nFrames: " in text and "\nFrame Time: " in text
@@ -73,6 +73,7 @@ def test_rotations_only_give_fixed_length_positions(real_clip):
     back, _ = reimport(bvh)
     fixed = fixed_length_positions(real_clip.positions, real_clip.parents, lengths_array(real_clip))
     assert max_mm(back.positions, fixed) < 1.0
+    assert export_error(real_clip, back)["max_fixed_mm"] == pytest.approx(max_mm(back.positions, fixed))
     # every bone of the re-import has exactly the reference length
     lengths = back.bone_lengths()[:, 1:]
     assert np.ptp(lengths, axis=0).max() < 1e-6

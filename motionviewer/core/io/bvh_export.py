@@ -57,7 +57,8 @@ from motionviewer.core.io.bvh import BvhData
 from motionviewer.core.motion import Motion, bone_lengths
 from motionviewer.core.skeleton import CANONICAL_JOINTS, CANONICAL_PARENTS
 
-__all__ = ["motion_to_bvh", "fixed_length_positions", "reference_bone_lengths", "REST_DIRECTIONS", "UNIT_SCALE"]
+__all__ = ["motion_to_bvh", "fixed_length_positions", "reference_bone_lengths", "lengths_array", "export_error",
+           "REST_DIRECTIONS", "UNIT_SCALE"]
 
 log = logging.getLogger(__name__)
 
@@ -480,15 +481,26 @@ def lengths_array(motion: Motion, reference_lengths=None) -> np.ndarray:
 def export_error(motion: Motion, reimported: Motion) -> dict:
     """How far a re-imported export is from ``motion``, in millimetres.
 
+    Parameters
+    ----------
+    motion : Motion
+        What was exported (canonical joints).
+    reimported : Motion
+        The file read back and mapped with :func:`~motionviewer.core.skeleton.map_to_canonical`.
+
     Returns
     -------
     dict
-        ``max_mm``/``rms_mm`` against the bone-length-fixed motion (what a BVH can hold) and
-        ``max_raw_mm`` against the motion as given (includes its bone-length drift).
+        ``max_mm``/``rms_mm``: joint distance to ``motion`` as given (what ``stretch=True``
+        reproduces); ``max_fixed_mm``: to :func:`fixed_length_positions` of it (what
+        ``stretch=False`` reproduces); ``bone_drift_mm``: the largest distance of a bone's length
+        from its reference length in ``motion`` (the difference between the two).
     """
-    fixed = fixed_length_positions(motion.positions, motion.parents, lengths_array(motion))
+    lengths = lengths_array(motion)
+    fixed = fixed_length_positions(motion.positions, motion.parents, lengths)
     sub = reimported.subset(motion.joint_names).positions
-    d = np.linalg.norm(sub - fixed, axis=-1) * 1000
     raw = np.linalg.norm(sub - motion.positions, axis=-1) * 1000
-    return {"max_mm": float(d.max()), "rms_mm": float(np.sqrt((d ** 2).mean())), "max_raw_mm": float(raw.max()),
-            "bone_length_std_mm": float(bone_lengths(motion.positions, motion.parents)[:, 1:].std(axis=0).max() * 1000)}
+    d_fixed = np.linalg.norm(sub - fixed, axis=-1) * 1000
+    drift = np.abs(bone_lengths(motion.positions, motion.parents)[:, 1:] - lengths[1:]) * 1000
+    return {"max_mm": float(raw.max()), "rms_mm": float(np.sqrt((raw ** 2).mean())),
+            "max_fixed_mm": float(d_fixed.max()), "bone_drift_mm": float(drift.max())}
