@@ -294,14 +294,13 @@ def fetch(name, *, data_dir=None, base_url=None, progress=True, timeout=60) -> P
         raise DatasetError(f"cannot create the data folder {folder}: {exc.strerror or exc}") from None
     registry = {f: f"sha256:{sha}" for f, (sha, _) in ds.files.items()}
     store = pooch.create(path=folder, base_url=url, registry=registry, retry_if_failed=0)
-    downloader = pooch.HTTPDownloader(progressbar=bool(progress), timeout=timeout)
     log.info("%s: %s, licence %s", ds.name, ds.title, ds.licence)
     # pooch announces every download on its own stderr handler; our caller reports instead
     pooch_log = pooch.get_logger()
     level = pooch_log.level
     pooch_log.setLevel(logging.WARNING)
     try:
-        _fetch_files(ds, folder, url, store, downloader)
+        _fetch_files(ds, folder, url, store, progress, timeout)
     finally:
         pooch_log.setLevel(level)
     _write_notices(ds, folder)
@@ -309,13 +308,25 @@ def fetch(name, *, data_dir=None, base_url=None, progress=True, timeout=60) -> P
     return folder
 
 
-def _fetch_files(ds, folder, url, store, downloader):
+def _fetch_files(ds, folder, url, store, progress, timeout):
+    import pooch
     import requests
 
-    for fname in ds.files:
-        log.info("%s: %s", ds.name, fname)
+    for fname, (sha, size) in ds.files.items():
+        path = folder / fname
+        if path.is_file() and _file_sha256(path) == sha:
+            continue  # pooch would skip it too; no empty progress bar for it
+        log.info("%s: downloading %s", ds.name, fname)
+        bar = None
+        if progress:
+            from tqdm.auto import tqdm
+
+            bar = tqdm(desc=fname, total=size, unit="B", unit_scale=True, ncols=100, leave=True)
+        downloader = pooch.HTTPDownloader(progressbar=bar if bar is not None else False, timeout=timeout)
+        ok = False
         try:
             store.fetch(fname, downloader=downloader)
+            ok = True
         except requests.exceptions.HTTPError as exc:
             code = getattr(exc.response, "status_code", "?")
             raise DatasetError(f"cannot download {fname} of {ds.name}: the server answered HTTP {code} "
@@ -333,6 +344,10 @@ def _fetch_files(ds, folder, url, store, downloader):
             raise
         except OSError as exc:
             raise DatasetError(f"cannot write {folder / fname}: {exc.strerror or exc}") from None
+        finally:
+            if bar is not None:
+                bar.leave = ok  # a failed file's bar goes; the error line says what happened
+                bar.close()
 
 
 def parse_name(spec: str):

@@ -47,7 +47,7 @@ class _Handler(http.server.SimpleHTTPRequestHandler):
 def server(shared_data):
     handler = type("Handler", (_Handler,), {"corrupt": {}, "requests": []})
     httpd = http.server.ThreadingHTTPServer(("127.0.0.1", 0), functools.partial(handler, directory=str(shared_data)))
-    thread = threading.Thread(target=httpd.serve_forever, daemon=True)
+    thread = threading.Thread(target=httpd.serve_forever, kwargs={"poll_interval": 0.05}, daemon=True)
     thread.start()
     httpd.handler = handler
     httpd.url = f"http://127.0.0.1:{httpd.server_address[1]}/"
