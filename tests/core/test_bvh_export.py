@@ -225,3 +225,19 @@ def test_errors_are_the_projects_own():
     swapped = Motion(m.positions, 30, m.joint_names, (-1, 0, 1, 2, 2, 4, 5, 6, 3, 8, 9, 10, 0, 12, 13, 14, 0, 16, 17, 18), "bad")
     with pytest.raises(MotionViewerError, match="canonical skeleton says"):
         motion_to_bvh(swapped)
+
+
+def test_degenerate_frames_do_not_break_the_export():
+    # one frame where every joint sits on the root (a capture dropout), and a one-frame clip
+    m = generated_walk(n_frames=6, seed=5)
+    pos = m.positions.copy()
+    pos[3] = pos[3, 0]
+    broken = m.with_positions(pos)
+    bvh = motion_to_bvh(broken)
+    assert np.isfinite(bvh.motion).all()
+    back, _ = reimport(bvh, scale=0.01)
+    assert max_mm(back.positions, broken.positions) < 1e-3  # the stretch channels hold the zero lengths
+    assert np.isfinite(motion_to_bvh(broken, stretch=False).motion).all()
+    one = generated_walk(n_frames=1)
+    back, _ = reimport(motion_to_bvh(one), scale=0.01)
+    assert max_mm(back.positions, one.positions) < 1e-3

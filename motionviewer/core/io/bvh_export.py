@@ -156,11 +156,29 @@ def fixed_length_positions(positions, parents, lengths, rest_dirs=None):
     return out
 
 
-def _frame(primary, secondary):
-    """Orthonormal frames (columns e1 = primary, e2 = secondary made orthogonal, e3), (F, 3, 3)."""
-    e1, _ = _unit(primary)
+def _frame(primary, secondary, rest_primary=None, rest_secondary=None):
+    """Orthonormal frames (columns e1 = primary, e2 = secondary made orthogonal, e3), (F, 3, 3).
+
+    Where a frame's primary vector has no length (joints on one point) ``rest_primary`` stands in,
+    and where the secondary is parallel to it ``rest_secondary`` (or any orthogonal vector), so a
+    degenerate frame of the capture gives the rest orientation instead of an invalid rotation.
+    """
+    primary = np.array(primary, dtype=float)
+    secondary = np.array(secondary, dtype=float)
+    e1, n1 = _unit(primary)
+    bad = n1 <= _EPS
+    if np.any(bad):
+        e1[bad] = _Y if rest_primary is None else rest_primary
+        if rest_secondary is not None:
+            secondary[bad] = rest_secondary
     s = secondary - np.sum(secondary * e1, axis=-1, keepdims=True) * e1
-    e2, _ = _unit(s)
+    e2, n2 = _unit(s)
+    bad = n2 <= 1e-6 * np.maximum(np.linalg.norm(secondary, axis=-1), _EPS)
+    if np.any(bad):
+        alt = np.cross(e1[bad], _X)
+        weak = np.linalg.norm(alt, axis=-1) < 0.5
+        alt[weak] = np.cross(e1[bad][weak], _Z)
+        e2[bad], _ = _unit(alt)
     e3 = np.cross(e1, e2)
     return np.stack([e1, e2, e3], axis=-1)
 
@@ -168,7 +186,7 @@ def _frame(primary, secondary):
 def _aim(d0, t0, d, t):
     """World rotations carrying rest direction ``d0`` onto ``d`` with ``t0`` rolled toward ``t``."""
     rest = _frame(np.broadcast_to(d0, d.shape), np.broadcast_to(t0, d.shape))
-    return _frame(d, t) @ np.swapaxes(rest, -1, -2)
+    return _frame(d, t, d0, t0) @ np.swapaxes(rest, -1, -2)
 
 
 def _swing(r_parent, d0, d):
