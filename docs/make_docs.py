@@ -103,7 +103,8 @@ def main(argv=None):
     print(f"clips: {what}")
     mv("view", a, b, "--screenshot", DOCS / "viewer.png", "--frame", 40, "--size", "1400x860")
     mv("view", a, b, "--screenshot", DOCS / "viewer-plot.png", "--frame", 40, "--size", "1400x860", "--viewport", "plot")
-    mv("video", a, b, "--out", DOCS / "walk.gif", "--size", "840x315", "--fps", "15", "--frames", "45", "--no-progress")
+    mv("video", a, b, "--out", DOCS / "walk.gif", "--size", "840x315", "--fps", "15", "--frames", "45", "--no-progress",
+       "--no-sidecar")
     mv("sweep", a, b, "--param", "f", "--values", "0,0.1,...,1", "--plot", DOCS / "sweep-f.png")
     mv("sweep", a, b, "--param", "k", "--values", "2,4,...,20", "--plot", DOCS / "sweep-k.png")
     if not args.quick:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 
 import numpy as np
@@ -106,6 +107,12 @@ def test_video_command(bandai_normal, bandai_old, tmp_path, capsys):
                "--size", "240x90", "--fps", "10", "--alpha", "0.8", "--no-progress"])
     assert rc == 0 and read_frames(out).shape == (4, 90, 240, 3)
     assert "4 frames at 10 fps" in capsys.readouterr().out
+    # the sidecar rebuilds the same result through synth --params
+    side = json.loads((tmp_path / "cli.gif.json").read_text())
+    assert side["params"]["alpha"] == 0.8 and side["video"]["n_frames"] == 4
+    assert main(["synth", "--params", str(tmp_path / "cli.gif.json"), "--json"]) == 0
+    again = json.loads(capsys.readouterr().out)
+    assert again["rmse_mm"] == side["rmse_mm"] and again["params"] == side["params"]
     rc = main(["video", str(bandai_normal), str(bandai_old), "--out", str(tmp_path / "y.mp4"), "-f", "1.5"])
     assert rc == 2 and "f must be in" in capsys.readouterr().err
     assert not (tmp_path / "y.mp4").exists()

@@ -21,6 +21,8 @@ def register(sub):
     add_video_options(p)
     p.add_argument("--b-timing", dest="b_timing", choices=["warped", "own"], default="warped",
                    help="show B in A's timing (DTW-warped, default) or in its own")
+    p.add_argument("--no-sidecar", dest="sidecar", action="store_false",
+                   help="do not write FILE.json (the parameters, inputs and metrics; synth --params reads it)")
     p.add_argument("--json", action="store_true", help="print what was written as JSON")
     p.set_defaults(func=run)
 
@@ -89,6 +91,14 @@ def run(args):
         close()
     info["inputs"] = inputs
     info["params"] = params.as_dict()
+    if args.sidecar:
+        # the same record synth --out writes, so `synth --params walk.mp4.json` rebuilds the result
+        from motionviewer.commands.synth import result_record
+        from motionviewer.core.io.export import write_sidecar
+
+        rec = result_record(result, inputs)
+        rec["video"] = {k: info[k] for k in ("n_frames", "fps", "size")}
+        info["sidecar"] = write_sidecar(args.out, rec)
     if args.json:
         print(json.dumps(info, indent=2))
     else:
