@@ -113,9 +113,11 @@ def test_failed_write_keeps_the_old_file_and_leaves_no_temp(bandai_normal, tmp_p
     assert bvh_out.read_text() == "old" and leftovers(tmp_path) == []
     with pytest.raises(MotionFormatError, match="cannot write"):
         save_motion(motion, tmp_path / "x.fbx")
-    # and a success replaces the file whole
+    # and a success replaces the file whole, keeping its permissions
+    os.chmod(out, 0o640)
     save_motion(motion, out, sidecar={"note": np.float32(1.5), "k": np.int64(3), "bad": float("nan")})
     assert np.allclose(read_npz(out).positions, motion.positions)
+    assert out.stat().st_mode & 0o777 == 0o640
     side = json.loads(open(sidecar_path(out)).read())
     assert side == {"note": 1.5, "k": 3, "bad": None}
     assert leftovers(tmp_path) == []

@@ -209,7 +209,7 @@ def write_video(path, motions, captions=None, *, size=(1280, 480), fps=None, fra
     import time
 
     from motionviewer.core.io.atomic import atomic_path
-    from motionviewer.core.io.export import default_mode
+    from motionviewer.core.io.export import default_mode, mode_of
     from motionviewer.render import Scene
 
     path, ext, size = _check(path, size, fps, frames)
@@ -233,6 +233,7 @@ def write_video(path, motions, captions=None, *, size=(1280, 480), fps=None, fra
             raise ExportCancelled(f"{path}: video export cancelled after {done} of {total} frames; nothing written")
 
     report()
+    previous = mode_of(path)
     with atomic_path(path) as tmp:
         writer = (_Mp4 if ext == ".mp4" else _Gif)(tmp, out_fps, size)
         try:
@@ -249,7 +250,7 @@ def write_video(path, motions, captions=None, *, size=(1280, 480), fps=None, fra
                         report()
         finally:
             writer.close()
-    default_mode(path)
+    default_mode(path, previous)
     log.info("wrote %s: %d frames at %g fps, %dx%d", path, total, out_fps, *size)
     return {"path": path, "n_frames": total, "fps": out_fps, "size": list(size),
             "render_ms": float(np.median(render_ms)), "encode_ms": float(np.median(encode_ms))}
