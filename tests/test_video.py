@@ -116,3 +116,9 @@ def test_video_command(bandai_normal, bandai_old, tmp_path, capsys):
     rc = main(["video", str(bandai_normal), str(bandai_old), "--out", str(tmp_path / "y.mp4"), "-f", "1.5"])
     assert rc == 2 and "f must be in" in capsys.readouterr().err
     assert not (tmp_path / "y.mp4").exists()
+
+
+def test_oversized_gif_points_to_mp4(result, tmp_path):
+    with pytest.raises(ParameterError, match="write an .mp4"):
+        synthesis_video(tmp_path / "huge.gif", result, size=(4000, 2000), fps=120)
+    assert os.listdir(tmp_path) == []

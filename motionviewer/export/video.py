@@ -43,6 +43,9 @@ log = logging.getLogger(__name__)
 VIDEO_SUFFIXES = (".mp4", ".gif")
 #: frames of the longest video write_video makes (a guard against a mistyped --frames/--fps)
 MAX_FRAMES = 100_000
+#: a GIF is encoded from all its frames at once (one byte a pixel); more pixels than this and the
+#: export is refused with a pointer to MP4, which streams
+MAX_GIF_PIXELS = 400_000_000
 
 
 class ExportCancelled(MotionViewerError):
@@ -139,6 +142,8 @@ class _Mp4:
     def close(self):
         self._w.close()
 
+    abort = close  # ffmpeg must be stopped either way; the partial file is removed by the caller
+
 
 class _Gif:
     def __init__(self, path, fps, size):
@@ -162,6 +167,9 @@ class _Gif:
         first.save(self.path, format="GIF", save_all=True, append_images=rest, duration=self.duration_ms,
                    loop=0, optimize=False, disposal=1)
         self.frames = []
+
+    def abort(self):
+        self.frames = []  # nothing to encode for a cancelled export
 
 
 def write_video(path, motions, captions=None, *, size=(1280, 480), fps=None, frames=None, progress=None,
@@ -210,7 +218,6 @@ def write_video(path, motions, captions=None, *, size=(1280, 480), fps=None, fra
 
     from motionviewer.core.io.atomic import atomic_path
     from motionviewer.core.io.export import default_mode, mode_of
-    from motionviewer.render import Scene
 
     path, ext, size = _check(path, size, fps, frames)
     if segments is None:
@@ -225,6 +232,10 @@ def write_video(path, motions, captions=None, *, size=(1280, 480), fps=None, fra
     total = int(sum(len(p) for p in plans))
     if total > MAX_FRAMES:
         raise ParameterError(f"the video would have {total} frames; at most {MAX_FRAMES}")
+    if ext == ".gif" and total * size[0] * size[1] > MAX_GIF_PIXELS:
+        raise ParameterError(
+            f"a GIF of {total} frames at {size[0]}x{size[1]} would need {total * size[0] * size[1] / 1e6:.0f} MB "
+            f"to encode (at most {MAX_GIF_PIXELS / 1e6:.0f}); write an .mp4, or lower --size, --fps or --frames")
     done = 0
     render_ms, encode_ms = [], []
 
@@ -236,24 +247,47 @@ def write_video(path, motions, captions=None, *, size=(1280, 480), fps=None, fra
     previous = mode_of(path)
     with atomic_path(path) as tmp:
         writer = (_Mp4 if ext == ".mp4" else _Gif)(tmp, out_fps, size)
+        scene = None
         try:
             for (ms, cs), plan in zip(segments, plans):
-                with Scene(ms, cs, size, trails=trails, font_size=font_size) as scene:
-                    for f in plan:
-                        t0 = time.perf_counter()
-                        rgb = scene.render(int(f))
-                        t1 = time.perf_counter()
-                        writer.add(rgb)
-                        render_ms.append((t1 - t0) * 1e3)
-                        encode_ms.append((time.perf_counter() - t1) * 1e3)
-                        done += 1
-                        report()
-        finally:
+                scene = _scene_for(scene, ms, cs, size, trails, font_size)
+                for f in plan:
+                    t0 = time.perf_counter()
+                    rgb = scene.render(int(f))
+                    t1 = time.perf_counter()
+                    writer.add(rgb)
+                    render_ms.append((t1 - t0) * 1e3)
+                    encode_ms.append((time.perf_counter() - t1) * 1e3)
+                    done += 1
+                    report()
+        except BaseException:
+            writer.abort()
+            raise
+        else:
             writer.close()
+        finally:
+            if scene is not None:
+                scene.close()
     default_mode(path, previous)
     log.info("wrote %s: %d frames at %g fps, %dx%d", path, total, out_fps, *size)
     return {"path": path, "n_frames": total, "fps": out_fps, "size": list(size),
             "render_ms": float(np.median(render_ms)), "encode_ms": float(np.median(encode_ms))}
+
+
+def _scene_for(scene, motions, captions, size, trails, font_size):
+    """A Scene showing ``motions``: the previous one re-used when it has as many columns (a sweep's
+    segments share one plotter, as opening one costs about a second), else a new one."""
+    from motionviewer.render import Scene
+
+    if scene is not None and len(scene.stages) == len(motions):
+        captions = [m.name for m in motions] if captions is None else captions
+        for stage, m, c in zip(scene.stages, motions, captions):
+            stage.set_motion(m, caption=c)
+        scene.motions = list(motions)
+        return scene
+    if scene is not None:
+        scene.close()
+    return Scene(motions, captions, size, trails=trails, font_size=font_size)
 
 
 def short_names(a: str, b: str) -> tuple:
