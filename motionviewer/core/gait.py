@@ -38,7 +38,9 @@ How a clip is made (:func:`generate`)
    the clip meets an edge.
 
 Measured (8 s clips, seeds 0-5, 30 fps): the planted toe moves at most 0.003 mm per frame, no joint
-goes below the ground, generation takes 15-60 ms per clip; the neutral walk goes 1.16 m/s at 105
+goes below the ground, generation takes 15-60 ms per clip (and at every corner of the option
+ranges, 20-240 fps included, a planted toe moves under 0.2 mm per frame and nothing goes 2 mm below
+the ground: tests/core/test_gait.py); the neutral walk goes 1.16 m/s at 105
 steps/min with a 4.8 cm vertical bob and 64 degrees of peak knee flexion (the Bandai-Namco normal
 walk: 1.25 m/s, 72 degrees); the speed ranking angry > happy > neutral > sad ~ old matches the
 Bandai-Namco styles'.
@@ -239,7 +241,7 @@ OPTION_RANGES = {
     "step_length": (0.5, 1.5, False),
     "noise": (0.0, 5.0, False),
     "duration": (1.0, 600.0, False),
-    "fps": (10.0, 240.0, False),
+    "fps": (20.0, 240.0, False),
 }
 
 
@@ -494,7 +496,7 @@ def generate(style="neutral", *, seed=0, speed=1.0, step_length=1.0, noise=None,
         cycle-to-cycle variation of cadence (2% per degree) and amplitude (3% per degree).
     duration : float in [1, 600]
         Seconds.
-    fps : float in [10, 240]
+    fps : float in [20, 240]
         Frames per second.
 
     Returns
@@ -668,7 +670,9 @@ def generate(style="neutral", *, seed=0, speed=1.0, step_length=1.0, noise=None,
             # in at once after toe off (a stiff knee's toes would scrape the ground before any
             # fade-in finished), out before heel strike
             fade = 1 - _smoothstep((p - 0.9) / 0.1)
-            target[:, 1] += lift * np.where(swing, fade, 0.0)
+            # whatever the fade leaves, never below the ground (fast or noisy walks land early)
+            lift = np.maximum(lift * fade, np.maximum(0.0, -low))
+            target[:, 1] += np.where(swing, lift, 0.0)
         g["target"] = target
 
     # --- lower the root where a target would need a straight knee (a leading leg reaching for

@@ -348,3 +348,24 @@ def test_bad_presets_files_are_clear_errors(tmp_path, text, words):
         assert w in str(info.value)
     with pytest.raises(MotionViewerError, match="not found"):
         load_presets(tmp_path / "missing.toml")
+
+
+@pytest.mark.parametrize("style", list(STYLES))
+def test_every_corner_of_the_option_ranges_still_walks_on_the_ground(style):
+    """Fast, long, noisy, low and high frame rates: planted feet stay put, nothing goes through
+    the floor, and the figure is never off the ground with both feet (it walks, not runs)."""
+    import itertools
+
+    for speed, step, noise, fps in itertools.product((0.5, 2.0), (0.5, 1.5), (0.0, 5.0), (20, 120)):
+        m = demo_motion(f"demo:{style}?seed=3&speed={speed}&step_length={step}&noise={noise}&fps={fps}&duration=3")
+        where = f"speed={speed} step_length={step} noise={noise} fps={fps}"
+        assert m.positions[:, :, 1].min() > -2e-3, where
+        lows = []
+        for side in "lr":
+            toe = _joint(m, f"{side}_toe")
+            planted = toe[:, 1] < 1e-6
+            both = planted[1:] & planted[:-1]
+            assert both.any(), where
+            assert np.linalg.norm(np.diff(toe[:, [0, 2]], axis=0), axis=1)[both].max() < 0.2e-3, where
+            lows.append(np.minimum(toe[:, 1], _joint(m, f"{side}_ankle")[:, 1] - 0.08))
+        assert np.mean(np.minimum(*lows) > 0.005) < 0.02, where
