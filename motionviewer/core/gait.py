@@ -234,6 +234,8 @@ STYLES = {s.name: s for s in (
         arm_swing=24.0, arm_abduction=12.0, elbow_flex=55.0, elbow_swing=0.1),
 )}
 
+#: longest clip generated: working memory is about 15 kB per frame (600 s at 60 fps is 0.5 GB)
+MAX_FRAMES = 36_000
 #: per-clip options of :func:`generate` and ``demo:`` names: (low, high, integer)
 OPTION_RANGES = {
     "seed": (0, 2**31 - 1, True),
@@ -495,7 +497,7 @@ def generate(style="neutral", *, seed=0, speed=1.0, step_length=1.0, noise=None,
         Degrees of smooth joint-angle noise (the style's default when None); also scales the
         cycle-to-cycle variation of cadence (2% per degree) and amplitude (3% per degree).
     duration : float in [1, 600]
-        Seconds.
+        Seconds; ``duration * fps`` is at most :data:`MAX_FRAMES`.
     fps : float in [20, 240]
         Frames per second.
 
@@ -517,6 +519,9 @@ def generate(style="neutral", *, seed=0, speed=1.0, step_length=1.0, noise=None,
     fps = opts["fps"]
     noise = opts["noise"]
     n_out = max(2, int(round(opts["duration"] * fps)))
+    if n_out > MAX_FRAMES:
+        raise ParameterError(f"duration x fps must be at most {MAX_FRAMES} frames (e.g. 600 s at 60 fps), "
+                             f"got {opts['duration']:g} s at {fps:g} fps = {n_out} frames")
     rng = np.random.default_rng([opts["seed"], zlib.crc32(st.name.encode())])
     cyc_rate = st.cadence / 120.0 * opts["speed"]  # cycles per second
     # one cycle more on either side, cut off at the end: every stance and swing in the clip is

@@ -295,6 +295,8 @@ def test_generate_checks_its_arguments():
             generate("neutral", **{key: high * 2 + 1})
     with pytest.raises(ParameterError, match="step_length"):
         generate("neutral", step_length="long")
+    with pytest.raises(ParameterError, match=r"at most 36000 frames .* got 600 s at 240 fps = 144000 frames"):
+        demo_motion("demo:neutral?duration=600&fps=240")
 
 
 def test_open_motion_reaches_the_demo_clips():
