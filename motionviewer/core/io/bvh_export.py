@@ -32,7 +32,9 @@ Design choices, and why
   every curve continuous (no 360 degree jumps), so curve editors show smooth curves.
 * **Units.** BVH has no unit field and no comments. Files are written in centimetres (``unit="cm"``,
   like most tools); :func:`motionviewer.core.io.guess_scale` recognises them on re-import.
-
+* **Zero-length bones** (CMU's Neck sits on Spine1) cannot be aimed: the rotation aims past them
+  at the next joint down the chain; a frame whose joints collapse onto one point (a capture
+  dropout) gets the rest orientation rather than an invalid rotation.
 * **Bone lengths.** A pure rotation hierarchy has constant bones, but a real clip mapped onto the
   canonical slots has a few that drift by millimetres (a slot that skips a source joint, e.g.
   the Bandai shoulders: up to 3.4 mm from the median). By default those joints also carry
@@ -42,7 +44,9 @@ Design choices, and why
 A re-import (``read_bvh`` + ``motion_from_bvh`` + ``map_to_canonical``) gives back the input's joint
 positions (measured on the Bandai and CMU 142 walks: at most 0.07 mm off), or with
 ``stretch=False`` :func:`fixed_length_positions` of the input: every bone direction exactly, the
-bone lengths made constant.
+bone lengths made constant. Measured on the same clips, no joint's world rotation turns more than
+21 degrees a frame beyond the turn of the bones it carries (30 fps; a knee straightening fast,
+where the roll passes from the knee's plane to the foot's), against ~180 for a flip.
 """
 
 from __future__ import annotations
