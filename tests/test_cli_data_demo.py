@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import functools
+import http.server
 import os
 import subprocess
 import sys
+import threading
 
 import numpy as np
 import pytest
@@ -12,7 +15,38 @@ import pytest
 from motionviewer.cli import main
 from motionviewer.core.gait import STYLES, load_presets
 
-from tests.test_datasets import FOLDERS, cache, server  # noqa: F401 - fixtures shared with the fetcher tests
+FOLDERS = {"bandai": "bandai-walks", "cmu142": "cmu-142"}
+
+
+class _Quiet(http.server.SimpleHTTPRequestHandler):
+    def log_message(self, *args):
+        pass
+
+
+@pytest.fixture()
+def server(shared_data):
+    """A local HTTP server on 127.0.0.1 serving ../shared/data (the upstream file names and bytes)."""
+    httpd = http.server.ThreadingHTTPServer(("127.0.0.1", 0), functools.partial(_Quiet, directory=str(shared_data)))
+    thread = threading.Thread(target=httpd.serve_forever, kwargs={"poll_interval": 0.05}, daemon=True)
+    thread.start()
+    httpd.url = f"http://127.0.0.1:{httpd.server_address[1]}/"
+    try:
+        yield httpd
+    finally:
+        httpd.shutdown()
+        httpd.server_close()
+        thread.join(5)
+
+
+@pytest.fixture()
+def cache(tmp_path, monkeypatch):
+    """An empty data folder; the environment cannot point anywhere else."""
+    from motionviewer import datasets
+
+    for var in list(os.environ):
+        if var.startswith(datasets.ENV_URL_PREFIX) or var == datasets.ENV_DIR:
+            monkeypatch.delenv(var)
+    return tmp_path / "data"
 
 
 def run(capsys, *argv):
@@ -68,7 +102,7 @@ def test_demo_bvh_writes_the_generators_file(capsys, tmp_path):
     assert not (tmp_path / "x.bvh").exists()
 
 
-def test_data_list_fetch_path_and_open_by_name(capsys, server, cache, monkeypatch):  # noqa: F811
+def test_data_list_fetch_path_and_open_by_name(capsys, server, cache, monkeypatch):
     code, out, err = run(capsys, "data", "list", "--dir", str(cache), "--clips")
     assert code == 0, err
     assert out.count("not fetched") == 2 and "CC BY-NC 4.0" in out and "bandai:walk_old_001" in out
@@ -96,7 +130,7 @@ def test_data_list_fetch_path_and_open_by_name(capsys, server, cache, monkeypatc
     assert "bandai:walk_normal_001 (195 frames at 30 fps) vs bandai:walk_old_001 (285 frames at 30 fps)" in out
 
 
-def test_data_fetch_failures_are_one_line(capsys, cache):  # noqa: F811
+def test_data_fetch_failures_are_one_line(capsys, cache):
     code, out, err = run(capsys, "data", "fetch", "cmu142", "--dir", str(cache), "--url", "http://127.0.0.1:9/",
                          "--no-progress")
     assert code == 2 and err.count("\n") == 1 and "cannot reach http://127.0.0.1:9/" in err
@@ -106,7 +140,7 @@ def test_data_fetch_failures_are_one_line(capsys, cache):  # noqa: F811
     assert code == 2 and "one dataset at a time" in err
 
 
-def test_a_preset_on_unfetched_data_says_how_to_fetch_it(capsys, cache, monkeypatch):  # noqa: F811
+def test_a_preset_on_unfetched_data_says_how_to_fetch_it(capsys, cache, monkeypatch):
     monkeypatch.setenv("MOTIONVIEWER_DATA_DIR", str(cache))
     code, out, err = run(capsys, "demo", "cmu-clumsy", "--check")
     assert code == 2 and "run `motionviewer data fetch cmu142`" in err
