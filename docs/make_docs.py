@@ -107,9 +107,9 @@ def main(argv=None):
        "--no-sidecar")
     mv("sweep", a, b, "--param", "f", "--values", "0,0.1,...,1", "--plot", DOCS / "sweep-f.png")
     mv("sweep", a, b, "--param", "k", "--values", "2,4,...,20", "--plot", DOCS / "sweep-k.png")
+    update_guide(demos_section())
     if not args.quick:
         viewer_gif(a, b, DOCS / "viewer.gif")
-    update_guide(demos_section())
     print("done: " + ", ".join(sorted(p.name for p in DOCS.iterdir() if p.suffix in (".png", ".gif"))))
 
 

@@ -225,6 +225,9 @@ def test_errors_are_the_projects_own():
     swapped = Motion(m.positions, 30, m.joint_names, (-1, 0, 1, 2, 2, 4, 5, 6, 3, 8, 9, 10, 0, 12, 13, 14, 0, 16, 17, 18), "bad")
     with pytest.raises(MotionViewerError, match="canonical skeleton says"):
         motion_to_bvh(swapped)
+    upper = m.subset(("hips", "spine", "neck", "head", "l_shoulder", "r_shoulder"))
+    with pytest.raises(MotionViewerError, match="missing l_elbow"):
+        motion_to_bvh(upper)
 
 
 def test_degenerate_frames_do_not_break_the_export():

@@ -59,7 +59,7 @@ from scipy.spatial.transform import Rotation
 from motionviewer.core.errors import MotionViewerError, ParameterError
 from motionviewer.core.io.bvh import BvhData
 from motionviewer.core.motion import Motion, bone_lengths
-from motionviewer.core.skeleton import CANONICAL_JOINTS, CANONICAL_PARENTS
+from motionviewer.core.skeleton import CANONICAL_JOINTS, CANONICAL_PARENTS, OPTIONAL_SLOTS
 
 __all__ = ["motion_to_bvh", "fixed_length_positions", "reference_bone_lengths", "lengths_array", "export_error",
            "REST_DIRECTIONS", "UNIT_SCALE"]
@@ -264,6 +264,10 @@ def _check_canonical(motion: Motion):
         raise MotionViewerError(
             f"{motion.name}: BVH export needs a motion on the canonical joints (hips first); "
             f"found {', '.join(unknown[:5]) or names[0]!r}: map it with map_to_canonical (convert --canonical)")
+    missing = [n for n in CANONICAL_JOINTS if n not in names and n not in OPTIONAL_SLOTS]
+    if missing:
+        raise MotionViewerError(f"{motion.name}: BVH export needs every canonical joint but the hands and toes; "
+                                f"missing {', '.join(missing)}")
     for j, n in enumerate(names):
         cp = CANONICAL_PARENTS[CANONICAL_JOINTS.index(n)]
         want = CANONICAL_JOINTS[cp] if cp >= 0 else None
