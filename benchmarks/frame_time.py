@@ -24,6 +24,10 @@ import statistics
 import time
 
 
+def med_(values):
+    return statistics.median(values)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("a", nargs="?", default="demo:neutral")
@@ -65,11 +69,17 @@ def main(argv=None):
     n = win.clock.n_frames
     frames = [i % n for i in range(args.frames)]
     views = list(win.views.values())
-    sizes = ", ".join(f"{v.width()}x{v.height()}" for v in views)
+    sizes = ", ".join(f"{v.rect().width()}x{v.rect().height()}" for v in views)
+
+    split = {"pose+render": [], "qt": []}
 
     def frame_in_place(i):  # a playback frame (2D markers throttled to 10 Hz, as when playing)
+        t = time.perf_counter()
         win.show_frame(i, playing=True)
-        app.processEvents()
+        t1 = time.perf_counter()
+        app.processEvents()  # Qt paints the 2D widgets and composites the window with the GL views
+        split["pose+render"].append((t1 - t) * 1e3)
+        split["qt"].append((time.perf_counter() - t1) * 1e3)
 
     def frame_in_place_plot(i):  # a seek/step frame: the 2D markers move too
         win.show_frame(i, playing=False)
@@ -78,6 +88,7 @@ def main(argv=None):
     def frame_rebuild(i):
         for v in views:
             st = v.stage
+            v.plotter.subplot(0, v.index)  # the viewports share one interactor: add to this one's renderer
             st.skeleton.remove()
             st.skeleton = SkeletonActor(v.plotter, st.motion.joint_names, st.motion.parents, color=st._color,
                                         name=f"{st._name}-skeleton")
@@ -85,7 +96,7 @@ def main(argv=None):
             for t in st.trails:
                 v.plotter.remove_actor(t.actor, render=False)
                 color = tuple(int(255 * c) for c in t.actor.prop.color)
-                trails.append(_Trail(v.plotter, t.joint, color, t.length, t.actor.name if hasattr(t.actor, "name") else "trail"))
+                trails.append(_Trail(v.plotter, t.joint, color, t.length, f"{st._name}-trail-{len(trails)}"))
             st.trails = trails
         win.show_frame(i, playing=True)
         app.processEvents()
@@ -100,6 +111,7 @@ def main(argv=None):
 
     timed(frame_in_place, frames[:10])  # warm-up
     in_place = timed(frame_in_place, frames)
+    pose_render, qt_events = med_(split["pose+render"][-len(frames):]), med_(split["qt"][-len(frames):])
     rebuild = timed(frame_rebuild, frames)
     in_place_again = timed(frame_in_place, frames)  # after the rebuild run, to see no drift
     with_plot = timed(frame_in_place_plot, frames)
@@ -134,6 +146,8 @@ def main(argv=None):
     print(f"  renderer: {views[0].plotter.ren_win.ReportCapabilities().splitlines()[1].strip() if views[0].plotter.ren_win.ReportCapabilities() else '?'}")
     print(f"  in place (points updated)   median {med(in_place):7.1f} ms  p90 {sorted(in_place)[int(0.9 * len(in_place))]:7.1f} ms"
           f"  (again after baseline: {med(in_place_again):.1f} ms)")
+    print(f"    of which: posing + rendering the 3 viewports (one interactor) {pose_render:.1f} ms, Qt painting + compositing"
+          f" the window {qt_events:.1f} ms")
     print(f"  in place, 2D markers too    median {med(with_plot):7.1f} ms  (a seek or step, not throttled)")
     print(f"  rebuild meshes each frame   median {med(rebuild):7.1f} ms  p90 {sorted(rebuild)[int(0.9 * len(rebuild))]:7.1f} ms")
     print(f"  ratio rebuild / in place    {med(rebuild) / med(in_place):.2f}x")

@@ -87,6 +87,8 @@ class AlignmentPlot(QtWidgets.QWidget):
         self.bottom.setTitle("after warping: A and B on A's timeline", size="9pt")
         self.bottom.setLabel("bottom", "frame of A (B: own frames in the top plot)")
         for p in (self.top, self.bottom):
+            for side in ("left", "bottom"):
+                p.getAxis(side).enableAutoSIPrefix(False)  # heights in metres, not "x0.001"
             p.showGrid(x=True, y=True, alpha=0.15)
             p.setMouseEnabled(x=True, y=False)
             p.hideButtons()
@@ -106,10 +108,11 @@ class AlignmentPlot(QtWidgets.QWidget):
         marker_pen = pg.mkPen((255, 255, 255), width=1)
         self.cursor_top = pg.InfiniteLine(0, angle=90, pen=marker_pen, movable=False)
         self.cursor_bottom = pg.InfiniteLine(0, angle=90, pen=marker_pen, movable=False)
-        self.top.addItem(self.cursor_top)
-        self.bottom.addItem(self.cursor_bottom)
+        # markers do not count for the view range: moving them must not re-range (and re-layout) the plot
+        self.top.addItem(self.cursor_top, ignoreBounds=True)
+        self.bottom.addItem(self.cursor_bottom, ignoreBounds=True)
         self.dots = pg.ScatterPlotItem(size=9, pen=marker_pen, brush=pg.mkBrush(255, 255, 255))
-        self.top.addItem(self.dots)
+        self.top.addItem(self.dots, ignoreBounds=True)
         self.message = pg.TextItem("", color=(200, 200, 210), anchor=(0.5, 0.5))
         self.top.addItem(self.message)
         self._alignment = None
@@ -162,6 +165,9 @@ class AlignmentPlot(QtWidgets.QWidget):
         self.top.setTitle(f"DTW alignment of the left-foot signal: A (top, blue) and B (bottom, orange)"
                           f"{'' if cost is None else f', cost {float(cost):.3g}'}", size="9pt")
         self.top.setXRange(0, max(len(sa), len(sb)), padding=0.01)
+        for plot in (self.top, self.bottom):
+            plot.enableAutoRange(axis="y")
+            plot.vb.updateAutoRange()
 
     def matched_frame(self, frame: int) -> int:
         """Frame of B matched to ``frame`` of A by the DTW path (``frame`` itself without one)."""

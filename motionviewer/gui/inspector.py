@@ -84,9 +84,11 @@ class ComponentInspector(QtWidgets.QWidget):
         self.plot.setLabel("bottom", "frame")
         self.plot.setLabel("left", "weight")
         self.plot.showGrid(x=True, y=True, alpha=0.15)
+        for side in ("left", "bottom"):
+            self.plot.getAxis(side).enableAutoSIPrefix(False)
         self.curve = self.plot.plot([], [], pen=pg.mkPen((250, 200, 80), width=2))
         self.cursor = pg.InfiniteLine(0, angle=90, pen=pg.mkPen((255, 255, 255)), movable=False)
-        self.plot.addItem(self.cursor)
+        self.plot.addItem(self.cursor, ignoreBounds=True)
         lay.addWidget(self.plot, 1)
         self.joints = QtWidgets.QLabel("")
         self.joints.setWordWrap(True)

@@ -31,7 +31,7 @@ from motionviewer.gui.alignment_plot import AlignmentPlot
 from motionviewer.gui.controls import ControlsPanel
 from motionviewer.gui.inspector import ComponentInspector, joint_values
 from motionviewer.gui.playback import PlaybackBar, PlaybackClock
-from motionviewer.gui.skeleton_view import SkeletonView
+from motionviewer.gui.skeleton_view import ViewportGrid
 from motionviewer.gui.workers import Worker
 
 __all__ = ["MainWindow", "make_settings", "VIEW_NAMES", "MOTION_SUFFIXES"]
@@ -113,14 +113,13 @@ class MainWindow(QtWidgets.QMainWindow):
         self._closing = False
         self.n_frames_shown = 0
         self._plot_shown_at = 0.0
+        self._since_plot = 0
         self.current_demo = None
         self._highlighted = []
 
-        self.views = {
-            "a": SkeletonView("a", "A"),
-            "b": SkeletonView("b", "B"),
-            "synth": SkeletonView("synth", "synthesised", color=(255, 225, 120)),
-        }
+        self.grid = ViewportGrid([("a", "A", None), ("b", "B", None),
+                                  ("synth", "synthesised", (255, 225, 120))])
+        self.views = self.grid.viewports
         for v in self.views.values():
             v.camera_moved.connect(self._on_camera_moved)
         self.plot = AlignmentPlot()
@@ -130,12 +129,8 @@ class MainWindow(QtWidgets.QMainWindow):
         self.inspector = ComponentInspector()
         self.worker = Worker(self)
 
-        top = QtWidgets.QSplitter(QtCore.Qt.Orientation.Horizontal)
-        for name in VIEW_NAMES:
-            top.addWidget(self.views[name])
-        self.view_splitter = top
         self.main_splitter = QtWidgets.QSplitter(QtCore.Qt.Orientation.Vertical)
-        self.main_splitter.addWidget(top)
+        self.main_splitter.addWidget(self.grid)
         self.main_splitter.addWidget(self.plot)
         self.main_splitter.setStretchFactor(0, 3)
         self.main_splitter.setStretchFactor(1, 1)
@@ -435,16 +430,20 @@ class MainWindow(QtWidgets.QMainWindow):
         self.statusBar().showMessage("decomposing..." if busy else "ready")
 
     # -- frames ------------------------------------------------------------------------------
-    #: during playback the 2D plots' markers move at most this often (seconds); see show_frame
+    #: during playback the 2D plots' markers move at most this often (seconds), and at most on
+    #: one shown frame in PLOT_EVERY; see show_frame
     PLOT_INTERVAL_S = 0.1
+    PLOT_EVERY = 3
 
     def show_frame(self, frame: int, playing: bool = False) -> None:
         """Pose every view at ``frame`` of A's timing and render each once.
 
         While playing, the DTW plot's and the inspector's frame markers are moved at most every
-        :attr:`PLOT_INTERVAL_S` (10 times a second), not every frame: measured here, repainting
-        the two pyqtgraph widgets costs 15-40 ms on the software renderer (each repaint also
-        re-composites the window's GL viewports), as much as the three 3D views together. Paused,
+        :attr:`PLOT_INTERVAL_S` (10 times a second) and on at most one shown frame in
+        :attr:`PLOT_EVERY`, not every frame: measured here, repainting the two pyqtgraph
+        widgets costs 15-40 ms on the software renderer, as much as the three 3D views
+        together. (The frame count matters on a slow machine: with the time limit alone, frames
+        slower than 0.1 s would repaint the plots every time and get slower still.) Paused,
         seeking or stepping, they follow every frame.
         """
         import time
@@ -454,20 +453,20 @@ class MainWindow(QtWidgets.QMainWindow):
         self.views["b"].show_frame(self.plot.matched_frame(frame))
         self.views["synth"].show_frame(frame)
         now = time.perf_counter()
-        if not playing or now - self._plot_shown_at >= self.PLOT_INTERVAL_S:
+        self._since_plot += 1
+        if not playing or (now - self._plot_shown_at >= self.PLOT_INTERVAL_S and self._since_plot >= self.PLOT_EVERY):
             self.plot.set_frame(frame)
             self.inspector.set_frame(frame)
             self._plot_shown_at = now
-        for v in self.views.values():
-            v.render()
+            self._since_plot = 0
+        self.grid.render()  # the three viewports in one pass
         self.n_frames_shown += 1
 
     def _on_frame(self, frame):
         self.show_frame(frame, playing=self.clock.playing)
 
     def render_all(self) -> None:
-        for v in self.views.values():
-            v.render()
+        self.grid.render()
 
     # -- cameras, trails ---------------------------------------------------------------------
     def _on_camera_moved(self, name):
@@ -477,7 +476,7 @@ class MainWindow(QtWidgets.QMainWindow):
         for other, v in self.views.items():
             if other != name:
                 v.set_camera_offset(offset, up)
-                v.render()
+        self.grid.render()
 
     def _on_link(self, on):
         self._link_cameras = bool(on)
@@ -497,6 +496,7 @@ class MainWindow(QtWidgets.QMainWindow):
     def reset_cameras(self):
         for v in self.views.values():
             v.reset_camera()
+        self.grid.render()
 
     # -- inspector ---------------------------------------------------------------------------
     def _on_inspector(self):
@@ -715,11 +715,14 @@ class MainWindow(QtWidgets.QMainWindow):
         pos = event.position().toPoint() if hasattr(event, "position") else event.pos()
         self.open_clip(self.view_at(self.mapTo(self, pos)), paths[0])
 
+    def viewport_rect(self, name) -> QtCore.QRect:
+        """Rectangle of viewport ``name`` in window coordinates."""
+        r = self.views[name].rect()
+        return r.translated(self.grid.mapTo(self, QtCore.QPoint(0, 0)))
+
     def view_at(self, pos) -> str:
         """``"b"`` when ``pos`` (window coordinates) is over viewport B, else ``"a"``."""
-        b = self.views["b"]
-        rect = QtCore.QRect(b.mapTo(self, QtCore.QPoint(0, 0)), b.size())
-        return "b" if rect.contains(pos) else "a"
+        return "b" if self.viewport_rect("b").contains(pos) else "a"
 
     # -- recent files and settings -----------------------------------------------------------
     def recent(self) -> list:
@@ -758,7 +761,6 @@ class MainWindow(QtWidgets.QMainWindow):
         s.setValue("geometry", self.saveGeometry())
         s.setValue("state", self.saveState())
         s.setValue("main_splitter", self.main_splitter.saveState())
-        s.setValue("view_splitter", self.view_splitter.saveState())
         s.setValue("params", json.dumps(dataclasses.asdict(self.params)))
         if self.specs["a"] and self.specs["b"]:
             s.setValue("last_pair", json.dumps([self.specs["a"], self.specs["b"]]))
@@ -790,10 +792,9 @@ class MainWindow(QtWidgets.QMainWindow):
         state = s.value("state")
         if state is not None:
             self.restoreState(state)
-        for key, splitter in (("main_splitter", self.main_splitter), ("view_splitter", self.view_splitter)):
-            v = s.value(key)
-            if v is not None:
-                splitter.restoreState(v)
+        v = s.value("main_splitter")
+        if v is not None:
+            self.main_splitter.restoreState(v)
         for key, act in (("follow", self.act_follow), ("link", self.act_link), ("trails", self.act_trails)):
             act.setChecked(s.value(key, True, type=bool))
         p = self.saved_params()
@@ -808,8 +809,7 @@ class MainWindow(QtWidgets.QMainWindow):
             self.clock.pause()
             self.save_settings()
             self.worker.wait(10000)
-            for v in self.views.values():
-                v.close_plotter()
+            self.grid.close_plotter()
         super().closeEvent(event)
 
 

@@ -1,10 +1,16 @@
-"""One 3D viewport: a ``pyvistaqt.QtInteractor`` showing a :class:`~motionviewer.render.Stage`.
+"""The 3D viewports: one ``pyvistaqt.QtInteractor`` split into three renderers (A, B, synthesised).
 
-The scene itself is :mod:`motionviewer.render` (shared with off-screen export); this widget adds
-only the Qt side: the interactor created with ``multi_samples=0`` and ``auto_update=False``
-(on software GL, anti-aliasing costs several times the frame and the auto-update timer would
-render on its own schedule instead of the playback clock's), synchronous renders, a
-``camera_moved`` signal for linked cameras, and teardown while the GL context still exists.
+Why one GL widget and not three: every ``QOpenGLWidget`` in a window is composited by Qt on each
+repaint, and on a software renderer (llvmpipe under Xvfb, measured here) the composition costs
+about 7 ms per GL widget on top of a fixed ~25 ms for a 1280x800 window, while rendering the three
+scenes takes about 6 ms. One interactor with ``shape=(1, 3)`` renders all three in one pass and is
+composited once - the same layout as the off-screen :class:`motionviewer.render.Scene`.
+
+Each scene is a :class:`~motionviewer.render.Stage` (shared with off-screen export). The
+interactor is created with ``multi_samples=0`` and ``auto_update=False`` (on software GL,
+anti-aliasing costs several times the frame, and the auto-update timer would render on its own
+schedule instead of the playback clock's). :class:`Viewport` is the handle the window uses for one
+of the three; :meth:`ViewportGrid.render` draws all three at once.
 """
 
 from __future__ import annotations
@@ -16,54 +22,54 @@ from qtpy import QtCore, QtWidgets
 
 from motionviewer.render import BACKGROUND, Stage
 
-__all__ = ["SkeletonView"]
+__all__ = ["ViewportGrid", "Viewport"]
 
 log = logging.getLogger(__name__)
 
 
-class SkeletonView(QtWidgets.QFrame):
-    """A viewport named ``name`` (``"a"``, ``"b"``, ``"synth"``).
+class Viewport(QtCore.QObject):
+    """One of the grid's renderers, showing one clip.
 
     Signals
     -------
     camera_moved(str)
-        The user finished rotating/zooming this view's camera (argument: the view's name).
+        The user finished rotating/zooming this viewport's camera (argument: its name).
     """
 
     camera_moved = QtCore.Signal(str)
 
-    def __init__(self, name: str, title: str, color=None, parent=None):
-        from pyvistaqt import QtInteractor
-
-        super().__init__(parent)
+    def __init__(self, grid, index, name, title, color=None):
+        super().__init__(grid)
+        self.grid = grid
+        self.index = index
         self.name = name
         self.title = title
         self._color = color
-        self.setFrameShape(QtWidgets.QFrame.Shape.NoFrame)
-        lay = QtWidgets.QVBoxLayout(self)
-        lay.setContentsMargins(0, 0, 0, 0)
-        self.plotter = QtInteractor(self, multi_samples=0, auto_update=False)
-        self.plotter.set_background(BACKGROUND)
-        lay.addWidget(self.plotter.interactor)
-        self.setMinimumSize(200, 200)
         self.stage = None
         self.follow = True
-        self._closed = False
-        self._placeholder = self.plotter.add_text(title, position="upper_left", font_size=11, color="white",
-                                                  name="placeholder")
-        self.plotter.iren.add_observer("EndInteractionEvent", self._on_end_interaction)
+        grid.plotter.subplot(0, index)
+        self.renderer = grid.plotter.renderer
+        self.renderer.set_background(BACKGROUND)
+        self.renderer.add_border(color=(120, 122, 132), width=2.0)  # the viewports share one widget
+        self._placeholder = grid.plotter.add_text(title, position="upper_left", font_size=10, color="white",
+                                                  name=f"placeholder{index}", render=False)
 
-    # -- content -----------------------------------------------------------------------------
+    @property
+    def plotter(self):
+        return self.grid.plotter
+
     def set_motion(self, motion, caption=None, reset_camera=None) -> None:
-        """Show ``motion`` (rebuilding actors only when the skeleton changes).
+        """Show ``motion`` (actors are rebuilt only when the skeleton changes).
 
         ``reset_camera`` defaults to True the first time and False afterwards, so a new result
         for the same clip keeps the user's view.
         """
         caption = f"{self.title}: {motion.name}" if caption is None else caption
         if self.stage is None:
+            self.plotter.subplot(0, self.index)
             self.plotter.remove_actor(self._placeholder, render=False)
-            self.stage = Stage(self.plotter, motion, caption=caption, color=self._color, follow=self.follow)
+            self.stage = Stage(self.plotter, motion, subplot=self.index, caption=caption, color=self._color,
+                               follow=self.follow)
         else:
             self.stage.set_motion(motion, caption=caption,
                                   reset_camera=False if reset_camera is None else reset_camera)
@@ -73,14 +79,13 @@ class SkeletonView(QtWidgets.QFrame):
         return None if self.stage is None else self.stage.motion
 
     def show_frame(self, frame: int) -> None:
-        """Pose at ``frame`` (no render; call :meth:`render` once all views are posed)."""
+        """Pose at ``frame`` (no render: the window renders the grid once per frame)."""
         if self.stage is not None:
             self.stage.show_frame(frame)
 
     def render(self) -> None:
-        """Render now, on the GUI thread."""
-        if not self._closed:
-            self.plotter.render()
+        """Render the grid (all three viewports: one pass is as cheap as one viewport)."""
+        self.grid.render()
 
     def set_follow(self, follow: bool) -> None:
         self.follow = bool(follow)
@@ -90,11 +95,10 @@ class SkeletonView(QtWidgets.QFrame):
     def reset_camera(self) -> None:
         if self.stage is not None:
             self.stage.camera.reset(self.stage.frame)
-            self.render()
 
     def camera_offset(self):
-        """Camera position minus focal point, and the view-up vector."""
-        cam = self.plotter.renderer.camera
+        """Camera position minus focal point, shape (3,), and the view-up vector."""
+        cam = self.renderer.camera
         return np.subtract(cam.position, cam.focal_point), tuple(cam.up)
 
     def set_camera_offset(self, offset, view_up) -> None:
@@ -105,16 +109,68 @@ class SkeletonView(QtWidgets.QFrame):
         if self.stage is not None:
             self.stage.set_trails_visible(visible)
 
+    def rect(self) -> QtCore.QRect:
+        """This viewport's rectangle in the grid widget's coordinates."""
+        w, h = self.grid.width(), self.grid.height()
+        x0, y0, x1, y1 = self.renderer.GetViewport()  # normalised, origin bottom-left
+        return QtCore.QRect(int(round(x0 * w)), int(round((1 - y1) * h)), int(round((x1 - x0) * w)),
+                            int(round((y1 - y0) * h)))
+
     def screenshot(self) -> np.ndarray:
-        """The viewport's current image, shape (height, width, 3) uint8."""
+        """This viewport's image, shape (height, width, 3) uint8."""
+        img = self.grid.screenshot()
+        h, w = img.shape[:2]
+        x0, y0, x1, y1 = self.renderer.GetViewport()
+        return img[int(round((1 - y1) * h)):int(round((1 - y0) * h)), int(round(x0 * w)):int(round(x1 * w))].copy()
+
+
+class ViewportGrid(QtWidgets.QFrame):
+    """The three viewports side by side in one interactor.
+
+    Parameters
+    ----------
+    specs : sequence of (name, title, color)
+        One per viewport, left to right.
+    """
+
+    def __init__(self, specs, parent=None):
+        from pyvistaqt import QtInteractor
+
+        super().__init__(parent)
+        self.setFrameShape(QtWidgets.QFrame.Shape.NoFrame)
+        lay = QtWidgets.QVBoxLayout(self)
+        lay.setContentsMargins(0, 0, 0, 0)
+        self.plotter = QtInteractor(self, multi_samples=0, auto_update=False, shape=(1, len(specs)))
+        lay.addWidget(self.plotter.interactor)
+        self.setMinimumSize(450, 220)
+        self.viewports = {name: Viewport(self, i, name, title, color) for i, (name, title, color) in enumerate(specs)}
+        self._closed = False
+        self.plotter.iren.add_observer("EndInteractionEvent", self._on_end_interaction)
+
+    def render(self) -> None:
+        """Render all viewports now, on the GUI thread."""
+        if not self._closed:
+            self.plotter.render()
+
+    def screenshot(self) -> np.ndarray:
+        """The whole grid's image, shape (height, width, 3) uint8."""
         self.render()
-        img = self.plotter.screenshot(return_img=True)
-        return np.asarray(img)[:, :, :3].copy()
+        return np.asarray(self.plotter.screenshot(return_img=True))[:, :, :3]
+
+    def viewport_at(self, x, y):
+        """The viewport under widget position (x, y), or None."""
+        for v in self.viewports.values():
+            if v.rect().contains(int(x), int(y)):
+                return v
+        return None
 
     def _on_end_interaction(self, *args):
-        self.camera_moved.emit(self.name)
+        x, y = self.plotter.iren.interactor.GetEventPosition()  # VTK: origin bottom-left, device pixels
+        ratio = self.devicePixelRatioF() or 1.0
+        v = self.viewport_at(x / ratio, self.height() - y / ratio)
+        if v is not None:
+            v.camera_moved.emit(v.name)
 
-    # -- teardown ----------------------------------------------------------------------------
     def close_plotter(self) -> None:
         """Close the plotter while its GL context exists (call from the window's closeEvent)."""
         if not self._closed:

@@ -125,10 +125,10 @@ def test_screenshots_show_a_skeleton_in_every_viewport(bandai_window, tmp_path):
     img = w.save_screenshot(path, "window")
     assert np.array_equal(np.asarray(Image.open(path).convert("RGB")), img)
     ratio = img.shape[1] / w.width()  # device pixel ratio
-    for name, view in w.views.items():
-        top_left = view.mapTo(w, QtCore.QPoint(0, 0))
-        x0, y0 = int(top_left.x() * ratio), int(top_left.y() * ratio)
-        region = img[y0:y0 + int(view.height() * ratio), x0:x0 + int(view.width() * ratio)]
+    for name in w.views:
+        rect = w.viewport_rect(name)
+        x0, y0 = int(rect.x() * ratio), int(rect.y() * ratio)
+        region = img[y0:y0 + int(rect.height() * ratio), x0:x0 + int(rect.width() * ratio)]
         counts = side_pixel_counts(region)
         assert counts["left"] > 200 and counts["right"] > 200, (name, counts)
     one = w.save_screenshot(tmp_path / "synth.png", "synth")
@@ -204,6 +204,7 @@ def test_inspector_colours_the_joints_a_component_uses(bandai_window):
     assert not np.array_equal(rgb, values_to_rgb(values))
 
 
+@pytest.mark.filterwarnings("ignore::DeprecationWarning")
 def test_drop_two_files_opens_them(wait_result, bandai_window, shared_data, qtbot):
     w = bandai_window
     files = [shared_data / "bandai-walks" / "dataset-1_walk_happy_001.bvh",
@@ -327,3 +328,18 @@ def test_one_clip_waits_for_the_other(wait_result, make_window, bandai_normal, b
     assert w.open_clip("b", str(bandai_old))
     r = wait_result(w)
     assert np.allclose(r.motion.positions, expected_positions(bandai_normal, bandai_old, w.params))
+
+
+def test_interaction_in_a_viewport_names_that_viewport(bandai_window):
+    w = bandai_window
+    moved = []
+    for v in w.views.values():
+        v.camera_moved.connect(moved.append)
+    iren = w.grid.plotter.iren.interactor
+    ratio = w.grid.devicePixelRatioF()
+    for name in ("b", "synth"):
+        r = w.views[name].rect()
+        # VTK's event position: device pixels from the bottom-left corner
+        iren.SetEventPosition(int(r.center().x() * ratio), int((w.grid.height() - r.center().y()) * ratio))
+        iren.InvokeEvent("EndInteractionEvent")
+    assert moved == ["b", "synth"]
