@@ -29,8 +29,12 @@ How a clip is made (:func:`generate`)
 4. **Foot locking.** The angle curves do not form a closed chain in double support, so each
    stance gets a footprint (from its first frame) and the leg is corrected by analytic two-bone IK
    (knee flexion from the law of cosines, then the smallest hip rotation that points the leg at the
-   target) so that the foot rolls over its footprint exactly; the correction fades in before heel
-   strike and out after toe off, while the foot is in the air. Where a target would need a
+   target) so that the foot rolls over its footprint exactly; the correction fades out after toe
+   off, while the foot is in the air, and the last tenth of each swing is a cubic that lands the
+   ankle on its footprint at rest. In late stance, where the body has moved on and the leg would
+   have to straighten to keep the ball planted (and then snap back to the curve's bent knee at toe
+   off), the heel rises instead: the foot pitches toes-down just enough for the knee to keep its
+   curve (:func:`_heel_rise`), and the swing starts from that pitch. Where a target would need a
    straight knee (a leading leg reaching for the ground) the root is first lowered smoothly
    around heel strike, as a walker sinks into double support. A swing foot that would come closer
    to the ground than ``toe_clearance`` (a sine bump over the swing) has its ankle lifted by the
@@ -38,12 +42,14 @@ How a clip is made (:func:`generate`)
    the clip meets an edge.
 
 Measured (8 s clips, seeds 0-5, 30 fps): the planted toe moves at most 0.003 mm per frame, no joint
-goes below the ground, generation takes 15-60 ms per clip (and at every corner of the option
+goes below the ground, generation takes 20-70 ms per clip (and at every corner of the option
 ranges, 20-240 fps included, a planted toe moves under 0.2 mm per frame and nothing goes 2 mm below
 the ground: tests/core/test_gait.py); the neutral walk goes 1.16 m/s at 105
-steps/min with a 4.8 cm vertical bob and 64 degrees of peak knee flexion (the Bandai-Namco normal
+steps/min with a 5.2 cm vertical bob and 64 degrees of peak knee flexion (the Bandai-Namco normal
 walk: 1.25 m/s, 72 degrees); the speed ranking angry > happy > neutral > sad ~ old matches the
-Bandai-Namco styles'.
+Bandai-Namco styles'. Peak joint accelerations (99.9th percentile, m/s^2): 25-60 for neutral,
+limp-left, old, sad and angry, about 100 for happy (its deep loading knee and steep push-off),
+against 29-79 in the Bandai-Namco captures.
 
 Design choices
 --------------
@@ -217,7 +223,7 @@ STYLES = {s.name: s for s in (
     GaitStyle(
         "happy", "happy: bouncy springy steps with strong push-off, wide arm swing, head up",
         cadence=122.0, double_support=0.09, left_single_support=0.41, hip_range=1.1,
-        knee_load=33.0, knee_swing=65.0, heel_pitch=16.0, toe_pitch=42.0, heel_off=0.34,
+        knee_load=40.0, knee_swing=65.0, heel_pitch=16.0, toe_pitch=42.0, heel_off=0.34,
         pelvis_yaw=7.0, pelvis_roll=5.0, trunk_lean=-2.0, head_pitch=-6.0, arm_swing=34.0,
         arm_abduction=10.0, elbow_flex=20.0, elbow_swing=0.5),
     GaitStyle(
@@ -419,6 +425,53 @@ def _stance_blend(p):
     return np.where(p >= 0.92, _smoothstep((p - 0.92) / 0.08), out)
 
 
+def _heel_rise(ball, hip, knee, theta0, free, yaw, l1, l2, theta_max=70.0, n_grid=71):
+    """Toes-down pitch of a foot pivoting on a planted ball that lets the knee keep its curve.
+
+    In late stance the body has moved on over the foot; with the foot's profile pitch the leg
+    would have to straighten to keep the ball planted, then snap back to the curve's bent knee at
+    toe off. Walkers raise the heel instead, so the foot is pitched (toes down) just enough that
+    the hip-ankle distance is what the knee curve gives, never less than the profile's pitch.
+
+    Parameters
+    ----------
+    ball : ndarray, shape (3,)
+        Planted ball (toe joint) position.
+    hip : ndarray, shape (F, 3)
+        Hip joint positions.
+    knee : ndarray, shape (F,)
+        Knee flexion of the curve, degrees.
+    theta0 : ndarray, shape (F,)
+        Profile pitch, degrees toes down (0 = flat).
+    free : ndarray of bool, shape (F,)
+        Frames where the heel may rise (not in loading response).
+    yaw : float
+        Foot heading, degrees.
+
+    Returns
+    -------
+    ndarray, shape (F,)
+        Toes-down pitch in degrees, >= ``theta0``.
+    """
+    want = np.sqrt(l1 ** 2 + l2 ** 2 + 2 * l1 * l2 * np.cos(np.radians(knee)))
+    frac = np.linspace(0.0, 1.0, n_grid)
+    theta = theta0[:, None] + frac[None, :] * np.maximum(theta_max - theta0, 0.0)[:, None]  # (F, G)
+    r = _ry(yaw)
+    offs = _apply(_rx(theta), _BALL)  # (F, G, 3), foot frame
+    ankle = ball - np.einsum("ij,fgj->fgi", r, offs)
+    dist = np.linalg.norm(ankle - hip[:, None, :], axis=2)  # (F, G)
+    ok = dist <= want[:, None]
+    first = np.where(ok.any(axis=1), np.argmax(ok, axis=1), n_grid - 1)
+    rows = np.arange(len(knee))
+    # linear interpolation between the last grid pitch that is too far and the first that is not
+    k1 = np.maximum(first - 1, 0)
+    d0, d1 = dist[rows, k1], dist[rows, first]
+    t = np.where((first > 0) & (d0 > d1), np.clip((d0 - want) / np.maximum(d0 - d1, 1e-12), 0, 1), 1.0)
+    out = theta[rows, k1] + t * (theta[rows, first] - theta[rows, k1])
+    out = np.where(ok[:, 0], theta0, out)
+    return np.where(free, np.maximum(out, theta0), theta0)
+
+
 def _two_bone_ik(hip_world, r_parent, l_hip, target, l1, l2, reach):
     """Hip and knee local rotations that put the ankle at ``target``.
 
@@ -596,6 +649,7 @@ def generate(style="neutral", *, seed=0, speed=1.0, step_length=1.0, noise=None,
         stance = np.mod(g["p"], 1.0) < _TOE_OFF_P
         # noise on the foot only in swing: a planted foot's sole stays on the ground
         pitch = _foot_pitch(g["p"], st) + np.where(stance, 0.0, 0.5 * g["jit"] * (1 - _stance_blend(g["p"])))
+        g["pitch"] = pitch
         g["foot_world"] = _mm(_ry(np.full(n, g["sign"] * toe_out)), _rx(-pitch))
         g["blend"] = _stance_blend(g["p"])
 
@@ -642,6 +696,10 @@ def generate(style="neutral", *, seed=0, speed=1.0, step_length=1.0, noise=None,
         ends = np.flatnonzero(stance & ~np.concatenate([stance[1:], [False]]))
         corr_after = np.zeros((n, 3))
         corr_before = np.zeros((n, 3))
+        # swing frames between one stance and the next (the clip is padded, so every stance in
+        # it has both neighbours); a window must never reach into another cycle's swing
+        prev_end = {s: (ends[ends < s].max() if np.any(ends < s) else -1) for s in starts}
+        next_start = {e: (starts[starts > e].min() if np.any(starts > e) else n) for e in ends}
         for s, e in zip(starts, ends):
             pivot_ball = g["on_ball"][s]
             q = root[s] + (g["ball0"][s] if pivot_ball else g["heel0"][s])
@@ -650,18 +708,26 @@ def generate(style="neutral", *, seed=0, speed=1.0, step_length=1.0, noise=None,
             q_heel = ankle_flat + flat @ _HEEL
             q_ball = ankle_flat + flat @ _BALL
             idx = np.arange(s, e + 1)
-            r_st = g["foot_world"][idx]
+            raised = _heel_rise(q_ball, root[idx] + _apply(local[idx, _J["hips"]], _OFFSETS[_J[f"{side}_hip"]]),
+                                g["knee"][idx], -g["pitch"][idx], p[idx] >= 0.15, g["sign"] * toe_out, l1, l2)
+            lifted = raised > -g["pitch"][idx] + 1e-9
+            # the TO pitch the swing starts from changes by as much: fade the difference out
+            g["pitch"][idx] = -raised
+            g["on_ball"][idx] |= lifted
+            r_st = _mm(_ry(np.full(len(idx), g["sign"] * toe_out)), _rx(raised))
             on_ball = g["on_ball"][idx]
             tgt = np.where(on_ball[:, None], q_ball - _apply(r_st, _BALL), q_heel - _apply(r_st, _HEEL))
             target[idx] = tgt
             # the correction fades out in early swing and in before the next heel strike
-            after = np.arange(e + 1, n)
+            after = np.arange(e + 1, next_start[e])
             after = after[(p[after] >= _TOE_OFF_P) & (p[after] < 0.72)]
-            after = after[after <= e + 1 + int(fps)]  # the same swing only
             corr_after[after] = (tgt[-1] - ankle_orig[e]) * (1 - _smoothstep((p[after] - _TOE_OFF_P) / 0.12))[:, None]
-            before = np.arange(max(0, s - int(fps)), s)
+            extra = raised[-1] - float(-_foot_pitch(np.array([p[e]]), st)[0])
+            g["pitch"][after] -= extra * (1 - _smoothstep((p[after] - _TOE_OFF_P) / 0.12))
+            before = np.arange(prev_end[s] + 1, s)
             before = before[p[before] >= 0.86]
             corr_before[before] = (tgt[0] - ankle_orig[s]) * _smoothstep((p[before] - 0.86) / 0.12)[:, None]
+        g["foot_world"] = _mm(_ry(np.full(n, g["sign"] * toe_out)), _rx(-g["pitch"]))
         swing = ~stance
         target[swing] = ankle_orig[swing] + corr_after[swing] + corr_before[swing]
         # toe clearance: where the swing foot would come closer to the ground than a bump of
@@ -678,6 +744,24 @@ def generate(style="neutral", *, seed=0, speed=1.0, step_length=1.0, noise=None,
             # whatever the fade leaves, never below the ground (fast or noisy walks land early)
             lift = np.maximum(lift * fade, np.maximum(0.0, -low))
             target[:, 1] += np.where(swing, lift, 0.0)
+        # landing: over the last tenth of the swing the ankle follows a cubic from where it is
+        # (position and velocity) to its first stance position, arriving at rest, so that a fast
+        # walk's foot does not hit its footprint at full speed and stop within one frame
+        for s0 in starts:
+            pre = np.arange(prev_end[s0] + 1, s0)
+            pre = pre[p[pre] >= 0.9]
+            if len(pre) == 0 or pre[0] < 2:
+                continue
+            f0 = pre[0] - 1
+            p0, v0, p1 = target[f0], target[f0] - target[f0 - 1], target[s0]
+            m = s0 - f0
+            u = (np.arange(1, m) / m)[:, None]
+            h00, h10, h01 = 2 * u ** 3 - 3 * u ** 2 + 1, u ** 3 - 2 * u ** 2 + u, -2 * u ** 3 + 3 * u ** 2
+            target[f0 + 1:s0] = h00 * p0 + h10 * (v0 * m) + h01 * p1
+            # the sole stays above the ground on the way down
+            fw = g["foot_world"][f0 + 1:s0]
+            low = target[f0 + 1:s0, 1] + np.minimum(_apply(fw, _HEEL)[:, 1], _apply(fw, _BALL)[:, 1])
+            target[f0 + 1:s0, 1] += np.maximum(0.0, -low)
         g["target"] = target
 
     # --- lower the root where a target would need a straight knee (a leading leg reaching for
