@@ -146,6 +146,23 @@ class ViewportGrid(QtWidgets.QFrame):
         self.viewports = {name: Viewport(self, i, name, title, color) for i, (name, title, color) in enumerate(specs)}
         self._closed = False
         self.plotter.iren.add_observer("EndInteractionEvent", self._on_end_interaction)
+        self._disable_vtk_keys()
+
+    def _disable_vtk_keys(self):
+        """Keys belong to the window (Space, arrows), not to VTK's built-in ones.
+
+        VTK's interactor style acts on single letters ('3' anaglyph stereo, 'w' wireframe, 'p'
+        pick, 'f' fly-to, 'e'/'q' exit ...), and pyvista adds its own ('q' closes the plotter);
+        pressed in a viewport they would wreck the view. A vtkInteractorStyle that has an observer
+        for an event calls the observer instead of its built-in handler, so an observer that does
+        nothing switches them off.
+        """
+        iren = self.plotter.iren
+        iren.clear_key_event_callbacks()
+        style = iren.interactor.GetInteractorStyle()
+        if style is not None:
+            for event in ("CharEvent", "KeyPressEvent", "KeyReleaseEvent"):
+                style.AddObserver(event, lambda *args: None)
 
     def render(self) -> None:
         """Render all viewports now, on the GUI thread."""

@@ -343,3 +343,21 @@ def test_interaction_in_a_viewport_names_that_viewport(bandai_window):
         iren.SetEventPosition(int(r.center().x() * ratio), int((w.grid.height() - r.center().y()) * ratio))
         iren.InvokeEvent("EndInteractionEvent")
     assert moved == ["b", "synth"]
+
+
+def test_letter_keys_in_a_viewport_do_not_change_the_view(bandai_window, qtbot):
+    w = bandai_window
+    w.activateWindow()
+    qtbot.waitUntil(w.isActiveWindow, timeout=5000)
+    gl = w.grid.plotter.interactor
+    gl.setFocus()
+    rep = w.views["a"].stage.skeleton.bone_actor.prop.GetRepresentation()
+    cam = np.array(w.views["a"].renderer.camera.position)
+    for key in "3wspfreq":  # VTK: stereo, wireframe, surface, pick, fly-to, reset, exit; pyvista: q closes
+        qtbot.keyClick(gl, key)
+    assert not w.grid.plotter._closed and w.isVisible()
+    assert not w.grid.plotter.ren_win.GetStereoRender()
+    assert w.views["a"].stage.skeleton.bone_actor.prop.GetRepresentation() == rep
+    assert np.allclose(w.views["a"].renderer.camera.position, cam)
+    qtbot.keyClick(gl, QtCore.Qt.Key.Key_Right)  # the window's keys still work with a viewport focused
+    assert w.clock.frame == 1
