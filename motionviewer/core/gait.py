@@ -858,7 +858,7 @@ def parse_demo_spec(spec: str):
     return style, options
 
 
-@functools.lru_cache(maxsize=32)
+@functools.lru_cache(maxsize=16)
 def _demo_cached(style, options):
     opts = dict(options)
     from motionviewer.core.io import motion_from_bvh
