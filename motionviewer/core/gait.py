@@ -938,7 +938,20 @@ class Preset:
 
 
 def presets_path() -> Path:
-    """``resources/demos.toml`` of the source tree (the package is installed editable)."""
+    """``demos.toml`` of the project's ``resources/`` folder.
+
+    The folder ships as the package ``motionviewer.resources`` (see pyproject.toml), so it is found
+    from an installed wheel and from an editable checkout alike; a plain source tree on
+    ``sys.path`` falls back to ``<repo>/resources``.
+    """
+    from importlib import resources
+
+    try:
+        p = Path(str(resources.files("motionviewer.resources").joinpath("demos.toml")))
+        if p.is_file():
+            return p
+    except (ModuleNotFoundError, TypeError):
+        pass
     import motionviewer
 
     return Path(motionviewer.__file__).resolve().parents[1] / "resources" / "demos.toml"
