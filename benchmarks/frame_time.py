@@ -110,11 +110,15 @@ def main(argv=None):
         return out
 
     timed(frame_in_place, frames[:10])  # warm-up
-    in_place = timed(frame_in_place, frames)
-    pose_render, qt_events = med_(split["pose+render"][-len(frames):]), med_(split["qt"][-len(frames):])
-    rebuild = timed(frame_rebuild, frames)
-    in_place_again = timed(frame_in_place, frames)  # after the rebuild run, to see no drift
-    with_plot = timed(frame_in_place_plot, frames)
+    # interleaved blocks, so that a change in the machine's load hits both methods alike
+    in_place, rebuild, with_plot = [], [], []
+    block = max(1, len(frames) // 4)
+    for start in range(0, len(frames), block):
+        part = frames[start:start + block]
+        in_place += timed(frame_in_place, part)
+        rebuild += timed(frame_rebuild, part)
+        with_plot += timed(frame_in_place_plot, part)
+    pose_render, qt_events = med_(split["pose+render"][10:]), med_(split["qt"][10:])
 
     # alpha changes: slider move -> synthesis -> synthesised viewport updated and rendered
     slider = win.controls.alpha.slider
@@ -144,8 +148,7 @@ def main(argv=None):
     print(f"load average before the run: {load[0]:.2f} (2 cores; other processes inflate every figure)")
     print(f"viewer frame time, window {w}x{h} (viewports {sizes}), {len(frames)} frames, clips {args.a} / {args.b}")
     print(f"  renderer: {views[0].plotter.ren_win.ReportCapabilities().splitlines()[1].strip() if views[0].plotter.ren_win.ReportCapabilities() else '?'}")
-    print(f"  in place (points updated)   median {med(in_place):7.1f} ms  p90 {sorted(in_place)[int(0.9 * len(in_place))]:7.1f} ms"
-          f"  (again after baseline: {med(in_place_again):.1f} ms)")
+    print(f"  in place (points updated)   median {med(in_place):7.1f} ms  p90 {sorted(in_place)[int(0.9 * len(in_place))]:7.1f} ms")
     print(f"    of which: posing + rendering the 3 viewports (one interactor) {pose_render:.1f} ms, Qt painting + compositing"
           f" the window {qt_events:.1f} ms")
     print(f"  in place, 2D markers too    median {med(with_plot):7.1f} ms  (a seek or step, not throttled)")
