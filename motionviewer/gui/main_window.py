@@ -361,6 +361,9 @@ class MainWindow(QtWidgets.QMainWindow):
         return True
 
     def _on_params_changed(self, changes):
+        if changes.get("mode") == "exchange" and self.params.mode != "exchange":
+            # as on the command line: an exchange swaps the basic motion (alpha 1) unless told otherwise
+            changes = {**changes, "alpha": 1.0}
         self.set_params(**changes)
 
     def request_synthesis(self) -> None:

@@ -361,3 +361,20 @@ def test_letter_keys_in_a_viewport_do_not_change_the_view(bandai_window, qtbot):
     assert np.allclose(w.views["a"].renderer.camera.position, cam)
     qtbot.keyClick(gl, QtCore.Qt.Key.Key_Right)  # the window's keys still work with a viewport focused
     assert w.clock.frame == 1
+
+
+def test_exchange_mode_through_the_controls(wait_result, bandai_window, bandai_normal, bandai_old, qtbot):
+    w = bandai_window
+    c = w.controls
+    c.mode.setCurrentIndex(c.mode.findData("exchange"))
+    assert c.level.isEnabled() and c.alpha.value() == 1.0  # an exchange swaps the motion unless told otherwise
+    c.levels.setValue(2)
+    r = wait_result(w, levels=2, mode="exchange")
+    c.level.setValue(2)  # the second basic motion (shown 1-based)
+    assert w.result.params.level == 1  # decomposition cached: no worker needed
+    want = expected_positions(bandai_normal, bandai_old, Params(mode="exchange", alpha=1.0, levels=2, level=1))
+    assert np.allclose(w.result.motion.positions, want)
+    assert r.params.level == 0 and not np.allclose(r.motion.positions, want)
+    c.levels.setValue(1)  # the exchanged index follows the number of basic motions down
+    r = wait_result(w, levels=1)
+    assert r.params.level == 0 and c.level.value() == 1
