@@ -378,3 +378,24 @@ def test_exchange_mode_through_the_controls(wait_result, bandai_window, bandai_n
     c.levels.setValue(1)  # the exchanged index follows the number of basic motions down
     r = wait_result(w, levels=1)
     assert r.params.level == 0 and c.level.value() == 1
+
+
+def test_recent_files_menu_and_free_cameras(wait_result, bandai_window, shared_data):
+    w = bandai_window
+    happy = str(shared_data / "bandai-walks" / "dataset-1_walk_happy_001.bvh")
+    assert w.open_clip("b", happy)
+    wait_result(w)
+    titles = [a.text() for a in w.recent_menu.actions()]
+    assert happy in titles
+    sub = next(a.menu() for a in w.recent_menu.actions() if a.text() == w.recent()[1])  # the old walk
+    next(a for a in sub.actions() if a.text() == "as clip B").trigger()
+    wait_result(w)
+    assert w.specs["b"] == w.recent()[0]
+    # free cameras stay where they are while the walker moves on
+    w.act_follow.setChecked(False)
+    cam = w.views["a"].renderer.camera
+    before = np.array(cam.focal_point)
+    w.clock.seek(120)
+    assert w.views["a"].stage.frame == 120 and np.allclose(cam.focal_point, before)
+    w.act_follow.setChecked(True)  # following again: the camera catches up with the walker
+    assert not np.allclose(cam.focal_point, before)
