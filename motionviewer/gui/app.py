@@ -43,6 +43,10 @@ def ensure_display(start_xvfb=True) -> None:
         No display and no Xvfb.
     """
     global _XVFB
+    platform = os.environ.get("QT_QPA_PLATFORM", "")
+    if platform.split(":")[0] in ("offscreen", "minimal", "vnc"):
+        raise MotionViewerError(f"QT_QPA_PLATFORM={platform} has no OpenGL for the 3D views: unset it "
+                                "(for --screenshot without a display the viewer starts its own Xvfb)")
     if os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"):
         return
     xvfb = shutil.which("Xvfb")
@@ -152,7 +156,9 @@ def run_viewer(a=None, b=None, params=None, screenshot=None, frame=None, viewpor
     ----------
     a, b : str, path-like or Motion, optional
     params : motionviewer.core.pipeline.Params, optional
-        Default: the parameters saved in the settings, else ``Params()``.
+        Default: interactively, the parameters saved in the settings, else ``Params()``; for a
+        screenshot always ``Params()`` (saved settings are not read, so scripts get the same
+        image on every machine).
     screenshot : path-like, optional
         Render and write this PNG, then exit without showing a window on screen.
     frame : int, optional

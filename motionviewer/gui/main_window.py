@@ -168,7 +168,6 @@ class MainWindow(QtWidgets.QMainWindow):
         self.worker.finished.connect(self._on_decomposed)
         self.worker.failed.connect(self._on_decompose_failed)
         self.worker.busy_changed.connect(self._on_busy)
-        self.clock.fps_measured.connect(lambda v: None)
         self._shortcuts()
         self.resize(1500, 950)
         if restore:

@@ -399,3 +399,12 @@ def test_recent_files_menu_and_free_cameras(wait_result, bandai_window, shared_d
     assert w.views["a"].stage.frame == 120 and np.allclose(cam.focal_point, before)
     w.act_follow.setChecked(True)  # following again: the camera catches up with the walker
     assert not np.allclose(cam.focal_point, before)
+
+
+def test_view_command_refuses_qt_offscreen(tmp_path, bandai_normal, bandai_old):
+    env = dict(os.environ, QT_QPA_PLATFORM="offscreen")
+    proc = subprocess.run([sys.executable, "-m", "motionviewer", "view", str(bandai_normal), str(bandai_old),
+                           "--screenshot", str(tmp_path / "x.png")], capture_output=True, text=True, env=env,
+                          timeout=120)
+    assert proc.returncode == 2 and "QT_QPA_PLATFORM=offscreen" in proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1
