@@ -408,3 +408,21 @@ def test_view_command_refuses_qt_offscreen(tmp_path, bandai_normal, bandai_old):
                           timeout=120)
     assert proc.returncode == 2 and "QT_QPA_PLATFORM=offscreen" in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1
+
+
+def test_view_screenshot_without_a_display_starts_its_own_xvfb(tmp_path, bandai_normal, bandai_old):
+    import shutil
+
+    assert shutil.which("Xvfb"), "the Xvfb package is a test requirement (DESIGN.md, Headless)"
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY", "XAUTHORITY")}
+    out = tmp_path / "synth.png"
+    proc = subprocess.run([sys.executable, "-m", "motionviewer", "view", str(bandai_normal), str(bandai_old),
+                           "--screenshot", str(out), "--viewport", "synth", "--frame", "10", "--alpha", "0.8"],
+                          capture_output=True, text=True, env=env, timeout=180)
+    assert proc.returncode == 0, proc.stderr
+    from PIL import Image
+
+    img = np.asarray(Image.open(out).convert("RGB"))
+    counts = side_pixel_counts(img)
+    assert counts["left"] > 200 and counts["right"] > 200
+    assert img.shape[1] < 800  # one viewport, not the window
