@@ -76,12 +76,8 @@ def convert(input_spec, output, *, canonical=False, mapping=None, order="ZXY", s
     if ext == ".bvh" and in_ext == ".bvh" and not canonical and not is_named(os.fspath(input_spec)):
         from motionviewer.core.io.bvh import read_bvh, write_bvh
 
-        from motionviewer.core.io.export import default_mode, mode_of
-
         bvh = read_bvh(input_spec)
-        previous = mode_of(output)
         write_bvh(bvh, output)
-        default_mode(output, previous)
         summary.update(skeleton="source", n_joints=len(bvh.names))
         return summary
     if canonical:

@@ -144,7 +144,6 @@ def plot_errors(path, records, param, title=""):
     from matplotlib.figure import Figure
 
     from motionviewer.core.io.atomic import atomic_path
-    from motionviewer.core.io.export import default_mode, mode_of
 
     x = [r["value"] for r in records]
     fig = Figure(figsize=(6.4, 4.0), dpi=100)
@@ -176,10 +175,8 @@ def plot_errors(path, records, param, title=""):
     if title:
         ax.set_title(title, fontsize=9)
     fig.tight_layout()
-    previous = mode_of(path)
     with atomic_path(path, suffix=".png") as tmp:
         fig.savefig(tmp, format="png")
-    default_mode(path, previous)
 
 
 def run(args):

@@ -6,7 +6,10 @@ centre), head; left/right shoulder, elbow, wrist, hand; left/right hip, knee, an
 Mapping picks, for each canonical slot, the first source joint whose normalised name (lower case,
 letters and digits only, any ``prefix:`` such as ``mixamorig:`` dropped) is in the slot's list of
 candidates, never using one source joint twice. The lists cover the CMU, Bandai-Namco,
-MotionBuilder (``LeftUpLeg/LeftLeg``), ``LeftHip/LeftKnee/LeftAnkle`` and Mixamo schemes. A hand
+MotionBuilder (``LeftUpLeg/LeftLeg``), ``LeftHip/LeftKnee/LeftAnkle`` and Mixamo schemes, and CMU's
+ASF bone names. A candidate that sits on the joint chosen for the slot's parent (within 1 cm: a
+zero-length bone, such as the CMU conversions' ``Neck`` on ``Spine1``) is passed over for a later
+one when there is one. A hand
 or toe slot with no joint of its own falls back to the End Site of the wrist or ankle; an End Site
 with a zero offset (the Bandai-Namco hands) does not count, and the slot is then *absent*: a clip
 may lack the four leaf slots (hands, toes) and is compared with others on the slots both have.
@@ -53,8 +56,8 @@ OPTIONAL_SLOTS = ("l_hand", "r_hand", "l_toe", "r_toe")
 # the shoulder joint in the LeftHip/LeftKnee scheme, which has no LeftArm).
 _TEMPLATES = {
     "hips": ["hips", "hip", "pelvis", "root"],
-    "spine": ["spine1", "chest", "spine", "spine2", "torso", "upperback", "back"],
-    "neck": ["neck", "neck1", "neckbase", "shouldercenter"],
+    "spine": ["spine1", "chest", "spine", "thorax", "spine2", "torso", "upperback", "back"],
+    "neck": ["neck", "lowerneck", "neck1", "neckbase", "shouldercenter"],
     "head": ["head", "headtop"],
     "shoulder": ["{L}arm", "upperarm{l}", "{L}upperarm", "{l}upperarm", "{L}shoulder", "{l}shoulder", "shoulder{l}", "{l}humerus", "{l}arm"],
     "elbow": ["{L}forearm", "lowerarm{l}", "{L}lowerarm", "{l}lowerarm", "{L}elbow", "{l}elbow", "elbow{l}", "{l}forearm", "{l}radius"],
@@ -196,11 +199,22 @@ def find_mapping(motion: Motion, user=None, scheme="built-in") -> Mapping:
         exact = names.index(slot) if slot in names and slot not in end_sites else None
         if exact is not None and exact not in used:
             hit = exact
+        parent_slot = _PARENT_NAMES[slot]
+        parent_j = names.index(slots[parent_slot]) if parent_slot and slots.get(parent_slot) else None
+        fallback = None
         for cand in ([] if hit is not None else _CANDIDATES[slot]):
             j = by_norm.get(cand)
-            if j is not None and j not in used:
-                hit = j
-                break
+            if j is None or j in used:
+                continue
+            if parent_j is not None and _coincide(motion.positions, j, parent_j):
+                # e.g. the CMU conversions' Neck sits exactly on Spine1: a zero-length bone has no
+                # direction to keep, so prefer a later candidate (Neck1) that is a real bone away
+                fallback = j if fallback is None else fallback
+                continue
+            hit = j
+            break
+        if hit is None:
+            hit = fallback
         if hit is None and slot in OPTIONAL_SLOTS:
             # fall back to the wrist's/ankle's own End Site
             base = slots.get(slot[:2] + ("wrist" if slot.endswith("hand") else "ankle"))
@@ -222,6 +236,12 @@ def find_mapping(motion: Motion, user=None, scheme="built-in") -> Mapping:
             f"(its joints: {', '.join(n for n in names if n not in end_sites)}); give a mapping file "
             f"with a [joints] table for them", missing)
     return Mapping(slots, scheme)
+
+
+def _coincide(positions, i, j, tol=0.01) -> bool:
+    """True when joints ``i`` and ``j`` are within ``tol`` metres of each other (median over frames)."""
+    sample = positions[:: max(1, positions.shape[0] // 20)]
+    return bool(np.median(np.linalg.norm(sample[:, i] - sample[:, j], axis=-1)) < tol)
 
 
 def map_to_canonical(motion: Motion, mapping: Mapping | None = None, user=None) -> Motion:

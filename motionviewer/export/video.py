@@ -217,7 +217,6 @@ def write_video(path, motions, captions=None, *, size=(1280, 480), fps=None, fra
     import time
 
     from motionviewer.core.io.atomic import atomic_path
-    from motionviewer.core.io.export import default_mode, mode_of
 
     path, ext, size = _check(path, size, fps, frames)
     if segments is None:
@@ -244,7 +243,6 @@ def write_video(path, motions, captions=None, *, size=(1280, 480), fps=None, fra
             raise ExportCancelled(f"{path}: video export cancelled after {done} of {total} frames; nothing written")
 
     report()
-    previous = mode_of(path)
     with atomic_path(path) as tmp:
         writer = (_Mp4 if ext == ".mp4" else _Gif)(tmp, out_fps, size)
         scene = None
@@ -268,7 +266,6 @@ def write_video(path, motions, captions=None, *, size=(1280, 480), fps=None, fra
         finally:
             if scene is not None:
                 scene.close()
-    default_mode(path, previous)
     log.info("wrote %s: %d frames at %g fps, %dx%d", path, total, out_fps, *size)
     return {"path": path, "n_frames": total, "fps": out_fps, "size": list(size),
             "render_ms": float(np.median(render_ms)), "encode_ms": float(np.median(encode_ms))}

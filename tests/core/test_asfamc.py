@@ -169,7 +169,10 @@ def test_real_01_agrees_with_its_bvh_conversion(cmu01):
     moves the whole upper body by the thorax (116.6 mm here)."""
     amc, bvh = cmu01
     a = map_to_canonical(amc, find_mapping(amc, CMU_ASF_MAPPING))
-    b = map_to_canonical(bvh)
+    # the built-in mapping passes over the BVH joints that sit on their parent (Neck on Spine1,
+    # LeftFingerBase on LeftHand) for real bones; this test is
+    # about the two readers agreeing, so pin the slot to the joint the ASF's lowerneck matches
+    b = map_to_canonical(bvh, find_mapping(bvh, {"neck": "Neck", "l_hand": "LeftFingerBase", "r_hand": "RightFingerBase"}))
     assert a.joint_names == b.joint_names
     pa = a.positions
     pb = b.positions[1:]  # the conversion starts with one extra rest frame

@@ -148,10 +148,13 @@ def test_real_skeletons_map(bandai_normal, cmu_happy):
     assert b.slots["l_knee"] == "LowerLeg_L" and b.slots["spine"] == "Chest" and b.absent == ("l_hand", "r_hand")
     c = find_mapping(load_motion(cmu_happy))
     assert c.slots["l_shoulder"] == "LeftArm" and c.slots["l_toe"] == "LeftToeBase" and not c.absent
+    # the CMU conversions' Neck sits on Spine1 (a zero-length bone): the slot takes Neck1 instead
+    assert c.slots["neck"] == "Neck1"
     for path in (bandai_normal, cmu_happy):
         m = map_to_canonical(load_motion(path))
         head = m.positions[:, m.index("head"), 1].mean()
         assert 1.3 < head < 1.6  # metres: the unit guess worked
+        assert m.bone_lengths()[:, 1:].min() > 0.02  # every canonical bone is a real bone
 
 
 def test_motion_rejects_bad_arrays():

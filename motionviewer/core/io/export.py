@@ -22,48 +22,12 @@ from motionviewer.core.errors import MotionFormatError
 from motionviewer.core.io.atomic import atomic_write_text
 from motionviewer.core.motion import Motion
 
-__all__ = ["save_motion", "sidecar_path", "write_sidecar", "WRITE_SUFFIXES", "to_jsonable", "default_mode", "mode_of"]
+__all__ = ["save_motion", "sidecar_path", "write_sidecar", "WRITE_SUFFIXES", "to_jsonable"]
 
 log = logging.getLogger(__name__)
 
 #: suffixes :func:`save_motion` writes
 WRITE_SUFFIXES = (".bvh", ".npz", ".csv")
-
-
-def _umask() -> int:
-    # read, not set: os.umask() changes the process state, which other threads would see
-    try:
-        with open("/proc/self/status") as fh:
-            for line in fh:
-                if line.startswith("Umask:"):
-                    return int(line.split()[1], 8)
-    except (OSError, ValueError):
-        pass
-    return 0o022
-
-
-def mode_of(path):
-    """Permission bits of ``path``, or ``None`` when it does not exist (call before writing it)."""
-    import stat
-
-    try:
-        return stat.S_IMODE(os.stat(path).st_mode)
-    except OSError:
-        return None
-
-
-def default_mode(path, previous=None) -> None:
-    """Give a freshly written file the mode it had before (``previous``, see :func:`mode_of`), or
-    for a new file the mode a plain ``open()`` would give it (``0o666 & ~umask``).
-
-    The atomic writer's temporary file comes from ``tempfile.mkstemp``, which makes it private
-    (0600); an exported motion or video is meant to be shared like any other file, and replacing
-    a file should not change who may read it.
-    """
-    try:
-        os.chmod(path, previous if previous is not None else 0o666 & ~_umask())
-    except OSError as exc:  # a file system without modes (FAT, some network mounts)
-        log.debug("could not set the mode of %s: %s", path, exc)
 
 
 def sidecar_path(path) -> str:
@@ -98,9 +62,7 @@ def to_jsonable(value):
 def write_sidecar(path, data: dict) -> str:
     """Write ``data`` as JSON to :func:`sidecar_path` of ``path`` (atomically); returns its path."""
     out = sidecar_path(path)
-    previous = mode_of(out)
     atomic_write_text(out, json.dumps(to_jsonable(data), indent=2, sort_keys=False) + "\n")
-    default_mode(out, previous)
     return out
 
 
@@ -141,7 +103,6 @@ def save_motion(motion: Motion, path, *, sidecar: dict | None = None, order: str
                                 "a .bvh, .npz or .csv output name")
     if os.path.isdir(path):
         raise MotionFormatError("is a directory", path, None, "a file name")
-    previous = mode_of(path)
     if ext == ".bvh":
         from motionviewer.core.io.bvh import write_bvh
         from motionviewer.core.io.bvh_export import motion_to_bvh
@@ -155,7 +116,6 @@ def save_motion(motion: Motion, path, *, sidecar: dict | None = None, order: str
         from motionviewer.core.io.positions import write_csv
 
         write_csv(motion, path)
-    default_mode(path, previous)
     log.info("wrote %s (%d frames, %d joints)", path, motion.n_frames, motion.n_joints)
     if sidecar is not None:
         write_sidecar(path, sidecar)
