@@ -1,10 +1,11 @@
 """The 3D viewports: one ``pyvistaqt.QtInteractor`` split into three renderers (A, B, synthesised).
 
-Why one GL widget and not three: every ``QOpenGLWidget`` in a window is composited by Qt on each
-repaint, and on a software renderer (llvmpipe under Xvfb, measured here) the composition costs
-about 7 ms per GL widget on top of a fixed ~25 ms for a 1280x800 window, while rendering the three
-scenes takes about 6 ms. One interactor with ``shape=(1, 3)`` renders all three in one pass and is
-composited once - the same layout as the off-screen :class:`motionviewer.render.Scene`.
+Why one GL widget and not three: Qt composites every ``QOpenGLWidget`` of a window on each
+repaint. Measured here on llvmpipe under Xvfb (1280x800 window, a busy 2-core machine): an update
+of one GL widget cost 25 ms, of three 47 ms, while VTK rendering the three scenes off-screen takes
+6-7 ms; the whole playback frame went from 52 ms with three widgets to 27 ms with one interactor
+of ``shape=(1, 3)``, which renders all three in one pass and is composited once - the same layout
+as the off-screen :class:`motionviewer.render.Scene`.
 
 Each scene is a :class:`~motionviewer.render.Stage` (shared with off-screen export). The
 interactor is created with ``multi_samples=0`` and ``auto_update=False`` (on software GL,
