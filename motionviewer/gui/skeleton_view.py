@@ -147,6 +147,8 @@ class ViewportGrid(QtWidgets.QFrame):
         self.viewports = {name: Viewport(self, i, name, title, color) for i, (name, title, color) in enumerate(specs)}
         self._closed = False
         self.plotter.iren.add_observer("EndInteractionEvent", self._on_end_interaction)
+        # linked cameras follow while the user drags, not only when the drag ends
+        self.plotter.iren.add_observer("InteractionEvent", self._on_interaction)
         self._disable_vtk_keys()
 
     def _disable_vtk_keys(self):
@@ -181,6 +183,14 @@ class ViewportGrid(QtWidgets.QFrame):
             if v.rect().contains(int(x), int(y)):
                 return v
         return None
+
+    def _on_interaction(self, *args):
+        style = self.plotter.iren.interactor.GetInteractorStyle()
+        ren = style.GetCurrentRenderer() if style is not None else None
+        for v in self.viewports.values():
+            if ren is not None and v.renderer is ren:  # the renderer the drag started in
+                v.camera_moved.emit(v.name)
+                return
 
     def _on_end_interaction(self, *args):
         x, y = self.plotter.iren.interactor.GetEventPosition()  # VTK: origin bottom-left, device pixels

@@ -343,6 +343,10 @@ def test_interaction_in_a_viewport_names_that_viewport(bandai_window):
         iren.SetEventPosition(int(r.center().x() * ratio), int((w.grid.height() - r.center().y()) * ratio))
         iren.InvokeEvent("EndInteractionEvent")
     assert moved == ["b", "synth"]
+    # while dragging, the viewport is the one the drag started in (the style's current renderer)
+    iren.GetInteractorStyle().SetCurrentRenderer(w.views["a"].renderer)
+    iren.InvokeEvent("InteractionEvent")
+    assert moved[-1] == "a"
 
 
 def test_letter_keys_in_a_viewport_do_not_change_the_view(bandai_window, qtbot):
@@ -426,3 +430,19 @@ def test_view_screenshot_without_a_display_starts_its_own_xvfb(tmp_path, bandai_
     counts = side_pixel_counts(img)
     assert counts["left"] > 200 and counts["right"] > 200
     assert img.shape[1] < 800  # one viewport, not the window
+
+
+def test_mouse_drag_in_one_viewport_turns_the_linked_others(bandai_window, qtbot):
+    w = bandai_window
+    gl = w.grid.plotter.interactor
+    r = w.views["b"].rect()
+    start, end = r.center(), r.center() + QtCore.QPoint(60, 10)
+    before = {n: v.camera_offset()[0] for n, v in w.views.items()}
+    qtbot.mousePress(gl, QtCore.Qt.MouseButton.LeftButton, pos=start)
+    for t in np.linspace(0, 1, 6)[1:]:
+        p = start + (end - start) * float(t)
+        qtbot.mouseMove(gl, QtCore.QPoint(int(p.x()), int(p.y())))
+    qtbot.mouseRelease(gl, QtCore.Qt.MouseButton.LeftButton, pos=end)
+    after = {n: v.camera_offset()[0] for n, v in w.views.items()}
+    assert not np.allclose(after["b"], before["b"])  # the drag rotated B's camera
+    assert np.allclose(after["a"], after["b"]) and np.allclose(after["synth"], after["b"])
