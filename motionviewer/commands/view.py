@@ -2,9 +2,13 @@
 
 With ``--screenshot OUT.png`` it renders the window (or one viewport) at ``--frame N`` and exits
 without showing anything on screen; on a machine without a display it starts its own Xvfb.
+The method's options are the same as ``synth``'s (``-k``, ``-f``, ``--alpha``, ``--level``
+0-based, ...), so a command line can move between the two.
 """
 
 from __future__ import annotations
+
+from motionviewer.commands._params import add_method_options
 
 
 def register(sub):
@@ -18,34 +22,23 @@ def register(sub):
     p.add_argument("--viewport", choices=["window", "a", "b", "synth", "plot"], default="window",
                    help="what --screenshot shows (default: the whole window)")
     p.add_argument("--size", metavar="WxH", help="window size, e.g. 1600x1000")
-    p.add_argument("--preset", metavar="NAME", help="a named preset (clips and parameters) from the demo presets")
-    p.add_argument("--mode", choices=["blend", "exchange"])
-    p.add_argument("--alpha", type=float)
-    p.add_argument("--k", type=int)
-    p.add_argument("--f", type=float)
-    p.add_argument("--levels", "-m", type=int, dest="levels", help="number of basic motions")
-    p.add_argument("--level", type=int, help="exchanged basic motion, 1-based")
-    p.add_argument("--reading", choices=["consistent", "literal"])
+    p.add_argument("--preset", metavar="NAME", help="a named preset (clips and parameters): motionviewer demo --list")
+    p.add_argument("--params", metavar="JSON", help="clips and parameters from a sidecar written by synth --out")
+    add_method_options(p)
     p.set_defaults(func=run)
 
 
 def _preset(name):
-    """(a, b, params dict) of a named preset."""
+    """(a, b, Params) of a named preset of :func:`motionviewer.core.gait.load_presets`."""
     from motionviewer.core.errors import ParameterError
     from motionviewer.core.gait import load_presets
+    from motionviewer.core.pipeline import Params
 
     presets = load_presets()
-    items = presets if isinstance(presets, dict) else {getattr(p, "name", str(i)): p for i, p in enumerate(presets)}
-    if name not in items:
-        raise ParameterError(f"unknown preset {name!r}; known: {', '.join(sorted(items))}")
-    pr = items[name]
-    get = (lambda k, d=None: pr.get(k, d)) if isinstance(pr, dict) else (lambda k, d=None: getattr(pr, k, d))
-    params = pr.params_dict() if hasattr(pr, "params_dict") else (get("params") or {})
-    if not isinstance(params, dict):
-        import dataclasses
-
-        params = dataclasses.asdict(params)
-    return get("a"), get("b"), dict(params)
+    if name not in presets:
+        raise ParameterError(f"unknown preset {name!r}; known: {', '.join(sorted(presets))}")
+    pr = presets[name]
+    return pr.a, pr.b, Params(**pr.params_dict()).validate()
 
 
 def _size(text):
@@ -63,24 +56,22 @@ def _size(text):
 
 
 def run(args):
-    from motionviewer.core.errors import ParameterError
-    from motionviewer.core.pipeline import Params
+    from motionviewer.commands._params import load_params_file, load_user_mapping, params_from_args
     from motionviewer.gui.app import run_viewer
 
-    a, b = args.a, args.b
-    changes = {}
+    a, b, base = args.a, args.b, None
     if args.preset:
-        pa, pb, changes = _preset(args.preset)
+        pa, pb, base = _preset(args.preset)
         if a is None and b is None:
             a, b = pa, pb
-    for key in ("mode", "alpha", "k", "f", "levels", "reading"):
-        v = getattr(args, key)
-        if v is not None:
-            changes[key] = v
-    if args.level is not None:
-        if args.level < 1:
-            raise ParameterError(f"--level is 1-based, got {args.level}")
-        changes["level"] = args.level - 1
-    params = Params().replace(**changes).validate() if changes else None
+    if args.params:
+        inputs, base = load_params_file(args.params)
+        if a is None and b is None:
+            a, b = inputs.get("a"), inputs.get("b")
+    explicit = base is not None or any(getattr(args, k, None) is not None for k in (
+        "mode", "alpha", "k", "f", "levels", "level", "reading", "thresholding", "weights", "step",
+        "dtw_joint", "dtw_feature", "dtw_window", "max_iter", "tol"))
+    # without any parameter on the command line the interactive viewer restores the saved ones
+    params = params_from_args(args, base) if explicit else None
     return run_viewer(a, b, params=params, screenshot=args.screenshot, frame=args.frame,
-                      viewport=args.viewport, size=_size(args.size))
+                      viewport=args.viewport, size=_size(args.size), user_mapping=load_user_mapping(args))

@@ -149,7 +149,8 @@ def teardown(window) -> None:
     pv.close_all()
 
 
-def run_viewer(a=None, b=None, params=None, screenshot=None, frame=None, viewport=None, size=None) -> int:
+def run_viewer(a=None, b=None, params=None, screenshot=None, frame=None, viewport=None, size=None,
+               user_mapping=None) -> int:
     """Open the viewer on clips ``a`` and ``b`` (the demo pair when both are None).
 
     Parameters
@@ -167,6 +168,9 @@ def run_viewer(a=None, b=None, params=None, screenshot=None, frame=None, viewpor
         What the screenshot shows (default the whole window).
     size : (int, int), optional
         Window size in pixels (default: saved geometry, else 1500x950).
+    user_mapping : dict, optional
+        Joint-mapping overrides for every clip the window opens
+        (:func:`motionviewer.core.skeleton.load_mapping_file`).
 
     Returns
     -------
@@ -199,6 +203,7 @@ def run_viewer(a=None, b=None, params=None, screenshot=None, frame=None, viewpor
     from motionviewer.gui.main_window import MainWindow
 
     window = MainWindow(restore=not headless)
+    window.user_mapping = user_mapping
     if size is not None:
         window.resize(int(size[0]), int(size[1]))
     if not headless:

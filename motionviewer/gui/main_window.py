@@ -108,6 +108,8 @@ class MainWindow(QtWidgets.QMainWindow):
         self.specs = {"a": None, "b": None}
         self.motions = {"a": None, "b": None}
         self.params = _default_params()
+        #: joint-mapping overrides for every clip opened (``--mapping``), or None
+        self.user_mapping = None
         self._pending_params = None
         self._link_cameras = True
         self._closing = False
@@ -279,7 +281,7 @@ class MainWindow(QtWidgets.QMainWindow):
                 # as read and wait for the other
                 from motionviewer.core.pipeline import canonical_clip
 
-                shown = canonical_clip(m)
+                shown = canonical_clip(m, self.user_mapping)
                 self.motions[which] = m
                 self.specs[which] = self._spec(spec, m)
                 self._add_recent(self.specs[which])
@@ -320,7 +322,7 @@ class MainWindow(QtWidgets.QMainWindow):
         from motionviewer.core.pipeline import Session
 
         try:
-            session = Session(ma, mb)
+            session = Session(ma, mb, user_mapping=self.user_mapping)
             prepared = session.prepared(params)
         except _FALLBACK_ERRORS as exc:
             raise MotionViewerError(str(exc)) from exc

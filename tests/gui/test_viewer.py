@@ -446,3 +446,28 @@ def test_mouse_drag_in_one_viewport_turns_the_linked_others(bandai_window, qtbot
     after = {n: v.camera_offset()[0] for n, v in w.views.items()}
     assert not np.allclose(after["b"], before["b"])  # the drag rotated B's camera
     assert np.allclose(after["a"], after["b"]) and np.allclose(after["synth"], after["b"])
+
+
+def test_view_command_options_reach_run_viewer(monkeypatch, tmp_path):
+    import motionviewer.gui.app as app
+    from motionviewer.cli import main
+    from motionviewer.core.gait import load_presets
+
+    calls = []
+    monkeypatch.setattr(app, "run_viewer", lambda a, b, **kw: calls.append((a, b, kw)) or 0)
+    assert main(["view", "--preset", "paper-exchange", "-k", "8", "--level", "1", "--screenshot", "x.png"]) == 0
+    a, b, kw = calls[-1]
+    pr = load_presets()["paper-exchange"]
+    assert (a, b) == (pr.a, pr.b)
+    p = kw["params"]
+    assert (p.mode, p.k, p.level, p.levels, p.f) == ("exchange", 8, 1, pr.levels, pr.f)
+    assert kw["screenshot"] == "x.png" and kw["user_mapping"] is None
+    assert main(["view", "x.bvh", "y.bvh"]) == 0
+    assert calls[-1][2]["params"] is None  # nothing given: the viewer restores the saved parameters
+    mapping = tmp_path / "map.toml"
+    mapping.write_text('[joints]\nhead = "Head"\n')
+    assert main(["view", "x.bvh", "y.bvh", "--mode", "exchange", "--mapping", str(mapping)]) == 0
+    kw = calls[-1][2]
+    assert kw["params"].alpha == 1.0 and kw["user_mapping"] == {"head": "Head"}
+    assert main(["view", "--preset", "nope"]) == 2
+    assert main(["view", "-k", "0"]) == 2
