@@ -97,3 +97,19 @@ def test_help_for_every_command():
     for name in names:
         proc = subprocess.run([sys.executable, "-m", "motionviewer", name, "--help"], capture_output=True, text=True)
         assert proc.returncode == 0 and "usage: motionviewer" in proc.stdout, name
+
+
+def test_demo_resolves_presets_then_guided_demos(capsys):
+    from motionviewer.core.gait import load_presets
+    from motionviewer.demos import demo_names
+
+    assert not set(load_presets()) & set(demo_names())
+    assert main(["demo", "--list"]) == 0
+    out = capsys.readouterr().out
+    assert "presets" in out and "guided demos" in out and "sparsity" in out
+    assert main(["demo", "sparsity", "--check"]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("sparsity: What sparsity does") and "mm" in out
+    assert main(["demo", "paper", "--check"]) == 0
+    assert main(["demo", "nonesuch"]) == 2
+    assert "guided demos are" in capsys.readouterr().err

@@ -83,9 +83,9 @@ def test_demo_preset_check_opens_both_clips(capsys):
 def test_demo_errors_are_one_line(capsys):
     code, out, err = run(capsys, "demo", "nosuch")
     assert code == 2 and err.count("\n") == 1
-    assert "unknown preset 'nosuch'" in err and "paper" in err
+    assert "unknown preset or demo 'nosuch'" in err and "paper" in err and "sparsity" in err
     code, out, err = run(capsys, "demo")
-    assert code == 2 and "name a preset" in err
+    assert code == 2 and "name a preset or guided demo" in err
 
 
 def test_demo_bvh_writes_the_generators_file(capsys, tmp_path):

@@ -1,7 +1,9 @@
-"""``motionviewer demo``: the built-in styled walks and the demo presets.
+"""``motionviewer demo``: the built-in styled walks, the demo presets and the guided demos.
 
-``demo --list`` lists the clips (styles) and presets; ``demo PRESET`` opens the viewer on a
-preset (``--screenshot OUT.png`` renders it headless instead); ``demo PRESET --check`` opens both clips and validates the parameters without a window;
+``demo --list`` lists the clips (styles), presets and guided demos; ``demo NAME`` opens the viewer
+on a preset or, when no preset has that name, on a guided demo (:mod:`motionviewer.demos`: its
+clips, parameters and explaining paragraph; the two sets of names are disjoint, a test checks it);
+``demo NAME`` for a preset (``--screenshot OUT.png`` renders it headless instead); ``demo PRESET --check`` opens both clips and validates the parameters without a window;
 ``demo --bvh SPEC OUT.bvh`` writes a built-in walk as the generator's own BVH (joint rotations, not
 a fit to positions).
 """
@@ -13,7 +15,7 @@ def register(sub):
     p = sub.add_parser("demo", help="list or open the built-in demos",
                        description="Built-in styled walks (demo:<style>[?seed=..&speed=..]) and demo presets "
                        "(two clips and the method's parameters).")
-    p.add_argument("preset", nargs="?", help="preset to open in the viewer (see --list)")
+    p.add_argument("preset", nargs="?", metavar="NAME", help="preset or guided demo to open in the viewer (see --list)")
     p.add_argument("--list", action="store_true", help="list the built-in clips and the presets")
     p.add_argument("--check", action="store_true",
                    help="open the preset's clips and validate its parameters, print them, and exit (no window)")
@@ -40,6 +42,11 @@ def _list():
         print(f"  {name:<15} {pr.a} vs {pr.b}  [{params}]")
         if pr.description:
             print(f"  {'':<15} {pr.description}")
+    from motionviewer.demos import DEMOS
+
+    print("guided demos (motionviewer demo NAME, or Help > Demos in the viewer):")
+    for d in DEMOS:
+        print(f"  {d.name:<15} {d.title}")
     return 0
 
 
@@ -49,7 +56,10 @@ def _preset(name):
 
     presets = load_presets()
     if name not in presets:
-        raise ParameterError(f"unknown preset {name!r}; the presets are {', '.join(presets)} (motionviewer demo --list)")
+        from motionviewer.demos import demo_names
+
+        raise ParameterError(f"unknown preset or demo {name!r}; the presets are {', '.join(presets)}; the guided "
+                             f"demos are {', '.join(demo_names())} (motionviewer demo --list)")
     return presets[name]
 
 
@@ -68,7 +78,12 @@ def run(args):
         print(f"wrote {out}")
         return 0
     if not args.preset:
-        raise ParameterError("name a preset to open (motionviewer demo --list shows them), or give --list")
+        raise ParameterError("name a preset or guided demo to open (motionviewer demo --list shows them), or give --list")
+    from motionviewer.core.gait import load_presets
+    from motionviewer.demos import demo_names
+
+    if args.preset not in load_presets() and args.preset in demo_names():
+        return _run_guided(args)
     preset = _preset(args.preset)
     from motionviewer.core.pipeline import Params
     from motionviewer.sources import open_motion
@@ -91,3 +106,18 @@ def run(args):
     if args.screenshot:
         return run_viewer(a, b, params=params, screenshot=args.screenshot)
     return run_viewer(a, b, params=params)
+
+
+def _run_guided(args):
+    """``demo NAME`` for a guided demo: its paragraph (``--check``) or the viewer with it applied."""
+    from motionviewer.demos import explain, get_demo
+
+    demo = get_demo(args.preset)
+    if args.check:
+        _, text, _ = explain(demo.name)
+        print(f"{demo.name}: {demo.title}")
+        print(text)
+        return 0
+    from motionviewer.gui.app import run_viewer
+
+    return run_viewer(demo=demo, screenshot=args.screenshot)

@@ -25,18 +25,8 @@ def register(sub):
     p.set_defaults(func=run)
 
 
-def result_record(result, inputs) -> dict:
-    """The JSON record of a synthesis: metrics at the top level, plus params, inputs and timings."""
-    from motionviewer.core.io.export import to_jsonable
-
-    rec = dict(result.metrics)
-    rec["params"] = result.params.as_dict()
-    rec["inputs"] = inputs
-    rec["timings_ms"] = result.timings_ms
-    return to_jsonable(rec)
-
-
-def print_metrics(rec, out=sys.stdout):
+def print_metrics(rec, out=None):
+    out = sys.stdout if out is None else out
     p = rec["params"]
     print(f"{rec['inputs'].get('a')}  +  {rec['inputs'].get('b')}", file=out)
     print(f"  mode {p['mode']}  alpha {p['alpha']:g}  k {p['k']}  f {p['f']:g}  levels {p['levels']}"
@@ -77,6 +67,8 @@ def run(args):
     result = Session(ma, mb, user_mapping=user).synthesize(params)
     timings = {"load": t_load, **result.timings_ms}
     inputs = {"a": str(a), "b": str(b)}
+    from motionviewer.core.io.export import result_record
+
     rec = result_record(result, inputs)
     rec["timings_ms"] = {k: round(v, 3) for k, v in timings.items()}
     if args.out:

@@ -105,8 +105,8 @@ DEMOS = [
         "The sparsity f says what fraction of each component may be non-zero. With f = 1 every "
         "component may use every joint, and the {k} components reproduce walk A as well as any {k} "
         "patterns can: {rmse_dense:.1f} mm of error, the limit set by the singular value "
-        "decomposition ({bound:.1f} mm). Squeeze to f = 0.1 and each component keeps a tenth of "
-        "the joints ({sparse_joints:.0f} of {n_joints}): the error grows to {rmse_sparse:.1f} mm ({ratio_sparse:.1f} times the "
+        "decomposition ({bound:.1f} mm). Squeeze to f = 0.1 and the components together keep a "
+        "tenth of their joints ({sparse_joints:.0f} of {n_joints} each, on average): the error grows to {rmse_sparse:.1f} mm ({ratio_sparse:.1f} times the "
         "limit), but each component now belongs to a body part and can be read, compared and "
         "swapped. Move the f slider and watch the error and the lit joints change together.",
         {"f": 0.1, "k": 10}, highlight="sparsity", options={"compare": [1.0, 0.1]}),

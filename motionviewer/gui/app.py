@@ -150,7 +150,7 @@ def teardown(window) -> None:
 
 
 def run_viewer(a=None, b=None, params=None, screenshot=None, frame=None, viewport=None, size=None,
-               user_mapping=None) -> int:
+               user_mapping=None, demo=None) -> int:
     """Open the viewer on clips ``a`` and ``b`` (the demo pair when both are None).
 
     Parameters
@@ -171,6 +171,9 @@ def run_viewer(a=None, b=None, params=None, screenshot=None, frame=None, viewpor
     user_mapping : dict, optional
         Joint-mapping overrides for every clip the window opens
         (:func:`motionviewer.core.skeleton.load_mapping_file`).
+    demo : motionviewer.demos.Demo, optional
+        A guided demo to apply once the window is open (its clips, parameters and paragraph);
+        ``a``/``b``/``params`` default to the demo's.
 
     Returns
     -------
@@ -182,6 +185,9 @@ def run_viewer(a=None, b=None, params=None, screenshot=None, frame=None, viewpor
     MotionViewerError
         In screenshot mode, for clips that cannot be opened (interactively: a dialog instead).
     """
+    if demo is not None and a is None:
+        a, b = demo.a, demo.b
+        params = demo.make_params() if params is None else params
     if (a is None) != (b is None):
         raise ParameterError("give two clips (A and B) or none for the demo pair")
     if a is None:
@@ -211,6 +217,8 @@ def run_viewer(a=None, b=None, params=None, screenshot=None, frame=None, viewpor
             saved = window.saved_params() if params is None else None
             ok = window.open_pair(a, b, params if params is not None else saved)
             window.show()
+            if ok and demo is not None:
+                window.apply_demo(demo)
             if not ok:
                 log.warning("starting without clips")
             return int(app.exec())
@@ -222,6 +230,8 @@ def run_viewer(a=None, b=None, params=None, screenshot=None, frame=None, viewpor
         window.show()
         app.processEvents()
         window.open_pair(a, b, params, report=False)
+        if demo is not None:
+            window.apply_demo(demo)
         _wait_idle(window)
         n = window.clock.n_frames
         f = 0 if frame is None else int(frame)

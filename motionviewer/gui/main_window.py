@@ -199,6 +199,10 @@ class MainWindow(QtWidgets.QMainWindow):
                             ("plot", "Alignment plot...")):
             shot.addAction(label, lambda n=name: self.screenshot_dialog(n))
         file.addSeparator()
+        self.act_export_motion = file.addAction("&Export synthesised motion (BVH, npz, CSV)...", self.export_motion_dialog)
+        self.act_export_motion.setShortcut(QtGui.QKeySequence("Ctrl+E"))
+        self.act_export_video = file.addAction("Export &video (MP4, GIF)...", self.export_video_dialog)
+        file.addSeparator()
         file.addAction("&Quit", self.close, QtGui.QKeySequence("Ctrl+Q"))
 
         view = mb.addMenu("&View")
@@ -663,6 +667,97 @@ class MainWindow(QtWidgets.QMainWindow):
                 self.show_error("Cannot save screenshot", str(exc))
             else:
                 self.statusBar().showMessage(f"saved {path}", 5000)
+
+    # -- exports -----------------------------------------------------------------------------
+    def _save_path(self, title, default_name, filters):
+        start = os.path.join(self.settings.value("last_dir", "", type=str) or os.getcwd(), default_name)
+        path, chosen = QtWidgets.QFileDialog.getSaveFileName(self, title, start, filters)
+        return path, chosen
+
+    def _result_or_error(self, what):
+        if self.result is None:
+            self.show_error(f"Cannot export {what}", "there is no synthesised motion yet (open two clips first)")
+        return self.result
+
+    def export_motion_dialog(self) -> None:
+        if self._result_or_error("the motion") is None:
+            return
+        path, chosen = self._save_path("Export synthesised motion", "synthesised.bvh",
+                                       "BVH (*.bvh);;NumPy positions (*.npz);;CSV positions (*.csv)")
+        if not path:
+            return
+        if not os.path.splitext(path)[1]:
+            path += "." + ("npz" if "npz" in chosen else "csv" if "csv" in chosen else "bvh")
+        try:
+            self.export_motion(path)
+        except (MotionViewerError, OSError) as exc:
+            self.show_error("Cannot export the motion", str(exc))
+        else:
+            self.statusBar().showMessage(f"saved {path} (+ {os.path.basename(path)}.json)", 5000)
+
+    def export_motion(self, path) -> str:
+        """Write the current synthesised motion (.bvh, .npz or .csv) and its JSON sidecar, atomically.
+
+        The sidecar holds every parameter and metric and both inputs, so
+        ``motionviewer synth --params <path>.json`` reproduces the file.
+        """
+        from motionviewer.core.io.export import result_record, save_motion
+
+        if self.result is None:
+            raise MotionViewerError("there is no synthesised motion yet")
+        rec = result_record(self.result, {"a": self.specs.get("a"), "b": self.specs.get("b")})
+        return save_motion(self.result.motion, path, sidecar=rec)
+
+    def export_video_dialog(self) -> None:
+        if self._result_or_error("a video") is None:
+            return
+        path, chosen = self._save_path("Export video", "motionviewer.mp4", "MP4 video (*.mp4);;GIF animation (*.gif)")
+        if not path:
+            return
+        if not os.path.splitext(path)[1]:
+            path += ".gif" if "gif" in chosen else ".mp4"
+        self.export_video(path)
+
+    def export_video(self, path, size=(1200, 450), fps=None, frames=None) -> bool:
+        """Render A, B and the result side by side into ``path`` (.mp4/.gif) with a cancellable
+        progress dialog. Returns True when written; False when cancelled or failed (a dialog says
+        why). Nothing partial is ever left: the writer is atomic.
+
+        Rendering runs on the GUI thread (VTK off-screen rendering next to the live viewports is
+        not safe from a worker thread); the progress callback keeps the window responsive.
+        """
+        from motionviewer.export.video import ExportCancelled, synthesis_video
+
+        if self.result is None:
+            self.show_error("Cannot export a video", "there is no synthesised motion yet")
+            return False
+        self.clock.pause()
+        dialog = QtWidgets.QProgressDialog("Rendering video...", "Cancel", 0, 100, self)
+        dialog.setWindowTitle("Export video")
+        dialog.setWindowModality(QtCore.Qt.WindowModality.WindowModal)
+        dialog.setMinimumDuration(0)
+        self.export_dialog = dialog  # tests reach it here
+
+        def progress(done, total):
+            dialog.setMaximum(max(total, 1))
+            dialog.setValue(done)
+            QtWidgets.QApplication.processEvents()
+            return not dialog.wasCanceled()
+
+        try:
+            info = synthesis_video(path, self.result, size=size, fps=fps, frames=frames, progress=progress)
+        except ExportCancelled:
+            self.statusBar().showMessage("video export cancelled; nothing written", 5000)
+            return False
+        except (MotionViewerError, OSError) as exc:
+            self.show_error("Cannot export the video", str(exc))
+            return False
+        finally:
+            dialog.reset()
+            dialog.close()
+            self.render_all()
+        self.statusBar().showMessage(f"saved {path} ({info['n_frames']} frames)", 5000)
+        return True
 
     def save_screenshot(self, path, what="window") -> np.ndarray:
         """Write a PNG (atomically) of the whole window or one viewport; returns the RGB image.

@@ -22,7 +22,7 @@ from motionviewer.core.errors import MotionFormatError
 from motionviewer.core.io.atomic import atomic_write_text
 from motionviewer.core.motion import Motion
 
-__all__ = ["save_motion", "sidecar_path", "write_sidecar", "WRITE_SUFFIXES", "to_jsonable"]
+__all__ = ["save_motion", "sidecar_path", "write_sidecar", "WRITE_SUFFIXES", "to_jsonable", "result_record"]
 
 log = logging.getLogger(__name__)
 
@@ -57,6 +57,27 @@ def to_jsonable(value):
 
         return to_jsonable(dataclasses.asdict(value))
     return str(value)
+
+
+def result_record(result, inputs) -> dict:
+    """The JSON record of a synthesis (what ``synth --json`` prints and the sidecar holds).
+
+    Parameters
+    ----------
+    result : motionviewer.core.pipeline.Result
+    inputs : dict
+        ``{"a": spec, "b": spec}``: how to open the two clips again.
+
+    Returns
+    -------
+    dict
+        The metrics at the top level, plus ``params``, ``inputs`` and ``timings_ms``; JSON-ready.
+    """
+    rec = dict(result.metrics)
+    rec["params"] = result.params.as_dict()
+    rec["inputs"] = dict(inputs)
+    rec["timings_ms"] = dict(result.timings_ms)
+    return to_jsonable(rec)
 
 
 def write_sidecar(path, data: dict) -> str:
