@@ -75,6 +75,11 @@ def counts(window) -> dict:
 
 
 def wait_idle(app, window, timeout_s=120.0):
+    """Process events until the worker is idle; then deliver deferred deletes too, as the real
+    event loop does after each user action (a local ``processEvents`` loop never runs them, so
+    without this a ``deleteLater`` would look like a leak here)."""
+    from qtpy import QtCore
+
     t = time.perf_counter()
     while window.worker.busy:
         app.processEvents()
@@ -82,6 +87,7 @@ def wait_idle(app, window, timeout_s=120.0):
         if time.perf_counter() - t > timeout_s:
             raise RuntimeError("the worker did not finish")
     app.processEvents()
+    QtCore.QCoreApplication.sendPostedEvents(None, QtCore.QEvent.Type.DeferredDelete)
 
 
 def main(argv=None) -> int:
