@@ -205,7 +205,12 @@ def test_real_01_agrees_with_its_bvh_conversion(cmu01):
 def test_real_11_loads(shared_data):
     m = load_motion(shared_data / "cmu-asf-amc" / "11_01.amc")
     assert m.n_frames == 597
-    c = map_to_canonical(m, find_mapping(m, CMU_ASF_MAPPING))
+    builtin = find_mapping(m)  # the built-in candidates know the ASF bone names
+    for slot, bone in CMU_ASF_MAPPING.items():
+        assert builtin.slots[slot] == bone
+    assert builtin.slots["l_hip"] == "lfemur" and builtin.slots["l_knee"] == "ltibia"
+    assert builtin.slots["l_ankle"] == "lfoot" and builtin.slots["l_shoulder"] == "lhumerus"
+    c = map_to_canonical(m, builtin)
     assert len(c.joint_names) == 20
     # the ankles stay below the hips in every frame of a walk
     assert np.all(c.positions[:, c.joint_names.index("l_ankle"), 1] < c.positions[:, 0, 1])

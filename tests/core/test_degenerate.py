@@ -204,10 +204,8 @@ def test_too_few_frames_after_resampling(cmu_happy, old):
 
 def test_asf_amc_clip_through_the_pipeline(shared_data, normal):
     """The CMU ASF/AMC take at 120 fps against a 30 fps Bandai walk."""
-    from motionviewer.core.io.asfamc import CMU_ASF_MAPPING
-
     amc = load_motion(shared_data / "cmu-asf-amc" / "11_01.amc")
-    r = _finite(Session(amc, normal, user_mapping=CMU_ASF_MAPPING).synthesize(Params(**FAST)))
+    r = _finite(Session(amc, normal).synthesize(Params(**FAST)))
     assert r.motion.n_frames == round(596 / 4) + 1
 
 

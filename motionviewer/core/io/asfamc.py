@@ -55,10 +55,11 @@ log = logging.getLogger(__name__)
 
 #: AMC files carry no frame rate; CMU captured at 120 fps
 DEFAULT_FPS = 120.0
-#: canonical slots whose built-in candidates do not (yet) pick the CMU ASF bone that matches the
-#: CMU BVH conversions; pass as ``user=`` to :func:`~motionviewer.core.skeleton.find_mapping`.
-#: ``thorax`` starts where BVH ``Spine1`` sits and ``lowerneck`` where ``Neck`` sits (checked on
-#: 01_01: every mapped bone then points the same way in both files, to 0.001 degrees).
+#: the canonical slots where a CMU ASF skeleton has a choice, and the bone that matches the CMU
+#: BVH conversions: ``thorax`` starts where BVH ``Spine1`` sits and ``lowerneck`` where ``Neck``
+#: sits (checked on 01_01: every mapped bone then points the same way in both files, to 0.001
+#: degrees). The built-in mapping picks the same bones; pass this as ``user=`` to
+#: :func:`~motionviewer.core.skeleton.find_mapping` to pin them.
 CMU_ASF_MAPPING = {
     "spine": "thorax", "neck": "lowerneck",
 }
