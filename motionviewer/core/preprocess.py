@@ -60,18 +60,20 @@ def set_bone_lengths(positions, parents, lengths) -> np.ndarray:
         The root stays where it is; each joint is placed from its (already placed) parent along
         the original bone direction. A bone of zero length keeps zero length (no direction).
     """
-    pos = np.asarray(positions, dtype=float)
+    # joints-first layout: each joint's frames are one contiguous block for the level loop below
+    P = np.ascontiguousarray(np.asarray(positions, dtype=float).transpose(1, 0, 2))
     par = np.asarray(parents)
-    bones = pos - pos[:, np.where(par < 0, 0, par)]
-    n = np.sqrt(np.einsum("fjc,fjc->fj", bones, bones))[..., None]
-    safe = n > 1e-12
-    unit = np.where(safe, bones * (np.asarray(lengths, dtype=float)[:, None] / np.where(safe, n, 1.0)), 0.0)
-    out = np.empty_like(pos)
-    out[:, par < 0] = pos[:, par < 0]
+    root = par < 0
+    bones = P - P[np.where(root, 0, par)]
+    n = np.sqrt(np.einsum("jfc,jfc->jf", bones, bones))
+    scale = np.divide(np.asarray(lengths, dtype=float)[:, None], n, out=np.zeros_like(n), where=n > 1e-12)
+    bones *= scale[..., None]
+    out = np.empty_like(P)
+    out[root] = P[root]
     # place the joints one tree level at a time (a handful of levels, not one step per joint)
     for js, ps in _tree_levels(tuple(int(p) for p in par)):
-        out[:, js] = out[:, ps] + unit[:, js]
-    return out
+        out[js] = out[ps] + bones[js]
+    return out.transpose(1, 0, 2)
 
 
 @functools.lru_cache(maxsize=64)
