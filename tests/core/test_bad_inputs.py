@@ -33,7 +33,7 @@ def _generator():
     return mod
 
 
-def test_corpus_is_what_the_generator_writes(tmp_path, monkeypatch):
+def test_corpus_is_what_the_generator_writes():
     """The committed corpus is exactly the generator's output (nobody hand-edited a file)."""
     gen = _generator()
     for name, data, expect in gen.cases():
@@ -50,8 +50,7 @@ def test_bad_file_gives_a_located_error(name):
         load_motion(path)
     err = info.value
     assert expect["error"] in err.message, str(err)
-    assert err.path is not None and Path(err.path).name == path.name or (
-        name.endswith(".amc") and Path(err.path).name == "tiny.asf"), str(err)
+    assert err.path is not None and Path(err.path).name == path.name, str(err)
     assert err.line == expect["line"], str(err)
     if expect["expected"]:
         assert err.expected and expect["expected"] in err.expected, str(err)

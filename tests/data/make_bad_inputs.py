@@ -223,7 +223,7 @@ def cases():
     yield from text("frame_short_then_long.bvh",
                     bvh(2, rows=["@@0 90 0 0 0 0 1 2 3 4 5", "0 90 0 0 0 0 1 2 3 4 5 6 7"]),
                     "a frame has 11 values", "12 values")
-    yield from text("too_many_rows.bvh", bvh(3, rows=[ROW] * 3 + ["@@" + ROW]).replace("Frames: 3", "Frames: 3"),
+    yield from text("too_many_rows.bvh", bvh(3, rows=[ROW] * 3 + ["@@" + ROW]),
                     "declares 3 frames but has 4", "3 lines")
     # --- BVH: channels ------------------------------------------------------------------
     yield from text("channel_count_7.bvh", replace_line(good, "CHANNELS 3", "\t\tCHANNELS 7 Zrotation Xrotation Yrotation"),
