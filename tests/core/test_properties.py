@@ -229,3 +229,22 @@ def test_round_trip_format_parse_fk(clip):
     got_sites = [(p, o) for p, o in again.end_sites]
     for p, off in clip.end_sites:
         assert any(q == p and np.allclose(o, off, atol=1e-5) for q, o in got_sites), (p, off)
+
+
+def test_mutated_real_cmu_files(shared_data):
+    """Mutations of the real CMU skeleton and of the first frames of its take."""
+    from motionviewer.core.io.asfamc import read_asf
+
+    d = shared_data / "cmu-asf-amc"
+    asf_text = (d / "01.asf").read_text()
+    skeleton = read_asf(d / "01.asf")
+    lines = (d / "01_01.amc").read_text().split("\n")
+    amc_text = "\n".join(lines[: 4 + 3 * 30])  # header and three frames
+
+    @FUZZ
+    @given(st.data())
+    def check(data):
+        _asf_survives(_mutate(asf_text, data))
+        _amc_survives(_mutate(amc_text, data), skeleton)
+
+    check()
