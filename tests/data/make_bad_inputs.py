@@ -250,6 +250,10 @@ def cases():
                     "NaN or infinite", "finite numbers")
     yield from text("overflow_value.bvh", replace_line(good, ROW, "0 90 0 0 0 0 1 2 3 1e999 5 6", 3),
                     "NaN or infinite", "finite numbers")
+    yield from text("huge_offset.bvh", replace_line(good, "OFFSET 5 -5 0", "\t\tOFFSET 1e308 -5 0"),
+                    "an OFFSET value is 1e308", "a magnitude of at most 1e+09")
+    yield from text("huge_value.bvh", replace_line(good, ROW, "1e300 90 0 0 0 0 1 2 3 4 5 6", 2),
+                    "a frame holds the value 1e+300", "a magnitude of at most 1e+09")
     yield from text("nan_offset.bvh", replace_line(good, "OFFSET 0 10 0", "\t\tOFFSET 0 NaN 0"),
                     "an OFFSET value is NaN", "a finite number")
     yield from text("frame_time_zero.bvh", replace_line(good, "Frame Time", "Frame Time: 0"),
@@ -320,6 +324,8 @@ def cases():
                     "direction of lowerback has 2 values", "3 numbers")
     yield from text("asf_length_nan.asf", replace_line(ASF, "length 2", "    length nan"),
                     "length of lowerback is nan", "finite numbers")
+    yield from text("asf_length_huge.asf", replace_line(ASF, "length 2", "    length 1e200"),
+                    "length of lowerback is 1e200", "a magnitude of at most 1e+09")
     yield from text("asf_length_negative.asf", replace_line(ASF, "length 2", "    length -2"),
                     "length of lowerback is -2", "at least 0")
     yield from text("asf_zero_direction.asf", replace_line(ASF, "direction 0 1 0", "    direction 0 0 0"),
@@ -360,6 +366,8 @@ def cases():
                     "value 'ten' of lfemur is not a number", "numbers")
     yield from text("tiny_nan.amc", replace_line(good_amc, "lowerback", "lowerback 1 nan 3", 3),
                     "lowerback holds NaN or infinite values", "finite numbers")
+    yield from text("tiny_huge.amc", replace_line(good_amc, "root", "root 1e300 17 2 0 0 0", 3),
+                    "root holds the value 1e+300", "a magnitude of at most 1e+09")
     yield from text("tiny_inf.amc", replace_line(good_amc, "root", "root 1 17 inf 0 0 0", 2),
                     "root holds NaN or infinite values", "finite numbers")
     yield from text("tiny_frame_order.amc", good_amc.replace("\n3\n", "\n@@2\n"), "frame number 2 after frame 2",

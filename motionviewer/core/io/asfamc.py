@@ -43,7 +43,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from motionviewer.core.errors import MotionFormatError
-from motionviewer.core.io.bvh import decode_text, read_file_bytes, split_lines
+from motionviewer.core.io.bvh import MAX_ABS, decode_text, read_file_bytes, split_lines
 from motionviewer.core.motion import Motion
 
 __all__ = [
@@ -194,6 +194,8 @@ def _numbers(tokens, n, what, path, line):
             raise MotionFormatError(f"{what}: {t[:30]!r} is not a number", path, line, f"{n} numbers") from None
         if not np.isfinite(v):
             raise MotionFormatError(f"{what} is {t}", path, line, "finite numbers")
+        if abs(v) > MAX_ABS:
+            raise MotionFormatError(f"{what} is {t}", path, line, f"a magnitude of at most {MAX_ABS:g}")
         out.append(v)
     return np.array(out)
 
@@ -621,6 +623,11 @@ def parse_amc(data, skeleton: AsfSkeleton, path=None) -> AmcData:
         if bad.any():
             r = int(np.argwhere(bad)[0, 0])
             raise MotionFormatError(f"{b} holds NaN or infinite values", path, where[b][r], "finite numbers")
+        big = np.abs(arr) > MAX_ABS
+        if big.any():
+            r, c = (int(x) for x in np.argwhere(big)[0])
+            raise MotionFormatError(f"{b} holds the value {arr[r, c]:g}", path, where[b][r],
+                                    f"a magnitude of at most {MAX_ABS:g}")
         values[b] = arr
     return AmcData(np.array(frame_numbers, dtype=np.int64), values, degrees, path)
 

@@ -36,6 +36,10 @@ _CANON_CHANNEL = {k: k[0].upper() + k[1:] for k in _CHANNELS}
 #: how many frames a declared count may promise; beyond this the file is refused rather than
 #: letting a hostile header drive a huge allocation
 MAX_FRAMES = 10_000_000
+#: largest magnitude accepted for any number: no capture is that large (1e9 mm is 1,000 km, 1e9
+#: degrees millions of turns), and beyond it forward kinematics and the decomposition's squares
+#: overflow to inf, which would surface far from the file as a NaN error without a line
+MAX_ABS = 1e9
 _LINE_END = re.compile(r"\r\n|\r|\n")
 
 
@@ -224,6 +228,8 @@ class _HierarchyParser:
             self.error(f"found {tok!r}", what, line)
         if not np.isfinite(v):
             self.error(f"{what} is {tok}", "a finite number", line)
+        if abs(v) > MAX_ABS:
+            self.error(f"{what} is {tok}", f"a magnitude of at most {MAX_ABS:g}", line)
         return v
 
     def parse(self):
@@ -380,6 +386,11 @@ def _parse_motion(lines, motion_line, n_channels, path):
     if bad.any():
         r = int(np.argwhere(bad)[0, 0])
         raise MotionFormatError("a frame holds NaN or infinite values", path, row_lines[r], "finite numbers")
+    big = np.abs(values) > MAX_ABS
+    if big.any():
+        r, c = (int(x) for x in np.argwhere(big)[0])
+        raise MotionFormatError(f"a frame holds the value {values[r, c]:g}", path, row_lines[r],
+                                f"a magnitude of at most {MAX_ABS:g}")
     return frame_time, values
 
 
