@@ -93,7 +93,7 @@ def run(args):
     info["params"] = params.as_dict()
     if args.sidecar:
         # the same record synth --out writes, so `synth --params walk.mp4.json` rebuilds the result
-        from motionviewer.commands.synth import result_record
+        from motionviewer.core.io.export import result_record
         from motionviewer.core.io.export import write_sidecar
 
         rec = result_record(result, inputs)
