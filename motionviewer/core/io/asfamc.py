@@ -764,15 +764,14 @@ def load_asf_amc(path, asf=None, scale=None, fps=DEFAULT_FPS) -> Motion:
     is_asf = path.lower().endswith(".asf")
     if os.path.isdir(path):
         raise MotionFormatError(f"is a directory, not an {'ASF' if is_asf else 'AMC'} file", path)
+    raw_amc = None
     if is_asf:
         asf_path = path
-    elif asf is not None:
-        asf_path = os.fspath(asf)
     else:
-        read_file_bytes(path, "AMC")  # a missing or unreadable AMC is reported as itself, first
-        asf_path = find_asf(path)
+        raw_amc = read_file_bytes(path, "AMC")  # a missing or unreadable AMC is reported as itself, first
+        asf_path = os.fspath(asf) if asf is not None else find_asf(path)
     skeleton = read_asf(asf_path)
-    amc = None if is_asf else read_amc(path, skeleton)
+    amc = None if is_asf else parse_amc(raw_amc, skeleton, path)
     pos, names, parents = forward_kinematics(skeleton, amc)
     if scale is None:
         scale = skeleton.metres_per_unit
