@@ -840,6 +840,9 @@ class MainWindow(QtWidgets.QMainWindow):
         self._refresh_recent_menu()
 
     def _refresh_recent_menu(self):
+        # QMenu.clear() deletes the actions but not the sub-menus they point to: delete those too
+        for sub in self.recent_menu.findChildren(QtWidgets.QMenu):
+            sub.deleteLater()
         self.recent_menu.clear()
         last = self.settings.value("last_pair", "", type=str)
         if last:

@@ -34,8 +34,9 @@ class _Task(QtCore.QRunnable):
         self.signals = _Signals()
 
     def run(self):
+        fn, self.fn = self.fn, None  # PySide keeps finished tasks alive: do not keep the closure's Session too
         try:
-            result = self.fn()
+            result = fn()
         except MotionViewerError as exc:
             self.signals.failed.emit(self.generation, str(exc))
         except Exception as exc:  # a bug must not kill the worker thread silently
@@ -43,6 +44,8 @@ class _Task(QtCore.QRunnable):
             self.signals.failed.emit(self.generation, f"{type(exc).__name__}: {exc}")
         else:
             self.signals.finished.emit(self.generation, result)
+        finally:
+            del fn
 
 
 class Worker(QtCore.QObject):
