@@ -70,6 +70,6 @@ def main(argv=None) -> int:
         return 0
     except OSError as exc:
         # e.g. writing --out into a folder that does not exist
-        where = f" {exc.filename}" if getattr(exc, "filename", None) else ""
+        where = f" {exc.filename}:" if getattr(exc, "filename", None) else ""
         print(f"motionviewer {args.command}: error:{where} {exc.strerror or exc}", file=sys.stderr)
         return 2

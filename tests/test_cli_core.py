@@ -113,3 +113,22 @@ def test_demo_resolves_presets_then_guided_demos(capsys):
     assert main(["demo", "paper", "--check"]) == 0
     assert main(["demo", "nonesuch"]) == 2
     assert "guided demos are" in capsys.readouterr().err
+
+
+def test_small_fixes_from_the_reliability_run(capsys, tmp_path, bandai_normal, bandai_old):
+    import math
+
+    from motionviewer.core.io import load_motion
+    from motionviewer.core.pipeline import Params, Session
+
+    bad = tmp_path / "m.toml"
+    bad.write_bytes(b"\xff\xfe")
+    assert main(["info", str(bandai_normal), "--mapping", str(bad)]) == 2
+    assert "not UTF-8" in capsys.readouterr().err
+    assert main(["synth", str(bandai_normal), str(bandai_old), "--out", str(tmp_path / "no" / "x.npz")]) == 2
+    err = capsys.readouterr().err
+    assert str(tmp_path / "no" / "x.npz") in err and ".part" not in err
+    a = load_motion(bandai_normal)
+    short = a.with_positions(a.positions[:10])
+    m = Session(short, load_motion(bandai_old)).synthesize(Params(k=40, f=1.0)).metrics
+    assert m["ratio_to_svd_bound"] == 1.0 and math.isfinite(m["rmse_mm"])

@@ -179,6 +179,13 @@ class Params:
         return self._decomp_key() + (self.mode, self.reading, self.level if self.mode == "exchange" else 0)
 
 
+def _ratio(rmse, bound) -> float:
+    """RMSE over the SVD bound; 1 when both are rounding noise (K at or above the rank)."""
+    if bound > 1e-9:
+        return rmse / bound
+    return 1.0 if rmse < 1e-6 else float("inf")
+
+
 def canonical_clip(motion: Motion, user_mapping=None) -> Motion:
     """``motion`` mapped onto the canonical joints (a clip already on them passes through)."""
     if set(motion.joint_names) <= set(CANONICAL_JOINTS) and "mapping" in motion.meta:
@@ -413,7 +420,7 @@ class Session:
         b2 = float(svd_bound(prep.X2, rank) * scale)
         C = np.vstack([d.C for d in bm1.levels])
         return {
-            "rmse_mm": r1, "svd_bound_mm": b1, "ratio_to_svd_bound": (r1 / b1) if b1 > 0 else (1.0 if r1 == 0 else float("inf")),
+            "rmse_mm": r1, "svd_bound_mm": b1, "ratio_to_svd_bound": _ratio(r1, b1),
             "rmse_b_mm": r2, "svd_bound_b_mm": b2,
             "nnz_fraction": float(np.count_nonzero(C)) / C.size,
             "joint_fraction": float(np.mean([d.joint_fraction for d in bm1.levels])),
@@ -554,7 +561,7 @@ def decompose_clip(motion: Motion, params: Params | None = None, user_mapping=No
     b = float(svd_bound(Xn, params.k * params.levels) * scale)
     C = np.vstack([d.C for d in bm.levels])
     metrics = {
-        "rmse_mm": r, "svd_bound_mm": b, "ratio_to_svd_bound": (r / b) if b > 0 else (1.0 if r == 0 else float("inf")),
+        "rmse_mm": r, "svd_bound_mm": b, "ratio_to_svd_bound": _ratio(r, b),
         "nnz_fraction": float(np.count_nonzero(C)) / C.size,
         "joint_fraction": float(np.mean([d.joint_fraction for d in bm.levels])),
         "bone_error_before_mm": bone_error_mm(before, m.parents, lengths),

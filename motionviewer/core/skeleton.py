@@ -145,6 +145,8 @@ def load_mapping_file(path) -> dict:
         raise MappingError(f"{path}: cannot read mapping file: {exc.strerror or exc}") from None
     except tomllib.TOMLDecodeError as exc:
         raise MappingError(f"{path}: not valid TOML: {exc}") from None
+    except UnicodeDecodeError as exc:
+        raise MappingError(f"{path}: not UTF-8 text (byte 0x{exc.object[exc.start]:02x} at offset {exc.start})") from None
     table = data.get("joints")
     if not isinstance(table, dict):
         raise MappingError(f"{path}: needs a [joints] table of slot = \"source joint\"")

@@ -79,6 +79,8 @@ def motion_from_bvh(bvh, name="motion", source=None, scale=None) -> Motion:
     pos = pos[:, keep]
     if scale is None:
         scale = guess_scale(pos, parents)
+    elif not (np.isfinite(scale) and scale > 0):
+        raise MotionFormatError(f"scale must be a positive number of metres per file unit, got {scale!r}", source)
     meta = {"format": "bvh", "end_sites": tuple(end_names), "scale": scale,
             "n_channels": int(bvh.motion.shape[1]), "source_fps": bvh.fps}
     return Motion(pos * scale, tidy_fps(bvh.fps), tuple(names), tuple(parents), name, source, meta)

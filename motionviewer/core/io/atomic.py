@@ -6,6 +6,7 @@ An existing file is never half overwritten, and a failed write leaves no partial
 from __future__ import annotations
 
 import contextlib
+import errno
 import os
 import tempfile
 
@@ -21,6 +22,9 @@ def atomic_path(path, suffix=None):
     """
     path = os.fspath(path)
     folder = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(folder):
+        # say so about the target, not about the temporary name mkstemp would report
+        raise FileNotFoundError(errno.ENOENT, f"folder {folder} does not exist", path)
     if suffix is None:
         suffix = os.path.splitext(path)[1]
     fd, tmp = tempfile.mkstemp(prefix="." + os.path.basename(path) + ".", suffix=".part" + suffix, dir=folder)
