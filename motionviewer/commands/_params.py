@@ -84,3 +84,19 @@ def load_user_mapping(args):
     from motionviewer.core.skeleton import load_mapping_file
 
     return load_mapping_file(args.mapping) if getattr(args, "mapping", None) else None
+
+
+def open_pair(args):
+    """Clips, parameters, inputs and user mapping from the command's arguments."""
+    from motionviewer.core.errors import MotionViewerError
+    from motionviewer.sources import open_motion
+
+    inputs, base = ({}, None)
+    if getattr(args, "params", None):
+        inputs, base = load_params_file(args.params)
+    a = args.a or inputs.get("a")
+    b = args.b or inputs.get("b")
+    if not a or not b:
+        raise MotionViewerError("give two clips A and B (or --params with their names)")
+    params = params_from_args(args, base)
+    return open_motion(a), open_motion(b), params, {"a": str(a), "b": str(b)}, load_user_mapping(args)

@@ -13,7 +13,8 @@ import logging
 import math
 
 from motionviewer.commands._params import add_method_options
-from motionviewer.commands.video import add_video_options, open_pair, progress_bar
+from motionviewer.commands._params import open_pair
+from motionviewer.commands.video import add_video_options, progress_bar
 
 log = logging.getLogger(__name__)
 

@@ -6,7 +6,7 @@ import json
 import sys
 import time
 
-from motionviewer.commands._params import add_method_options, load_params_file, load_user_mapping, params_from_args
+from motionviewer.commands._params import add_method_options, open_pair
 
 
 def register(sub):
@@ -47,26 +47,13 @@ def print_metrics(rec, out=None):
 
 
 def run(args):
-    from motionviewer.core.errors import MotionViewerError
     from motionviewer.core.pipeline import Session
-    from motionviewer.sources import open_motion
 
     t_start = time.perf_counter()
-    inputs, base = ({}, None)
-    if args.params:
-        inputs, base = load_params_file(args.params)
-    a = args.a or inputs.get("a")
-    b = args.b or inputs.get("b")
-    if not a or not b:
-        raise MotionViewerError("give two clips A and B (or --params with their names)")
-    params = params_from_args(args, base)
-    user = load_user_mapping(args)
-    t0 = time.perf_counter()
-    ma, mb = open_motion(a), open_motion(b)
-    t_load = (time.perf_counter() - t0) * 1e3
+    ma, mb, params, inputs, user = open_pair(args)
+    t_load = (time.perf_counter() - t_start) * 1e3
     result = Session(ma, mb, user_mapping=user).synthesize(params)
     timings = {"load": t_load, **result.timings_ms}
-    inputs = {"a": str(a), "b": str(b)}
     from motionviewer.core.io.export import result_record
 
     rec = result_record(result, inputs)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 
-from motionviewer.commands._params import add_method_options, load_params_file, load_user_mapping, params_from_args
+from motionviewer.commands._params import add_method_options, open_pair
 
 
 def register(sub):
@@ -57,22 +57,6 @@ def progress_bar(enabled: bool, desc: str):
             state["bar"].close()
 
     return progress, close
-
-
-def open_pair(args):
-    """Clips, parameters, inputs and user mapping from the command's arguments."""
-    from motionviewer.core.errors import MotionViewerError
-    from motionviewer.sources import open_motion
-
-    inputs, base = ({}, None)
-    if getattr(args, "params", None):
-        inputs, base = load_params_file(args.params)
-    a = args.a or inputs.get("a")
-    b = args.b or inputs.get("b")
-    if not a or not b:
-        raise MotionViewerError("give two clips A and B (or --params with their names)")
-    params = params_from_args(args, base)
-    return open_motion(a), open_motion(b), params, {"a": str(a), "b": str(b)}, load_user_mapping(args)
 
 
 def run(args):
