@@ -6,7 +6,10 @@ it is absent (a fresh clone) the test is skipped with the reason; in CI (``CI=tr
 
 from __future__ import annotations
 
+import functools
+import http.server
 import os
+import threading
 from pathlib import Path
 
 import pytest
@@ -44,3 +47,52 @@ def cmu_happy(shared_data):
 @pytest.fixture(scope="session")
 def cmu_clumsy(shared_data):
     return shared_data / "cmu-142" / "142_02.bvh"
+
+
+class _Handler(http.server.SimpleHTTPRequestHandler):
+    """Serves a folder; can replace one file's bytes (a corrupted download) and counts requests."""
+
+    corrupt = {}  # URL path -> bytes served instead
+    requests = []
+
+    def do_GET(self):  # noqa: N802 - http.server's name
+        type(self).requests.append(self.path)
+        body = type(self).corrupt.get(self.path)
+        if body is None:
+            return super().do_GET()
+        self.send_response(200)
+        self.send_header("Content-Length", str(len(body)))
+        self.end_headers()
+        self.wfile.write(body)
+
+    def log_message(self, *args):  # keep the test output clean
+        pass
+
+
+@pytest.fixture()
+def server(shared_data):
+    """A local HTTP server on 127.0.0.1 serving ../shared/data (the upstream file names and bytes),
+    standing in for the datasets' upstream URLs; ``server.handler.corrupt`` swaps a file's bytes."""
+    handler = type("Handler", (_Handler,), {"corrupt": {}, "requests": []})
+    httpd = http.server.ThreadingHTTPServer(("127.0.0.1", 0), functools.partial(handler, directory=str(shared_data)))
+    thread = threading.Thread(target=httpd.serve_forever, kwargs={"poll_interval": 0.05}, daemon=True)
+    thread.start()
+    httpd.handler = handler
+    httpd.url = f"http://127.0.0.1:{httpd.server_address[1]}/"
+    try:
+        yield httpd
+    finally:
+        httpd.shutdown()
+        httpd.server_close()
+        thread.join(5)
+
+
+@pytest.fixture()
+def cache(tmp_path, monkeypatch):
+    """An empty data folder; the environment cannot point anywhere else."""
+    from motionviewer import datasets
+
+    for var in list(os.environ):
+        if var.startswith(datasets.ENV_URL_PREFIX) or var == datasets.ENV_DIR:
+            monkeypatch.delenv(var)
+    return tmp_path / "data"

@@ -2,12 +2,9 @@
 
 from __future__ import annotations
 
-import functools
-import http.server
 import os
 import subprocess
 import sys
-import threading
 
 import numpy as np
 import pytest
@@ -16,37 +13,6 @@ from motionviewer.cli import main
 from motionviewer.core.gait import STYLES, load_presets
 
 FOLDERS = {"bandai": "bandai-walks", "cmu142": "cmu-142"}
-
-
-class _Quiet(http.server.SimpleHTTPRequestHandler):
-    def log_message(self, *args):
-        pass
-
-
-@pytest.fixture()
-def server(shared_data):
-    """A local HTTP server on 127.0.0.1 serving ../shared/data (the upstream file names and bytes)."""
-    httpd = http.server.ThreadingHTTPServer(("127.0.0.1", 0), functools.partial(_Quiet, directory=str(shared_data)))
-    thread = threading.Thread(target=httpd.serve_forever, kwargs={"poll_interval": 0.05}, daemon=True)
-    thread.start()
-    httpd.url = f"http://127.0.0.1:{httpd.server_address[1]}/"
-    try:
-        yield httpd
-    finally:
-        httpd.shutdown()
-        httpd.server_close()
-        thread.join(5)
-
-
-@pytest.fixture()
-def cache(tmp_path, monkeypatch):
-    """An empty data folder; the environment cannot point anywhere else."""
-    from motionviewer import datasets
-
-    for var in list(os.environ):
-        if var.startswith(datasets.ENV_URL_PREFIX) or var == datasets.ENV_DIR:
-            monkeypatch.delenv(var)
-    return tmp_path / "data"
 
 
 def run(capsys, *argv):

@@ -6,12 +6,9 @@ fetch into a temporary cache folder, so nothing reaches the network or the user'
 
 from __future__ import annotations
 
-import functools
 import hashlib
-import http.server
 import os
 import socket
-import threading
 
 import numpy as np
 import pytest
@@ -21,51 +18,6 @@ from motionviewer.core.io import load_motion
 from motionviewer.datasets import DATASETS, DatasetError, clip_path, fetch, open_named, status
 
 FOLDERS = {"bandai": "bandai-walks", "cmu142": "cmu-142"}
-
-
-class _Handler(http.server.SimpleHTTPRequestHandler):
-    """Serves a folder; can replace one file's bytes (a corrupted download) and counts requests."""
-
-    corrupt = {}  # URL path -> bytes served instead
-    requests = []
-
-    def do_GET(self):  # noqa: N802 - http.server's name
-        type(self).requests.append(self.path)
-        body = type(self).corrupt.get(self.path)
-        if body is None:
-            return super().do_GET()
-        self.send_response(200)
-        self.send_header("Content-Length", str(len(body)))
-        self.end_headers()
-        self.wfile.write(body)
-
-    def log_message(self, *args):  # keep the test output clean
-        pass
-
-
-@pytest.fixture()
-def server(shared_data):
-    handler = type("Handler", (_Handler,), {"corrupt": {}, "requests": []})
-    httpd = http.server.ThreadingHTTPServer(("127.0.0.1", 0), functools.partial(handler, directory=str(shared_data)))
-    thread = threading.Thread(target=httpd.serve_forever, kwargs={"poll_interval": 0.05}, daemon=True)
-    thread.start()
-    httpd.handler = handler
-    httpd.url = f"http://127.0.0.1:{httpd.server_address[1]}/"
-    try:
-        yield httpd
-    finally:
-        httpd.shutdown()
-        httpd.server_close()
-        thread.join(5)
-
-
-@pytest.fixture()
-def cache(tmp_path, monkeypatch):
-    """An empty data folder; the environment cannot point anywhere else."""
-    for var in list(os.environ):
-        if var.startswith(datasets.ENV_URL_PREFIX) or var == datasets.ENV_DIR:
-            monkeypatch.delenv(var)
-    return tmp_path / "data"
 
 
 def _url(server, name):
