@@ -1,12 +1,15 @@
 """Decomposition speed and accuracy (issue 2): 600 frames, K = 10, f = 0.1, against scikit-learn's
 SparsePCA at the same non-zero fraction, and METHOD.md's accuracy targets on the Bandai walks.
 
-Run: python benchmarks/decomposition.py
+Run: python benchmarks/decomposition.py [--quick]
 Targets: under 50 ms; more accurate than SparsePCA; SVD bound at f = 1; <= 1.9x the bound at f = 0.3.
+Baselines measured in the same run: the paper's IHT component step (``solver="iht"``) and SparsePCA.
+``--quick`` compares with SparsePCA on three clips instead of eleven (about 40 s instead of 2-3 min).
 """
 
 from __future__ import annotations
 
+import sys
 import warnings
 
 import numpy as np
@@ -17,6 +20,8 @@ from motionviewer.core.io import load_motion
 from motionviewer.core.pipeline import limit_blas_threads
 from motionviewer.core.preprocess import fit_normaliser, flatten, reference_lengths, resample, retarget, split_root
 from motionviewer.core.skeleton import map_to_canonical
+
+BANDAI = ("normal", "happy", "sad", "angry", "old", "proud", "tired", "not-confident")
 
 
 def normalised(path, n_frames=None):
@@ -54,29 +59,41 @@ def sparse_pca(X, target_nnz, K=10):
     return a, nnz, np.linalg.norm(X - U @ V)
 
 
-def main():
+def ratio(X, d, bound):
+    return np.linalg.norm(X - d.reconstruct()) / bound
+
+
+def main(quick=False):
     limit_blas_threads()
     X, std = normalised(shared("cmu-142/142_08.bvh"), 600)
     F, D = X.shape
     to_mm = std * 1000 / np.sqrt(F * D)
-    print(f"decomposition of CMU 142_08, {F} frames x {D} columns, K = 10, f = 0.1 (one BLAS thread)")
-    ours_ms, d = median_ms(lambda: decompose(X, 10, 0.1), repeat=15)
-    err = np.linalg.norm(X - d.reconstruct())
     bound = svd_bound(X, 10)
-    row("motionviewer decompose (joint groups, default)", ours_ms, "ms", f"target < 50 ms; {d.n_iter} iterations")
-    row("  RMSE", err * to_mm, "mm", f"{err / bound:.2f}x the SVD bound ({bound * to_mm:.2f} mm); nnz {d.nnz_fraction:.3f}")
-    entry_ms, de = median_ms(lambda: decompose(X, 10, 0.1, thresholding="entry"), repeat=15)
-    err_e = np.linalg.norm(X - de.reconstruct())
-    row("motionviewer decompose (entry thresholding)", entry_ms, "ms", f"{de.n_iter} iterations")
-    row("  RMSE", err_e * to_mm, "mm", f"{err_e / bound:.2f}x the SVD bound; nnz {de.nnz_fraction:.3f}")
+    print(f"decomposition of CMU 142_08, {F} frames x {D} columns, K = 10, f = 0.1 (one BLAS thread); "
+          f"SVD bound {bound * to_mm:.2f} mm")
+    base = {}
+    for th in ("joint", "entry"):
+        base[th], d = median_ms(lambda th=th: decompose(X, 10, 0.1, thresholding=th, solver="iht"), repeat=15)
+        row(f"baseline: paper's IHT step, {th} thresholding", base[th], "ms",
+            f"{ratio(X, d, bound):.3f}x the bound; {d.n_iter} iterations")
+    for th, label in (("joint", "motionviewer default (exact step, joint groups)"), ("entry", "exact step, entry thresholding")):
+        ms, d = median_ms(lambda th=th: decompose(X, 10, 0.1, thresholding=th), repeat=15)
+        row(label, ms, "ms", f"target < 50 ms; {ms / base[th]:.2f}x the IHT time; {d.n_iter} iterations")
+        row("  RMSE", ratio(X, d, bound) * bound * to_mm, "mm",
+            f"{ratio(X, d, bound):.3f}x the SVD bound; nnz {d.nnz_fraction:.3f}")
 
     print("\nagainst scikit-learn SparsePCA at the same non-zero fraction of the components (entry-wise;")
     print("SparsePCA's penalty bisected to hit it; its codes refit by least squares, its fairest error)")
-    print(f"  {'clip':<22} {'frames':>6} {'SparsePCA':>16} {'ours: entry':>16} {'ours: joint':>16}   time ratio (entry/SparsePCA)")
+    print(f"  {'clip':<22} {'frames':>6} {'SparsePCA':>17} {'ours: exact entry':>18} {'IHT entry':>9} "
+          f"{'joint':>7}   time ratio (ours/SparsePCA)")
     from sklearn.decomposition import SparsePCA
 
-    clips = [("CMU 142_08 (600)", X), ("Bandai normal", normalised(shared("bandai-walks/dataset-1_walk_normal_001.bvh"))[0]),
-             ("Bandai happy", normalised(shared("bandai-walks/dataset-1_walk_happy_001.bvh"))[0])]
+    clips = [("CMU 142_08 (600)", X)]
+    if not quick:
+        clips += [(f"CMU 142_{c} (600)", normalised(shared(f"cmu-142/142_{c}.bvh"), 600)[0]) for c in ("02", "09")]
+    clips += [(f"Bandai {s}", normalised(shared(f"bandai-walks/dataset-1_walk_{s}_001.bvh"))[0])
+              for s in (("normal", "happy") if quick else BANDAI)]
+    wins, margins = 0, []
     for label, Xc in clips:
         b = svd_bound(Xc, 10)
         a, nnz, perr = sparse_pca(Xc, 0.1)
@@ -88,24 +105,27 @@ def main():
 
         spca_ms, _ = median_ms(fit, repeat=3, warmup=0)
         e_ms, de = median_ms(lambda Xc=Xc: decompose(Xc, 10, nnz, thresholding="entry"), repeat=5)
-        dj = decompose(Xc, 10, nnz)
-        re = np.linalg.norm(Xc - de.reconstruct()) / b
-        rj = np.linalg.norm(Xc - dj.reconstruct()) / b
-        print(f"  {label:<22} {Xc.shape[0]:>6} {perr / b:>7.3f}x {spca_ms:>6.0f}ms {re:>7.3f}x {e_ms:>6.1f}ms {rj:>7.3f}x {'':>7}   {e_ms / spca_ms:.3f}"
-              f"  (nnz {nnz:.3f})")
+        re = ratio(Xc, de, b)
+        ri = ratio(Xc, decompose(Xc, 10, nnz, thresholding="entry", solver="iht"), b)
+        rj = ratio(Xc, decompose(Xc, 10, nnz), b)
+        wins += re < perr / b
+        margins.append(1 - re / (perr / b))
+        print(f"  {label:<22} {Xc.shape[0]:>6} {perr / b:>7.3f}x {spca_ms:>6.0f} ms {re:>7.3f}x {e_ms:>6.1f} ms "
+              f"{ri:>8.3f}x {rj:>6.3f}x   {e_ms / spca_ms:.3f}  (nnz {nnz:.3f})")
+    print(f"  exact entry step more accurate than SparsePCA on {wins} of {len(clips)} clips; error lower by "
+          f"{100 * min(margins):.1f}-{100 * max(margins):.1f}% (median {100 * float(np.median(margins)):.1f}%)")
     print("  (x = error as a multiple of the rank-10 SVD bound; joint groups are a stricter constraint than entries)")
 
     print("\naccuracy on the Bandai-Namco walks (K = 10, joint groups, signed weights; METHOD.md targets)")
-    print(f"  {'clip':<16} {'bound mm':>8} {'f=1':>6} {'f=0.3':>6} {'f=0.1':>6}   f=0.3 with: {'fixed step':>10} {'paper init':>10}")
-    for style in ("normal", "happy", "sad", "angry", "old", "proud", "tired", "not-confident"):
+    print(f"  {'clip':<16} {'bound mm':>8} {'f=1':>6} {'f=0.3':>6} {'f=0.1':>6}   IHT step: {'f=0.3':>6} {'f=0.1':>6}")
+    for style in BANDAI:
         Xb, s = normalised(shared(f"bandai-walks/dataset-1_walk_{style}_001.bvh"))
         b = svd_bound(Xb, 10)
-        r = [np.linalg.norm(Xb - decompose(Xb, 10, f).reconstruct()) / b for f in (1.0, 0.3, 0.1)]
-        rf = np.linalg.norm(Xb - decompose(Xb, 10, 0.3, step="fixed").reconstruct()) / b
-        rg = np.linalg.norm(Xb - decompose(Xb, 10, 0.3, init="greedy").reconstruct()) / b
+        r = [ratio(Xb, decompose(Xb, 10, f), b) for f in (1.0, 0.3, 0.1)]
+        ri = [ratio(Xb, decompose(Xb, 10, f, solver="iht"), b) for f in (0.3, 0.1)]
         mm = b * s * 1000 / np.sqrt(Xb.size)
-        print(f"  {style:<16} {mm:>8.2f} {r[0]:>6.3f} {r[1]:>6.2f} {r[2]:>6.2f}   {'':>11} {rf:>10.2f} {rg:>10.2f}")
+        print(f"  {style:<16} {mm:>8.2f} {r[0]:>6.3f} {r[1]:>6.2f} {r[2]:>6.2f}   {'':>9} {ri[0]:>6.2f} {ri[1]:>6.2f}")
 
 
 if __name__ == "__main__":
-    main()
+    main(quick="--quick" in sys.argv[1:])

@@ -8,7 +8,7 @@ from motionviewer.core.errors import MotionViewerError
 
 #: option dest -> Params field
 _FIELDS = {"mode": "mode", "alpha": "alpha", "k": "k", "f": "f", "levels": "levels", "level": "level",
-           "reading": "reading", "thresholding": "thresholding", "weights": "weights", "step": "step", "init": "init",
+           "reading": "reading", "thresholding": "thresholding", "weights": "weights", "solver": "solver", "step": "step", "init": "init",
            "dtw_joint": "dtw_joint", "dtw_feature": "dtw_feature", "dtw_window": "dtw_window",
            "max_iter": "max_iter", "tol": "tol"}
 
@@ -30,6 +30,9 @@ def add_method_options(p, *, synthesis=True):
     g.add_argument("--levels", "-m", type=int, help="number of basic motions, 1-10 (default 1)")
     g.add_argument("--thresholding", choices=["joint", "entry"], help="threshold joint groups (default) or entries")
     g.add_argument("--weights", choices=["signed", "nonneg"], help="weight projection (default signed)")
+    g.add_argument("--solver", choices=["auto", "exact", "iht"],
+                   help="component update: exact best-subset step (k <= 12) or the paper's IHT; "
+                        "auto (default) takes exact where it can")
     g.add_argument("--step", choices=["adaptive", "fixed"], help="IHT step (default adaptive)")
     g.add_argument("--init", choices=["best", "greedy", "greedy-dense"], help="decomposition initialisation (default best)")
     g.add_argument("--max-iter", dest="max_iter", type=int, help="iteration cap (default 300)")

@@ -33,7 +33,8 @@ def run(args):
          "components": [[names[j] for j in (e > 0).nonzero()[0]] for e in joint_energy(d.C)]}
         for d in res.basic_motions.levels]
     rec["params"] = {k: v for k, v in params.as_dict().items()
-                     if k in ("k", "f", "levels", "thresholding", "weights", "step", "init", "max_iter", "tol", "fps")}
+                     if k in ("k", "f", "levels", "thresholding", "weights", "solver", "step", "init", "max_iter",
+                              "tol", "fps")}
     rec["inputs"] = {"file": str(args.file)}
     rec["timings_ms"] = {k: round(v, 3) for k, v in res.timings_ms.items()}
     if args.out:

@@ -24,6 +24,8 @@ thresholding); the readings chosen where the paper is unclear:
 
 from __future__ import annotations
 
+import functools
+import itertools
 import logging
 from dataclasses import dataclass, field
 
@@ -33,7 +35,7 @@ from scipy.linalg.lapack import dposv as _dposv, dsyevd as _dsyevd
 
 from motionviewer.core.errors import ParameterError, check_range
 
-__all__ = ["STEPS", "INITS", "Decomposition", "BasicMotions", "decompose", "decompose_levels", "hard_threshold",
+__all__ = ["STEPS", "INITS", "SOLVERS", "EXACT_MAX_K", "exact_components", "Decomposition", "BasicMotions", "decompose", "decompose_levels", "hard_threshold",
            "joint_energy", "svd_bound", "THRESHOLDINGS", "WEIGHTS"]
 
 log = logging.getLogger(__name__)
@@ -277,6 +279,7 @@ def _update_components(xx, G, B, C, sparsity, thresholding, step):
 
 
 STEPS = ("adaptive", "fixed")
+SOLVERS = ("auto", "exact", "iht")
 INITS = ("best", "greedy", "greedy-dense")
 
 
@@ -327,12 +330,365 @@ def _iterate(X, xx, W, C, energies, n_max, sparsity, thresholding, weights, step
     return W, C, n_max, False
 
 
+# ---------------------------------------------------------------------------------------------
+# The exact component step (solver="exact")
+#
+# Given W, the best C under the sparsity budget separates by column group (an entry, or a joint's
+# three coordinates): for each group and each number r of components it may use, the best subset
+# of r components is a least-squares problem on G_SS = W_S^T W_S, and K <= EXACT_MAX_K leaves few
+# enough subsets (2^K - 1) to try them all; a dynamic programme then shares the budget between the
+# groups. This is the exact minimiser over C, where one IHT step is only a descent step, and it is
+# what lets the supports move where IHT stalls (measured in benchmarks/decomposition.py).
+# ---------------------------------------------------------------------------------------------
+
+#: largest K the exact solver enumerates (2^K - 1 subsets per step); above it ``auto`` uses IHT
+EXACT_MAX_K = 12
+
+
+@functools.lru_cache(maxsize=None)
+def _subset_plan(K):
+    """Every non-empty subset of ``range(K)``, size by size in lexicographic order.
+
+    Returns ``(levels, n)``: per size r = 1..K a tuple ``(S, parent, offset, k, gk, lin_last,
+    lin_k)`` with ``S`` (n_r, r) the subsets, ``parent`` (n_r,) the row in level r-1 of ``S``
+    without its last element, ``offset`` the first row of the level in the flat list of all
+    ``n = 2^K - 1`` subsets and ``k`` each subset's last element; the other three are the flat
+    indices :func:`_whitening_rows` gathers and scatters with (they depend on K only, so cached).
+    """
+    levels, pos, off = [], {(): -1}, 0
+    for r in range(1, K + 1):
+        combos = list(itertools.combinations(range(K), r))
+        S = np.array(combos, dtype=np.intp).reshape(-1, r)
+        parent = np.array([pos[c[:-1]] for c in combos], dtype=np.intp)
+        k = S[:, -1].copy()
+        at = np.arange(off, off + len(S))
+        gk = (S[:, :-1] * K + k[:, None])
+        lin_last = (at[:, None] * K + S[:, :-1]).ravel()
+        lin_k = at * K + k
+        for a in (S, parent, k, gk, lin_last, lin_k):
+            a.flags.writeable = False
+        levels.append((S, parent, off, k, gk, lin_last, lin_k))
+        pos = {c: i for i, c in enumerate(combos)}
+        off += len(combos)
+    return tuple(levels), off
+
+
+def _whitening_rows(G, r_max):
+    """For every subset S with ``|S| <= r_max``, the last row of ``L_S^-1`` (``L_S L_S^T = G_SS``).
+
+    Scattered into a (n_subsets, K) matrix ``M`` so that ``(M @ B)[S]`` is the coordinate that the
+    last element of S adds to its parent's whitened projection; the gain of S on a column is then
+    the sum of these squares along its prefixes. A near-dependent element (Schur complement below
+    1e-10 of its diagonal) gets a zero row: it adds nothing, so no subset holding it is preferred.
+    """
+    K = G.shape[0]
+    levels, n_all = _subset_plan(K)
+    n = levels[r_max][2] if r_max < K else n_all
+    rows = np.zeros(n * K)
+    g = np.ascontiguousarray(G).ravel()
+    diag = np.diag(G)
+    floor = 1e-10 * np.maximum(diag, _TINY)
+    inv = 1.0 / np.sqrt(np.where(diag > _TINY, diag, np.inf))
+    rows[levels[0][6]] = inv
+    M = inv[:, None, None]
+    for r in range(2, r_max + 1):
+        S, parent, off, k, gk, lin_last, lin_k = levels[r - 1]
+        Mp = np.take(M, parent, axis=0)
+        l = Mp @ np.take(g, gk)[:, :, None]
+        lt = l.transpose(0, 2, 1)
+        schur = diag[k] - (lt @ l)[:, 0, 0]
+        inv_d = 1.0 / np.sqrt(np.where(schur > floor[k], schur, np.inf))
+        last = (lt @ Mp)[:, 0, :]
+        last *= -inv_d[:, None]
+        if r < r_max:
+            M = np.zeros((len(S), r, r))
+            M[:, :-1, :-1] = Mp
+            M[:, -1, :-1] = last
+            M[:, -1, -1] = inv_d
+        rows[lin_last] = last.ravel()
+        rows[lin_k] = inv_d
+    return rows.reshape(n, K)
+
+
+@functools.lru_cache(maxsize=None)
+def _hull_plan(R1):
+    """Triples ``a < r < b`` of ``range(R1)`` sorted by r, for the concave majorants in :func:`_allocate`."""
+    trip = [(a, r, b) for r in range(1, R1 - 1) for a in range(r) for b in range(r + 1, R1)]
+    if not trip:
+        return None
+    a, r, b = (np.array(x, dtype=np.intp) for x in zip(*trip))
+    w = (r - a) / (b - a)
+    starts = np.searchsorted(r, np.arange(1, R1 - 1))
+    for x in (a, b, w, starts):
+        x.flags.writeable = False
+    return a, b, w, starts
+
+
+def _allocate(gain, budget):
+    """Share ``budget`` non-zeros between groups: maximise ``sum_j gain[j, r_j]``, ``sum_j r_j <= budget``.
+
+    ``gain`` (n_groups, R + 1) is each group's best gain with r = 0..R components (column 0 is 0,
+    rows non-decreasing). The curves are not concave in general, so taking the largest increments
+    is not enough by itself; it is done on each curve's concave majorant, and the answer is kept
+    when every group lands on a point where the majorant touches its curve: the majorant problem's
+    optimum bounds the true one from above and that choice reaches it, so it is optimal (a
+    Lagrangian certificate). Otherwise (about 5% of the calls on the real clips) an exact dynamic
+    programme decides. The certificate path costs a fifth of the programme.
+    """
+    ng, R1 = gain.shape
+    budget = min(int(budget), ng * (R1 - 1))
+    if budget <= 0:
+        return np.zeros(ng, dtype=np.intp)
+    h = gain
+    plan = _hull_plan(R1)
+    if plan is not None:
+        a, b, w, starts = plan
+        interp = gain[:, a] * (1.0 - w) + gain[:, b] * w
+        h = gain.copy()
+        h[:, 1:R1 - 1] = np.maximum(gain[:, 1:R1 - 1], np.maximum.reduceat(interp, starts, axis=1))
+    inc = np.diff(h, axis=1)
+    flat = inc.ravel()
+    kth = flat.size - budget
+    tau = np.partition(flat, kth)[kth] if kth > 0 else flat.min()
+    take = inc > tau
+    need = budget - int(np.count_nonzero(take))
+    if need > 0 and tau > 0:
+        # ties at the threshold: leftmost first within each group, so every choice stays a prefix
+        ties = (inc == tau) & ~take
+        take = take.ravel()
+        take[np.argsort(~ties, axis=None, kind="stable")[:need]] = True
+        take = take.reshape(inc.shape)
+    r = np.count_nonzero(take, axis=1)
+    at = np.arange(ng)
+    scale = max(float(np.abs(gain[:, -1]).max()), _TINY)
+    if np.all(gain[at, r] >= h[at, r] - 1e-12 * scale) and not np.any(take[:, 1:] > take[:, :-1]):
+        return r
+    return _allocate_dp(gain, budget)
+
+
+def _allocate_dp(gain, budget):
+    """:func:`_allocate` by an exact dynamic programme over the groups; ties go to the smaller r."""
+    ng, R1 = gain.shape
+    budget = min(int(budget), ng * (R1 - 1))
+    b = np.arange(budget + 1)[:, None] - np.arange(R1)[None, :]
+    valid = b >= 0
+    src = np.where(valid, b, 0)
+    pen = np.where(valid, 0.0, -np.inf)
+    val = np.full(budget + 1, -np.inf)
+    val[0] = 0.0
+    choice = np.empty((ng, budget + 1), dtype=np.intp)
+    at = np.arange(budget + 1)
+    for j in range(ng):
+        cand = val[src] + pen + gain[j]
+        c = cand.argmax(axis=1)
+        choice[j] = c
+        val = cand[at, c]
+    r = np.empty(ng, dtype=np.intp)
+    rem = int(np.argmax(val))
+    for j in range(ng - 1, -1, -1):
+        r[j] = choice[j, rem]
+        rem -= r[j]
+    return r
+
+
+def exact_components(G, B, n_keep, group=1, r_max=None):
+    """The best sparse ``C`` for fixed weights: ``argmin ||X - W C||^2`` with ``n_keep`` non-zero groups.
+
+    Parameters
+    ----------
+    G : ndarray, shape (K, K)
+        ``W^T W``.
+    B : ndarray, shape (K, D)
+        ``W^T X``.
+    n_keep : int
+        Number of non-zero groups allowed over the whole of ``C``.
+    group : {1, 3}
+        Columns per group: 1 for entries, 3 for joints (``D`` a multiple of 3).
+    r_max : int, optional
+        Most components one group may use (default ``K``: the exact minimiser).
+
+    Returns
+    -------
+    ndarray, shape (K, D)
+    """
+    K, D = B.shape
+    ng = D // group
+    r_max = K if r_max is None else max(1, min(int(r_max), K))
+    C = np.zeros((K, ng, group))
+    if n_keep <= 0:
+        return C.reshape(K, D)
+    levels, _ = _subset_plan(K)
+    Z = _whitening_rows(G, r_max) @ B
+    Z *= Z
+    if group > 1:
+        Z = Z.reshape(len(Z), ng, group).sum(-1)
+    gain = np.zeros((ng, r_max + 1))
+    per_level = []
+    g = None
+    for r in range(1, r_max + 1):
+        S, parent, off = levels[r - 1][:3]
+        g = Z[off:off + len(S)] if r == 1 else np.take(g, parent, axis=0) + Z[off:off + len(S)]
+        per_level.append(g)
+        gain[:, r] = g.max(axis=0)
+    rs = _allocate(gain, n_keep)
+    Bg = B.reshape(K, ng, group)
+    ridge = _TINY * max(float(np.trace(G)) / K, 1.0)
+    for r in np.unique(rs):
+        if r == 0:
+            continue
+        js = np.nonzero(rs == r)[0]
+        S = levels[r - 1][0][per_level[r - 1][:, js].argmax(axis=0)]
+        Gs = G[S[:, :, None], S[:, None, :]] + ridge * np.eye(r)
+        C[S, js[:, None], :] = np.linalg.solve(Gs, Bg[S, js[:, None], :])
+    return C.reshape(K, D)
+
+
+
+def _ls_weights(C):
+    """``P`` (D, K) with ``X P`` the least-squares weights for ``C`` (``P = C^T (C C^T)^+``)."""
+    K, D = C.shape
+    CCt = C @ C.T
+    live = np.diag(CCt) > _TINY
+    P = np.zeros((D, K))
+    if live.any():
+        sub = CCt[np.ix_(live, live)]
+        _, sol, info = _dposv(sub, C[live])
+        P[:, live] = (sol if info == 0 else np.linalg.pinv(sub) @ C[live]).T
+    return P
+
+
+#: first extrapolation length of the exact solver, and its growth after each success
+_BETA0, _BETA_GROW, _BETA_MAX = 0.5, 1.5, 8.0
+
+
+def _step_cap(C, group, r_max):
+    """Most components one group may take in the next exact step.
+
+    ``r_max`` when given; else one more than the most any group uses now. The search then skips the
+    large subsets no group is near (at f = 0.1 the best supports use at most 3-4 of 10 components
+    per joint or entry), and the cap follows the solution as it grows, by one per step. Measured on
+    the 11 real clips at f = 0.1 and 0.3, joint and entry: the same results as the full search in
+    about half the time.
+    """
+    if r_max is not None:
+        return r_max
+    K = C.shape[0]
+    used = (C.reshape(K, -1, group) != 0).any(-1).sum(0)
+    return min(K, int(used.max(initial=0)) + 1)
+
+
+def _revive(A, P, C, dead):
+    """Point unused weight columns at the residual's leading directions.
+
+    A component whose row of ``C`` is all zero has a zero weight column and, with it, no gain in
+    any later step: it would stay unused for good although the budget it gave up may be worth more
+    on it now. ``P`` gets, for each such column, a leading eigenvector ``v`` of the residual's
+    ``Q^T A Q`` (``Q = I - P C``) as ``Q v``, so that ``X P`` is the residual's principal direction;
+    the next exact step takes it only where that lowers the energy (the current ``C`` stays feasible,
+    so the energy cannot rise).
+    """
+    D = A.shape[0]
+    Q = np.eye(D) - P @ C
+    lam, V = np.linalg.eigh(Q.T @ A @ Q)
+    P = P.copy()
+    top = np.trace(A) * 1e-12
+    for i, k in enumerate(np.nonzero(dead)[0]):
+        j = D - 1 - i
+        if j < 0 or lam[j] <= top:
+            break
+        P[:, k] = Q @ V[:, j] / np.sqrt(lam[j])
+    return P
+
+
+def _exact_iterate(X, C, energies, n_max, n_keep, group, tol, r_max):
+    """Alternate exact weights and exact components, with extrapolated weights (signed ``P_v``).
+
+    The weights are kept as ``W = X P`` so every step works on ``A = X^T X`` (D x D) and never on
+    the frames. Each iteration first tries the component step at weights extrapolated along the
+    last change, ``P + beta (P - P_prev)`` (the line-search acceleration of alternating least
+    squares, Bro 1998); it is kept only when it lowers the energy, else the plain step is taken and
+    ``beta`` halves. Measured on the 11 real clips: 3-8x fewer steps than plain alternation and
+    lower minima on 8 of them, since the longer moves cross support changes the plain steps
+    creep towards. Returns (W, C, n_run, converged).
+    """
+    A = X.T @ X
+    xx = float(np.trace(A))
+    P = _ls_weights(C)
+    e = max(xx - float(np.einsum("dk,ke,ed->", P, C, A)), 0.0)
+    energies[-1] = min(energies[-1], e)
+    P_prev, beta, stuck = None, _BETA0, None
+    converged, n_run = False, 0
+    for it in range(n_max):
+        step = None
+        if P_prev is not None and beta > 0:
+            Pe = P + beta * (P - P_prev)
+            AP = A @ Pe
+            Ce = exact_components(Pe.T @ AP, AP.T, n_keep, group, _step_cap(C, group, r_max))
+            Pc = _ls_weights(Ce)
+            ee = max(xx - float(np.einsum("dk,ke,ed->", Pc, Ce, A)), 0.0)
+            if ee < e:
+                step = (ee, Ce, Pc)
+                beta = min(beta * _BETA_GROW, _BETA_MAX)
+            else:
+                beta = beta / 2 if beta > 0.05 else 0.0
+        if step is None:
+            dead = ~C.any(axis=1)
+            if dead.any() and tuple(dead) != stuck:
+                P = _revive(A, P, C, dead)
+            AP = A @ P
+            Cn = exact_components(P.T @ AP, AP.T, n_keep, group, _step_cap(C, group, r_max))
+            # a component the step leaves unused even at the residual's direction stays unused
+            stuck = tuple(~Cn.any(axis=1)) if dead.any() else None
+            Pn = _ls_weights(Cn)
+            en = max(xx - float(np.einsum("dk,ke,ed->", Pn, Cn, A)), 0.0)
+            if en >= e:  # an exact block step cannot do better: a fixed point
+                converged = True
+                break
+            step = (en, Cn, Pn)
+            if beta == 0.0:
+                beta = _BETA0 / 5
+        e_old = e
+        e, C, P_new = step
+        P_prev, P = P, P_new
+        energies.append(e)
+        n_run = it + 1
+        if e_old <= _TINY * max(xx, 1.0) or e_old - e <= tol * e_old:
+            converged = True
+            break
+    W = X @ P
+    scale = np.abs(W).max(axis=0)
+    ok = scale > _TINY
+    W /= np.where(ok, scale, 1.0)
+    W[:, ~ok] = 0.0
+    C = C * np.where(ok, scale, 0.0)[:, None]
+    return W, C, n_run, converged
+
+
+def _exact_iterate_nonneg(X, W, C, energies, n_max, n_keep, group, tol, r_max):
+    """Exact components with SPLOCS's non-negative weight step (per column, exact under ``P_v``)."""
+    xx = float(np.einsum("ij,ij->", X, X))
+    for it in range(n_max):
+        W_new, C_new = W.copy(), C.copy()
+        _update_weights(X, W_new, C_new, "nonneg")
+        G, B = W_new.T @ W_new, W_new.T @ X
+        C_new = exact_components(G, B, n_keep, group, _step_cap(C, group, r_max))
+        e = _energy(xx, G, B, C_new)
+        prev = energies[-1]
+        if e >= prev:
+            return W, C, it, True
+        W, C = W_new, C_new
+        energies.append(e)
+        if prev <= _TINY * max(xx, 1.0) or prev - e <= tol * prev:
+            return W, C, it + 1, True
+    return W, C, n_max, False
+
+
 #: iterations each initialisation runs before ``init="best"`` keeps the better one
 RACE_ITERATIONS = 25
 
 
 def decompose(X, n_components=10, sparsity=0.1, *, thresholding="joint", weights="signed",
-              step="adaptive", init="best", max_iter=300, tol=1e-5) -> Decomposition:
+              solver="auto", step="adaptive", init="best", max_iter=300, tol=1e-5, r_max=None) -> Decomposition:
     """Sparse decomposition ``X ~= W C``.
 
     Parameters
@@ -346,8 +702,15 @@ def decompose(X, n_components=10, sparsity=0.1, *, thresholding="joint", weights
         the all-zero decomposition (the mean pose).
     thresholding : {"joint", "entry"}
     weights : {"signed", "nonneg"}
+    solver : {"auto", "exact", "iht"}
+        How ``C`` is updated for fixed weights. ``iht`` is the paper's: one iterative-hard-
+        thresholding step per iteration. ``exact`` solves that sub-problem exactly (every subset of
+        components per joint or entry, a dynamic programme sharing the budget, see
+        :func:`exact_components`) and extrapolates the weights between steps; it reaches lower
+        error on every real clip measured, usually in less time. ``auto`` (default) is ``exact``
+        for ``K <= EXACT_MAX_K`` and ``iht`` above, where 2^K subsets are too many.
     step : {"adaptive", "fixed"}
-        IHT step: ``fixed`` is ``1 / ||W^T W||_2`` only; ``adaptive`` (default) also tries the
+        IHT step (``solver="iht"`` only): ``fixed`` is ``1 / ||W^T W||_2`` only; ``adaptive`` (default) also tries the
         normalised-IHT step and keeps whichever lowers the energy more (see ``_update_components``).
     init : {"best", "greedy", "greedy-dense"}
         ``greedy`` is the paper's initialisation (each new component restricted to a sparse
@@ -355,15 +718,26 @@ def decompose(X, n_components=10, sparsity=0.1, *, thresholding="joint", weights
         sparsity to the global threshold. Neither wins everywhere (on the Bandai walks at f = 0.3
         the happy walk ends at 2.1x the SVD bound from ``greedy`` and 1.8x from ``greedy-dense``;
         at f = 0.1 ``greedy`` is better on every clip), so ``best`` (default) runs both for
-        ``RACE_ITERATIONS`` iterations and carries on with the one of lower energy.
+        ``RACE_ITERATIONS`` iterations and carries on with the one of lower energy. With the exact
+        solver ``best`` is ``greedy``: from it the exact solver ends lower than from
+        ``greedy-dense`` on 9 of the 11 real clips at f = 0.1, so a race would mostly waste time.
     max_iter : int
         Cap on outer iterations (weights, then components), counting the race.
     tol : float
         Stop when the relative energy change of an iteration is below this.
+    r_max : int, optional
+        Exact solver only: the most components one joint (or entry) may take in a step. ``None``
+        (default) follows the solution (one more than the most any joint uses, see
+        ``_step_cap``); ``K`` searches every subset.
 
     Returns
     -------
     Decomposition
+
+    Notes
+    -----
+    At ``f = 1`` the sparsity constraint is void and the exact solver returns the truncated SVD
+    itself (the optimum) with signed weights.
     """
     X = _check(X, n_components, sparsity, thresholding, weights, max_iter, tol)
     if step not in STEPS:
@@ -372,10 +746,19 @@ def decompose(X, n_components=10, sparsity=0.1, *, thresholding="joint", weights
         raise ParameterError(f"init must be one of {', '.join(INITS)}, got {init!r}")
     F, D = X.shape
     K = int(n_components)
+    if solver not in SOLVERS:
+        raise ParameterError(f"solver must be one of {', '.join(SOLVERS)}, got {solver!r}")
+    if solver == "exact" and K > EXACT_MAX_K:
+        raise ParameterError(f"the exact solver enumerates 2^K subsets: k must be at most {EXACT_MAX_K}, "
+                             f"got {K} (use solver='iht' or 'auto')")
+    if r_max is not None:
+        check_range("r_max", r_max, 1, K, integer=True)
     xx = float(np.einsum("ij,ij->", X, X))
     if sparsity == 0:
         W, C = np.zeros((F, K)), np.zeros((K, D))
         return Decomposition(W, C, 0.0, thresholding, weights, 0, True, np.array([xx]))
+    if solver == "exact" or (solver == "auto" and K <= EXACT_MAX_K):
+        return _decompose_exact(X, K, float(sparsity), thresholding, weights, init, int(max_iter), tol, r_max)
     opts = (sparsity, thresholding, weights, step, tol)
     if init == "best":
         race = min(RACE_ITERATIONS, int(max_iter))
@@ -394,6 +777,36 @@ def decompose(X, n_components=10, sparsity=0.1, *, thresholding="joint", weights
         n_iter += n_more
     log.debug("decompose: K=%d f=%.3f %d iterations, energy %.4g -> %.4g", K, sparsity, n_iter, energies[0], energies[-1])
     return Decomposition(W, C, float(sparsity), thresholding, weights, n_iter, converged, np.array(energies))
+
+
+def _decompose_exact(X, K, sparsity, thresholding, weights, init, max_iter, tol, r_max):
+    F, D = X.shape
+    group = 3 if thresholding == "joint" else 1
+    n_keep = _n_keep(sparsity, K * D // group)
+    xx = float(np.einsum("ij,ij->", X, X))
+    if n_keep >= K * D // group and weights == "signed":
+        # no sparsity left to impose: the optimum is the truncated SVD
+        U, s, Vt = np.linalg.svd(X, full_matrices=False)
+        r = min(K, len(s))
+        W = np.zeros((F, K))
+        C = np.zeros((K, D))
+        W[:, :r], C[:r] = U[:, :r], s[:r, None] * Vt[:r]
+        scale = np.abs(W).max(axis=0)
+        ok = scale > _TINY
+        W[:, ok] /= scale[ok]
+        C[ok] *= scale[ok, None]
+        C[~ok] = 0.0
+        e = float(np.sum(s[r:] ** 2))
+        return Decomposition(W, C, sparsity, thresholding, weights, 0, True, np.array([xx, e]))
+    W, C = _greedy_init(X, K, sparsity, thresholding, weights, init != "greedy-dense")
+    energies = [_energy(xx, W.T @ W, W.T @ X, C)]
+    if weights == "signed":
+        W, C, n_iter, converged = _exact_iterate(X, C, energies, max_iter, n_keep, group, tol, r_max)
+    else:
+        W, C, n_iter, converged = _exact_iterate_nonneg(X, W, C, energies, max_iter, n_keep, group, tol, r_max)
+    log.debug("decompose (exact): K=%d f=%.3f %d iterations, energy %.4g -> %.4g", K, sparsity, n_iter,
+              energies[0], energies[-1])
+    return Decomposition(W, C, sparsity, thresholding, weights, n_iter, converged, np.array(energies))
 
 
 def decompose_levels(X, n_levels=1, n_components=10, sparsity=0.1, **kwargs) -> BasicMotions:

@@ -34,7 +34,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from motionviewer.core import dtw as dtw_mod
-from motionviewer.core.decomposition import INITS, STEPS, THRESHOLDINGS, WEIGHTS, BasicMotions, decompose_levels, svd_bound
+from motionviewer.core.decomposition import EXACT_MAX_K, INITS, SOLVERS, STEPS, THRESHOLDINGS, WEIGHTS, BasicMotions, decompose_levels, svd_bound
 from motionviewer.core.errors import MotionViewerError, ParameterError, check_range
 from motionviewer.core.metrics import bone_error_mm, displacement_mm, foot_skate_mm, rmse_mm
 from motionviewer.core.motion import Motion
@@ -92,6 +92,8 @@ class Params:
         Reading of eq. 5 (see :mod:`motionviewer.core.synthesis`).
     thresholding : {"joint", "entry"}
     weights : {"signed", "nonneg"}
+    solver : {"auto", "exact", "iht"}
+        How the components are updated (see :func:`motionviewer.core.decomposition.decompose`).
     step : {"adaptive", "fixed"}
     init : {"best", "greedy", "greedy-dense"}
         Decomposition initialisation (see :func:`motionviewer.core.decomposition.decompose`).
@@ -115,6 +117,7 @@ class Params:
     reading: str = "consistent"
     thresholding: str = "joint"
     weights: str = "signed"
+    solver: str = "auto"
     step: str = "adaptive"
     init: str = "best"
     dtw_joint: str = "l_ankle"
@@ -140,6 +143,7 @@ class Params:
         choice("reading", self.reading, READINGS)
         choice("thresholding", self.thresholding, THRESHOLDINGS)
         choice("weights", self.weights, WEIGHTS)
+        choice("solver", self.solver, SOLVERS)
         choice("step", self.step, STEPS)
         choice("init", self.init, INITS)
         choice("dtw_feature", self.dtw_feature, dtw_mod.FEATURES)
@@ -156,6 +160,9 @@ class Params:
             tol=check_range("tol", self.tol, *r["tol"]),
             fps=check_range("fps", self.fps, *r["fps"]),
         )
+        if self.solver == "exact" and changes["k"] > EXACT_MAX_K:
+            raise ParameterError(f"solver 'exact' needs k <= {EXACT_MAX_K} (it tries every subset of the k "
+                                 f"components), got k = {changes['k']}; use solver 'auto' or 'iht'")
         if self.dtw_window is not None:
             changes["dtw_window"] = check_range("dtw_window", self.dtw_window, 1, 100000, integer=True)
         return dataclasses.replace(self, **changes)
@@ -172,8 +179,8 @@ class Params:
         return (self.fps, self.dtw_joint, self.dtw_feature, self.dtw_window)
 
     def _decomp_key(self):
-        return self._prep_key() + (self.k, self.f, self.levels, self.thresholding, self.weights, self.step,
-                                   self.init, self.max_iter, self.tol)
+        return self._prep_key() + (self.k, self.f, self.levels, self.thresholding, self.weights, self.solver,
+                                   self.step, self.init, self.max_iter, self.tol)
 
     def _blend_key(self):
         return self._decomp_key() + (self.mode, self.reading, self.level if self.mode == "exchange" else 0)
@@ -397,7 +404,8 @@ class Session:
                 return self._decomp[key]
         prep = self.prepared(params)
         t0 = time.perf_counter()
-        kw = dict(thresholding=params.thresholding, weights=params.weights, step=params.step, init=params.init,
+        kw = dict(thresholding=params.thresholding, weights=params.weights, solver=params.solver,
+                  step=params.step, init=params.init,
                   max_iter=params.max_iter, tol=params.tol)
         bm1 = decompose_levels(prep.X1, params.levels, params.k, params.f, **kw)
         bm2 = decompose_levels(prep.X2, params.levels, params.k, params.f, **kw)
@@ -548,7 +556,8 @@ def decompose_clip(motion: Motion, params: Params | None = None, user_mapping=No
     timings["preprocess"] = (time.perf_counter() - t0) * 1e3
     t0 = time.perf_counter()
     bm = decompose_levels(Xn, params.levels, params.k, params.f, thresholding=params.thresholding,
-                          weights=params.weights, step=params.step, init=params.init, max_iter=params.max_iter,
+                          weights=params.weights, solver=params.solver, step=params.step, init=params.init,
+                          max_iter=params.max_iter,
                           tol=params.tol)
     timings["decompose"] = (time.perf_counter() - t0) * 1e3
     t0 = time.perf_counter()

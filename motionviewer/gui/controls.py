@@ -158,6 +158,11 @@ class ControlsPanel(QtWidgets.QWidget):
         self.weights = QtWidgets.QComboBox()
         self.weights.addItem("signed", "signed")
         self.weights.addItem("non-negative (SPLOCS)", "nonneg")
+        self.solver = QtWidgets.QComboBox()
+        self.solver.addItem("exact where k <= 12", "auto")
+        self.solver.addItem("exact (best subsets)", "exact")
+        self.solver.addItem("IHT (the paper's)", "iht")
+        self.solver.setToolTip("component update: the exact best-subset step is more accurate; IHT is the paper's method")
         form.addRow("mode", self.mode)
         form.addRow("alpha", self.alpha)
         form.addRow("k (components)", self.k)
@@ -167,6 +172,7 @@ class ControlsPanel(QtWidgets.QWidget):
         form.addRow("reading", self.reading)
         form.addRow("thresholding", self.thresholding)
         form.addRow("weights", self.weights)
+        form.addRow("solver", self.solver)
         outer.addWidget(box)
 
         self.busy = QtWidgets.QProgressBar()
@@ -201,12 +207,14 @@ class ControlsPanel(QtWidgets.QWidget):
         self.reading.currentIndexChanged.connect(lambda _: self._emit(reading=self.reading.currentData()))
         self.thresholding.currentIndexChanged.connect(lambda _: self._emit(thresholding=self.thresholding.currentData()))
         self.weights.currentIndexChanged.connect(lambda _: self._emit(weights=self.weights.currentData()))
+        self.solver.currentIndexChanged.connect(lambda _: self._emit(solver=self.solver.currentData()))
         self._update_enabled()
 
     # -- values ------------------------------------------------------------------------------
     def set_params(self, params) -> None:
         """Show ``params`` (a :class:`~motionviewer.core.pipeline.Params`) without emitting anything."""
-        widgets = [self.mode, self.k, self.levels, self.level, self.reading, self.thresholding, self.weights]
+        widgets = [self.mode, self.k, self.levels, self.level, self.reading, self.thresholding, self.weights,
+                   self.solver]
         blocked = [w.blockSignals(True) for w in widgets]
         try:
             self._set_combo(self.mode, params.mode)
@@ -219,6 +227,7 @@ class ControlsPanel(QtWidgets.QWidget):
             self._set_combo(self.reading, params.reading)
             self._set_combo(self.thresholding, params.thresholding)
             self._set_combo(self.weights, params.weights)
+            self._set_combo(self.solver, params.solver)
         finally:
             for w, b in zip(widgets, blocked):
                 w.blockSignals(b)

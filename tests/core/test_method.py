@@ -72,8 +72,11 @@ def test_accuracy_targets_on_bandai(X_bandai):
     r10 = np.linalg.norm(X_bandai - decompose(X_bandai, 10, 0.1).reconstruct()) / bound
     assert r30 <= 1.9
     assert r10 <= 3.1
-    fixed = np.linalg.norm(X_bandai - decompose(X_bandai, 10, 0.3, step="fixed").reconstruct()) / bound
-    assert r30 <= fixed + 1e-9  # the adaptive step never does worse than the fixed 1/L one here
+    iht = np.linalg.norm(X_bandai - decompose(X_bandai, 10, 0.3, solver="iht").reconstruct()) / bound
+    fixed = np.linalg.norm(X_bandai - decompose(X_bandai, 10, 0.3, solver="iht", step="fixed").reconstruct()) / bound
+    assert iht <= 1.9  # the paper's IHT step meets the target too
+    assert iht <= fixed + 1e-9  # the adaptive IHT step never does worse than the fixed 1/L one here
+    assert r30 <= iht + 1e-9  # and the exact component step (the default) never worse than IHT
 
 
 def test_nonneg_weights_and_hard_threshold():
