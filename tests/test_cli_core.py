@@ -62,6 +62,10 @@ def test_decompose_json(capsys, cmu_happy):
     assert {"rmse_mm", "svd_bound_mm", "nnz_fraction", "n_iter", "timings_ms", "params"} <= set(d)
     d = run_json(capsys, "decompose", str(cmu_happy), "-f", "0.1", "--levels", "2")
     assert d["nnz_fraction"] == pytest.approx(0.1) and len(d["levels_detail"]) == 2
+    assert d["params"]["solver"] == "auto"
+    iht = run_json(capsys, "decompose", str(cmu_happy), "-f", "0.1", "--levels", "2", "--solver", "iht")
+    assert iht["params"]["solver"] == "iht" and iht["nnz_fraction"] == pytest.approx(0.1)
+    assert d["rmse_mm"] <= iht["rmse_mm"] + 1e-9  # the exact step is the more accurate
 
 
 @pytest.mark.parametrize("argv, message", [
@@ -74,6 +78,7 @@ def test_decompose_json(capsys, cmu_happy):
     (["decompose", "{a}", "--out", "/nonexistent-dir/x.npz"], "x.npz"),
     (["info", "{a}", "--mapping", "/nonexistent.toml"], "cannot read mapping file"),
     (["synth", "{a}", "{b}", "--params", "/nonexistent.json"], "cannot read parameters file"),
+    (["synth", "{a}", "{b}", "-k", "13", "--solver", "exact"], "solver 'exact' needs k <= 12"),
 ])
 def test_errors_are_one_line_exit_2(capsys, argv, message, bandai_normal, bandai_old):
     argv = [a.format(a=bandai_normal, b=bandai_old) for a in argv]

@@ -13,8 +13,13 @@ thresholding); the readings chosen where the paper is unclear:
   SVD bound at f = 1, while SPLOCS's non-negative ``max(0, w) / max(w)`` (``nonneg``) stalls above it.
   The projection's scale is moved into the component row, so normalising a weight curve never
   changes ``W C`` (the energy cannot rise in this step).
-* **Components**: IHT ``C <- H_s(C - mu W^T (W C - X))`` in Gram form, with ``mu = 1 / ||W^T W||_2``
-  (the classical IHT guarantee; the paper's ``2 / ||W^T W||`` sits on the stability boundary).
+* **Components** (``solver="iht"``, the paper's): IHT ``C <- H_s(C - mu W^T (W C - X))`` in Gram
+  form, with ``mu = 1 / ||W^T W||_2`` (the classical IHT guarantee; the paper's ``2 / ||W^T W||``
+  sits on the stability boundary).
+* **Components** (``solver="exact"``, default for K <= 12): the exact minimiser over ``C`` of the
+  same sparsity-constrained problem for fixed weights (:func:`exact_components`), alternated with
+  exact weights that are extrapolated between steps. It never does worse than IHT on the real
+  clips and is what beats SparsePCA everywhere (docs/method.md has the measurements).
 * **Sparsity unit**: ``H_s`` keeps the ``round(f K N)`` joint groups of largest norm over the whole of
   ``C`` (``thresholding="joint"``, default: the fraction of joints the components employ), or the
   ``round(f K 3N)`` largest entries (``"entry"``). A component row may thus use more or fewer
@@ -600,68 +605,80 @@ def _revive(A, P, C, dead):
     return P
 
 
-def _exact_iterate(X, C, energies, n_max, n_keep, group, tol, r_max):
-    """Alternate exact weights and exact components, with extrapolated weights (signed ``P_v``).
+class _ExactRun:
+    """One run of the exact solver with signed weights, resumable (so a race can pause it).
 
-    The weights are kept as ``W = X P`` so every step works on ``A = X^T X`` (D x D) and never on
-    the frames. Each iteration first tries the component step at weights extrapolated along the
-    last change, ``P + beta (P - P_prev)`` (the line-search acceleration of alternating least
-    squares, Bro 1998); it is kept only when it lowers the energy, else the plain step is taken and
-    ``beta`` halves. Measured on the 11 real clips: 3-8x fewer steps than plain alternation and
-    lower minima on 8 of them, since the longer moves cross support changes the plain steps
-    creep towards. Returns (W, C, n_run, converged).
+    Alternates exact weights and exact components. The weights are kept as ``W = X P`` so every
+    step works on ``A = X^T X`` (D x D) and never on the frames. Each iteration first tries the
+    component step at weights extrapolated along the last change, ``P + beta (P - P_prev)`` (the
+    line-search acceleration of alternating least squares, Bro 1998); it is kept only when it
+    lowers the energy, else the plain step is taken and ``beta`` halves. Measured on the 11 real
+    clips: 3-8x fewer steps than plain alternation, and lower minima on 8 of them, since the longer
+    moves cross support changes that the plain steps only creep towards.
     """
-    A = X.T @ X
-    xx = float(np.trace(A))
-    P = _ls_weights(C)
-    e = max(xx - float(np.einsum("dk,ke,ed->", P, C, A)), 0.0)
-    energies[-1] = min(energies[-1], e)
-    P_prev, beta, stuck = None, _BETA0, None
-    converged, n_run = False, 0
-    for it in range(n_max):
-        step = None
-        if P_prev is not None and beta > 0:
-            Pe = P + beta * (P - P_prev)
-            AP = A @ Pe
-            Ce = exact_components(Pe.T @ AP, AP.T, n_keep, group, _step_cap(C, group, r_max))
-            Pc = _ls_weights(Ce)
-            ee = max(xx - float(np.einsum("dk,ke,ed->", Pc, Ce, A)), 0.0)
-            if ee < e:
-                step = (ee, Ce, Pc)
-                beta = min(beta * _BETA_GROW, _BETA_MAX)
-            else:
-                beta = beta / 2 if beta > 0.05 else 0.0
-        if step is None:
-            dead = ~C.any(axis=1)
-            if dead.any() and tuple(dead) != stuck:
-                P = _revive(A, P, C, dead)
-            AP = A @ P
-            Cn = exact_components(P.T @ AP, AP.T, n_keep, group, _step_cap(C, group, r_max))
-            # a component the step leaves unused even at the residual's direction stays unused
-            stuck = tuple(~Cn.any(axis=1)) if dead.any() else None
-            Pn = _ls_weights(Cn)
-            en = max(xx - float(np.einsum("dk,ke,ed->", Pn, Cn, A)), 0.0)
-            if en >= e:  # an exact block step cannot do better: a fixed point
-                converged = True
+
+    def __init__(self, A, C, energies, n_keep, group, tol, r_max):
+        self.A, self.xx = A, float(np.trace(A))
+        self.C, self.energies = C, energies
+        self.n_keep, self.group, self.tol, self.r_max = n_keep, group, tol, r_max
+        self.P = _ls_weights(C)
+        self.e = self._energy(self.P, C)
+        energies[-1] = min(energies[-1], self.e)
+        self.P_prev, self.beta, self.stuck = None, _BETA0, None
+        self.converged, self.n_run = False, 0
+
+    def _energy(self, P, C):
+        return max(self.xx - float(np.einsum("dk,ke,ed->", P, C, self.A)), 0.0)
+
+    def _step(self, P):
+        AP = self.A @ P
+        C = exact_components(P.T @ AP, AP.T, self.n_keep, self.group, _step_cap(self.C, self.group, self.r_max))
+        Pn = _ls_weights(C)
+        return self._energy(Pn, C), C, Pn
+
+    def run(self, n_max):
+        """Up to ``n_max`` more iterations (fewer when converged); returns ``self``."""
+        A, C, P, e, beta = self.A, self.C, self.P, self.e, self.beta
+        for _ in range(n_max):
+            if self.converged:
                 break
-            step = (en, Cn, Pn)
-            if beta == 0.0:
-                beta = _BETA0 / 5
-        e_old = e
-        e, C, P_new = step
-        P_prev, P = P, P_new
-        energies.append(e)
-        n_run = it + 1
-        if e_old <= _TINY * max(xx, 1.0) or e_old - e <= tol * e_old:
-            converged = True
-            break
-    W = X @ P
-    scale = np.abs(W).max(axis=0)
-    ok = scale > _TINY
-    W /= np.where(ok, scale, 1.0)
-    W[:, ~ok] = 0.0
-    C = C * np.where(ok, scale, 0.0)[:, None]
-    return W, C, n_run, converged
+            step = None
+            if self.P_prev is not None and beta > 0:
+                cand = self._step(P + beta * (P - self.P_prev))
+                if cand[0] < e:
+                    step = cand
+                    beta = min(beta * _BETA_GROW, _BETA_MAX)
+                else:
+                    beta = beta / 2 if beta > 0.05 else 0.0
+            if step is None:
+                dead = ~C.any(axis=1)
+                Pr = _revive(A, P, C, dead) if dead.any() and tuple(dead) != self.stuck else P
+                step = self._step(Pr)
+                # a component the step leaves unused even at the residual's direction stays unused
+                self.stuck = tuple(~step[1].any(axis=1)) if dead.any() else None
+                if step[0] >= e:  # an exact block step cannot do better: a fixed point
+                    self.converged = True
+                    break
+                if beta == 0.0:
+                    beta = _BETA0 / 5
+            e_old = e
+            e, C, P_new = step
+            self.P_prev, P = P, P_new
+            self.energies.append(e)
+            self.n_run += 1
+            if e_old <= _TINY * max(self.xx, 1.0) or e_old - e <= self.tol * e_old:
+                self.converged = True
+        self.C, self.P, self.e, self.beta = C, P, e, beta
+        return self
+
+    def result(self, X):
+        """``(W, C)`` with max-normalised weight curves (unused components all zero)."""
+        W = X @ self.P
+        scale = np.abs(W).max(axis=0)
+        ok = (scale > _TINY) & self.C.any(axis=1)
+        W = W / np.where(ok, scale, 1.0)
+        W[:, ~ok] = 0.0
+        return W, self.C * np.where(ok, scale, 0.0)[:, None]
 
 
 def _exact_iterate_nonneg(X, W, C, energies, n_max, n_keep, group, tol, r_max):
@@ -683,8 +700,11 @@ def _exact_iterate_nonneg(X, W, C, energies, n_max, n_keep, group, tol, r_max):
     return W, C, n_max, False
 
 
-#: iterations each initialisation runs before ``init="best"`` keeps the better one
+#: iterations each initialisation runs before ``init="best"`` keeps the better one (IHT)
 RACE_ITERATIONS = 25
+#: the same for the exact solver: after 5 steps the leader is the final winner on 40 of the 44
+#: runs measured (11 clips, joint and entry, f = 0.1 and 0.3)
+EXACT_RACE_ITERATIONS = 5
 
 
 def decompose(X, n_components=10, sparsity=0.1, *, thresholding="joint", weights="signed",
@@ -718,9 +738,11 @@ def decompose(X, n_components=10, sparsity=0.1, *, thresholding="joint", weights
         sparsity to the global threshold. Neither wins everywhere (on the Bandai walks at f = 0.3
         the happy walk ends at 2.1x the SVD bound from ``greedy`` and 1.8x from ``greedy-dense``;
         at f = 0.1 ``greedy`` is better on every clip), so ``best`` (default) runs both for
-        ``RACE_ITERATIONS`` iterations and carries on with the one of lower energy. With the exact
-        solver ``best`` is ``greedy``: from it the exact solver ends lower than from
-        ``greedy-dense`` on 9 of the 11 real clips at f = 0.1, so a race would mostly waste time.
+        ``RACE_ITERATIONS`` iterations and carries on with the one of lower energy; the exact
+        solver races them for ``EXACT_RACE_ITERATIONS`` steps (its steps go further). It ends lower
+        from ``greedy`` on most clips, but not everywhere: with entries at f = 0.1, ``greedy-dense``
+        ends lower on Bandai sad (1.87x against 2.01x the SVD bound) and on CMU 142_08 (1.56x
+        against 1.67x). The race picks it for CMU 142_08; it misses Bandai sad.
     max_iter : int
         Cap on outer iterations (weights, then components), counting the race.
     tol : float
@@ -798,12 +820,28 @@ def _decompose_exact(X, K, sparsity, thresholding, weights, init, max_iter, tol,
         C[~ok] = 0.0
         e = float(np.sum(s[r:] ** 2))
         return Decomposition(W, C, sparsity, thresholding, weights, 0, True, np.array([xx, e]))
-    W, C = _greedy_init(X, K, sparsity, thresholding, weights, init != "greedy-dense")
-    energies = [_energy(xx, W.T @ W, W.T @ X, C)]
+    starts = (True, False) if init == "best" else (init == "greedy",)
+    race = min(EXACT_RACE_ITERATIONS, max_iter) if len(starts) > 1 else max_iter
+    A = X.T @ X if weights == "signed" else None
+    runs = []
+    for restrict in starts:
+        W, C = _greedy_init(X, K, sparsity, thresholding, weights, restrict)
+        energies = [_energy(xx, W.T @ W, W.T @ X, C)]
+        if weights == "signed":
+            runs.append((energies, _ExactRun(A, C, energies, n_keep, group, tol, r_max).run(race)))
+        else:
+            runs.append((energies, _exact_iterate_nonneg(X, W, C, energies, race, n_keep, group, tol, r_max)))
+    energies, state = min(runs, key=lambda r: r[0][-1])
     if weights == "signed":
-        W, C, n_iter, converged = _exact_iterate(X, C, energies, max_iter, n_keep, group, tol, r_max)
+        state.run(max_iter - state.n_run)
+        W, C = state.result(X)
+        n_iter, converged = state.n_run, state.converged
     else:
-        W, C, n_iter, converged = _exact_iterate_nonneg(X, W, C, energies, max_iter, n_keep, group, tol, r_max)
+        W, C, n_iter, converged = state
+        if not converged and n_iter < max_iter:
+            W, C, n_more, converged = _exact_iterate_nonneg(X, W, C, energies, max_iter - n_iter, n_keep, group,
+                                                            tol, r_max)
+            n_iter += n_more
     log.debug("decompose (exact): K=%d f=%.3f %d iterations, energy %.4g -> %.4g", K, sparsity, n_iter,
               energies[0], energies[-1])
     return Decomposition(W, C, sparsity, thresholding, weights, n_iter, converged, np.array(energies))

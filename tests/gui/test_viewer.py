@@ -471,3 +471,21 @@ def test_view_command_options_reach_run_viewer(monkeypatch, tmp_path):
     assert kw["params"].alpha == 1.0 and kw["user_mapping"] == {"head": "Head"}
     assert main(["view", "--preset", "nope"]) == 2
     assert main(["view", "-k", "0"]) == 2
+
+
+def test_solver_combo_reruns_the_decomposition(wait_result, bandai_window, bandai_normal, bandai_old, dialogs):
+    w = bandai_window
+    c = w.controls
+    exact_rmse = w.result.metrics["rmse_mm"]
+    c.solver.setCurrentIndex(c.solver.findData("iht"))
+    r = wait_result(w, solver="iht")
+    want = expected_positions(bandai_normal, bandai_old, Params(solver="iht"))
+    assert np.allclose(r.motion.positions, want)
+    assert r.metrics["rmse_mm"] >= exact_rmse - 1e-9  # the paper's step is never the more accurate one here
+    # the exact solver cannot take k = 20: a dialog, and the window keeps its state
+    c.solver.setCurrentIndex(c.solver.findData("exact"))
+    r = wait_result(w, solver="exact")
+    params = w.params
+    assert not w.set_params(k=20)
+    assert "k <= 12" in dialogs[-1][1]
+    assert w.params == params and c.solver.currentData() == "exact"
