@@ -29,6 +29,7 @@ thresholding); the readings chosen where the paper is unclear:
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import itertools
 import logging
@@ -47,6 +48,8 @@ log = logging.getLogger(__name__)
 THRESHOLDINGS = ("joint", "entry")
 WEIGHTS = ("signed", "nonneg")
 _TINY = 1e-12
+#: magnitudes beyond which (or below whose inverse) decompose rescales its input first
+_EXTREME = 1e100
 
 
 @dataclass(frozen=True, eq=False)
@@ -764,6 +767,14 @@ def decompose(X, n_components=10, sparsity=0.1, *, thresholding="joint", weights
     itself (the optimum) with signed weights.
     """
     X = _check(X, n_components, sparsity, thresholding, weights, max_iter, tol)
+    peak = float(np.abs(X).max())
+    if peak > _EXTREME or 0 < peak < 1 / _EXTREME:
+        # squares of such values overflow or underflow double precision: work on X / peak (the
+        # problem is scale-free) and scale the components back
+        d = decompose(X / peak, n_components, sparsity, thresholding=thresholding, weights=weights,
+                      solver=solver, step=step, init=init, max_iter=max_iter, tol=tol, r_max=r_max)
+        with np.errstate(over="ignore"):  # an energy beyond double range is reported as inf
+            return dataclasses.replace(d, C=d.C * peak, energy=d.energy * peak * peak)
     if step not in STEPS:
         raise ParameterError(f"step must be one of {', '.join(STEPS)}, got {step!r}")
     if init not in INITS:

@@ -174,3 +174,17 @@ def test_solver_choice_and_limits():
     with pytest.raises(ParameterError, match="solver 'exact' needs k <= 12"):
         Params(k=20, solver="exact").validate()
     assert Params(k=20).validate().solver == "auto"
+
+
+@pytest.mark.parametrize("scale", [1e150, 1e-150, 1e300])
+@pytest.mark.parametrize("solver", ["exact", "iht"])
+def test_extreme_magnitudes_neither_overflow_nor_vanish(scale, solver):
+    rng = np.random.default_rng(4)
+    X = rng.standard_normal((30, 12))
+    ref = decompose(X, 4, 0.5, solver=solver)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no overflow or underflow warning either
+        d = decompose(X * scale, 4, 0.5, solver=solver)
+    assert np.all(np.isfinite(d.W)) and np.all(np.isfinite(d.C))
+    rel = np.linalg.norm(X - d.reconstruct() / scale) / np.linalg.norm(X)
+    assert rel == pytest.approx(np.linalg.norm(X - ref.reconstruct()) / np.linalg.norm(X), rel=1e-6)
