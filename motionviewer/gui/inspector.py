@@ -3,8 +3,10 @@
 Pick a clip, a basic motion (level) and a component; the joints are coloured on that clip's
 skeleton by :func:`motionviewer.core.decomposition.joint_energy` (brighter = more energy), the
 weight curve ``W[:, k]`` is plotted over the clip's frames, and the joints are listed by share.
-"All components" shows the level's total per-joint energy. Nothing is computed here beyond
-reading the decomposition core made.
+"All components" shows the level's total per-joint energy. For one component the inspector also
+names the component of the other clip it was matched with for the blend (core's Hungarian matching
+on |cosine|, :func:`motionviewer.core.synthesis.match_components`), and *show its match* jumps there.
+Nothing is computed here beyond reading what core made.
 """
 
 from __future__ import annotations
@@ -93,6 +95,16 @@ class ComponentInspector(QtWidgets.QWidget):
         self.joints = QtWidgets.QLabel("")
         self.joints.setWordWrap(True)
         lay.addWidget(self.joints)
+        mrow = QtWidgets.QHBoxLayout()
+        self.match = QtWidgets.QLabel("")
+        self.match.setWordWrap(True)
+        self.goto_match = QtWidgets.QPushButton("show its match")
+        self.goto_match.setToolTip("show the other clip's component this one is blended with")
+        self.goto_match.setEnabled(False)
+        mrow.addWidget(self.match, 1)
+        mrow.addWidget(self.goto_match)
+        lay.addLayout(mrow)
+        self._matching = None
         self._pair = None
         self._wanted = None
         self.joint_names = ()
@@ -100,6 +112,7 @@ class ComponentInspector(QtWidgets.QWidget):
         self.clip.currentIndexChanged.connect(lambda _: self._refresh())
         self.level.valueChanged.connect(lambda _: self._refresh())
         self.component.currentIndexChanged.connect(lambda _: self._refresh(components=False))
+        self.goto_match.clicked.connect(self._goto_match)
 
     @property
     def view_name(self) -> str:
@@ -124,6 +137,43 @@ class ComponentInspector(QtWidgets.QWidget):
         i = self.component.findData(component)
         if i >= 0:
             self.component.setCurrentIndex(i)
+
+    def set_matching(self, matching) -> None:
+        """Core's component matching per level (``metrics["matching"]`` of a result), or None."""
+        self._matching = matching
+        self._show_match()
+
+    def matched(self, clip, level, component):
+        """``(other clip, its component, |cosine|)`` matched with ``component`` of ``clip``, or None."""
+        if self._matching is None or component is None or level >= len(self._matching):
+            return None
+        m = self._matching[level]
+        order = list(m["order"])
+        if clip == "a":
+            if component >= len(order):
+                return None
+            return "b", int(order[component]), float(m["similarity"][component])
+        if component not in order:
+            return None
+        k = order.index(component)
+        return "a", k, float(m["similarity"][k])
+
+    def _show_match(self):
+        bm = self.basic_motions()
+        k = self.component.currentData()
+        hit = None if bm is None else self.matched(self.view_name, self.level.value() - 1, k)
+        if hit is None:
+            self.match.setText("")
+            self.goto_match.setEnabled(False)
+            return
+        other, j, sim = hit
+        self.match.setText(f"blended with clip {other.upper()}'s component {j + 1} (|cos| {sim:.2f})")
+        self.goto_match.setEnabled(True)
+
+    def _goto_match(self):
+        hit = self.matched(self.view_name, self.level.value() - 1, self.component.currentData())
+        if hit is not None:
+            self.select(hit[0], hit[1])
 
     def set_decomposition(self, pair, joint_names=()) -> None:
         """The pair of BasicMotions (A's, B's) of the current result over ``joint_names``, or None."""
@@ -169,6 +219,7 @@ class ComponentInspector(QtWidgets.QWidget):
         order = np.argsort(-e)
         parts = [f"{self.joint_names[i]} {100 * e[i] / total:.0f}%" for i in order[:6] if total > 0 and e[i] > 0]
         self.joints.setText("joints used: " + (", ".join(parts) if parts else "none"))
+        self._show_match()
         self.selection_changed.emit()
 
     def set_frame(self, frame: int) -> None:

@@ -408,6 +408,7 @@ class MainWindow(QtWidgets.QMainWindow):
         pair = result.basic_motions
         if pair is not self.basic_motions:
             self.basic_motions = pair
+            self.inspector.set_matching(result.metrics.get("matching"))
             self.inspector.set_decomposition(pair, result.prepared.joint_names)
         # only the synthesised view changed: pose and render it alone (an alpha change must be
         # on screen within a frame)

@@ -489,3 +489,23 @@ def test_solver_combo_reruns_the_decomposition(wait_result, bandai_window, banda
     assert not w.set_params(k=20)
     assert "k <= 12" in dialogs[-1][1]
     assert w.params == params and c.solver.currentData() == "exact"
+
+
+def test_inspector_names_and_shows_the_matched_component(bandai_window, qtbot):
+    from motionviewer.core.synthesis import match_components
+
+    w = bandai_window
+    ins = w.inspector
+    ins.enabled.setChecked(True)
+    ins.component.setCurrentIndex(ins.component.findData(2))
+    C1, C2 = (bm.levels[0].C for bm in w.result.basic_motions)
+    order, _, sim = match_components(C1, C2)   # what core matched for the blend
+    assert f"clip B's component {order[2] + 1} (|cos| {sim[2]:.2f})" in ins.match.text()
+    assert ins.goto_match.isEnabled()
+    qtbot.mouseClick(ins.goto_match, QtCore.Qt.MouseButton.LeftButton)
+    assert ins.view_name == "b" and ins.component.currentData() == order[2]
+    assert "clip A's component 3" in ins.match.text()
+    # the skeleton coloured is B's now, by B's component
+    assert ins.selection() == ("b", 0, int(order[2]))
+    ins.component.setCurrentIndex(ins.component.findData(None))   # all components: nothing to match
+    assert ins.match.text() == "" and not ins.goto_match.isEnabled()
