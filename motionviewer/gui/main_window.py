@@ -22,6 +22,7 @@ import dataclasses
 import json
 import logging
 import os
+import threading
 
 import numpy as np
 from qtpy import QtCore, QtGui, QtWidgets
@@ -260,10 +261,14 @@ class MainWindow(QtWidgets.QMainWindow):
         ``report=False`` the error is raised instead (scripts, ``--screenshot``).
         """
         try:
-            ma = self._open(a)
-            mb = self._open(b)
             p = self.params if params is None else params.validate()
-            self._set_pair(ma, mb, p)
+
+            def load():
+                ma, mb = self._open(a), self._open(b)
+                return ma, mb, *self._prepare(ma, mb, p)
+
+            ma, mb, session, prepared = self._off_thread("opening the clips...", load)
+            self._apply_pair(ma, mb, p, session, prepared)
         except MotionViewerError as exc:
             if not report:
                 raise
@@ -277,7 +282,7 @@ class MainWindow(QtWidgets.QMainWindow):
     def open_clip(self, which: str, spec) -> bool:
         """Replace clip ``which`` (``"a"`` or ``"b"``); on failure a dialog, nothing changes."""
         try:
-            m = self._open(spec)
+            m = self._off_thread(f"opening clip {which.upper()}...", lambda: self._open(spec))
             pair = dict(self.motions)
             pair[which] = m
             if pair["a"] is None or pair["b"] is None:
@@ -294,7 +299,9 @@ class MainWindow(QtWidgets.QMainWindow):
                 other = "B" if which == "a" else "A"
                 self.statusBar().showMessage(f"open clip {other} to synthesise")
                 return True
-            self._set_pair(pair["a"], pair["b"], self.params)
+            session, prepared = self._off_thread("preparing the pair...",
+                                                 lambda: self._prepare(pair["a"], pair["b"], self.params))
+            self._apply_pair(pair["a"], pair["b"], self.params, session, prepared)
         except MotionViewerError as exc:
             self.show_error(f"Cannot open clip {which.upper()}", str(exc))
             return False
@@ -321,15 +328,49 @@ class MainWindow(QtWidgets.QMainWindow):
         except _FALLBACK_ERRORS as exc:  # e.g. unreadable bytes: still a reason, not a crash
             raise MotionViewerError(f"{spec}: {exc}") from exc
 
-    def _set_pair(self, ma, mb, params):
-        """Prepare a new session; only when that succeeds does anything on screen change."""
+    def _off_thread(self, label, fn):
+        """``fn()`` on a helper thread while the window keeps painting; returns or raises its outcome.
+
+        Reading a 120 fps capture and preparing a pair take 0.2-0.5 s (more under load). The window
+        must not freeze meanwhile: it keeps repainting and shows ``label`` with the busy bar, but
+        keyboard and mouse input waits until the clip is in, so nothing can change under the load
+        (``fn`` must not touch Qt or VTK: it reads files and computes).
+        """
+        box = {}
+
+        def run():
+            try:
+                box["value"] = fn()
+            except BaseException as exc:  # handed back to the GUI thread below
+                box["error"] = exc
+
+        thread = threading.Thread(target=run, name="motionviewer-open", daemon=True)
+        thread.start()
+        thread.join(0.05)  # most opens are over by now: no flicker of the busy bar
+        if thread.is_alive():
+            self.controls.set_busy(True, label)
+            self.statusBar().showMessage(label)
+            app = QtWidgets.QApplication.instance()
+            while thread.is_alive():
+                app.processEvents(QtCore.QEventLoop.ProcessEventsFlag.ExcludeUserInputEvents, 30)
+                thread.join(0.02)
+            self._on_busy(self.worker.busy)
+        if "error" in box:
+            raise box["error"]
+        return box["value"]
+
+    def _prepare(self, ma, mb, params):
+        """A new session and its prepared pair (no Qt: runs on the helper thread)."""
         from motionviewer.core.pipeline import Session
 
         try:
             session = Session(ma, mb, user_mapping=self.user_mapping)
-            prepared = session.prepared(params)
+            return session, session.prepared(params)
         except _FALLBACK_ERRORS as exc:
             raise MotionViewerError(str(exc)) from exc
+
+    def _apply_pair(self, ma, mb, params, session, prepared):
+        """Show a prepared pair (called only once preparing it succeeded: until then nothing changes)."""
         self.worker.cancel()
         self.session, self.prepared, self.params = session, prepared, params
         self.motions = {"a": ma, "b": mb}

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 from qtpy import QtCore, QtGui, QtWidgets
 
+from motionviewer.core.errors import MotionViewerError
 from motionviewer.core.io import load_motion
 from motionviewer.core.pipeline import Params, Session
 from motionviewer.render import side_pixel_counts, values_to_rgb
@@ -509,3 +510,36 @@ def test_inspector_names_and_shows_the_matched_component(bandai_window, qtbot):
     assert ins.selection() == ("b", 0, int(order[2]))
     ins.component.setCurrentIndex(ins.component.findData(None))   # all components: nothing to match
     assert ins.match.text() == "" and not ins.goto_match.isEnabled()
+
+
+def test_opening_runs_off_the_gui_thread_and_the_window_keeps_painting(bandai_window, qtbot, dialogs):
+    import threading
+    import time
+
+    w = bandai_window
+    seen = {}
+
+    def slow():
+        seen["thread"] = threading.current_thread().name
+        time.sleep(0.4)
+        return 42
+
+    ticks = []
+    timer = QtCore.QTimer()
+    timer.timeout.connect(lambda: ticks.append(w.controls.busy.isVisible()))
+    timer.start(20)
+    assert w._off_thread("opening...", slow) == 42
+    timer.stop()
+    assert seen["thread"] != threading.current_thread().name
+    assert len(ticks) >= 5 and any(ticks)   # events ran meanwhile, with the busy bar shown
+    assert not w.controls.busy.isVisible()
+
+    def broken():
+        raise MotionViewerError("no such clip")
+
+    with pytest.raises(MotionViewerError, match="no such clip"):
+        w._off_thread("opening...", broken)
+    # through the window: a bad file still gives its dialog and keeps the pair
+    result = w.result
+    assert not w.open_clip("b", "/nonexistent/clip.bvh")
+    assert "no such file" in dialogs[-1][1] and w.result is result
