@@ -7,16 +7,21 @@ toward the limp's, compared with the ``alpha = 0`` result (the neutral walk's ow
 
 Measured at the paper's settings (k = 10, f = 0.1) on five seed pairs (neutral seed, limp seed),
 99th-percentile left-knee flexion (the swing peak) and RMS distance of the left-knee curve to the
-limp's (DTW-warped into the neutral's timing), exchange at alpha = 1 against alpha = 0:
+limp's (DTW-warped into the neutral's timing), exchange at alpha = 1 against alpha = 0, with the
+default exact component step:
 
 ========================  ================================  ===================================
 exchange                  peak drop toward the limp (deg)   RMS to the limp's curve (deg)
 ========================  ================================  ===================================
-m = 1, level 0            4.6 5.9 3.4 0.7 4.8 (mean 3.9;    12.1 -> 12.7 (per pair: closer by
-                          the gap is 16.3: 61.7 vs 45.4)    2.0 2.3, farther by 4.1 5.4, closer 1.9)
-m = 2, level 0 / 1        mean 4.1 / 2.4                    12.3 -> 12.8 / 12.0
-m = 3, level 0 / 1 / 2    mean 3.7 / 2.4 / -0.6             12.3 -> 13.0 / 12.0 / 12.3
+m = 1, level 0            1.4 2.5 4.4 4.4 2.1 (mean 3.0;    12.2 -> 14.4 (per pair: closer by
+                          the gap is 16.2: 61.6 vs 45.4)    0.5 1.3, farther by 5.2 8.8, closer 0.8)
+m = 2, level 0 / 1        mean 3.8 / 1.8                    12.4 -> 14.3 / 12.3
+m = 3, level 0 / 1 / 2    mean 2.8 / 1.8 / -0.1             12.4 -> 14.6 / 12.3 / 12.3
 ========================  ================================  ===================================
+
+With the paper's IHT step (``solver="iht"``) the m = 1 exchange drops the peak by 4.6 5.9 3.4 0.7
+4.8 (mean 3.9) and the RMS goes 12.1 -> 12.7: the more accurate decomposition recovers this style
+a little less well here, a reminder that reconstruction error is not the measure of style.
 
 What holds: exchanging the first basic motion lowers the left knee's swing peak toward the
 limp's on every pair, and the first level moves it more than the deepest one. What does not: the
