@@ -41,8 +41,9 @@ from scipy.linalg.lapack import dposv as _dposv, dsyevd as _dsyevd
 
 from motionviewer.core.errors import ParameterError, check_range
 
-__all__ = ["STEPS", "INITS", "SOLVERS", "EXACT_MAX_K", "exact_components", "Decomposition", "BasicMotions", "decompose", "decompose_levels", "hard_threshold",
-           "joint_energy", "svd_bound", "THRESHOLDINGS", "WEIGHTS"]
+__all__ = ["STEPS", "INITS", "SOLVERS", "EXACT_MAX_K", "Decomposition", "BasicMotions", "decompose",
+           "decompose_levels", "exact_components", "hard_threshold", "joint_energy", "svd_bound",
+           "THRESHOLDINGS", "WEIGHTS"]
 
 log = logging.getLogger(__name__)
 THRESHOLDINGS = ("joint", "entry")
@@ -344,9 +345,9 @@ def _iterate(X, xx, W, C, energies, n_max, sparsity, thresholding, weights, step
 # Given W, the best C under the sparsity budget separates by column group (an entry, or a joint's
 # three coordinates): for each group and each number r of components it may use, the best subset
 # of r components is a least-squares problem on G_SS = W_S^T W_S, and K <= EXACT_MAX_K leaves few
-# enough subsets (2^K - 1) to try them all; a dynamic programme then shares the budget between the
-# groups. This is the exact minimiser over C, where one IHT step is only a descent step, and it is
-# what lets the supports move where IHT stalls (measured in benchmarks/decomposition.py).
+# enough subsets (2^K - 1) to try them all; an exact allocation (_allocate) then shares the budget
+# between the groups. This is the exact minimiser over C, where one IHT step is only a descent
+# step, and it is what lets the supports move where IHT stalls (benchmarks/decomposition.py).
 # ---------------------------------------------------------------------------------------------
 
 #: largest K the exact solver enumerates (2^K - 1 subsets per step); above it ``auto`` uses IHT
@@ -396,7 +397,7 @@ def _whitening_rows(G, r_max):
     g = np.ascontiguousarray(G).ravel()
     diag = np.diag(G)
     floor = 1e-10 * np.maximum(diag, _TINY)
-    inv = 1.0 / np.sqrt(np.where(diag > _TINY, diag, np.inf))
+    inv = 1.0 / np.sqrt(np.where(diag > _TINY * max(float(diag.max()), _TINY), diag, np.inf))
     rows[levels[0][6]] = inv
     M = inv[:, None, None]
     for r in range(2, r_max + 1):
@@ -551,12 +552,12 @@ def exact_components(G, B, n_keep, group=1, r_max=None):
     return C.reshape(K, D)
 
 
-
 def _ls_weights(C):
     """``P`` (D, K) with ``X P`` the least-squares weights for ``C`` (``P = C^T (C C^T)^+``)."""
     K, D = C.shape
     CCt = C @ C.T
-    live = np.diag(CCt) > _TINY
+    d = np.diag(CCt)
+    live = d > _TINY * max(float(d.max(initial=0.0)), _TINY)  # relative: C carries the data's scale
     P = np.zeros((D, K))
     if live.any():
         sub = CCt[np.ix_(live, live)]
@@ -616,8 +617,9 @@ class _ExactRun:
     component step at weights extrapolated along the last change, ``P + beta (P - P_prev)`` (the
     line-search acceleration of alternating least squares, Bro 1998); it is kept only when it
     lowers the energy, else the plain step is taken and ``beta`` halves. Measured on the 11 real
-    clips: 3-8x fewer steps than plain alternation, and lower minima on 8 of them, since the longer
-    moves cross support changes that the plain steps only creep towards.
+    clips (entries, f = 0.1): 1-9x fewer steps than plain alternation (median 2.8x), and lower
+    minima on 8 of them, since the longer moves cross support changes that the plain steps only
+    creep towards.
     """
 
     def __init__(self, A, C, energies, n_keep, group, tol, r_max):
@@ -637,7 +639,8 @@ class _ExactRun:
 
     def _step(self, P):
         AP = self.A @ P
-        C = exact_components(P.T @ AP, AP.T, self.n_keep, self.group, _step_cap(self.C, self.group, self.r_max))
+        cap = _step_cap(self.C, self.group, self.r_max)
+        C = exact_components(P.T @ AP, AP.T, self.n_keep, self.group, cap)
         Pn = _ls_weights(C)
         return self._energy(Pn, C), C, Pn
 
@@ -730,13 +733,14 @@ def decompose(X, n_components=10, sparsity=0.1, *, thresholding="joint", weights
     solver : {"auto", "exact", "iht"}
         How ``C`` is updated for fixed weights. ``iht`` is the paper's: one iterative-hard-
         thresholding step per iteration. ``exact`` solves that sub-problem exactly (every subset of
-        components per joint or entry, a dynamic programme sharing the budget, see
+        components per joint or entry, an exact allocation of the budget, see
         :func:`exact_components`) and extrapolates the weights between steps; it reaches lower
-        error on every real clip measured, usually in less time. ``auto`` (default) is ``exact``
+        error on every real clip measured, in less time with joint groups. ``auto`` (default) is ``exact``
         for ``K <= EXACT_MAX_K`` and ``iht`` above, where 2^K subsets are too many.
     step : {"adaptive", "fixed"}
-        IHT step (``solver="iht"`` only): ``fixed`` is ``1 / ||W^T W||_2`` only; ``adaptive`` (default) also tries the
-        normalised-IHT step and keeps whichever lowers the energy more (see ``_update_components``).
+        IHT step (``solver="iht"`` only): ``fixed`` is ``1 / ||W^T W||_2`` only; ``adaptive``
+        (default) also tries the normalised-IHT step and keeps whichever lowers the energy more
+        (see ``_update_components``).
     init : {"best", "greedy", "greedy-dense"}
         ``greedy`` is the paper's initialisation (each new component restricted to a sparse
         support before it is subtracted); ``greedy-dense`` subtracts dense components and leaves
