@@ -527,18 +527,19 @@ def exact_components(G, B, n_keep, group=1, r_max=None):
     if n_keep <= 0:
         return C.reshape(K, D)
     levels, _ = _subset_plan(K)
-    Z = _whitening_rows(G, r_max) @ B
+    # groups along rows, subsets along columns: the per-level maxima then reduce contiguous rows
+    Z = B.T @ _whitening_rows(G, r_max).T
     Z *= Z
     if group > 1:
-        Z = Z.reshape(len(Z), ng, group).sum(-1)
+        Z = Z.reshape(ng, group, -1).sum(1)
     gain = np.zeros((ng, r_max + 1))
     per_level = []
     g = None
     for r in range(1, r_max + 1):
         S, parent, off = levels[r - 1][:3]
-        g = Z[off:off + len(S)] if r == 1 else np.take(g, parent, axis=0) + Z[off:off + len(S)]
+        g = Z[:, off:off + len(S)] if r == 1 else np.take(g, parent, axis=1) + Z[:, off:off + len(S)]
         per_level.append(g)
-        gain[:, r] = g.max(axis=0)
+        gain[:, r] = g.max(axis=1)
     rs = _allocate(gain, n_keep)
     Bg = B.reshape(K, ng, group)
     ridge = _TINY * max(float(np.trace(G)) / K, 1.0)
@@ -546,7 +547,7 @@ def exact_components(G, B, n_keep, group=1, r_max=None):
         if r == 0:
             continue
         js = np.nonzero(rs == r)[0]
-        S = levels[r - 1][0][per_level[r - 1][:, js].argmax(axis=0)]
+        S = levels[r - 1][0][per_level[r - 1][js].argmax(axis=1)]
         Gs = G[S[:, :, None], S[:, None, :]] + ridge * np.eye(r)
         C[S, js[:, None], :] = np.linalg.solve(Gs, Bg[S, js[:, None], :])
     return C.reshape(K, D)
