@@ -117,14 +117,20 @@ def main(quick=False):
     print("  (x = error as a multiple of the rank-10 SVD bound; joint groups are a stricter constraint than entries)")
 
     print("\naccuracy on the Bandai-Namco walks (K = 10, joint groups, signed weights; METHOD.md targets)")
-    print(f"  {'clip':<16} {'bound mm':>8} {'f=1':>6} {'f=0.3':>6} {'f=0.1':>6}   IHT step: {'f=0.3':>6} {'f=0.1':>6}")
+    print(f"  {'clip':<16} {'bound mm':>8} {'f=1':>6} {'f=0.3':>6} {'f=0.1':>6}   IHT step: {'f=0.3':>6} {'f=0.1':>6}"
+          f"   time ms, exact / IHT: {'f=0.3':>9} {'f=0.1':>9}")
     for style in BANDAI:
         Xb, s = normalised(shared(f"bandai-walks/dataset-1_walk_{style}_001.bvh"))
         b = svd_bound(Xb, 10)
         r = [ratio(Xb, decompose(Xb, 10, f), b) for f in (1.0, 0.3, 0.1)]
         ri = [ratio(Xb, decompose(Xb, 10, f, solver="iht"), b) for f in (0.3, 0.1)]
+        ms = {(f, solver): median_ms(lambda f=f, solver=solver: decompose(Xb, 10, f, solver=solver), repeat=3,
+                                     warmup=0)[0]
+              for f in (0.3, 0.1) for solver in ("auto", "iht")}
         mm = b * s * 1000 / np.sqrt(Xb.size)
-        print(f"  {style:<16} {mm:>8.2f} {r[0]:>6.3f} {r[1]:>6.2f} {r[2]:>6.2f}   {'':>9} {ri[0]:>6.2f} {ri[1]:>6.2f}")
+        times = "  ".join(f"{ms[(f, 'auto')]:>4.0f}/{ms[(f, 'iht')]:<4.0f}" for f in (0.3, 0.1))
+        print(f"  {style:<16} {mm:>8.2f} {r[0]:>6.3f} {r[1]:>6.2f} {r[2]:>6.2f}   {'':>9} {ri[0]:>6.2f} {ri[1]:>6.2f}"
+              f"   {'':>23} {times}")
 
 
 if __name__ == "__main__":
