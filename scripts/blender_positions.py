@@ -15,7 +15,7 @@ as motionviewer means them.
 import json
 import sys
 
-import bpy  # noqa: E402 - Blender's module; only this script imports it
+import bpy  # Blender's module: only this script imports it
 
 
 def main(path, frames):

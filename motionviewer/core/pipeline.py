@@ -34,7 +34,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from motionviewer.core import dtw as dtw_mod
-from motionviewer.core.decomposition import EXACT_MAX_K, INITS, SOLVERS, STEPS, THRESHOLDINGS, WEIGHTS, BasicMotions, decompose_levels, svd_bound
+from motionviewer.core.decomposition import (
+    EXACT_MAX_K, INITS, SOLVERS, STEPS, THRESHOLDINGS, WEIGHTS, BasicMotions, decompose_levels, svd_bound,
+)
 from motionviewer.core.errors import MotionViewerError, ParameterError, check_range
 from motionviewer.core.metrics import bone_error_mm, displacement_mm, foot_skate_mm, rmse_mm
 from motionviewer.core.motion import Motion
