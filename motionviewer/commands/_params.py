@@ -8,7 +8,7 @@ from motionviewer.core.errors import MotionViewerError
 
 #: option dest -> Params field
 _FIELDS = {"mode": "mode", "alpha": "alpha", "k": "k", "f": "f", "levels": "levels", "level": "level",
-           "reading": "reading", "thresholding": "thresholding", "weights": "weights", "solver": "solver", "step": "step", "init": "init",
+           "reading": "reading", "synthesis": "synthesis", "feet": "feet", "dtw_open": "dtw_open", "thresholding": "thresholding", "weights": "weights", "solver": "solver", "step": "step", "init": "init",
            "dtw_joint": "dtw_joint", "dtw_feature": "dtw_feature", "dtw_window": "dtw_window",
            "max_iter": "max_iter", "tol": "tol"}
 
@@ -21,8 +21,14 @@ def add_method_options(p, *, synthesis=True):
         g.add_argument("--alpha", type=float, help="blend amount in [0, 1] (default 0.5; 1 in exchange mode)")
         g.add_argument("--level", type=int, help="exchanged basic motion, 0-based (default 0)")
         g.add_argument("--reading", choices=["consistent", "literal"], help="reading of eq. 5 (default consistent)")
+        g.add_argument("--synthesis", choices=["delta", "paper", "interpolate"],
+                       help="delta: the style change applied to A's own motion; paper: the paper's reconstruction-only "
+                            "synthesis; interpolate: naive interpolation of A and warped B (a baseline)")
+        g.add_argument("--feet", choices=["lock", "off"], help="lock ground contacts with IK (lock) or not (off)")
+        g.add_argument("--dtw-open", dest="dtw_open", action="store_true", default=None,
+                       help="open begin and end: B's first and last matched frames are free")
         g.add_argument("--dtw-joint", dest="dtw_joint", help="canonical joint DTW aligns on (default l_ankle)")
-        g.add_argument("--dtw-feature", dest="dtw_feature", choices=["height", "height+velocity", "position", "pose"],
+        g.add_argument("--dtw-feature", dest="dtw_feature", choices=["height", "height+velocity", "feet", "position", "pose"],
                        help="signal DTW aligns (default height)")
         g.add_argument("--dtw-window", dest="dtw_window", type=int, help="Sakoe-Chiba window half-width in frames")
     g.add_argument("-k", type=int, help="components per basic motion, 1-100 (default 10)")

@@ -69,7 +69,7 @@ def run(args):
         if a is None and b is None:
             a, b = inputs.get("a"), inputs.get("b")
     explicit = base is not None or any(getattr(args, k, None) is not None for k in (
-        "mode", "alpha", "k", "f", "levels", "level", "reading", "thresholding", "weights", "solver", "step", "init",
+        "mode", "alpha", "k", "f", "levels", "level", "reading", "synthesis", "feet", "dtw_open", "thresholding", "weights", "solver", "step", "init",
         "dtw_joint", "dtw_feature", "dtw_window", "max_iter", "tol"))
     # without any parameter on the command line the interactive viewer restores the saved ones
     params = params_from_args(args, base) if explicit else None

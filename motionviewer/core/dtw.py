@@ -22,7 +22,7 @@ from motionviewer.core.errors import MotionViewerError, ParameterError
 
 __all__ = ["Alignment", "align", "dtw_numpy", "dtw_c", "warp_index", "warp", "foot_signal", "FEATURES"]
 
-FEATURES = ("height", "height+velocity", "position", "pose")
+FEATURES = ("height", "height+velocity", "feet", "position", "pose")
 
 
 @dataclass(frozen=True)
@@ -172,8 +172,8 @@ def foot_signal(local, joint_names, joint="l_ankle", feature="height", fps=30.0)
         Root-relative positions (Y up).
     joint : str
         Canonical joint (default the left ankle, as in the paper).
-    feature : {"height", "height+velocity", "position", "pose"}
-        ``height``: the joint's height; ``height+velocity``: height and its vertical velocity
+    feature : {"height", "height+velocity", "feet", "position", "pose"}
+        ``height``: the joint's height; ``feet``: both ankles' heights (``joint`` is ignored); ``height+velocity``: height and its vertical velocity
         (m/s scaled by 0.1 s so both are in metres); ``position``: its 3 coordinates; ``pose``:
         every joint's coordinates.
 
@@ -185,6 +185,11 @@ def foot_signal(local, joint_names, joint="l_ankle", feature="height", fps=30.0)
         raise ParameterError(f"dtw feature must be one of {', '.join(FEATURES)}, got {feature!r}")
     if feature == "pose":
         return local.reshape(local.shape[0], -1)
+    if feature == "feet":
+        missing = [n for n in ("l_ankle", "r_ankle") if n not in joint_names]
+        if missing:
+            raise ParameterError(f"dtw feature 'feet' needs both ankles; the clips lack {', '.join(missing)}")
+        return np.column_stack([local[:, joint_names.index(n), 1] for n in ("l_ankle", "r_ankle")])
     if joint not in joint_names:
         raise ParameterError(f"dtw joint {joint!r} is not among the clips' joints ({', '.join(joint_names)})")
     p = local[:, joint_names.index(joint)]

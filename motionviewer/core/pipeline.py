@@ -45,7 +45,7 @@ from motionviewer.core.preprocess import (
     retarget, split_root, unflatten,
 )
 from motionviewer.core.skeleton import CANONICAL_JOINTS, map_to_canonical
-from motionviewer.core.synthesis import MODES, READINGS, Blender, restore_bone_lengths
+from motionviewer.core.synthesis import FEET, MODES, READINGS, SYNTHESES, Blender, restore_bone_lengths
 
 __all__ = ["Params", "Session", "Prepared", "Result", "ClipDecomposition", "decompose_clip", "canonical_clip",
            "limit_blas_threads", "PARAM_RANGES"]
@@ -92,6 +92,12 @@ class Params:
         Exchanged basic motion (0-based).
     reading : {"consistent", "literal"}
         Reading of eq. 5 (see :mod:`motionviewer.core.synthesis`).
+    synthesis : {"delta", "paper", "interpolate"}
+        How the result is formed (see :mod:`motionviewer.core.synthesis`): ``delta`` applies the
+        style change to A's own motion; ``paper`` is the paper's reconstruction-only synthesis;
+        ``interpolate`` is the naive per-frame interpolation of A and warped B (a baseline).
+    feet : {"lock", "off"}
+        ``lock``: ground contacts are kept planted and on the floor by two-bone IK.
     thresholding : {"joint", "entry"}
     weights : {"signed", "nonneg"}
     solver : {"auto", "exact", "iht"}
@@ -104,6 +110,8 @@ class Params:
     dtw_feature : {"height", "height+velocity", "position", "pose"}
     dtw_window : int or None
         Sakoe-Chiba half-width in frames.
+    dtw_open : bool
+        Open begin and end: B's first and last matched frames are free (A's are not).
     max_iter : int, tol : float
         Decomposition stopping rule.
     fps : float
@@ -117,6 +125,8 @@ class Params:
     levels: int = 1
     level: int = 0
     reading: str = "consistent"
+    synthesis: str = "paper"
+    feet: str = "off"
     thresholding: str = "joint"
     weights: str = "signed"
     solver: str = "auto"
@@ -125,6 +135,7 @@ class Params:
     dtw_joint: str = "l_ankle"
     dtw_feature: str = "height"
     dtw_window: int | None = None
+    dtw_open: bool = False
     max_iter: int = 300
     tol: float = 1e-5
     fps: float = 30.0
@@ -143,6 +154,8 @@ class Params:
 
         choice("mode", self.mode, MODES)
         choice("reading", self.reading, READINGS)
+        choice("synthesis", self.synthesis, SYNTHESES)
+        choice("feet", self.feet, FEET)
         choice("thresholding", self.thresholding, THRESHOLDINGS)
         choice("weights", self.weights, WEIGHTS)
         choice("solver", self.solver, SOLVERS)
@@ -165,6 +178,9 @@ class Params:
         if self.solver == "exact" and changes["k"] > EXACT_MAX_K:
             raise ParameterError(f"solver 'exact' needs k <= {EXACT_MAX_K} (it tries every subset of the k "
                                  f"components), got k = {changes['k']}; use solver 'auto' or 'iht'")
+        if not isinstance(self.dtw_open, (bool, np.bool_)):
+            raise ParameterError(f"dtw_open must be true or false, got {self.dtw_open!r}")
+        changes["dtw_open"] = bool(self.dtw_open)
         if self.dtw_window is not None:
             changes["dtw_window"] = check_range("dtw_window", self.dtw_window, 1, 100000, integer=True)
         return dataclasses.replace(self, **changes)
@@ -178,14 +194,15 @@ class Params:
 
     # which fields each stage depends on (cache keys)
     def _prep_key(self):
-        return (self.fps, self.dtw_joint, self.dtw_feature, self.dtw_window)
+        return (self.fps, self.dtw_joint, self.dtw_feature, self.dtw_window, self.dtw_open)
 
     def _decomp_key(self):
         return self._prep_key() + (self.k, self.f, self.levels, self.thresholding, self.weights, self.solver,
                                    self.step, self.init, self.max_iter, self.tol)
 
     def _blend_key(self):
-        return self._decomp_key() + (self.mode, self.reading, self.level if self.mode == "exchange" else 0)
+        return self._decomp_key() + (self.mode, self.reading, self.level if self.mode == "exchange" else 0,
+                                    self.synthesis, self.feet)
 
 
 def _ratio(rmse, bound) -> float:

@@ -28,9 +28,12 @@ from scipy.optimize import linear_sum_assignment
 from motionviewer.core.errors import ParameterError, check_range
 from motionviewer.core.preprocess import set_bone_lengths
 
-__all__ = ["core_components", "match_components", "Blender", "READINGS", "MODES", "restore_bone_lengths"]
+__all__ = ["core_components", "match_components", "Blender", "READINGS", "MODES", "SYNTHESES", "FEET",
+           "restore_bone_lengths"]
 
 READINGS = ("consistent", "literal")
+SYNTHESES = ("delta", "paper", "interpolate")
+FEET = ("lock", "off")
 MODES = ("blend", "exchange")
 
 
