@@ -43,6 +43,17 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _exit_on_sigterm():
+    """SIGTERM unwinds like an exception, so temporaries (``with atomic_path``, a fetch's
+    ``.part`` file) are removed on the way out; Qt's event loop (view, demo) keeps the default."""
+    import signal
+
+    def stop(signum, frame):
+        raise SystemExit(128 + signum)
+
+    signal.signal(signal.SIGTERM, stop)
+
+
 def main(argv=None) -> int:
     """Run the command line; returns the exit status."""
     from motionviewer.core.errors import MotionViewerError
@@ -58,6 +69,8 @@ def main(argv=None) -> int:
         else:
             parser.print_help()
             return 0
+    if args.command not in ("view", "demo"):
+        _exit_on_sigterm()
     try:
         return int(args.func(args) or 0)
     except MotionViewerError as exc:

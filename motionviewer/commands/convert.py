@@ -59,8 +59,10 @@ def convert(input_spec, output, *, canonical=False, mapping=None, order="ZXY", s
     ext = os.path.splitext(os.fspath(output))[1].lower()
     if ext not in WRITE_SUFFIXES:
         raise MotionFormatError(f"cannot write {ext or '(no suffix)'!r} files", output, None, "a .bvh, .npz or .csv output name")
-    if os.path.abspath(os.fspath(output)) == os.path.abspath(os.fspath(input_spec)) and not is_named(os.fspath(input_spec)):
-        raise MotionViewerError(f"{output}: input and output are the same file")
+    from motionviewer.core.io.atomic import check_outputs
+
+    # resolved paths and inodes: a symbolic or hard link to the input is the input
+    check_outputs([output], [None if is_named(os.fspath(input_spec)) else input_spec, mapping])
     in_ext = os.path.splitext(os.fspath(input_spec))[1].lower()
     kwargs = {"scale": scale} if scale is not None and not is_named(os.fspath(input_spec)) else {}
     if in_ext == ".npz" and not is_named(os.fspath(input_spec)):

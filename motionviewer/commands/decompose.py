@@ -25,6 +25,11 @@ def run(args):
     from motionviewer.sources import open_motion
 
     params = params_from_args(args)
+    if args.out:
+        from motionviewer.core.io.atomic import check_outputs
+        from motionviewer.core.io.export import sidecar_path
+
+        check_outputs([args.out, sidecar_path(args.out)], [args.file, getattr(args, "mapping", None)])
     res = decompose_clip(open_motion(args.file), params, load_user_mapping(args))
     rec = dict(res.metrics)
     names = res.motion.joint_names

@@ -192,6 +192,11 @@ def run(args):
     if args.plot and not str(args.plot).lower().endswith(".png"):
         raise ParameterError(f"--plot writes a PNG: give a name ending in .png, got {args.plot!r}")
     ma, mb, base, inputs, user = open_pair(args)
+    from motionviewer.core.io.atomic import check_outputs
+
+    check_outputs([args.out, args.plot], [inputs["a"], inputs["b"], args.mapping, args.params])
+    if args.out and args.plot:
+        check_outputs([args.out], [args.plot])
     session = Session(ma, mb, user_mapping=user)
     results = run_sweep(session, base, args.param, values)
     records = sweep_records(results, args.param)

@@ -52,6 +52,14 @@ def run(args):
     t_start = time.perf_counter()
     ma, mb, params, inputs, user = open_pair(args)
     t_load = (time.perf_counter() - t_start) * 1e3
+    if args.out:
+        from motionviewer.core.io.atomic import check_outputs
+        from motionviewer.core.io.export import sidecar_path
+
+        # before the work: --out must never replace a clip, the mapping or (for the motion) the
+        # --params file; the sidecar may replace --params, the record of the same output
+        check_outputs([args.out], [inputs["a"], inputs["b"], args.mapping, args.params])
+        check_outputs([sidecar_path(args.out)], [inputs["a"], inputs["b"], args.mapping])
     result = Session(ma, mb, user_mapping=user).synthesize(params)
     timings = {"load": t_load, **result.timings_ms}
     from motionviewer.core.io.export import result_record

@@ -66,6 +66,11 @@ def run(args):
     size = parse_size(args.size)
     _check(args.out, size, args.fps, args.frames)  # fail on a bad name before the slow part
     ma, mb, params, inputs, user = open_pair(args)
+    from motionviewer.core.io.atomic import check_outputs
+
+    check_outputs([args.out], [inputs["a"], inputs["b"], args.mapping, args.params])
+    if args.sidecar:
+        check_outputs([args.out + ".json"], [inputs["a"], inputs["b"], args.mapping])
     result = Session(ma, mb, user_mapping=user).synthesize(params)
     progress, close = progress_bar(args.show_progress, args.out)
     try:

@@ -7,7 +7,7 @@ then a rename, so an existing file is never half overwritten and a failed write 
 
 The sidecar ``<out>.json`` (e.g. ``walk.bvh.json``) holds whatever the caller passes, typically
 every parameter and metric that produced a result, so that ``motionviewer synth --params
-walk.bvh.json`` reproduces it. It is written after the motion file, atomically too.
+walk.bvh.json`` reproduces it. The motion and its sidecar replace the old files together or not at all.
 """
 
 from __future__ import annotations
@@ -87,6 +87,22 @@ def write_sidecar(path, data: dict) -> str:
     return out
 
 
+def _write_motion(motion, path, ext, **bvh_options):
+    if ext == ".bvh":
+        from motionviewer.core.io.bvh import write_bvh
+        from motionviewer.core.io.bvh_export import motion_to_bvh
+
+        write_bvh(motion_to_bvh(motion, **bvh_options), path)
+    elif ext == ".npz":
+        from motionviewer.core.io.positions import write_npz
+
+        write_npz(motion, path)
+    else:
+        from motionviewer.core.io.positions import write_csv
+
+        write_csv(motion, path)
+
+
 def save_motion(motion: Motion, path, *, sidecar: dict | None = None, order: str = "ZXY",
                 reference_lengths=None, stretch: bool = True) -> str:
     """Write ``motion`` to ``path``, the format chosen by its suffix.
@@ -124,20 +140,15 @@ def save_motion(motion: Motion, path, *, sidecar: dict | None = None, order: str
                                 "a .bvh, .npz or .csv output name")
     if os.path.isdir(path):
         raise MotionFormatError("is a directory", path, None, "a file name")
-    if ext == ".bvh":
-        from motionviewer.core.io.bvh import write_bvh
-        from motionviewer.core.io.bvh_export import motion_to_bvh
+    from motionviewer.core.io.atomic import atomic_paths
 
-        write_bvh(motion_to_bvh(motion, order=order, reference_lengths=reference_lengths, stretch=stretch), path)
-    elif ext == ".npz":
-        from motionviewer.core.io.positions import write_npz
-
-        write_npz(motion, path)
-    else:
-        from motionviewer.core.io.positions import write_csv
-
-        write_csv(motion, path)
+    # the motion and its sidecar are replaced together or not at all: a sidecar that cannot be
+    # written must not leave the old sidecar describing a new motion
+    targets = [path] if sidecar is None else [path, sidecar_path(path)]
+    with atomic_paths(targets) as tmps:
+        _write_motion(motion, tmps[0], ext, order=order, reference_lengths=reference_lengths, stretch=stretch)
+        if sidecar is not None:
+            with open(tmps[1], "w", encoding="utf-8") as fh:
+                fh.write(json.dumps(to_jsonable(sidecar), indent=2, sort_keys=False) + "\n")
     log.info("wrote %s (%d frames, %d joints)", path, motion.n_frames, motion.n_joints)
-    if sidecar is not None:
-        write_sidecar(path, sidecar)
     return path
