@@ -20,7 +20,7 @@ from motionviewer import __version__
 __all__ = ["main", "build_parser"]
 
 #: order of the commands in --help; modules not listed come after, alphabetically
-_ORDER = ["view", "info", "synth", "decompose", "demo", "data", "convert", "video", "sweep"]
+_ORDER = ["view", "info", "synth", "decompose", "demo", "data", "convert", "video", "sweep", "batch", "similar"]
 
 
 class _Parser(argparse.ArgumentParser):

@@ -1,0 +1,80 @@
+"""``motionviewer batch CLIPS...``: the method over many pairs, one results row per pair."""
+
+from __future__ import annotations
+
+import json
+
+from motionviewer.commands._params import add_method_options
+
+
+def add_execution_options(p):
+    """``--jobs`` and ``--scheduler`` (shared with ``similar``)."""
+    g = p.add_argument_group("where it runs")
+    g.add_argument("--jobs", "-j", type=int, default=1, metavar="N",
+                   help="local worker processes (joblib); with --scheduler local, the Dask workers (default 1)")
+    g.add_argument("--scheduler", metavar="local|ADDRESS",
+                   help="run on Dask: 'local' starts a small local cluster, an address (tcp://host:8786) uses "
+                        "a running one whose workers see the same files")
+    g.add_argument("--no-progress", dest="progress", action="store_false", help="no progress bar")
+
+
+def register(sub):
+    p = sub.add_parser(
+        "batch", help="run the method over many pairs into a CSV or Parquet table",
+        description="Run the whole pipeline (as synth) on every ordered pair of CLIPS, or every clip against "
+                    "--reference (clip A of each pair), or the pairs of --pairs FILE.csv; one row per pair with "
+                    "every metric of `synth --json`. Resumable: a re-run skips the pairs already in --out. A bad "
+                    "file is a row with its error. CLIPS: files, folders, globs ('walks/*.bvh'), names "
+                    "(demo:neutral, bandai:walk_old_001) or collections (demo:*, bandai, cmu142:142_0*).")
+    p.add_argument("clips", nargs="*", metavar="CLIPS", help="clips, folders, globs or dataset names")
+    how = p.add_mutually_exclusive_group()
+    how.add_argument("--reference", "-r", metavar="A", help="pair every clip (as B) with this clip A")
+    how.add_argument("--pairs", metavar="CSV", help="a CSV of pairs a,b (header optional) instead of CLIPS")
+    p.add_argument("--out", "-o", required=True, metavar="FILE", help="results table, .csv or .parquet")
+    p.add_argument("--save-dir", metavar="DIR", help="also write each synthesised motion (and its JSON sidecar) there")
+    p.add_argument("--save-format", choices=["npz", "bvh", "csv"], default="npz", help="format of --save-dir files")
+    p.add_argument("--no-resume", dest="resume", action="store_false",
+                   help="start the table again instead of skipping the pairs already in --out")
+    p.add_argument("--json", action="store_true", help="print the run's summary as JSON")
+    add_execution_options(p)
+    add_method_options(p)
+    p.set_defaults(func=run)
+
+
+def check_execution(args):
+    from motionviewer.core.errors import MotionViewerError
+
+    if args.jobs < 1:
+        raise MotionViewerError(f"--jobs must be >= 1, got {args.jobs}")
+    out = getattr(args, "out", None)
+    if out and not str(out).lower().endswith((".csv", ".parquet")):
+        raise MotionViewerError(f"{out}: the results file must end in .csv or .parquet")
+
+
+def run(args):
+    from motionviewer import batch
+    from motionviewer.commands._params import load_user_mapping, params_from_args
+    from motionviewer.core.errors import MotionViewerError
+
+    check_execution(args)
+    params = params_from_args(args).as_dict()
+    if args.pairs:
+        if args.clips:
+            raise MotionViewerError("give either CLIPS or --pairs, not both")
+        pairs = batch.read_pairs_csv(args.pairs)
+    else:
+        if not args.clips:
+            raise MotionViewerError("give the clips to pair (files, folders, globs or names), or --pairs FILE.csv")
+        clips = batch.expand_clips(args.clips)
+        ref = batch.expand_clips([args.reference])[0] if args.reference else None
+        pairs = batch.make_pairs(clips, ref)
+    summary = batch.run_batch(pairs, args.out, params=params, user_mapping=load_user_mapping(args), jobs=args.jobs,
+                              scheduler=args.scheduler, save_dir=args.save_dir, save_format=args.save_format,
+                              resume=args.resume, progress=args.progress)
+    if args.json:
+        print(json.dumps(summary, indent=2))
+    else:
+        print(f"{summary['n_pairs']} pairs: {summary['ran']} run ({summary['ok']} ok, {summary['errors']} errors), "
+              f"{summary['skipped']} already in {summary['out']}; {summary['seconds']:.1f} s"
+              + (f", {summary['pairs_per_s']:.2f} pairs/s" if summary["ran"] else ""))
+    return 0
