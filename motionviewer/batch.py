@@ -13,6 +13,7 @@
   processes (``jobs > 1``) or on a Dask distributed cluster (``scheduler="local"`` starts a small
   :class:`~dask.distributed.LocalCluster`, any other value is a scheduler address), yielding
   results as they complete. Nothing here distributes work itself: joblib and Dask do;
+- :func:`rank_similar` ranks clips by :func:`style_distance` to a query on the same machinery;
 - :class:`ResultStore` makes runs resumable: rows are appended to a journal
   (``OUT.part.jsonl``) as they complete and merged into ``OUT`` (CSV or Parquet) at the end or on
   an interrupt, and a re-run skips the pairs already done.
@@ -35,10 +36,13 @@ import os
 import re
 import time
 
+import numpy as np
+
 from motionviewer.core.errors import MotionViewerError
 
 __all__ = ["expand_clips", "make_pairs", "read_pairs_csv", "flatten_record", "run_pair", "run_pairs",
-           "execute", "chunked", "ResultStore", "run_batch", "open_cached", "FIRST_COLUMNS"]
+           "execute", "chunked", "ResultStore", "run_batch", "open_cached", "FIRST_COLUMNS", "pose_signal",
+           "style_distance", "style_distances", "rank_similar"]
 
 log = logging.getLogger(__name__)
 
@@ -531,3 +535,104 @@ def run_batch(pairs, out, *, params=None, user_mapping=None, jobs=1, scheduler=N
     return {"n_pairs": n_pairs, "skipped": n_pairs - len(todo), "ran": len(todo),
             "ok": n_ok, "errors": n_err, "seconds": round(dt, 3),
             "pairs_per_s": round((n_ok + n_err) / dt, 3) if dt > 0 else None, "out": store.out}
+
+
+# -- style search ------------------------------------------------------------------------------
+@functools.lru_cache(maxsize=8)
+def _canonical_cached(spec, user_key):
+    from motionviewer.core.pipeline import canonical_clip
+
+    return canonical_clip(open_cached(spec), dict(user_key) if user_key else None)
+
+
+def pose_signal(motion, joints, lengths, fps=30.0):
+    """The signal ``similar`` compares: root-relative, heading-free joint positions.
+
+    Parameters
+    ----------
+    motion : Motion
+        A canonical clip.
+    joints : sequence of str
+        Canonical joints to keep (both clips' common ones).
+    lengths : ndarray, shape (len(joints),)
+        Bone lengths both clips are retargeted to (the query's), so that body size is not style.
+    fps : float
+
+    Returns
+    -------
+    ndarray, shape (n_frames, 3 * len(joints))
+    """
+    from motionviewer.core.preprocess import flatten, resample, retarget, split_root
+
+    local, _ = split_root(resample(retarget(motion.subset(joints), lengths), fps))
+    return flatten(local)
+
+
+def style_distance(query, clip, user_mapping=None, window=None) -> dict:
+    """DTW style distance of ``clip`` to ``query`` (both specs); never raises.
+
+    Both clips are mapped to the canonical skeleton, kept to their common joints, retargeted to
+    the query's bone lengths, resampled to 30 fps and freed of root translation and heading; DTW
+    (squared Euclidean local cost) aligns the two pose signals, so that speed and phase do not
+    count, and what is left is how the poses differ. The distance is
+    ``1000 * sqrt(cost / ((F_q + F_c) * n_joints))``: an RMS joint distance in millimetres per
+    path step (the path has between ``max(F_q, F_c)`` and ``F_q + F_c - 1`` steps).
+
+    Returns
+    -------
+    dict
+        ``clip``, ``status``, ``error``, ``distance_mm``, ``dtw_cost``, ``n_frames``,
+        ``n_joints``.
+    """
+    from motionviewer.core import dtw as dtw_mod
+    from motionviewer.core.preprocess import reference_lengths
+    from motionviewer.core.skeleton import CANONICAL_JOINTS
+
+    try:
+        user_key = tuple(sorted(user_mapping.items())) if user_mapping else None
+        q = _canonical_cached(query, user_key)
+        c = _canonical_cached(clip, user_key)
+        joints = [n for n in CANONICAL_JOINTS if n in q.joint_names and n in c.joint_names]
+        lengths = reference_lengths(q.subset(joints))
+        sq, sc = pose_signal(q, joints, lengths), pose_signal(c, joints, lengths)
+        cost = dtw_mod.dtw_cost(sq, sc, window) if hasattr(dtw_mod, "dtw_cost") else dtw_mod.align(sq, sc, window).cost
+        dist = 1000.0 * float(np.sqrt(cost / ((len(sq) + len(sc)) * len(joints))))
+    except Exception as exc:  # noqa: BLE001 - one bad clip is an error entry, never a stopped search
+        log.debug("similar %s, %s failed", query, clip, exc_info=True)
+        return {"clip": clip, "status": "error", "error": _error_text(exc)}
+    return {"clip": clip, "status": "ok", "error": None, "distance_mm": round(dist, 4), "dtw_cost": float(cost),
+            "n_frames": len(sc), "n_joints": len(joints)}
+
+
+def style_distances(chunk, query=None, user_mapping=None, window=None) -> list:
+    """:func:`style_distance` of each clip of ``chunk`` to ``query`` (the unit of work sent to a worker)."""
+    return [style_distance(query, c, user_mapping, window) for c in chunk]
+
+
+def rank_similar(query, clips, *, top=None, user_mapping=None, window=None, jobs=1, scheduler=None,
+                 progress=True):
+    """Rank ``clips`` by :func:`style_distance` to ``query``, nearest first.
+
+    Returns
+    -------
+    (list of dict, list of dict)
+        The ``top`` nearest (all when None), each with its ``rank`` (1-based); and the clips that
+        failed, with their errors. The query itself is left out of ``clips``.
+    """
+    from tqdm import tqdm
+
+    clips = [c for c in dict.fromkeys(clips) if c != query]
+    if not clips:
+        raise MotionViewerError("no clip to compare with the query")
+    rows = []
+    with tqdm(total=len(clips), unit="clip", disable=not progress, dynamic_ncols=True) as bar:
+        kw = {"query": query, "user_mapping": user_mapping, "window": window}
+        for chunk, result in execute(style_distances, chunked(clips, max(jobs, 1)), jobs=jobs, scheduler=scheduler, **kw):
+            if isinstance(result, BaseException):
+                result = [{"clip": c, "status": "error", "error": f"worker failed: {_error_text(result)}"} for c in chunk]
+            rows.extend(result)
+            bar.update(len(result))
+    ok = sorted((r for r in rows if r["status"] == "ok"), key=lambda r: (r["distance_mm"], r["clip"]))
+    for i, r in enumerate(ok, 1):
+        r["rank"] = i
+    return ok[:top] if top else ok, [r for r in rows if r["status"] != "ok"]

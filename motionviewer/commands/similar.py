@@ -1,0 +1,65 @@
+"""``motionviewer similar QUERY CLIPS...``: the clips whose walking style is nearest the query's.
+
+The distance is DTW on pre-processed pose signals (see :func:`motionviewer.batch.style_distance`),
+not the component-based style features, because (measured on the Bandai and CMU walks) it needs
+no decomposition: a clip costs its reading and pre-processing plus one DTW, where the component
+features need a decomposition of every clip at a chosen ``k`` and ``f`` (45-219 ms each at
+f = 0.3) and change with them. DTW absorbs speed and phase, so what is left is how the poses differ
+(posture, arm swing, a favoured leg); retargeting every clip to the query's bone lengths keeps body
+size out of it.
+"""
+
+from __future__ import annotations
+
+import json
+import shlex
+
+from motionviewer.commands.batch import add_execution_options, check_execution
+
+
+def register(sub):
+    p = sub.add_parser(
+        "similar", help="rank clips by style distance to a query",
+        description="Rank CLIPS (files, folders, globs, names or collections such as demo:*, bandai) by their "
+                    "DTW style distance to QUERY: root-relative, heading-free joint positions at 30 fps, every clip "
+                    "retargeted to the query's bone lengths, aligned by DTW; the distance is the RMS joint distance "
+                    "along the path, in mm. Prints a `motionviewer view QUERY HIT` line per hit.")
+    p.add_argument("query", metavar="QUERY", help="the clip to match: a file or a name")
+    p.add_argument("clips", nargs="+", metavar="CLIPS", help="the collection to search")
+    p.add_argument("--top", "-n", type=int, default=5, metavar="N", help="how many hits to show (default 5; 0: all)")
+    p.add_argument("--dtw-window", dest="dtw_window", type=int, help="Sakoe-Chiba window half-width in frames")
+    p.add_argument("--mapping", metavar="TOML", help="user joint mapping file for every clip")
+    p.add_argument("--json", action="store_true", help="print hits and errors as JSON")
+    add_execution_options(p)
+    p.set_defaults(func=run)
+
+
+def run(args):
+    from motionviewer import batch
+    from motionviewer.commands._params import load_user_mapping
+    from motionviewer.core.errors import MotionViewerError
+
+    check_execution(args)
+    if args.top < 0:
+        raise MotionViewerError(f"--top must be >= 0, got {args.top}")
+    if args.dtw_window is not None and args.dtw_window < 1:
+        raise MotionViewerError(f"--dtw-window must be >= 1 frame, got {args.dtw_window}")
+    query = batch.expand_clips([args.query])
+    if len(query) != 1:
+        raise MotionViewerError(f"the query must be one clip; {args.query} names {len(query)}")
+    query = query[0]
+    hits, errors = batch.rank_similar(query, batch.expand_clips(args.clips), top=args.top or None,
+                                      user_mapping=load_user_mapping(args), window=args.dtw_window,
+                                      jobs=args.jobs, scheduler=args.scheduler, progress=args.progress)
+    for h in hits:
+        h["view"] = shlex.join(["motionviewer", "view", query, h["clip"]])
+    if args.json:
+        print(json.dumps({"query": query, "hits": hits, "errors": errors}, indent=2))
+        return 0
+    print(f"nearest in style to {query}:")
+    for h in hits:
+        print(f"  {h['rank']:>3}. {h['distance_mm']:9.2f} mm  {h['clip']}  ({h['n_frames']} frames)")
+        print(f"       {h['view']}")
+    for e in errors:
+        print(f"  skipped {e['clip']}: {e['error']}")
+    return 0
