@@ -43,26 +43,26 @@ def test_blender_reads_a_synthesised_walk_to_the_micrometre(pair, tmp_path, requ
     capsys.readouterr()
     ours = np.load(tmp_path / "walk.npz")
     got = blender_positions(tmp_path / "walk.bvh")
-    P = ours["positions"] * 100.0  # the BVH is in centimetres
+    P = ours["positions"]  # the BVH is in metres, as the npz
     assert got["n_frames"] == P.shape[0] and got["fps"] == pytest.approx(float(ours["fps"]), rel=1e-5)
     for j, name in enumerate(ours["joint_names"]):
         err = np.linalg.norm(np.array(got["joints"][str(name)]) - P[:, j], axis=1).max()
-        assert err < 1e-3, (name, err)  # 10 micrometres: float32 rounding in Blender
+        assert err < 1e-5, (name, err)  # 10 micrometres: float32 rounding in Blender
 
 
 def test_blender_reads_a_converted_120fps_capture_with_stretch_channels(tmp_path, shared_data, capsys):
-    """``convert --canonical`` of a CMU take keeps position channels on the joints whose bones
+    """``convert --canonical --stretch`` of a CMU take keeps position channels on the joints whose bones
     drift; Blender's importer must read those as motionviewer's reader does."""
     from motionviewer.core.io import load_motion
 
     out = tmp_path / "take.bvh"
-    assert main(["convert", "--canonical", str(shared_data / "cmu-142" / "142_08.bvh"), str(out)]) == 0
+    assert main(["convert", "--canonical", "--stretch", str(shared_data / "cmu-142" / "142_08.bvh"), str(out)]) == 0
     capsys.readouterr()
     assert out.read_text().count("position") > 1   # the stretch channels are there
     ours = load_motion(out)                          # metres
-    got = blender_positions(out)                     # the file's centimetres
+    got = blender_positions(out)                     # the file's metres
     assert got["n_frames"] == ours.n_frames == 3033 and got["fps"] == pytest.approx(120, rel=1e-5)
     for j, name in enumerate(ours.joint_names):
         if name in got["joints"]:
-            err = np.linalg.norm(np.array(got["joints"][name]) / 100.0 - ours.positions[:, j], axis=1).max()
+            err = np.linalg.norm(np.array(got["joints"][name]) - ours.positions[:, j], axis=1).max()
             assert err < 1e-5, (name, err)

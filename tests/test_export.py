@@ -49,15 +49,27 @@ def test_bvh_to_bvh_keeps_the_source_hierarchy(cmu_happy, tmp_path):
     assert np.allclose(a.motion, b.motion, atol=1e-6) and np.allclose(a.offsets, b.offsets)
 
 
-@pytest.mark.parametrize("order", ["ZXY", "ZYX"])
-def test_canonical_bvh_round_trip_through_convert(bandai_old, tmp_path, order):
+@pytest.mark.parametrize("order,stretch", [("ZXY", False), ("ZYX", False), ("ZXY", True)])
+def test_canonical_bvh_round_trip_through_convert(bandai_old, tmp_path, order, stretch, capsys):
+    from motionviewer.core.io.bvh_export import fixed_length
+
     out = tmp_path / "canon.bvh"
-    assert main(["convert", str(bandai_old), str(out), "--canonical", "--order", order]) == 0
+    assert main(["convert", str(bandai_old), str(out), "--canonical", "--order", order]
+                + (["--stretch"] if stretch else [])) == 0
+    err = capsys.readouterr().err
     again = map_to_canonical(load_motion(out))
     ref = map_to_canonical(load_motion(bandai_old))
     assert again.joint_names == ref.joint_names
-    assert np.linalg.norm(again.positions - ref.positions, axis=-1).max() < 1e-3
-    assert f"Zrotation {'Xrotation Yrotation' if order == 'ZXY' else 'Yrotation Xrotation'}" in out.read_text()
+    assert again.meta["scale"] == 1.0  # metres by default
+    # by default rotations only: the bones at their median lengths, the cost said on stderr
+    want = ref.positions if stretch else fixed_length(ref)
+    assert np.linalg.norm(again.positions - want, axis=-1).max() < 1e-6
+    text = out.read_text()
+    assert f"Zrotation {'Xrotation Yrotation' if order == 'ZXY' else 'Yrotation Xrotation'}" in text
+    assert (text.count("position") > 3) == stretch  # position channels below the root only on request
+    assert ("rotations only" in err and "--stretch" in err) != stretch
+    # and mapping onto the canonical skeleton says which joints it left behind
+    assert "keeps 18 of" in err and "Shoulder_L" in err
 
 
 def test_asf_amc_in(shared_data, tmp_path):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 
+from motionviewer.commands._output import add_output_options, output_kwargs
 from motionviewer.commands._params import add_method_options, load_user_mapping, params_from_args
 
 
@@ -15,6 +16,7 @@ def register(sub):
     add_method_options(p, synthesis=False)
     p.add_argument("--out", "-o", metavar="FILE", help="write the reconstruction (.npz, .csv or .bvh)")
     p.add_argument("--json", action="store_true", help="print the metrics as JSON")
+    add_output_options(p)
     p.set_defaults(func=run)
 
 
@@ -45,7 +47,7 @@ def run(args):
     if args.out:
         from motionviewer.core.io.export import save_motion
 
-        save_motion(res.reconstruction, args.out, sidecar=to_jsonable(rec))
+        save_motion(res.reconstruction, args.out, sidecar=to_jsonable(rec), **output_kwargs(args))
     rec = to_jsonable(rec)
     if args.json:
         print(json.dumps(rec, indent=2))

@@ -23,6 +23,9 @@ def register(sub):
                    help="render the viewer on the preset to a PNG and exit without showing a window")
     p.add_argument("--bvh", nargs=2, metavar=("SPEC", "OUT"),
                    help="write built-in clip SPEC (e.g. demo:limp-left?seed=2) as a BVH file")
+    from motionviewer.commands._output import add_output_options
+
+    add_output_options(p, bvh=False)
     p.set_defaults(func=run)
 
 
@@ -69,12 +72,18 @@ def run(args):
     if args.list:
         return _list()
     if args.bvh:
+        from motionviewer.commands._output import output_kwargs
         from motionviewer.core.gait import generate, parse_demo_spec
+        from motionviewer.core.io.axes import UNIT_SCALE, axes_matrix
         from motionviewer.core.io.bvh import write_bvh
+        from motionviewer.core.io.bvh_export import transform_bvh
+        from motionviewer.core.io.export import BVH_PRECISION
 
         spec, out = args.bvh
         style, options = parse_demo_spec(spec)
-        write_bvh(generate(style, **options), out)
+        kw = output_kwargs(args)  # the generator works in metres, Y up, facing +Z
+        bvh = transform_bvh(generate(style, **options), UNIT_SCALE[kw["unit"]], axes_matrix(kw["up"], kw["forward"]))
+        write_bvh(bvh, out, precision=BVH_PRECISION[kw["unit"]])
         print(f"wrote {out}")
         return 0
     if not args.preset:

@@ -6,6 +6,7 @@ import json
 import sys
 import time
 
+from motionviewer.commands._output import add_output_options, output_kwargs, report_fixed_length
 from motionviewer.commands._params import add_method_options, open_pair
 
 
@@ -22,6 +23,7 @@ def register(sub):
     p.add_argument("--out", "-o", metavar="FILE", help="write the synthesised motion (.npz, .csv or .bvh) and a "
                    "FILE.json sidecar with every parameter and metric")
     p.add_argument("--json", action="store_true", help="print the metrics as JSON (a stable interface)")
+    add_output_options(p)
     p.set_defaults(func=run)
 
 
@@ -70,7 +72,9 @@ def run(args):
         from motionviewer.core.io.export import save_motion
 
         t0 = time.perf_counter()
-        save_motion(result.motion, args.out, sidecar=rec)
+        out_kw = output_kwargs(args)
+        save_motion(result.motion, args.out, sidecar=rec, **out_kw)
+        report_fixed_length(result.motion, args.out, out_kw.get("stretch", False))
         rec["timings_ms"]["write"] = round((time.perf_counter() - t0) * 1e3, 3)
         rec["out"] = str(args.out)
     rec["timings_ms"]["total"] = round((time.perf_counter() - t_start) * 1e3, 3)

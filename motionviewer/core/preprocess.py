@@ -44,8 +44,11 @@ def reference_lengths(motion: Motion) -> np.ndarray:
     return np.median(motion.bone_lengths(), axis=0)
 
 
-def set_bone_lengths(positions, parents, lengths) -> np.ndarray:
+def set_bone_lengths(positions, parents, lengths, fallback=None) -> np.ndarray:
     """Give every bone its length while keeping its per-frame direction.
+
+    The one implementation of this step: retargeting, the synthesis's bone restoration and the
+    rotations-only BVH export (whose re-import is exactly this of its input) all use it.
 
     Parameters
     ----------
@@ -53,12 +56,17 @@ def set_bone_lengths(positions, parents, lengths) -> np.ndarray:
     parents : sequence of int, length n_joints (parents first)
     lengths : ndarray, shape (n_joints,)
         Target length of the bone from each joint's parent to it (ignored for the root).
+    fallback : ndarray, shape (n_joints, 3) or (3,), optional
+        Unit direction given to a bone in a frame where it has no length (a capture dropout), so
+        that it still gets its length, as a rotation hierarchy does; by default such a bone keeps
+        zero length.
 
     Returns
     -------
     ndarray, shape (n_frames, n_joints, 3)
         The root stays where it is; each joint is placed from its (already placed) parent along
-        the original bone direction. A bone of zero length keeps zero length (no direction).
+        the original bone direction. A bone of zero length keeps zero length (no direction)
+        unless ``fallback`` is given.
     """
     # joints-first layout: each joint's frames are one contiguous block for the level loop below
     P = np.ascontiguousarray(np.asarray(positions, dtype=float).transpose(1, 0, 2))
@@ -68,6 +76,12 @@ def set_bone_lengths(positions, parents, lengths) -> np.ndarray:
     n = np.sqrt(np.einsum("jfc,jfc->jf", bones, bones))
     scale = np.divide(np.asarray(lengths, dtype=float)[:, None], n, out=np.zeros_like(n), where=n > 1e-12)
     bones *= scale[..., None]
+    if fallback is not None:
+        dead = (n <= 1e-12) & ~root[:, None]
+        if np.any(dead):
+            fb = np.broadcast_to(np.asarray(fallback, dtype=float), (len(par), 3))
+            jj, ff = np.nonzero(dead)
+            bones[jj, ff] = fb[jj] * np.asarray(lengths, dtype=float)[jj, None]
     out = np.empty_like(P)
     out[root] = P[root]
     # place the joints one tree level at a time (a handful of levels, not one step per joint)

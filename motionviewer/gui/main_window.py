@@ -28,6 +28,7 @@ import numpy as np
 from qtpy import QtCore, QtGui, QtWidgets
 
 from motionviewer.core.errors import MotionViewerError, ParameterError
+from motionviewer.core.io import read_suffixes
 from motionviewer.gui.alignment_plot import AlignmentPlot
 from motionviewer.gui.controls import ControlsPanel
 from motionviewer.gui.inspector import ComponentInspector, joint_values
@@ -40,7 +41,7 @@ __all__ = ["MainWindow", "make_settings", "VIEW_NAMES", "MOTION_SUFFIXES"]
 log = logging.getLogger(__name__)
 
 VIEW_NAMES = ("a", "b", "synth")
-MOTION_SUFFIXES = (".bvh", ".amc", ".asf")
+MOTION_SUFFIXES = read_suffixes()  # every suffix the reader registry (plugins included) reads
 MAX_RECENT = 10
 #: Session errors that are not the project's own types still must not crash the window
 _FALLBACK_ERRORS = (ValueError, np.linalg.LinAlgError, OSError)
@@ -660,7 +661,7 @@ class MainWindow(QtWidgets.QMainWindow):
     def open_dialog(self, which: str) -> None:
         start = self.settings.value("last_dir", "", type=str) or os.getcwd()
         path, _ = QtWidgets.QFileDialog.getOpenFileName(
-            self, f"Open clip {which.upper()}", start, "Motion files (*.bvh *.amc);;All files (*)")
+            self, f"Open clip {which.upper()}", start, "Motion files (" + " ".join("*" + s for s in MOTION_SUFFIXES if s != ".asf") + ");;All files (*)")
         if path:
             self.settings.setValue("last_dir", os.path.dirname(path))
             self.open_clip(which, path)

@@ -10,14 +10,14 @@ from motionviewer.core.errors import MotionViewerError, ParameterError
 from motionviewer.core.io import load_motion, motion_from_bvh
 from motionviewer.core.io.bvh import forward_kinematics, format_bvh, parse_bvh
 from motionviewer.core.io.bvh_export import (
-    REST_DIRECTIONS, _euler_continuous, export_error, fixed_length_positions, lengths_array, motion_to_bvh)
+    REST_DIRECTIONS, _euler_continuous, export_error, fixed_length, fixed_length_error, lengths_array, motion_to_bvh)
 from motionviewer.core.motion import Motion
 from motionviewer.core.skeleton import CANONICAL_JOINTS, CANONICAL_PARENTS, map_to_canonical
 
 
 def reimport(bvh, scale=None):
     """Write the BVH as text and read it back through the project's own reader and mapping."""
-    text = format_bvh(bvh)
+    text = format_bvh(bvh, precision=8)  # what save_motion writes in metres (0.01 um, as 6 in cm)
     return map_to_canonical(motion_from_bvh(parse_bvh(text), scale=scale)), text
 
 
@@ -55,7 +55,7 @@ def real_clip(request):
 
 @pytest.mark.parametrize("order", ["ZXY", "ZYX"])
 def test_round_trip_real_clip_within_1mm(real_clip, order):
-    bvh = motion_to_bvh(real_clip, order=order)
+    bvh = motion_to_bvh(real_clip, order=order, stretch=True, unit="cm")
     back, text = reimport(bvh)
     assert back.joint_names == real_clip.joint_names
     assert back.meta["scale"] == 0.01  # written in cm, recognised as cm
@@ -68,10 +68,13 @@ def test_round_trip_real_clip_within_1mm(real_clip, order):
 
 
 def test_rotations_only_give_fixed_length_positions(real_clip):
-    bvh = motion_to_bvh(real_clip, stretch=False)
+    bvh = motion_to_bvh(real_clip)  # the default: rotations only
     assert all(len(c) == 3 for c in bvh.channels[1:])  # rotations only below the root
     back, _ = reimport(bvh)
-    fixed = fixed_length_positions(real_clip.positions, real_clip.parents, lengths_array(real_clip))
+    assert back.meta["scale"] == 1.0  # written in metres, recognised as metres
+    fixed = fixed_length(real_clip)
+    # the error the default costs is reported before writing, and is what the file shows
+    assert fixed_length_error(real_clip)["max_mm"] == pytest.approx(max_mm(real_clip.positions, fixed))
     assert max_mm(back.positions, fixed) < 1.0
     assert export_error(real_clip, back)["max_fixed_mm"] == pytest.approx(max_mm(back.positions, fixed))
     # every bone of the re-import has exactly the reference length
@@ -149,7 +152,7 @@ def test_generated_free_joints_exact(seed):
     m = generated_walk(seed=seed, hinges=False)
     bvh = motion_to_bvh(m)
     assert not np.isnan(bvh.motion).any()
-    back, _ = reimport(bvh, scale=0.01)
+    back, _ = reimport(bvh, scale=1.0)
     assert max_mm(back.positions, m.positions) < 1e-3
 
 
@@ -159,7 +162,7 @@ def test_generated_clip_exact(order, straight):
     m = generated_walk(straight=straight)
     bvh = motion_to_bvh(m, order=order)
     assert all(len(c) == 3 for c in bvh.channels[1:])  # constant bones need no stretch channels
-    back, _ = reimport(bvh, scale=0.01)
+    back, _ = reimport(bvh, scale=1.0)
     assert back.joint_names == m.joint_names
     assert max_mm(back.positions, m.positions) < 1e-3
     assert not np.isnan(bvh.motion).any()
@@ -177,7 +180,7 @@ def test_generated_clip_without_hands_and_toes_keeps_its_slots():
 def test_reference_lengths_retarget_bones():
     m = generated_walk(seed=1)
     ref = {n: 0.2 for n in m.joint_names[1:]}
-    back, _ = reimport(motion_to_bvh(m, reference_lengths=ref, stretch=False), scale=0.01)
+    back, _ = reimport(motion_to_bvh(m, reference_lengths=ref, stretch=False), scale=1.0)
     assert np.allclose(back.bone_lengths()[:, 1:], 0.2, atol=1e-6)
     # directions are kept
     d_in = m.positions[:, 5] - m.positions[:, 4]
@@ -192,9 +195,9 @@ def test_zero_length_bone_is_aimed_past():
     pos = m.positions.copy()
     pos[:, m.index("neck")] = pos[:, m.index("spine")]
     m0 = m.with_positions(pos)
-    bvh = motion_to_bvh(m0)
+    bvh = motion_to_bvh(m0, stretch=True)  # moving the neck made the head and shoulder bones drift
     assert not np.isnan(bvh.motion).any()
-    back, _ = reimport(bvh, scale=0.01)
+    back, _ = reimport(bvh, scale=1.0)
     assert max_mm(back.positions, m0.positions) < 1e-3
 
 
@@ -236,11 +239,27 @@ def test_degenerate_frames_do_not_break_the_export():
     pos = m.positions.copy()
     pos[3] = pos[3, 0]
     broken = m.with_positions(pos)
-    bvh = motion_to_bvh(broken)
+    bvh = motion_to_bvh(broken, stretch=True)
     assert np.isfinite(bvh.motion).all()
-    back, _ = reimport(bvh, scale=0.01)
+    back, _ = reimport(bvh, scale=1.0)
     assert max_mm(back.positions, broken.positions) < 1e-3  # the stretch channels hold the zero lengths
     assert np.isfinite(motion_to_bvh(broken, stretch=False).motion).all()
     one = generated_walk(n_frames=1)
-    back, _ = reimport(motion_to_bvh(one), scale=0.01)
+    back, _ = reimport(motion_to_bvh(one), scale=1.0)
     assert max_mm(back.positions, one.positions) < 1e-3
+
+
+@pytest.mark.parametrize("up,forward", [("z", "-y"), ("z", "+x"), ("y", "-z")])
+def test_other_axes_turn_the_whole_figure(up, forward):
+    from motionviewer.core.io.axes import from_file_frame
+
+    m = generated_walk(seed=4)
+    bvh = motion_to_bvh(m, up=up, forward=forward, unit="cm")
+    pos, _ = forward_kinematics(bvh)
+    keep = [bvh.names.index(n) for n in m.joint_names]
+    assert max_mm(from_file_frame(pos[:, keep], "cm", up, forward), m.positions) < 1e-3
+
+
+def test_synthesised_like_motion_costs_nothing_rotations_only():
+    m = generated_walk(seed=6)  # constant bones, as every synthesised result has
+    assert fixed_length_error(m)["max_mm"] < 1e-6

@@ -1,24 +1,181 @@
-"""Readers and writers, one module per format; :func:`load_motion` picks by suffix.
+"""Readers and writers, one module per format; :func:`load_motion` picks the reader.
+
+The readers form a registry (:func:`register_reader`, :func:`readers`, :func:`find_reader`): one
+place that maps a file's suffix, or for a file whose suffix no reader claims its first bytes, to
+the function that reads it. Other packages add readers through the ``motionviewer.readers``
+entry-point group, the way napari finds its plugins: in their ``pyproject.toml``::
+
+    [project.entry-points."motionviewer.readers"]
+    c3d = "mypackage.c3d:READER"      # a Reader, or a function returning one
+
+Entry points are loaded once, on the first look-up; one that fails to load is logged and
+skipped, so a broken plugin cannot stop motionviewer from reading its own formats. A plugin's
+reader replaces a built-in one for the same suffix only if it says ``replace=True``.
+
+Built-in readers: BVH, CMU ASF/AMC, and everything motionviewer writes: npz, CSV (both with their
+``.json`` sidecar, when present, in ``meta["sidecar"]``), glTF binary (``.glb``), and plain joint
+arrays (``.npy``, see :mod:`motionviewer.core.io.arrays`).
 
 Units: BVH does not say its unit. :func:`guess_scale` picks metres per file unit among
 metres, centimetres, millimetres, inches and CMU's ASF unit (1/0.45 inch) by which one makes the
-figure's standing height closest to 1.6 m; pass ``scale=`` to override it.
+figure's standing height closest to 1.6 m; pass ``scale=`` to override it. npz and CSV files say
+their unit and up axis, and are read back in metres, Y up.
 """
 
 from __future__ import annotations
 
+import inspect
+import logging
 import os
+from dataclasses import dataclass, field
+from typing import Callable
 
 import numpy as np
 
-from motionviewer.core.errors import MotionFormatError
+from motionviewer.core.errors import MotionFormatError, MotionViewerError
 from motionviewer.core.motion import Motion
 
-__all__ = ["load_motion", "motion_from_bvh", "guess_scale", "SUFFIXES"]
+__all__ = ["load_motion", "motion_from_bvh", "guess_scale", "SUFFIXES", "Reader", "register_reader",
+           "readers", "find_reader", "ENTRY_POINT_GROUP", "read_suffixes"]
+
+log = logging.getLogger(__name__)
 
 #: metres per file unit, by name
 UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001, "inch": 0.0254, "cmu": 0.0254 / 0.45}
-SUFFIXES = (".bvh", ".amc", ".asf")
+#: the entry-point group other packages register readers in
+ENTRY_POINT_GROUP = "motionviewer.readers"
+#: bytes of a file's start handed to the readers' ``sniff`` functions
+SNIFF_BYTES = 512
+
+
+@dataclass(frozen=True)
+class Reader:
+    """A motion file reader in the registry.
+
+    Attributes
+    ----------
+    name : str
+        Short name (``"bvh"``, ``"npz"`` ...), shown in errors and ``info``.
+    suffixes : tuple of str
+        Lower-case suffixes with the dot (``(".bvh",)``).
+    read : callable
+        ``read(path, **options) -> Motion``; raises :class:`MotionFormatError` on a bad file.
+        The options it takes are those of its signature (``scale``, ``asf``, ``joints`` ...).
+    sniff : callable, optional
+        ``sniff(head: bytes) -> bool`` on the file's first :data:`SNIFF_BYTES` bytes, used for a
+        file whose suffix no reader claims.
+    description : str
+        One line for the format tables.
+    """
+
+    name: str
+    suffixes: tuple
+    read: Callable[..., Motion]
+    sniff: Callable[[bytes], bool] | None = None
+    description: str = ""
+    options: tuple = field(default=(), compare=False)
+
+    def accepts(self) -> tuple:
+        """Names of the keyword options :attr:`read` takes."""
+        if self.options:
+            return tuple(self.options)
+        try:
+            params = inspect.signature(self.read).parameters.values()
+        except (TypeError, ValueError):
+            return ()
+        return tuple(p.name for p in params if p.kind is p.KEYWORD_ONLY)
+
+
+_READERS: list = []
+_plugins_loaded = False
+
+
+def register_reader(reader: Reader, *, replace: bool = False) -> Reader:
+    """Add ``reader`` to the registry.
+
+    Parameters
+    ----------
+    reader : Reader
+    replace : bool
+        Take over suffixes another reader already claims (otherwise the first one keeps them).
+
+    Returns
+    -------
+    Reader
+        ``reader``, so the call can be used as an expression.
+    """
+    if not isinstance(reader, Reader):
+        raise TypeError(f"register_reader needs a Reader, got {type(reader).__name__}")
+    suffixes = tuple(s.lower() if s.startswith(".") else "." + s.lower() for s in reader.suffixes)
+    if suffixes != reader.suffixes:
+        reader = Reader(reader.name, suffixes, reader.read, reader.sniff, reader.description, reader.options)
+    if replace:
+        _READERS.insert(0, reader)
+    else:
+        _READERS.append(reader)
+    return reader
+
+
+def _load_plugins() -> None:
+    global _plugins_loaded
+    if _plugins_loaded:
+        return
+    _plugins_loaded = True
+    from importlib.metadata import entry_points
+
+    for ep in entry_points(group=ENTRY_POINT_GROUP):
+        try:
+            obj = ep.load()
+            if callable(obj) and not isinstance(obj, Reader):
+                obj = obj()
+            register_reader(obj, replace=bool(getattr(obj, "replace", False)))
+        except Exception as exc:  # noqa: BLE001 - a broken plugin must not stop the built-in readers
+            log.warning("motion reader plugin %r (%s) could not be loaded: %s", ep.name, ep.value, exc)
+
+
+def readers() -> tuple:
+    """Every registered reader, plugins included, in look-up order."""
+    _load_plugins()
+    return tuple(_READERS)
+
+
+def read_suffixes() -> tuple:
+    """Every suffix some reader claims, e.g. for a file dialog's filter."""
+    out = []
+    for r in readers():
+        out.extend(s for s in r.suffixes if s not in out)
+    return tuple(out)
+
+
+def find_reader(path) -> Reader:
+    """The reader for ``path``: by suffix, else by sniffing the file's first bytes.
+
+    Raises
+    ------
+    MotionFormatError
+        When no reader claims the file.
+    """
+    path = os.fspath(path)
+    ext = os.path.splitext(path)[1].lower()
+    for r in readers():
+        if ext in r.suffixes:
+            return r
+    head = b""
+    if os.path.isfile(path):
+        try:
+            with open(path, "rb") as fh:
+                head = fh.read(SNIFF_BYTES)
+        except OSError:
+            head = b""
+    for r in readers():
+        if r.sniff is not None and head:
+            try:
+                if r.sniff(head):
+                    return r
+            except Exception:  # noqa: BLE001 - a plugin's sniffer is not trusted to be careful
+                continue
+    raise MotionFormatError(f"unknown file type {ext or '(no suffix)'!r}", path, None,
+                            "one of " + ", ".join(read_suffixes()))
 
 
 def guess_scale(positions, parents) -> float:
@@ -86,35 +243,101 @@ def motion_from_bvh(bvh, name="motion", source=None, scale=None) -> Motion:
     return Motion(pos * scale, tidy_fps(bvh.fps), tuple(names), tuple(parents), name, source, meta)
 
 
-def load_motion(path, *, scale=None, asf=None) -> Motion:
-    """Read a motion file into a :class:`Motion` (joint positions in metres).
+def _read_bvh(path, *, scale=None) -> Motion:
+    from motionviewer.core.io.bvh import read_bvh
+
+    return motion_from_bvh(read_bvh(path), os.path.splitext(os.path.basename(path))[0], path, scale)
+
+
+def _read_amc(path, *, scale=None, asf=None) -> Motion:
+    from motionviewer.core.io import asfamc
+
+    return asfamc.load_asf_amc(path, asf=asf, scale=scale)
+
+
+def _read_npz(path) -> Motion:
+    from motionviewer.core.io.positions import read_npz
+
+    return read_npz(path)
+
+
+def _read_csv(path) -> Motion:
+    from motionviewer.core.io.positions import read_csv
+
+    return read_csv(path)
+
+
+def _read_npy(path, *, joints=None, scale=None) -> Motion:
+    from motionviewer.core.io.arrays import read_npy
+
+    return read_npy(path, joints=joints, scale=scale)
+
+
+def _read_glb(path) -> Motion:
+    from motionviewer.core.io.gltf import read_gltf
+
+    return read_gltf(path)
+
+
+register_reader(Reader("bvh", (".bvh",), _read_bvh, lambda h: h.lstrip().upper().startswith(b"HIERARCHY"),
+                       "Biovision hierarchy (any rotation order, End Sites, position channels)"))
+register_reader(Reader("asf/amc", (".amc", ".asf"), _read_amc, None,
+                       "CMU Acclaim skeleton and motion (the .asf beside the .amc)"))
+register_reader(Reader("npz", (".npz",), _read_npz, lambda h: h.startswith(b"PK\x03\x04"),
+                       "motionviewer's joint positions (numpy archive)"))
+register_reader(Reader("csv", (".csv",), _read_csv, lambda h: h.startswith(b"# fps="),
+                       "motionviewer's joint positions (one row a frame)"))
+register_reader(Reader("npy", (".npy",), _read_npy, lambda h: h.startswith(b"\x93NUMPY"),
+                       "plain joint arrays (frames, joints, 3) with a joint layout"))
+
+#: suffixes of the built-in readers (see :func:`read_suffixes` for plugins too)
+SUFFIXES = tuple(s for r in _READERS for s in r.suffixes)
+
+
+def _check_options(reader: Reader, path, options: dict) -> dict:
+    given = {k: v for k, v in options.items() if v is not None}
+    takes = reader.accepts()
+    unknown = [k for k in given if k not in takes]
+    if unknown:
+        raise MotionViewerError(f"{path}: a {reader.name} file takes no {', '.join(unknown)} option")
+    return given
+
+
+def load_motion(path, *, scale=None, asf=None, joints=None) -> Motion:
+    """Read a motion file into a :class:`Motion` (joint positions in metres, Y up).
 
     Parameters
     ----------
     path : str or os.PathLike
-        ``.bvh``, or ``.amc`` (its skeleton ``.asf`` is ``asf`` or, by default, the ``.asf`` beside
-        it whose name is the AMC's subject prefix, e.g. ``01.asf`` for ``01_01.amc``).
+        Any file a registered reader claims (see :func:`readers`): ``.bvh``, ``.amc`` (its
+        skeleton ``.asf`` is ``asf`` or, by default, the ``.asf`` beside it whose name is the AMC's
+        subject prefix, e.g. ``01.asf`` for ``01_01.amc``), ``.npz``, ``.csv``, ``.glb``, ``.npy``.
     scale : float, optional
-        Metres per file unit; guessed by default (see :func:`guess_scale`).
+        Metres per file unit (BVH, AMC, npy); guessed for BVH by default (see :func:`guess_scale`).
     asf : path, optional
         Skeleton file for an AMC.
+    joints : str or path, optional
+        Joint layout of a ``.npy`` (a layout name such as ``humanml3d`` or a TOML file).
 
     Raises
     ------
     MotionFormatError
-        For an unknown suffix, a missing file or any format error.
+        For an unknown format, a missing file or any format error, naming the file.
+    MotionViewerError
+        For an option the file's reader does not take.
     """
     path = os.fspath(path)
-    stem, ext = os.path.splitext(os.path.basename(path))
-    ext = ext.lower()
     if os.path.isdir(path):
         raise MotionFormatError("is a directory, not a motion file", path)
-    if ext == ".bvh":
-        from motionviewer.core.io.bvh import read_bvh
-
-        return motion_from_bvh(read_bvh(path), stem, path, scale)
-    if ext in (".amc", ".asf"):
-        from motionviewer.core.io import asfamc
-
-        return asfamc.load_asf_amc(path, asf=asf, scale=scale)
-    raise MotionFormatError(f"unknown file type {ext or '(no suffix)'!r}", path, None, "a .bvh or .amc file")
+    reader = find_reader(path)
+    given = _check_options(reader, path, {"scale": scale, "asf": asf, "joints": joints})
+    try:
+        motion = reader.read(path, **given)
+    except MotionViewerError:
+        raise
+    except (ValueError, TypeError, KeyError, IndexError, OverflowError, MemoryError) as exc:
+        # a reader (a plugin's, above all) that let a plain exception through: still one line
+        raise MotionFormatError(f"not a readable {reader.name} file: {exc}", path) from None
+    if not isinstance(motion, Motion):
+        raise MotionFormatError(f"the {reader.name} reader returned {type(motion).__name__}, not a Motion", path)
+    return motion

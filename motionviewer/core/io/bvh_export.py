@@ -30,21 +30,26 @@ Design choices, and why
 * **Euler angles** come from :class:`scipy.spatial.transform.Rotation`; per frame the one of the
   two equivalent Tait-Bryan triples nearer the previous frame is kept and then ``np.unwrap`` makes
   every curve continuous (no 360 degree jumps), so curve editors show smooth curves.
-* **Units.** BVH has no unit field and no comments. Files are written in centimetres (``unit="cm"``,
-  like most tools); :func:`motionviewer.core.io.guess_scale` recognises them on re-import.
+* **Units and axes.** BVH has no unit field and no comments. Files are written in metres by default
+  (``unit="m"``, as in Blender, glTF and game engines, so Blender's default import shows a 1.7 m
+  figure; ``"cm"`` on request), Y up, facing +Z; :func:`motionviewer.core.io.guess_scale`
+  recognises the unit on re-import. ``up``/``forward`` turn the whole figure for readers that want
+  another frame.
 * **Zero-length bones** (CMU's Neck sits on Spine1) cannot be aimed: the rotation aims past them
   at the next joint down the chain; a frame whose joints collapse onto one point (a capture
   dropout) gets the rest orientation rather than an invalid rotation.
 * **Bone lengths.** A pure rotation hierarchy has constant bones, but a real clip mapped onto the
   canonical slots has a few that drift by millimetres (a slot that skips a source joint, e.g.
-  the Bandai shoulders: up to 3.4 mm from the median). By default those joints also carry
-  position channels with their length per frame (``stretch=True``), so the re-import is the clip
-  itself; ``stretch=False`` writes rotations only.
+  the Bandai shoulders: up to 3.4 mm from the median). By default (``stretch=False``) the file is
+  rotations only, the form every BVH reader takes, with each bone at its median length;
+  :func:`fixed_length_error` reports the position error this costs. ``stretch=True`` gives the
+  drifting joints position channels with their length per frame, so the re-import is the clip
+  itself (some readers, pybvh among them, refuse position channels below the root).
 
-A re-import (``read_bvh`` + ``motion_from_bvh`` + ``map_to_canonical``) gives back the input's joint
-positions (measured on the Bandai and CMU 142 walks: at most 0.07 mm off), or with
-``stretch=False`` :func:`fixed_length_positions` of the input: every bone direction exactly, the
-bone lengths made constant. Measured on the same clips, no joint's world rotation turns more than
+A re-import (``read_bvh`` + ``motion_from_bvh`` + ``map_to_canonical``) gives back
+:func:`fixed_length` of the input: every bone direction exactly, the bone lengths made constant;
+with ``stretch=True`` the input's joint positions themselves (measured on the Bandai and CMU 142
+walks: at most 0.07 mm off). Measured on the same clips, no joint's world rotation turns more than
 21 degrees a frame beyond the turn of the bones it carries (30 fps; a knee straightening fast,
 where the roll passes from the knee's plane to the foot's), against ~180 for a flip.
 """
@@ -57,17 +62,16 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from motionviewer.core.errors import MotionViewerError, ParameterError
+from motionviewer.core.io.axes import DEFAULT_FORWARD, DEFAULT_UNIT, DEFAULT_UP, UNIT_SCALE, axes_matrix, check_unit
 from motionviewer.core.io.bvh import BvhData
 from motionviewer.core.motion import Motion, bone_lengths
+from motionviewer.core.preprocess import set_bone_lengths
 from motionviewer.core.skeleton import CANONICAL_JOINTS, CANONICAL_PARENTS, OPTIONAL_SLOTS
 
-__all__ = ["motion_to_bvh", "fixed_length_positions", "reference_bone_lengths", "lengths_array", "export_error",
-           "REST_DIRECTIONS", "UNIT_SCALE"]
+__all__ = ["motion_to_bvh", "fixed_length", "fixed_length_error", "reference_bone_lengths", "lengths_array",
+           "export_error", "world_rotations", "transform_bvh", "REST_DIRECTIONS", "UNIT_SCALE"]
 
 log = logging.getLogger(__name__)
-
-#: file units per metre
-UNIT_SCALE = {"m": 1.0, "cm": 100.0, "mm": 1000.0}
 
 _X, _Y, _Z = np.eye(3)
 #: rest direction of the bone from each canonical joint's parent to it (T-pose, facing +Z, left +X)
@@ -126,38 +130,6 @@ def reference_bone_lengths(motion: Motion) -> dict:
     """Median length of every bone, in metres, keyed by the child joint's name (root left out)."""
     lengths = np.median(motion.bone_lengths(), axis=0)
     return {n: float(lengths[j]) for j, n in enumerate(motion.joint_names) if motion.parents[j] >= 0}
-
-
-def fixed_length_positions(positions, parents, lengths, rest_dirs=None):
-    """Joint positions with every bone's direction kept and its length set to ``lengths``.
-
-    Rebuilt from the root outward, which is what a BVH hierarchy stores.
-
-    Parameters
-    ----------
-    positions : ndarray, shape (n_frames, n_joints, 3)
-    parents : sequence of int, length n_joints
-    lengths : ndarray, shape (n_joints,)
-        Length of the bone ending at each joint (ignored for the root).
-    rest_dirs : ndarray, shape (n_joints, 3), optional
-        Direction used in a frame where a bone has zero length (default +Y).
-
-    Returns
-    -------
-    ndarray, shape (n_frames, n_joints, 3)
-    """
-    positions = np.asarray(positions, dtype=float)
-    out = np.empty_like(positions)
-    for j, p in enumerate(parents):
-        if p < 0:
-            out[:, j] = positions[:, j]
-            continue
-        d, n = _unit(positions[:, j] - positions[:, p])
-        if np.any(n <= _EPS):
-            fallback = _Y if rest_dirs is None else rest_dirs[j]
-            d[n <= _EPS] = fallback
-        out[:, j] = out[:, p] + lengths[j] * d
-    return out
 
 
 def _frame(primary, secondary, rest_primary=None, rest_secondary=None):
@@ -299,8 +271,9 @@ def _euler_continuous(local, order: str) -> np.ndarray:
     return np.unwrap(out, period=360.0, axis=0)
 
 
-def motion_to_bvh(motion: Motion, *, reference_lengths=None, order: str = "ZXY", unit: str = "cm",
-                  stretch: bool = True, stretch_tolerance: float = 1e-4) -> BvhData:
+def motion_to_bvh(motion: Motion, *, reference_lengths=None, order: str = "ZXY", unit: str = DEFAULT_UNIT,
+                  stretch: bool = False, stretch_tolerance: float = 1e-4, up: str = DEFAULT_UP,
+                  forward: str = DEFAULT_FORWARD) -> BvhData:
     """A BVH hierarchy on the canonical skeleton that reproduces ``motion``'s joint positions.
 
     Parameters
@@ -314,19 +287,23 @@ def motion_to_bvh(motion: Motion, *, reference_lengths=None, order: str = "ZXY",
     order : str
         Rotation channel order, ``"ZXY"`` (default, the BVH habit) or ``"ZYX"`` (CMU's); any
         Tait-Bryan order is accepted. Intrinsic, as the reader composes them.
-    unit : {"cm", "m", "mm"}
-        File unit (centimetres by default).
+    unit : {"m", "cm", "mm"}
+        File unit (metres by default: Blender's importer then shows a 1.7 m figure, not 170 m).
     stretch : bool
-        Real capture mapped onto the canonical slots has bones whose length drifts (up to a few
-        millimetres where a slot skips a source joint, e.g. the Bandai shoulders). With ``True``
-        (default) the joints whose bone length strays more than ``stretch_tolerance`` from the
-        reference also get ``Xposition Yposition Zposition`` channels holding the bone's length
-        per frame along its rest direction, so a re-import gives the motion's own joint positions;
-        a motion with constant bones (every synthesised result, whose bone lengths are restored)
-        needs none. ``False`` writes rotations only: the re-import is then
-        :func:`fixed_length_positions` of the motion (each bone's direction, the reference length).
+        ``False`` (default) writes rotations only, every bone at its reference length: the
+        interchange form every reader takes (pybvh refuses position channels below the root, and
+        most readers ignore them). The re-import is then
+        :func:`~motionviewer.core.preprocess.set_bone_lengths` of the motion (each bone's direction,
+        the reference length); :func:`fixed_length_error` says how far that is from the motion.
+        ``True`` also gives the joints whose bone length strays more than ``stretch_tolerance``
+        from the reference ``Xposition Yposition Zposition`` channels holding the bone's length
+        per frame along its rest direction, so a re-import gives the motion's own joint positions
+        (real capture mapped onto the canonical slots drifts by up to a few millimetres).
     stretch_tolerance : float
         Metres of length drift below which a bone gets no position channels.
+    up, forward : str
+        The file's axes (see :func:`motionviewer.core.io.axes.axes_matrix`); Y up, facing +Z by
+        default, which is what BVH readers expect.
 
     Returns
     -------
@@ -340,18 +317,32 @@ def motion_to_bvh(motion: Motion, *, reference_lengths=None, order: str = "ZXY",
     MotionViewerError
         If the motion is not on the canonical joints.
     ParameterError
-        For an unknown ``order`` or ``unit`` or a non-positive reference length.
+        For an unknown ``order``, ``unit`` or axis, or a non-positive reference length.
     """
     order = str(order).upper()
     if order not in _ORDERS:
         raise ParameterError(f"order must be one of {', '.join(_ORDERS)}, got {order!r}")
-    if unit not in UNIT_SCALE:
-        raise ParameterError(f"unit must be one of {', '.join(UNIT_SCALE)}, got {unit!r}")
+    scale = check_unit(unit)
+    axes = axes_matrix(up, forward)
     _check_canonical(motion)
+    ref = _reference(motion, reference_lengths)
+    world = world_rotations(motion, ref)
+    names, parents, offsets = _hierarchy(motion, ref)
+    channels, cols = _channels(motion, world, names, parents, ref, order, stretch, stretch_tolerance, axes)
+    end_sites = _end_sites(names, parents, offsets)
+    log.debug("BVH export of %s: %d joints (%d helpers), %d frames, order %s, unit %s",
+              motion.name, len(names), len(names) - motion.n_joints, motion.n_frames, order, unit)
+    offsets = offsets @ axes.T * scale
+    end_sites = [(k, tip @ axes.T * scale) for k, tip in end_sites]
+    motion_cols = np.concatenate(cols, axis=1)
+    pos_cols = np.array([c.endswith("position") for ch in channels for c in ch])
+    motion_cols[:, pos_cols] *= scale
+    return BvhData(names, parents, offsets, channels, end_sites, 1.0 / motion.fps, motion_cols)
+
+
+def _reference(motion: Motion, reference_lengths) -> dict:
+    """Reference bone lengths keyed by joint name (metres), validated."""
     names = motion.joint_names
-    idx = {n: j for j, n in enumerate(names)}
-    pos = motion.positions
-    n_frames = motion.n_frames
     if reference_lengths is None:
         ref = reference_bone_lengths(motion)
     elif isinstance(reference_lengths, dict):
@@ -367,23 +358,37 @@ def motion_to_bvh(motion: Motion, *, reference_lengths=None, order: str = "ZXY",
     bad = [n for n, v in ref.items() if not np.isfinite(v) or v < 0]
     if bad:
         raise ParameterError(f"reference bone lengths must be finite and not negative; not so for {', '.join(bad)}")
+    return ref
+
+
+def world_rotations(motion: Motion, ref: dict) -> dict:
+    """World rotation of every canonical joint and helper, per frame, aiming its rest bone.
+
+    Parameters
+    ----------
+    motion : Motion
+        Canonical joints (checked by :func:`motion_to_bvh`).
+    ref : dict of str to float
+        Reference bone lengths in metres, keyed by joint.
+
+    Returns
+    -------
+    dict of str to ndarray, shape (n_frames, 3, 3)
+        Keyed by joint and helper name (see the module notes for how each is chosen).
+    """
+    names = motion.joint_names
+    idx = {n: j for j, n in enumerate(names)}
+    pos = motion.positions
 
     def vec(a, b):  # world vector from joint a to joint b, (F, 3)
         return pos[:, idx[b]] - pos[:, idx[a]]
-
-    def target(child):
-        """The joint a rotation aims at: ``child``, or past it while its bone has no length (the
-        CMU Neck sits on Spine1), so that a zero-length bone cannot leave the rotation undefined."""
-        while child is not None and child in idx and ref[child] < _MIN_BONE:
-            child = _PRIMARY.get(child)
-        return child if child in idx else None
 
     world = {}
     # hips: carry the spine, roll with the hip line
     hip_line = vec("r_hip", "l_hip")
     shoulder_line = vec("r_shoulder", "l_shoulder")
     for j, twist, parent_rot in (("hips", hip_line, None), ("spine", shoulder_line, "hips"), ("neck", shoulder_line, "spine")):
-        t = target(_PRIMARY[j])
+        t = _target(_PRIMARY[j], ref, idx)
         if t is None:  # spine, neck and head all on one point: keep the parent's frame
             world[j] = world[parent_rot] if parent_rot else _aim(_Y, _X, np.broadcast_to(_Y, hip_line.shape), hip_line)
         else:
@@ -396,104 +401,124 @@ def motion_to_bvh(motion: Motion, *, reference_lengths=None, order: str = "ZXY",
                 j = f"{side}_{part}"
                 if j not in idx:
                     break
-                parent_rot = world[_HELPER_OF.get(j, names[motion.parents[idx[j]]])]
-                child = target(_PRIMARY.get(j))
-                if child is None:
-                    world[j] = parent_rot  # a leaf: no bone below to aim
-                    continue
-                d0 = REST_DIRECTIONS[child]
-                d = vec(j, child)
-                if part == "ankle" and child.endswith("toe") and ref[j] >= _MIN_BONE:
-                    # the foot and the shin are never parallel, so the foot plane fixes the ankle's
-                    # roll outright, whatever the leg above does
-                    world[j] = _aim(d0, -_X, d, np.cross(vec(f"{side}_knee", j), d))
-                    continue
-                swing = _swing(parent_rot, d0, d)
-                a, b = _BEND_NEXT.get(j, (None, None))
-                n0 = _REST_BEND_NORMAL[j]
-                base = swing
-                if j[2:] in ("hip", "knee") and all(ref.get(f"{side}_{q}", 0.0) >= _MIN_BONE for q in ("ankle", "toe")):
-                    # a straight leg has no bend plane; the foot still says which way the leg faces
-                    # (foot x shin is the rest bend normal n0, +X, in the T-pose)
-                    base = _roll_into_bend_plane(base @ n0, d, vec(f"{side}_ankle", f"{side}_toe"),
-                                                 vec(f"{side}_knee", f"{side}_ankle"), signed=True) @ base
-                if b not in idx or ref[a] < _MIN_BONE or ref[b] < _MIN_BONE:
-                    world[j] = base
-                    continue
-                world[j] = _roll_into_bend_plane(base @ n0, d, vec(names[motion.parents[idx[a]]], a), vec(a, b)) @ base
+                world[j] = _limb_rotation(motion, world, j, ref, vec)
     world["head"] = world["neck"]
+    return world
 
-    # joint list in depth-first file order: canonical joints with helpers before their child
+
+def _target(child, ref, idx):
+    """The joint a rotation aims at: ``child``, or past it while its bone has no length (the
+    CMU Neck sits on Spine1), so that a zero-length bone cannot leave the rotation undefined."""
+    while child is not None and child in idx and ref[child] < _MIN_BONE:
+        child = _PRIMARY.get(child)
+    return child if child in idx else None
+
+
+def _limb_rotation(motion: Motion, world: dict, j: str, ref: dict, vec) -> np.ndarray:
+    """World rotation (F, 3, 3) of limb joint ``j``: the swing onto its bone, rolled into the
+    limb's bend plane (or, for the ankle, the foot plane) where that plane is defined."""
+    names = motion.joint_names
+    idx = {n: k for k, n in enumerate(names)}
+    side, part = j[0], j[2:]
+    parent_rot = world[_HELPER_OF.get(j, names[motion.parents[idx[j]]])]
+    child = _target(_PRIMARY.get(j), ref, idx)
+    if child is None:
+        return parent_rot  # a leaf: no bone below to aim
+    d0 = REST_DIRECTIONS[child]
+    d = vec(j, child)
+    if part == "ankle" and child.endswith("toe") and ref[j] >= _MIN_BONE:
+        # the foot and the shin are never parallel, so the foot plane fixes the ankle's
+        # roll outright, whatever the leg above does
+        return _aim(d0, -_X, d, np.cross(vec(f"{side}_knee", j), d))
+    base = _swing(parent_rot, d0, d)
+    a, b = _BEND_NEXT.get(j, (None, None))
+    n0 = _REST_BEND_NORMAL[j]
+    if part in ("hip", "knee") and all(ref.get(f"{side}_{q}", 0.0) >= _MIN_BONE for q in ("ankle", "toe")):
+        # a straight leg has no bend plane; the foot still says which way the leg faces
+        # (foot x shin is the rest bend normal n0, +X, in the T-pose)
+        base = _roll_into_bend_plane(base @ n0, d, vec(f"{side}_ankle", f"{side}_toe"),
+                                     vec(f"{side}_knee", f"{side}_ankle"), signed=True) @ base
+    if b not in idx or ref[a] < _MIN_BONE or ref[b] < _MIN_BONE:
+        return base
+    return _roll_into_bend_plane(base @ n0, d, vec(names[motion.parents[idx[a]]], a), vec(a, b)) @ base
+
+
+def _hierarchy(motion: Motion, ref: dict):
+    """Joint names, parent indices and rest offsets (metres, Y up) in depth-first file order:
+    canonical joints, each side bone's helper just before it."""
+    names = motion.joint_names
     bvh_names, bvh_parents, offsets = [], [], []
     children = {n: [] for n in names}
     for j, n in enumerate(names):
         if motion.parents[j] >= 0:
             children[names[motion.parents[j]]].append(n)
-    scale = UNIT_SCALE[unit]
-
-    def add(name, parent, offset):
-        bvh_names.append(name)
-        bvh_parents.append(parent)
-        offsets.append(offset)
-        return len(bvh_names) - 1
-
     stack = [("hips", -1)]
     while stack:
         n, parent = stack.pop()
         if n in _HELPER_OF:
-            hp = add(_HELPER_OF[n], parent, np.zeros(3))
-            parent = hp
-        off = np.zeros(3) if parent < 0 else REST_DIRECTIONS[n] * ref[n] * scale
-        me = add(n, parent, off)
+            bvh_names.append(_HELPER_OF[n])
+            bvh_parents.append(parent)
+            offsets.append(np.zeros(3))
+            parent = len(bvh_names) - 1
+        bvh_names.append(n)
+        bvh_parents.append(parent)
+        offsets.append(np.zeros(3) if parent < 0 else REST_DIRECTIONS[n] * ref[n])
+        me = len(bvh_names) - 1
         for c in reversed(children[n]):
             stack.append((c, me))
     # root OFFSET: the rest pose stands on the ground (only readers' rest display uses it)
-    leg = sum(ref.get(n, 0.0) for n in ("l_knee", "l_ankle"))
-    offsets[0] = np.array([0.0, leg * scale, 0.0])
+    offsets[0] = np.array([0.0, sum(ref.get(n, 0.0) for n in ("l_knee", "l_ankle")), 0.0])
+    return bvh_names, bvh_parents, np.array(offsets, dtype=float)
 
+
+def _channels(motion, world, bvh_names, bvh_parents, ref, order, stretch, tolerance, axes):
+    """Channel names per joint and the motion columns (metres, degrees), the file's axes applied.
+
+    Turning the whole figure by ``axes`` (R) conjugates each local rotation (R L R^T) and turns
+    the root position and every offset: a child then lands at R times where it was.
+    """
+    idx = {n: j for j, n in enumerate(motion.joint_names)}
     rot_chans = tuple(f"{a}rotation" for a in order)
     pos_chans = ("Xposition", "Yposition", "Zposition")
     actual = motion.bone_lengths()
-    channels = []
-    cols = []
-    stretched = []
     local = np.stack([world[n] if p < 0 else np.swapaxes(world[bvh_names[p]], -1, -2) @ world[n]
                       for n, p in zip(bvh_names, bvh_parents)], axis=1)
+    local = axes @ local @ axes.T
     eulers = _euler_continuous(local, order)
+    channels, cols, stretched = [], [], []
     for k, n in enumerate(bvh_names):
-        p = bvh_parents[k]
-        euler = eulers[:, k]
-        if p < 0:
+        if bvh_parents[k] < 0:
             channels.append(pos_chans + rot_chans)
-            cols.append(pos[:, idx["hips"]] * scale)
-        elif stretch and n in idx and np.abs(actual[:, idx[n]] - ref[n]).max() > stretch_tolerance:
+            cols.append(motion.positions[:, idx["hips"]] @ axes.T)
+        elif stretch and n in idx and np.abs(actual[:, idx[n]] - ref[n]).max() > tolerance:
             # the parent's rotation carries the rest direction onto the bone, so the bone's
             # length per frame along that rest direction puts the joint where it was
             stretched.append(n)
             channels.append(pos_chans + rot_chans)
-            cols.append(actual[:, idx[n], None] * REST_DIRECTIONS[n] * scale)
+            cols.append(actual[:, idx[n], None] * (axes @ REST_DIRECTIONS[n]))
         else:
             channels.append(rot_chans)
-        cols.append(euler)
+        cols.append(eulers[:, k])
     if stretched:
         log.info("%s: bone length drifts more than %.2g mm at %s: written as position channels",
-                 motion.name, stretch_tolerance * 1000, ", ".join(stretched))
-    end_sites = []
+                 motion.name, tolerance * 1000, ", ".join(stretched))
+    return channels, cols
+
+
+def _end_sites(bvh_names, bvh_parents, offsets) -> list:
+    """(joint index, tip offset) for every leaf.
+
+    A canonical leaf gets a short tip along its bone (readers draw it); a joint that is a leaf
+    only because its hand/toe is absent gets a zero End Site, which re-imports as no joint, so the
+    re-import has the same slots.
+    """
+    out = []
     for k, n in enumerate(bvh_names):
         if k in bvh_parents:
             continue
-        # a canonical leaf gets a short tip along its bone (readers draw it); a joint that is a
-        # leaf only because its hand/toe is absent gets a zero End Site, which re-imports as no
-        # joint, so the re-import has the same slots
-        if n in ("head", "l_hand", "r_hand", "l_toe", "r_toe"):
-            tip = offsets[k] * 0.5
-        else:
-            tip = np.zeros(3)
-        end_sites.append((k, tip))
-    log.debug("BVH export of %s: %d joints (%d helpers), %d frames, order %s, unit %s",
-              motion.name, len(bvh_names), len(bvh_names) - len(names), n_frames, order, unit)
-    return BvhData(bvh_names, bvh_parents, np.array(offsets, dtype=float), channels, end_sites,
-                   1.0 / motion.fps, np.concatenate(cols, axis=1))
+        tip = offsets[k] * 0.5 if n in ("head", "l_hand", "r_hand", "l_toe", "r_toe") else np.zeros(3)
+        out.append((k, tip))
+    return out
 
 
 def lengths_array(motion: Motion, reference_lengths=None) -> np.ndarray:
@@ -502,6 +527,34 @@ def lengths_array(motion: Motion, reference_lengths=None) -> np.ndarray:
     if isinstance(ref, dict):
         return np.array([0.0] + [ref[n] for n in motion.joint_names[1:]])
     return np.asarray(ref, dtype=float)
+
+
+def fixed_length(motion: Motion, reference_lengths=None) -> np.ndarray:
+    """What a rotations-only export stores: ``motion``'s bone directions at the reference lengths.
+
+    Returns
+    -------
+    ndarray, shape (n_frames, n_joints, 3)
+        :func:`~motionviewer.core.preprocess.set_bone_lengths` of the positions, a bone without
+        length in a frame pointed along its rest direction (as the hierarchy poses it).
+    """
+    rest = np.array([REST_DIRECTIONS.get(n, _Y) for n in motion.joint_names])
+    return set_bone_lengths(motion.positions, motion.parents, lengths_array(motion, reference_lengths), rest)
+
+
+def fixed_length_error(motion: Motion, reference_lengths=None) -> dict:
+    """The position error a rotations-only BVH costs, in millimetres.
+
+    Returns
+    -------
+    dict
+        ``max_mm``, ``rms_mm``: joint distance between ``motion`` and :func:`fixed_length` of it
+        (0 for a synthesised result, whose bone lengths are restored; a few millimetres for real
+        capture mapped onto the canonical slots); ``joint``: where the largest is.
+    """
+    d = np.linalg.norm(fixed_length(motion, reference_lengths) - motion.positions, axis=-1) * 1000
+    j = int(np.unravel_index(np.argmax(d), d.shape)[1]) if d.size else 0
+    return {"max_mm": float(d.max()), "rms_mm": float(np.sqrt((d ** 2).mean())), "joint": motion.joint_names[j]}
 
 
 def export_error(motion: Motion, reimported: Motion) -> dict:
@@ -518,15 +571,63 @@ def export_error(motion: Motion, reimported: Motion) -> dict:
     -------
     dict
         ``max_mm``/``rms_mm``: joint distance to ``motion`` as given (what ``stretch=True``
-        reproduces); ``max_fixed_mm``: to :func:`fixed_length_positions` of it (what
+        reproduces); ``max_fixed_mm``: to :func:`fixed_length` of it (what the default
         ``stretch=False`` reproduces); ``bone_drift_mm``: the largest distance of a bone's length
         from its reference length in ``motion`` (the difference between the two).
     """
     lengths = lengths_array(motion)
-    fixed = fixed_length_positions(motion.positions, motion.parents, lengths)
+    fixed = fixed_length(motion)
     sub = reimported.subset(motion.joint_names).positions
     raw = np.linalg.norm(sub - motion.positions, axis=-1) * 1000
     d_fixed = np.linalg.norm(sub - fixed, axis=-1) * 1000
     drift = np.abs(bone_lengths(motion.positions, motion.parents)[:, 1:] - lengths[1:]) * 1000
     return {"max_mm": float(raw.max()), "rms_mm": float(np.sqrt((raw ** 2).mean())),
             "max_fixed_mm": float(d_fixed.max()), "bone_drift_mm": float(drift.max())}
+
+
+def transform_bvh(bvh: BvhData, factor: float = 1.0, axes=None) -> BvhData:
+    """A BVH file's hierarchy scaled by ``factor`` and turned by ``axes``, joints and channels kept.
+
+    Parameters
+    ----------
+    bvh : BvhData
+    factor : float
+        New file units per old one (e.g. 100 from metres to centimetres).
+    axes : ndarray, shape (3, 3), optional
+        Rotation R of the whole figure (see :func:`motionviewer.core.io.axes.axes_matrix`): offsets
+        and position channels are turned by R, each joint's rotation conjugated (R L R^T).
+
+    Returns
+    -------
+    BvhData
+        With the same joints, channel lists and frame time; rotation values are recomputed only
+        when ``axes`` is not the identity.
+
+    Raises
+    ------
+    MotionViewerError
+        When ``axes`` turns a joint that has only some of the three position channels.
+    """
+    R = np.eye(3) if axes is None else np.asarray(axes, dtype=float)
+    turn = not np.allclose(R, np.eye(3))
+    motion = np.array(bvh.motion, dtype=float, copy=True)
+    starts = bvh.channel_slices()
+    for j, chans in enumerate(bvh.channels):
+        s = starts[j]
+        pos = [(s + c, "xyz".index(n[0].lower())) for c, n in enumerate(chans) if n.lower().endswith("position")]
+        rot = [(s + c, n[0].upper()) for c, n in enumerate(chans) if n.lower().endswith("rotation")]
+        if pos:
+            if turn and len(pos) != 3:
+                raise MotionViewerError(f"{bvh.names[j]}: cannot turn a joint with {len(pos)} position channels")
+            if turn:
+                cols = [c for c, _ in sorted(pos, key=lambda t: t[1])]
+                motion[:, cols] = motion[:, cols] @ R.T
+            motion[:, [c for c, _ in pos]] *= factor
+        if rot and turn:
+            order = "".join(a for _, a in rot)
+            cols = [c for c, _ in rot]
+            local = Rotation.from_euler(order, motion[:, cols], degrees=True).as_matrix()
+            motion[:, cols] = _euler_continuous((R @ local @ R.T)[:, None], order)[:, 0]
+    offsets = np.asarray(bvh.offsets, dtype=float) @ R.T * factor
+    end_sites = [(p, np.asarray(off, dtype=float) @ R.T * factor) for p, off in bvh.end_sites]
+    return BvhData(list(bvh.names), list(bvh.parents), offsets, list(bvh.channels), end_sites, bvh.frame_time, motion)

@@ -20,6 +20,7 @@ import numpy as np
 
 from motionviewer.core.errors import MotionFormatError
 from motionviewer.core.io.atomic import atomic_write_text
+from motionviewer.core.io.axes import DEFAULT_FORWARD, DEFAULT_UNIT, DEFAULT_UP, axes_matrix, check_unit
 from motionviewer.core.motion import Motion
 
 __all__ = ["save_motion", "sidecar_path", "write_sidecar", "WRITE_SUFFIXES", "to_jsonable", "result_record"]
@@ -28,6 +29,8 @@ log = logging.getLogger(__name__)
 
 #: suffixes :func:`save_motion` writes
 WRITE_SUFFIXES = (".bvh", ".npz", ".csv")
+#: decimals of BVH numbers per unit: 0.01 micrometre in each
+BVH_PRECISION = {"m": 8, "cm": 6, "mm": 5}
 
 
 def sidecar_path(path) -> str:
@@ -87,24 +90,26 @@ def write_sidecar(path, data: dict) -> str:
     return out
 
 
-def _write_motion(motion, path, ext, **bvh_options):
+def _write_motion(motion, path, ext, *, unit, up, forward, **bvh_options):
     if ext == ".bvh":
         from motionviewer.core.io.bvh import write_bvh
         from motionviewer.core.io.bvh_export import motion_to_bvh
 
-        write_bvh(motion_to_bvh(motion, **bvh_options), path)
+        bvh = motion_to_bvh(motion, unit=unit, up=up, forward=forward, **bvh_options)
+        write_bvh(bvh, path, precision=BVH_PRECISION[unit])
     elif ext == ".npz":
         from motionviewer.core.io.positions import write_npz
 
-        write_npz(motion, path)
+        write_npz(motion, path, unit=unit, up=up, forward=forward)
     else:
         from motionviewer.core.io.positions import write_csv
 
-        write_csv(motion, path)
+        write_csv(motion, path, unit=unit, up=up, forward=forward)
 
 
 def save_motion(motion: Motion, path, *, sidecar: dict | None = None, order: str = "ZXY",
-                reference_lengths=None, stretch: bool = True) -> str:
+                reference_lengths=None, stretch: bool = False, unit: str = DEFAULT_UNIT, up: str = DEFAULT_UP,
+                forward: str = DEFAULT_FORWARD) -> str:
     """Write ``motion`` to ``path``, the format chosen by its suffix.
 
     Parameters
@@ -117,7 +122,11 @@ def save_motion(motion: Motion, path, *, sidecar: dict | None = None, order: str
     sidecar : dict, optional
         Written as JSON to ``<path>.json`` after the motion (parameters and metrics).
     order, reference_lengths, stretch
-        BVH only: see :func:`~motionviewer.core.io.bvh_export.motion_to_bvh`.
+        BVH only: see :func:`~motionviewer.core.io.bvh_export.motion_to_bvh` (rotations only by
+        default).
+    unit, up, forward : str
+        The file's unit and axes (metres, Y up, facing +Z by default; see
+        :mod:`motionviewer.core.io.axes`). npz and CSV record them, so they read back the same.
 
     Returns
     -------
@@ -129,7 +138,7 @@ def save_motion(motion: Motion, path, *, sidecar: dict | None = None, order: str
     MotionFormatError
         For a suffix that cannot be written.
     MotionViewerError
-        For a BVH of a non-canonical motion.
+        For a BVH of a non-canonical motion, or an unknown unit or axis.
     OSError
         When the folder does not exist or is not writable (the target is left as it was).
     """
@@ -137,16 +146,19 @@ def save_motion(motion: Motion, path, *, sidecar: dict | None = None, order: str
     ext = os.path.splitext(path)[1].lower()
     if ext not in WRITE_SUFFIXES:
         raise MotionFormatError(f"cannot write {ext or '(no suffix)'!r} files", path, None,
-                                "a .bvh, .npz or .csv output name")
+                                "a " + ", ".join(WRITE_SUFFIXES) + " output name")
     if os.path.isdir(path):
         raise MotionFormatError("is a directory", path, None, "a file name")
+    check_unit(unit)
+    axes_matrix(up, forward)  # a bad axis fails before anything is written
     from motionviewer.core.io.atomic import atomic_paths
 
     # the motion and its sidecar are replaced together or not at all: a sidecar that cannot be
     # written must not leave the old sidecar describing a new motion
     targets = [path] if sidecar is None else [path, sidecar_path(path)]
     with atomic_paths(targets) as tmps:
-        _write_motion(motion, tmps[0], ext, order=order, reference_lengths=reference_lengths, stretch=stretch)
+        _write_motion(motion, tmps[0], ext, order=order, reference_lengths=reference_lengths, stretch=stretch,
+                      unit=unit, up=up, forward=forward)
         if sidecar is not None:
             with open(tmps[1], "w", encoding="utf-8") as fh:
                 fh.write(json.dumps(to_jsonable(sidecar), indent=2, sort_keys=False) + "\n")

@@ -1,0 +1,192 @@
+"""Plain joint arrays: a ``.npy`` of shape (n_frames, n_joints, 3) and the joint layout that names it.
+
+Research code (text-to-motion, pose estimation) saves motions as bare position arrays with no
+joint names, rate or unit. The layout comes from, in this order: the ``joints=`` option (a built-in
+layout name or a TOML file), ``<stem>.toml`` beside the array, or ``joints.toml`` in its folder
+(one file for a folder of clips, as datasets are laid out). The layout file::
+
+    layout = "humanml3d"        # a built-in layout, or the joints themselves:
+    joints = ["pelvis", "left_hip", ...]
+    parents = [-1, 0, ...]      # indices (or parent names), the root first
+    fps = 20                    # frames per second (the layout's, or 30)
+    unit = "m"                  # m, cm or mm (default m)
+    up = "y"                    # the array's up axis (default y) ...
+    forward = "+z"              # ... and the way the figure faces (default +z)
+
+Keys given beside ``layout`` override the built-in layout's. Built-in layouts:
+
+* ``humanml3d`` (alias ``t2m``): the 22 SMPL body joints of HumanML3D and the text-to-motion
+  models trained on it (``new_joints/*.npy``), 20 fps, metres, Y up, facing +Z. Joint names are
+  chosen so the built-in canonical mapping reads them: SMPL's ``spine1..3`` are called
+  ``lower_back``, ``spine_mid``, ``chest`` (the chest fills the canonical spine slot, as CMU's
+  ``Spine1`` does) and its ``left_foot`` (the ball of the foot) ``left_toe``.
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+
+from motionviewer.core.errors import MotionFormatError
+from motionviewer.core.io.positions import MAX_VALUES, _make_motion, check_motion_arrays
+
+__all__ = ["read_npy", "LAYOUTS", "load_layout"]
+
+#: built-in layouts: joint names, parent indices, fps, unit, up, forward
+LAYOUTS = {
+    "humanml3d": {
+        "joints": ["pelvis", "left_hip", "right_hip", "lower_back", "left_knee", "right_knee", "spine_mid",
+                   "left_ankle", "right_ankle", "chest", "left_toe", "right_toe", "neck", "left_collar",
+                   "right_collar", "head", "left_shoulder", "right_shoulder", "left_elbow", "right_elbow",
+                   "left_wrist", "right_wrist"],
+        "parents": [-1, 0, 0, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 9, 9, 12, 13, 14, 16, 17, 18, 19],
+        "fps": 20.0, "unit": "m", "up": "y", "forward": "+z",
+    },
+}
+LAYOUTS["t2m"] = LAYOUTS["humanml3d"]
+_KEYS = ("layout", "joints", "parents", "fps", "unit", "up", "forward")
+
+
+def _layout_file(path):
+    """The layout file for the array at ``path``, or ``None``."""
+    folder, base = os.path.split(os.path.abspath(path))
+    for cand in (os.path.join(folder, os.path.splitext(base)[0] + ".toml"), os.path.join(folder, "joints.toml")):
+        if os.path.isfile(cand):
+            return cand
+    return None
+
+
+def load_layout(spec, array_path=None) -> dict:
+    """A joint layout as a dict with ``joints``, ``parents``, ``fps``, ``unit``, ``up``, ``forward``.
+
+    Parameters
+    ----------
+    spec : str or None
+        A built-in layout name (see :data:`LAYOUTS`) or a TOML file; ``None`` looks beside
+        ``array_path``.
+    array_path : str, optional
+        The array the layout is for (named in errors).
+
+    Raises
+    ------
+    MotionFormatError
+        When there is no layout, or it is malformed.
+    """
+    import tomllib
+
+    if spec is None:
+        spec = _layout_file(array_path)
+        if spec is None:
+            raise MotionFormatError(
+                "a .npy of joint positions has no joint names: give its layout", array_path, None,
+                f"joints=<{'|'.join(sorted(LAYOUTS))}|file.toml>, or a {os.path.splitext(os.path.basename(array_path))[0]}"
+                ".toml or joints.toml beside it")
+    spec = os.fspath(spec)
+    if spec.lower() in LAYOUTS:
+        return dict(LAYOUTS[spec.lower()])
+    try:
+        with open(spec, "rb") as fh:
+            data = tomllib.load(fh)
+    except OSError as exc:
+        raise MotionFormatError(f"cannot read the joint layout: {exc.strerror or exc}", spec, None,
+                                f"a layout name ({', '.join(sorted(LAYOUTS))}) or a TOML file") from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise MotionFormatError(f"joint layout is not valid TOML: {exc}", spec) from None
+    unknown = [k for k in data if k not in _KEYS]
+    if unknown:
+        raise MotionFormatError(f"unknown keys {', '.join(unknown)}", spec, None, ", ".join(_KEYS))
+    base = {"fps": 30.0, "unit": "m", "up": "y", "forward": "+z"}
+    if "layout" in data:
+        name = str(data["layout"]).lower()
+        if name not in LAYOUTS:
+            raise MotionFormatError(f"unknown layout {data['layout']!r}", spec, None, ", ".join(sorted(LAYOUTS)))
+        base = dict(LAYOUTS[name])
+    base.update({k: v for k, v in data.items() if k != "layout"})
+    return _checked_layout(base, spec)
+
+
+def _checked_layout(lay: dict, spec) -> dict:
+    joints, parents = lay.get("joints"), lay.get("parents")
+    if not isinstance(joints, list) or not all(isinstance(n, str) and n for n in joints):
+        raise MotionFormatError("joints must be a list of names", spec)
+    if not isinstance(parents, list) or len(parents) != len(joints):
+        raise MotionFormatError(f"parents must be a list of {len(joints)} entries, one a joint", spec)
+    idx = []
+    for p in parents:
+        if isinstance(p, str):
+            if p not in joints:
+                raise MotionFormatError(f"parent {p!r} is not a joint", spec)
+            idx.append(joints.index(p))
+        elif isinstance(p, int) and not isinstance(p, bool):
+            idx.append(p)
+        else:
+            raise MotionFormatError(f"parent {p!r} is neither an index nor a joint name", spec)
+    fps = lay.get("fps")
+    if isinstance(fps, bool) or not isinstance(fps, (int, float)):
+        raise MotionFormatError(f"fps must be a number, got {fps!r}", spec)
+    return {**lay, "parents": idx, "fps": float(fps)}
+
+
+def _npy_header(path):
+    try:
+        with open(path, "rb") as fh:
+            version = np.lib.format.read_magic(fh)
+            reader = np.lib.format.read_array_header_1_0 if version == (1, 0) else np.lib.format.read_array_header_2_0
+            shape, _, dtype = reader(fh)
+    except OSError as exc:
+        raise MotionFormatError(f"cannot read: {exc.strerror or exc}", path) from None
+    except (ValueError, EOFError) as exc:
+        raise MotionFormatError(f"not a .npy array: {exc}", path) from None
+    return shape, dtype
+
+
+def read_npy(path, *, joints=None, scale=None, name=None):
+    """Read a ``.npy`` of joint positions, shape (n_frames, n_joints, 3), with its layout.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+    joints : str, optional
+        Layout name or TOML file (see the module notes); found beside the array by default.
+    scale : float, optional
+        Metres per array unit, overriding the layout's ``unit``.
+    name : str, optional
+
+    Returns
+    -------
+    Motion
+        Metres, Y up; ``meta["layout"]`` names the layout used.
+
+    Raises
+    ------
+    MotionFormatError
+        Naming the file: a bad header, dtype, shape or value, or a layout that does not fit.
+    """
+    path = os.fspath(path)
+    shape, dtype = _npy_header(path)
+    if dtype.kind not in "fiu":
+        raise MotionFormatError(f"array has dtype {dtype}", path, None, "real numbers")
+    if int(np.prod(shape, dtype=np.float64)) > MAX_VALUES:
+        raise MotionFormatError(f"array of shape {shape} is too large", path, None, f"at most {MAX_VALUES} values")
+    if len(shape) != 3 or shape[2] != 3:
+        raise MotionFormatError(f"array has shape {shape}", path, None, "(frames, joints, 3)")
+    lay = load_layout(joints, path)
+    if len(lay["joints"]) != shape[1]:
+        raise MotionFormatError(f"array has {shape[1]} joints, its layout {len(lay['joints'])}", path, None,
+                                "the layout's joint count")
+    try:
+        pos = np.load(path, allow_pickle=False)
+    except (OSError, ValueError, EOFError) as exc:
+        raise MotionFormatError(f"not a readable .npy: {exc}", path) from None
+    check_motion_arrays(path, pos, lay["fps"], lay["joints"], lay["parents"])
+    frame = {"unit": str(lay.get("unit", "m")), "up": str(lay.get("up", "y")), "forward": str(lay.get("forward", "+z"))}
+    if scale is not None:
+        if not (np.isfinite(scale) and scale > 0):
+            raise MotionFormatError(f"scale must be a positive number of metres per unit, got {scale!r}", path)
+        pos = pos * (float(scale))
+        frame["unit"] = "m"
+    motion = _make_motion(path, pos, lay["fps"], lay["joints"], lay["parents"], name, "npy", frame)
+    motion.meta["layout"] = joints if joints is not None and str(joints).lower() in LAYOUTS else (
+        _layout_file(path) if joints is None else os.fspath(joints))
+    return motion
