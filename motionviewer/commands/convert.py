@@ -87,11 +87,14 @@ def convert(input_spec, output, *, canonical=False, mapping=None, order="ZXY", s
 
     ext = os.path.splitext(os.fspath(output))[1].lower()
     if ext not in WRITE_SUFFIXES:
+        raise MotionFormatError(f"cannot write {ext or '(no suffix)'!r} files", output, None,
+                                "a " + ", ".join(WRITE_SUFFIXES) + " output name")
     named = is_named(os.fspath(input_spec))
     from motionviewer.core.io.atomic import check_outputs
 
     # resolved paths and inodes: a symbolic or hard link to the input is the input
     check_outputs([output], [None if named else input_spec, mapping])
+    motion = _open(input_spec, scale, joints)
     in_ext = os.path.splitext(os.fspath(input_spec))[1].lower()
     summary = {"input": os.fspath(input_spec), "output": os.fspath(output), "n_frames": motion.n_frames,
                "fps": motion.fps, "source_joints": motion.n_joints, "unit": unit, "up": up, "forward": forward}
