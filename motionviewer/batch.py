@@ -584,7 +584,7 @@ def style_distance(query, clip, user_mapping=None, window=None) -> dict:
         ``clip``, ``status``, ``error``, ``distance_mm``, ``dtw_cost``, ``n_frames``,
         ``n_joints``.
     """
-    from motionviewer.core import dtw as dtw_mod
+    from motionviewer.core import dtw as dtw_mod, dtw_kernel
     from motionviewer.core.preprocess import reference_lengths
     from motionviewer.core.skeleton import CANONICAL_JOINTS
 
@@ -595,7 +595,8 @@ def style_distance(query, clip, user_mapping=None, window=None) -> dict:
         joints = [n for n in CANONICAL_JOINTS if n in q.joint_names and n in c.joint_names]
         lengths = reference_lengths(q.subset(joints))
         sq, sc = pose_signal(q, joints, lengths), pose_signal(c, joints, lengths)
-        cost = dtw_mod.dtw_cost(sq, sc, window) if hasattr(dtw_mod, "dtw_cost") else dtw_mod.align(sq, sc, window).cost
+        # the cost-only kernel needs no direction matrix: O(F) memory, about twice as fast
+        cost = dtw_kernel.dtw_cost(sq, sc, window) if dtw_kernel.available() else dtw_mod.align(sq, sc, window).cost
         dist = 1000.0 * float(np.sqrt(cost / ((len(sq) + len(sc)) * len(joints))))
     except Exception as exc:  # noqa: BLE001 - one bad clip is an error entry, never a stopped search
         log.debug("similar %s, %s failed", query, clip, exc_info=True)

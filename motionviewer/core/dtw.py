@@ -4,12 +4,12 @@ DTW here is the classical one: squared-difference local cost, symmetric step pat
 ``(i-1, j), (i, j-1), (i-1, j-1)`` with unit weights, optional Sakoe-Chiba window, and on the way
 back ties broken diagonal, then up ``(i-1, j)``, then left ``(i, j-1)``.
 
-Kernel choice, by measurement (``benchmarks/dtw.py``): dtaidistance's C code
-(``warping_path(..., use_c=True)``) computes exactly this DTW with its path in about 2-3 ms for
-600 x 600, imports in ~0.1 s and needs no JIT warm-up, so it is the kernel. Its pure-Python
-default (``use_c=False``) is hundreds of times slower, so we always pass ``use_c=True`` and refuse
-to run silently without the compiled module. :func:`dtw_numpy` is a short vectorised numpy version
-(a min-plus prefix scan per row) kept as the test oracle: the two agree path for path.
+Kernel choice, by measurement (``benchmarks/dtw.py``): :mod:`motionviewer.core.dtw_kernel`, an
+exact anti-diagonal C kernel built with the package, gives the numpy oracle's paths, ties included
+(dtaidistance's C code breaks ties its own way on 53 of 1,000 integer-valued pairs), at about
+1 ns per cell with 1 byte per cell for the path. Where it is not built, :func:`align` uses
+:func:`dtw_numpy`, a short vectorised numpy version (a min-plus prefix scan per row) that is also
+the test oracle. :func:`dtw_c` (dtaidistance) is kept for comparison.
 """
 
 from __future__ import annotations
@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from motionviewer.core import dtw_kernel
 from motionviewer.core.errors import MotionViewerError, ParameterError
 
 __all__ = ["Alignment", "align", "dtw_numpy", "dtw_c", "warp_index", "warp", "foot_signal", "FEATURES"]
@@ -201,7 +202,7 @@ def foot_signal(local, joint_names, joint="l_ankle", feature="height", fps=30.0)
     return np.column_stack([p[:, 1], vel])
 
 
-def align(signal_a, signal_b, window=None, method="c") -> Alignment:
+def align(signal_a, signal_b, window=None, method="auto") -> Alignment:
     """Align clip B onto clip A by DTW of their signals.
 
     Parameters
@@ -210,8 +211,10 @@ def align(signal_a, signal_b, window=None, method="c") -> Alignment:
     signal_b : ndarray, shape (F2,) or (F2, d)
     window : int, optional
         Sakoe-Chiba half-width in frames.
-    method : {"c", "numpy"}
-        Kernel: dtaidistance's C code (default) or the numpy oracle.
+    method : {"auto", "kernel", "c", "numpy"}
+        Kernel: ``auto`` (default) is the exact anti-diagonal kernel of
+        :mod:`motionviewer.core.dtw_kernel` where it is built, else the numpy oracle (same
+        paths); ``c`` is dtaidistance's C code (breaks ties its own way; kept for comparison).
 
     Returns
     -------
@@ -220,12 +223,16 @@ def align(signal_a, signal_b, window=None, method="c") -> Alignment:
     a = np.asarray(signal_a, dtype=float)
     b = np.asarray(signal_b, dtype=float)
     _check(a, b, window)
-    if method == "c":
+    if method == "auto":
+        method = "kernel" if dtw_kernel.available() else "numpy"
+    if method == "kernel":
+        cost, path = dtw_kernel.dtw_path(a, b, window)
+    elif method == "c":
         cost, path = dtw_c(a, b, window)
     elif method == "numpy":
         cost, path = dtw_numpy(a, b, window)
     else:
-        raise ParameterError(f"dtw method must be 'c' or 'numpy', got {method!r}")
+        raise ParameterError(f"dtw method must be 'auto', 'kernel', 'c' or 'numpy', got {method!r}")
     if len(path) == 0 or tuple(path[0]) != (0, 0) or tuple(path[-1]) != (len(a) - 1, len(b) - 1):
         raise MotionViewerError("DTW found no path joining both clips' ends (is the window too narrow?)")
     return Alignment(cost, path, a, b, warp_index(path, len(a)))

@@ -134,9 +134,11 @@ def test_dtw_recovers_time_stretch(cmu_happy):
     assert np.polyfit(t, al.index_b, 1)[0] == pytest.approx(1.5, rel=0.02)
 
 
-def test_dtw_c_matches_numpy_oracle_and_is_compiled(monkeypatch, X_bandai, X_cmu):
+def test_dtw_kernels_match_numpy_oracle(monkeypatch, X_bandai, X_cmu):
     from dtaidistance import dtw as dd
     from dtaidistance import dtw_cc  # noqa: F401 - the compiled kernel is installed
+
+    from motionviewer.core import dtw_kernel
 
     calls = []
     real = dd.warping_path
@@ -147,11 +149,13 @@ def test_dtw_c_matches_numpy_oracle_and_is_compiled(monkeypatch, X_bandai, X_cmu
 
     monkeypatch.setattr(dd, "warping_path", spy)
     a, b = X_bandai[:, 40], X_cmu[:250, 40]
+    methods = ["auto", "c"] + (["kernel"] if dtw_kernel.available() else [])
     for window in (None, 80):
-        al = align(a, b, window)
         cost, path = dtw_numpy(a, b, window)
-        assert np.array_equal(al.path, path)
-        assert al.cost == pytest.approx(cost, rel=1e-9)
+        for method in methods:
+            al = align(a, b, window, method=method)
+            assert np.array_equal(al.path, path)
+            assert al.cost == pytest.approx(cost, rel=1e-9)
     assert calls and all(c.get("use_c") is True for c in calls)
     al2 = align(np.column_stack([a, a ** 2]), np.column_stack([b, b ** 2]))
     assert np.array_equal(al2.path, dtw_numpy(np.column_stack([a, a ** 2]), np.column_stack([b, b ** 2]))[1])
