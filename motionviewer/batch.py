@@ -81,8 +81,9 @@ def expand_clips(specs) -> list:
     Parameters
     ----------
     specs : iterable of str
-        A file (``.bvh``, ``.amc``); a folder (its ``.bvh`` and ``.amc`` files, not recursive); a
-        glob (``walks/*.bvh``); a name (``demo:neutral``, ``bandai:walk_old_001``); a collection
+        A file (any format :func:`~motionviewer.core.io.load_motion` reads); a folder (its
+        ``.bvh`` and ``.amc`` files, not recursive); a glob (``walks/*.bvh``: every readable
+        motion file it matches); a name (``demo:neutral``, ``bandai:walk_old_001``); a collection
         (``demo:*``, ``bandai`` or ``bandai:`` for every clip of a dataset, ``bandai:walk_*``).
 
     Returns
@@ -116,9 +117,11 @@ def expand_clips(specs) -> list:
         elif is_named(spec):
             found = [spec]
         elif _GLOB.search(spec):
-            found = sorted(p for p in glob.glob(spec) if os.path.splitext(p)[1].lower() in SUFFIXES[:2])
+            # any readable motion file the pattern names (an .asf is a skeleton, read with its .amc)
+            found = sorted(p for p in glob.glob(spec) if os.path.splitext(p)[1].lower() in SUFFIXES
+                           and not p.lower().endswith(".asf"))
             if not found:
-                raise MotionViewerError(f"{spec}: the pattern matches no .bvh or .amc file")
+                raise MotionViewerError(f"{spec}: the pattern matches no motion file")
         else:
             raise MotionViewerError(f"{spec}: no such file, folder, pattern or clip name")
         out.extend(os.path.abspath(p) if not is_named(p) else p for p in found)
