@@ -29,7 +29,7 @@ def add_method_options(p, *, synthesis=True):
                        help="open begin and end: B's first and last matched frames are free")
         g.add_argument("--dtw-joint", dest="dtw_joint", help="canonical joint DTW aligns on (default l_ankle)")
         g.add_argument("--dtw-feature", dest="dtw_feature", choices=["height", "height+velocity", "feet", "position", "pose"],
-                       help="signal DTW aligns (default height)")
+                       help="signal DTW aligns (default feet: both ankle heights)")
         g.add_argument("--dtw-window", dest="dtw_window", type=int, help="Sakoe-Chiba window half-width in frames")
     g.add_argument("-k", type=int, help="components per basic motion, 1-100 (default 10)")
     g.add_argument("-f", type=float, help="sparsity: fraction of C non-zero, 0-1 (default 0.1)")

@@ -217,10 +217,13 @@ def run(args):
                           "written": written}, indent=2))
         return 0
     print(f"{inputs['a']}  +  {inputs['b']}: varying {args.param} ({params_caption(base)} otherwise)")
-    print(f"  {args.param:>10}  {'RMSE mm':>8}  {'SVD mm':>7}  {'ratio':>6}  {'nnz':>6}  {'bone mm':>8}  {'skate mm':>8}")
+    print(f"  {args.param:>10}  {'to A mm':>8}  {'to B mm':>8}  {'A rec mm':>8}  {'SVD mm':>7}  {'ratio':>6}  {'nnz':>6}  "
+          f"{'bone mm':>8}  {'skate mm':>8}")
     for r in records:
-        print(f"  {r['value']:>10g}  {r['rmse_mm']:8.2f}  {r['svd_bound_mm']:7.2f}  {r['ratio_to_svd_bound']:6.2f}  "
-              f"{r['nnz_fraction']:6.3f}  {r['bone_error_before_mm']:8.2f}  {r['foot_skate_mm']:8.2f}")
+        print(f"  {r['value']:>10g}  {r.get('distance_to_a_mm', float('nan')):8.1f}  "
+              f"{r.get('distance_to_b_mm', float('nan')):8.1f}  {r['rmse_mm']:8.2f}  {r['svd_bound_mm']:7.2f}  "
+              f"{r['ratio_to_svd_bound']:6.2f}  {r['nnz_fraction']:6.3f}  {r['bone_error_before_mm']:8.2f}  "
+              f"{r['foot_skate_mm']:8.2f}")
     if "plot" in written:
         print(f"  wrote {written['plot']}")
     if "video" in written:

@@ -32,16 +32,28 @@ def print_metrics(rec, out=None):
     p = rec["params"]
     print(f"{rec['inputs'].get('a')}  +  {rec['inputs'].get('b')}", file=out)
     print(f"  mode {p['mode']}  alpha {p['alpha']:g}  k {p['k']}  f {p['f']:g}  levels {p['levels']}"
-          + (f"  level {p['level']}" if p["mode"] == "exchange" else "") + f"  reading {p['reading']}", file=out)
+          + (f"  level {p['level']}" if p["mode"] == "exchange" else "") + f"  reading {p['reading']}"
+          + f"  synthesis {p.get('synthesis', 'paper')}  feet {p.get('feet', 'off')}", file=out)
     print(f"  frames           {rec['n_frames']} at {rec['fps']:g} fps on {len(rec['joints'])} joints"
           + (f" (absent: {', '.join(rec['absent_joints'])})" if rec["absent_joints"] else ""), file=out)
-    print(f"  reconstruction   {rec['rmse_mm']:.2f} mm RMSE, {rec['ratio_to_svd_bound']:.2f}x the SVD bound "
-          f"({rec['svd_bound_mm']:.2f} mm)", file=out)
+    if "distance_to_a_mm" in rec:
+        print(f"  result           {rec['distance_to_a_mm']:.1f} mm from A, {rec['distance_to_b_mm']:.1f} mm from B "
+              f"(mean joint distance of the poses)", file=out)
+    print(f"  A reconstructed  {rec['rmse_mm']:.2f} mm RMSE by its basic motions, {rec['ratio_to_svd_bound']:.2f}x the "
+          f"SVD bound ({rec['svd_bound_mm']:.2f} mm); does not change with alpha", file=out)
     print(f"  sparsity         {rec['nnz_fraction']:.3f} of C non-zero ({rec['joint_fraction']:.3f} of joint groups)", file=out)
     print(f"  bone error       {rec['bone_error_before_mm']:.2f} mm before restoration, "
           f"{rec['bone_error_after_mm']:.2g} mm after", file=out)
     print(f"  foot skating     {rec['foot_skate_mm']:.2f} mm/frame (before restoration "
           f"{rec['foot_skate_before_mm']:.2f}, clip A {rec['foot_skate_a_mm']:.2f})", file=out)
+    if "floor_penetration_mm" in rec:
+        print(f"  feet             {rec['floor_penetration_mm']:.1f} mm below A's floor at most; jitter "
+              f"{rec['jitter_mm']:.2f} mm (clip A {rec['jitter_a_mm']:.2f})", file=out)
+    style = rec.get("style")
+    if style:
+        shares = [f"{k} {v:.2f}" for k, v in style["gap_share"].items() if v is not None]
+        print("  style (share of the A->B gap)  " + (", ".join(shares) if shares else "A and B do not differ clearly"),
+              file=out)
     print(f"  DTW cost         {rec['dtw_cost']:.4g}", file=out)
     print(f"  iterations       {rec['n_iter']} ({'converged' if rec['converged'] else 'hit the cap'})", file=out)
     t = rec["timings_ms"]

@@ -21,7 +21,7 @@ import numpy as np
 from motionviewer.core import dtw_kernel
 from motionviewer.core.errors import MotionViewerError, ParameterError
 
-__all__ = ["Alignment", "align", "dtw_numpy", "dtw_c", "warp_index", "warp", "foot_signal", "FEATURES"]
+__all__ = ["Alignment", "align", "dtw_numpy", "dtw_c", "warp_index", "smooth_index", "warp", "foot_signal", "FEATURES"]
 
 FEATURES = ("height", "height+velocity", "feet", "position", "pose")
 
@@ -153,6 +153,27 @@ def warp_index(path, n_a) -> np.ndarray:
     """Fractional frame of B for each frame of A: the mean ``j`` of the path's pairs ``(i, j)``, shape (n_a,)."""
     counts = np.bincount(path[:, 0], minlength=n_a)
     return np.bincount(path[:, 0], weights=path[:, 1], minlength=n_a) / np.maximum(counts, 1)
+
+
+def smooth_index(index, sigma=2.0) -> np.ndarray:
+    """A warp index without stair steps, shape like ``index`` (n_a,).
+
+    A DTW path holds B's frame for several of A's frames where B is faster (a plateau), then
+    jumps: warped motion stops and starts, which shows as jitter. A Gaussian of ``sigma`` frames
+    smooths the index; it stays non-decreasing and keeps both ends, so no frame of B is reversed.
+    """
+    from scipy.ndimage import gaussian_filter1d
+
+    index = np.asarray(index, dtype=float)
+    if len(index) < 3 or sigma <= 0:
+        return index.copy()
+    # smooth the departure from the straight line between the ends, so that a straight warp
+    # (two equal clips) stays exactly straight, ends included
+    line = np.linspace(index[0], index[-1], len(index))
+    out = line + gaussian_filter1d(index - line, sigma, mode="nearest")
+    out = np.maximum.accumulate(np.clip(out, index.min(), index.max()))
+    out[0], out[-1] = index[0], index[-1]
+    return np.maximum.accumulate(out)
 
 
 def warp(x, index) -> np.ndarray:

@@ -80,3 +80,108 @@ def displacement_mm(a, b):
     """Mean and max per-joint distance (mm) between two (n_frames, n_joints, 3) arrays."""
     d = np.linalg.norm(np.asarray(a) - np.asarray(b), axis=-1)
     return float(d.mean() * 1000.0), float(d.max() * 1000.0)
+
+
+def _foot_joints(joint_names):
+    """Indices of the foot joints present, grouped by kind: {"ankle": [...], "toe": [...]}."""
+    names = list(joint_names)
+    return {kind: [names.index(f"{s}_{kind}") for s in ("l", "r") if f"{s}_{kind}" in names]
+            for kind in ("ankle", "toe")}
+
+
+def floor_heights(positions, joint_names) -> dict:
+    """The floor a clip stands on, per foot-joint kind: the lowest height of its ankles and of its toes (m).
+
+    Parameters
+    ----------
+    positions : ndarray, shape (n_frames, n_joints, 3)
+        World positions, Y up.
+
+    Returns
+    -------
+    dict
+        ``{"ankle": float, "toe": float}`` (a kind the skeleton lacks is left out).
+    """
+    pos = np.asarray(positions)
+    return {kind: float(pos[:, js, 1].min()) for kind, js in _foot_joints(joint_names).items() if js}
+
+
+def floor_penetration_mm(positions, joint_names, floor) -> float:
+    """How far the feet go below a floor (mm): the largest ``floor - height`` of any ankle or toe, 0 if none.
+
+    Parameters
+    ----------
+    positions : ndarray, shape (n_frames, n_joints, 3)
+    floor : dict
+        :func:`floor_heights` of the reference clip (A): each kind of foot joint is held to A's
+        own lowest height of that kind.
+    """
+    pos = np.asarray(positions)
+    worst = 0.0
+    for kind, js in _foot_joints(joint_names).items():
+        if js and kind in floor:
+            worst = max(worst, float(floor[kind] - pos[:, js, 1].min()))
+    return worst * 1000.0
+
+
+def jitter_mm(positions) -> float:
+    """Mean absolute third difference of the positions (mm per frame cubed): high-frequency shake.
+
+    Parameters
+    ----------
+    positions : ndarray, shape (n_frames, n_joints, 3)
+    """
+    pos = np.asarray(positions)
+    if pos.shape[0] < 4:
+        return 0.0
+    return float(np.mean(np.abs(np.diff(pos, n=3, axis=0))) * 1000.0)
+
+
+def swing_peaks(positions, joint_names, side, fps=30.0, min_height=0.03):
+    """Frames at which one foot is highest in each swing, shape (n_peaks,), int.
+
+    A peak is a local maximum of the ankle's height that rises at least ``min_height`` metres
+    above the foot's lowest height and is the highest within a third of a second either side.
+    """
+    from scipy.signal import find_peaks
+
+    names = list(joint_names)
+    h = np.asarray(positions)[:, names.index(f"{side}_ankle"), 1]
+    peaks, _ = find_peaks(h, height=h.min() + min_height, distance=max(1, int(round(fps / 3))),
+                          prominence=min_height)
+    return peaks
+
+
+def peak_offsets(reference, other) -> np.ndarray:
+    """For each peak frame of ``reference``, the distance (frames) to the nearest peak of ``other``.
+
+    Parameters
+    ----------
+    reference, other : ndarray of int
+        Peak frames (:func:`swing_peaks`).
+
+    Returns
+    -------
+    ndarray, shape (len(reference),)
+        ``inf`` for every reference peak when ``other`` has none.
+    """
+    reference = np.asarray(reference)
+    other = np.asarray(other)
+    if len(other) == 0:
+        return np.full(len(reference), np.inf)
+    return np.min(np.abs(reference[:, None] - other[None, :]), axis=1).astype(float)
+
+
+__all__ += ["floor_heights", "floor_penetration_mm", "jitter_mm", "swing_peaks", "peak_offsets"]
+
+
+def pose_distance_mm(p, q) -> float:
+    """Mean joint distance (mm) of two (n_frames, n_joints, 3) motions, each clip's root ground
+    position removed per frame: how far the poses differ, not where the walkers are (a walker whose
+    stride grows toward B's walks further than A)."""
+    p = np.asarray(p) - np.asarray(p)[:, :1] * np.array([1.0, 0.0, 1.0])
+    q = np.asarray(q) - np.asarray(q)[:, :1] * np.array([1.0, 0.0, 1.0])
+    return float(np.linalg.norm(p - q, axis=-1).mean() * 1000.0)
+
+
+__all__ += ["pose_distance_mm"]

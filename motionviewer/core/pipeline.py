@@ -38,14 +38,22 @@ from motionviewer.core.decomposition import (
     EXACT_MAX_K, INITS, SOLVERS, STEPS, THRESHOLDINGS, WEIGHTS, BasicMotions, decompose_levels, svd_bound,
 )
 from motionviewer.core.errors import MotionViewerError, ParameterError, check_range
-from motionviewer.core.metrics import bone_error_mm, displacement_mm, foot_skate_mm, rmse_mm
+from motionviewer.core.contacts import blend_contacts, detect_contacts, lock_feet
+from motionviewer.core.metrics import (
+    bone_error_mm, displacement_mm, floor_heights, floor_penetration_mm, foot_skate_mm, jitter_mm, pose_distance_mm,
+    rmse_mm,
+)
+from motionviewer.core.style import features_of_positions, style_block
 from motionviewer.core.motion import Motion
 from motionviewer.core.preprocess import (
     MIN_FRAMES, Normaliser, RootTrajectory, fit_normaliser, flatten, join_root, reference_lengths, resample,
     retarget, split_root, unflatten,
 )
 from motionviewer.core.skeleton import CANONICAL_JOINTS, map_to_canonical
-from motionviewer.core.synthesis import FEET, MODES, READINGS, SYNTHESES, Blender, restore_bone_lengths
+from motionviewer.core.synthesis import (
+    FEET, MODES, READINGS, SYNTHESES, Blender, blend_trajectory, bone_directions, build_from_directions,
+    restore_bone_lengths, slerp_directions, trajectory_steps,
+)
 
 __all__ = ["Params", "Session", "Prepared", "Result", "ClipDecomposition", "decompose_clip", "canonical_clip",
            "limit_blas_threads", "PARAM_RANGES"]
@@ -125,15 +133,15 @@ class Params:
     levels: int = 1
     level: int = 0
     reading: str = "consistent"
-    synthesis: str = "paper"
-    feet: str = "off"
+    synthesis: str = "interpolate"
+    feet: str = "lock"
     thresholding: str = "joint"
     weights: str = "signed"
     solver: str = "auto"
     step: str = "adaptive"
     init: str = "best"
     dtw_joint: str = "l_ankle"
-    dtw_feature: str = "height"
+    dtw_feature: str = "feet"
     dtw_window: int | None = None
     dtw_open: bool = False
     max_iter: int = 300
@@ -347,6 +355,9 @@ class Session:
         self._decomp = {}
         self._blend = {}
         self._decomp_metrics = {}
+        self._feet = {}
+        self._residual = {}
+        self._styles = {}
 
     # -- stages ---------------------------------------------------------------------------
     def _canonical(self, fps):
@@ -387,7 +398,8 @@ class Session:
         alignment = dtw_mod.align(sa, sb, params.dtw_window)
         t_dtw = (time.perf_counter() - t0) * 1e3
         t0 = time.perf_counter()
-        local_bw = dtw_mod.warp(local_b, alignment.index_b)
+        # the path's stair steps would make warped B stop and start (jitter): smooth the index
+        local_bw = dtw_mod.warp(local_b, dtw_mod.smooth_index(alignment.index_b))
         X1, X2 = flatten(local_a), flatten(local_bw)
         # one deviation pooled over both puts the components in one space; each clip is centred
         # on its own mean pose, so that no dense offset between the two mean poses has to be
@@ -470,21 +482,101 @@ class Session:
             self._blend.setdefault(key, bl)
             return self._blend[key]
 
+    def _feet_data(self, params: Params):
+        """A's floor, A's contacts and B's contacts in A's timing (cached with the preparation)."""
+        key = params._prep_key()
+        with self._lock:
+            if key in self._feet:
+                return self._feet[key]
+        prep = self.prepared(params)
+        names, fps = prep.joint_names, params.fps
+        floor = floor_heights(prep.a.positions, names)
+        ca = detect_contacts(prep.a.positions, names, fps, floor)
+        # B's contacts on B's own motion (its feet really stop there), carried into A's timing
+        cb = detect_contacts(prep.b.positions, names, fps)
+        idx = np.clip(np.rint(prep.alignment.index_b).astype(int), 0, prep.b.n_frames - 1)
+        out = (floor, ca, cb[idx])
+        with self._lock:
+            self._feet.setdefault(key, out)
+            return self._feet[key]
+
+    def _residual_change(self, params: Params, bms) -> np.ndarray:
+        """``R_B - R_A``: what the basic motions leave out of warped B minus what they leave out of A, (F1, 3N)."""
+        key = params._decomp_key()
+        with self._lock:
+            if key in self._residual:
+                return self._residual[key]
+        prep = self.prepared(params)
+        bm1, bm2 = bms
+        d = (prep.X2 - bm2.reconstruct()) - (prep.X1 - bm1.reconstruct())
+        with self._lock:
+            self._residual.setdefault(key, d)
+            return self._residual[key]
+
+    def _form(self, params: Params, prep: Prepared, bms, bl: Blender):
+        """The synthesised motion in normalised space, and the alpha its mean pose moves by.
+
+        See :mod:`motionviewer.core.synthesis` for the three forms.
+        """
+        alpha = params.alpha
+        mean_alpha = alpha if params.mode == "blend" else 0.0
+        if params.synthesis == "paper":
+            return bl(alpha), mean_alpha
+        if params.synthesis == "interpolate" and params.mode == "blend":
+            return prep.X1 + alpha * (prep.X2 - prep.X1), alpha
+        # delta, and an exchange in either non-paper form: A plus the change of the moved basic motions
+        Xs = prep.X1 + bl.change(alpha)
+        if params.mode == "blend":
+            Xs = Xs + alpha * self._residual_change(params, bms)
+        return Xs, mean_alpha
+
+    def _directions(self, params: Params, prep: Prepared, bms, bl: Blender):
+        """Bone directions and root path of A and of the ``alpha = 1`` target (cached per blend).
+
+        The delta and interpolate forms turn A's bones toward the target's by ``alpha``
+        (:func:`motionviewer.core.synthesis.blend_in_directions`), so bones keep their lengths.
+        """
+        key = params._blend_key() + ("directions",)
+        with self._lock:
+            if key in self._blend:
+                return self._blend[key]
+        Xt, mean_alpha = self._form(params.replace(alpha=1.0), prep, bms, bl)
+        target = unflatten(np.asarray(Xt) * prep.normaliser.std + prep.mean_pose(mean_alpha))
+        root = prep.parents.index(-1)
+        a = prep.local_a
+        steps_a = trajectory_steps(prep.traj_a)
+        if params.mode == "blend":
+            steps_b = trajectory_steps(prep.traj_b.resampled(dtw_mod.smooth_index(prep.alignment.index_b)))
+        else:
+            steps_b = steps_a  # an exchange keeps A's stride
+        out = (bone_directions(a, prep.parents), bone_directions(target, prep.parents), a[:, root], target[:, root],
+               steps_a, steps_b)
+        with self._lock:
+            self._blend.setdefault(key, out)
+            return self._blend[key]
+
     def synthesize(self, params: Params | None = None) -> Result:
         """Run (or reuse) every stage for ``params`` and synthesise.
 
         Returns
         -------
         Result
-            ``metrics`` holds: ``rmse_mm`` (A's reconstruction by its basic motions, RMSE over
-            coordinates), ``svd_bound_mm`` (rank ``k * levels`` truncated-SVD error of A),
-            ``ratio_to_svd_bound``, the same for B (``rmse_b_mm``, ``svd_bound_b_mm``),
-            ``nnz_fraction`` and ``joint_fraction`` of A's components, ``bone_error_before_mm`` /
+            ``metrics`` holds: ``rmse_mm`` (the reconstruction error of A by its basic motions,
+            RMSE over coordinates; it does not depend on ``alpha``), ``svd_bound_mm`` (rank
+            ``k * levels`` truncated-SVD error of A), ``ratio_to_svd_bound``, the same for B
+            (``rmse_b_mm``, ``svd_bound_b_mm``), ``nnz_fraction`` and ``joint_fraction`` of A's
+            components, ``distance_to_a_mm`` / ``distance_to_b_mm`` (mean joint distance of the
+            result's poses from A's and from B's in A's timing, root ground position removed),
+            ``style`` (gait features of A, B and the result and the share of the A->B gap,
+            :func:`motionviewer.core.style.style_block`; None where a joint it needs is absent),
+            ``feet_moved_mean_mm`` / ``feet_moved_max_mm`` (what foot locking moved), ``bone_error_before_mm`` /
             ``bone_error_after_mm`` (synthesised, against A's lengths), ``restore_mean_mm`` /
-            ``restore_max_mm`` (what restoration moved), ``foot_skate_mm`` (synthesised, after
-            restoration), ``foot_skate_before_mm``, ``foot_skate_a_mm`` (clip A itself),
-            ``dtw_cost``, ``n_iter``, ``converged``, ``energy_share``, ``joints``, ``absent_joints``,
-            ``n_frames``, ``fps``, ``matching``.
+            ``restore_max_mm`` (what restoration moved), ``foot_skate_mm`` (the result),
+            ``foot_skate_before_mm`` (before restoration and locking), ``foot_skate_a_mm`` (clip A),
+            ``floor_penetration_mm`` (deepest foot below A's floor), ``jitter_mm`` and
+            ``jitter_a_mm``, ``contact_frames`` (frames locked per foot), ``dtw_cost``, ``n_iter``,
+            ``converged``, ``energy_share``, ``joints``, ``absent_joints``, ``n_frames``, ``fps``,
+            ``matching``, ``synthesis`` and ``feet`` (what was used).
         """
         params = (params or Params()).validate()
         timings = {}
@@ -496,43 +588,86 @@ class Session:
         timings["decompose"] = (time.perf_counter() - t0) * 1e3
         t0 = time.perf_counter()
         bl = self.blender(params)
+        feet = self._feet_data(params) if params.feet == "lock" else None
+        if params.synthesis != "paper":
+            self._directions(params, prep, bms, bl)
         timings["blend_setup"] = (time.perf_counter() - t0) * 1e3
         t0 = time.perf_counter()
-        Xs = bl(params.alpha)
+        if params.synthesis == "paper":
+            Xs, mean_alpha = self._form(params, prep, bms, bl)
+            before = prep.to_world(Xs, mean_alpha)
+        else:
+            ua, u1, ra, r1, steps_a, steps_b = self._directions(params, prep, bms, bl)
+            local = build_from_directions(ra + params.alpha * (r1 - ra), slerp_directions(ua, u1, params.alpha),
+                                          prep.parents, prep.lengths)
+            before = join_root(local, blend_trajectory(prep.traj_a, steps_a, steps_b, params.alpha))
         timings["blend"] = (time.perf_counter() - t0) * 1e3
-        t0 = time.perf_counter()
-        # posture (a stoop, a lowered head) lives in the mean pose: it moves with alpha in blend mode;
-        # an exchange swaps one basic motion only and keeps A's mean pose
-        before = prep.to_world(Xs, params.alpha if params.mode == "blend" else 0.0)
-        timings["denormalise"] = (time.perf_counter() - t0) * 1e3
         t0 = time.perf_counter()
         after = restore_bone_lengths(before, prep.parents, prep.lengths)
         timings["restore"] = (time.perf_counter() - t0) * 1e3
         t0 = time.perf_counter()
+        restored = after
+        contacts = None
+        if feet is not None:
+            floor, ca, cb = feet
+            contacts = blend_contacts(ca, cb, params.alpha)
+            after = lock_feet(after, prep.joint_names, prep.parents, prep.lengths, contacts, floor,
+                              prep.a.positions, ca, prep.b_warped.positions)
+        timings["feet"] = (time.perf_counter() - t0) * 1e3
+        t0 = time.perf_counter()
+        metrics = self._result_metrics(params, prep, bl, before, restored, after, contacts)
+        timings["metrics"] = (time.perf_counter() - t0) * 1e3
+        name = f"{params.mode}({prep.a.name}, {prep.b.name}, alpha={params.alpha:g})"
+        meta = {"format": "synthesised", "params": params.as_dict(), "mapping": prep.a.meta.get("mapping")}
+        motion = Motion(after, params.fps, prep.joint_names, prep.parents, name, None, meta)
+        return Result(motion, before, metrics, timings, params, prep, bms)
+
+    def _style(self, params, prep, positions):
+        """The ``style`` block (:func:`motionviewer.core.style.style_block`), or None where a joint it needs is absent."""
+        key = params._prep_key()
         with self._lock:
-            dm = dict(self._decomp_metrics[params._decomp_key()])
-        fps = params.fps
-        names = prep.joint_names
-        rm, rx = displacement_mm(before, after)
-        metrics = dict(dm)
+            ab = self._styles.get(key)
+        if ab is None:
+            try:
+                ab = (features_of_positions(prep.a.positions, prep.joint_names, params.fps),
+                      features_of_positions(prep.b_warped.positions, prep.joint_names, params.fps))
+            except MotionViewerError:
+                ab = False
+            with self._lock:
+                self._styles[key] = ab
+        if not ab:
+            return None
+        return style_block(ab[0], ab[1], features_of_positions(positions, prep.joint_names, params.fps))
+
+    def _result_metrics(self, params, prep, bl, before, restored, after, contacts) -> dict:
+        with self._lock:
+            metrics = dict(self._decomp_metrics[params._decomp_key()])
+        fps, names = params.fps, prep.joint_names
+        floor = floor_heights(prep.a.positions, names)
+        rm, rx = displacement_mm(before, restored)
+        lm, lx = displacement_mm(restored, after)
         metrics.update({
+            "feet_moved_mean_mm": lm, "feet_moved_max_mm": lx,
+            "synthesis": params.synthesis, "feet": params.feet,
+            "distance_to_a_mm": pose_distance_mm(after, prep.a.positions),
+            "distance_to_b_mm": pose_distance_mm(after, prep.b_warped.positions),
+            "style": self._style(params, prep, after),
             "bone_error_before_mm": bone_error_mm(before, prep.parents, prep.lengths),
             "bone_error_after_mm": bone_error_mm(after, prep.parents, prep.lengths),
             "restore_mean_mm": rm, "restore_max_mm": rx,
             "foot_skate_mm": foot_skate_mm(after, names, fps),
             "foot_skate_before_mm": foot_skate_mm(before, names, fps),
             "foot_skate_a_mm": foot_skate_mm(prep.a.positions, names, fps),
+            "floor_penetration_mm": floor_penetration_mm(after, names, floor),
+            "jitter_mm": jitter_mm(after), "jitter_a_mm": jitter_mm(prep.a.positions),
+            "contact_frames": None if contacts is None else [int(x) for x in contacts.sum(axis=0)],
             "dtw_cost": float(prep.alignment.cost),
             "joints": list(names), "absent_joints": list(prep.absent),
             "n_frames": prep.n_frames, "fps": fps,
             "matching": [{"order": m["order"].tolist(), "similarity": [round(float(s), 4) for s in m["similarity"]]}
                          for m in bl.matching],
         })
-        timings["metrics"] = (time.perf_counter() - t0) * 1e3
-        name = f"{params.mode}({prep.a.name}, {prep.b.name}, alpha={params.alpha:g})"
-        meta = {"format": "synthesised", "params": params.as_dict(), "mapping": prep.a.meta.get("mapping")}
-        motion = Motion(after, fps, names, prep.parents, name, None, meta)
-        return Result(motion, before, metrics, timings, params, prep, bms)
+        return metrics
 
 
 @dataclass(frozen=True, eq=False)

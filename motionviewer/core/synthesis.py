@@ -29,7 +29,8 @@ from motionviewer.core.errors import ParameterError, check_range
 from motionviewer.core.preprocess import set_bone_lengths
 
 __all__ = ["core_components", "match_components", "Blender", "READINGS", "MODES", "SYNTHESES", "FEET",
-           "restore_bone_lengths"]
+           "restore_bone_lengths", "bone_directions", "slerp_directions", "build_from_directions",
+           "blend_in_directions", "trajectory_steps", "blend_trajectory"]
 
 READINGS = ("consistent", "literal")
 SYNTHESES = ("delta", "paper", "interpolate")
@@ -153,6 +154,129 @@ class Blender:
         """The synthesised motion (normalised space), shape (n_frames, 3N)."""
         alpha = check_range("alpha", alpha, 0, 1)
         return self.W @ (self.P + alpha * (self.Q - self.P))
+
+    def change(self, alpha) -> np.ndarray:
+        """What ``alpha`` changes in the reconstruction, ``alpha W (Q - P)``, shape (n_frames, 3N).
+
+        The delta synthesis adds this to A's own motion, so ``alpha = 0`` is A exactly.
+        """
+        alpha = check_range("alpha", alpha, 0, 1)
+        return self.W @ (alpha * (self.Q - self.P))
+
+
+def _unit(v):
+    n = np.linalg.norm(v, axis=-1, keepdims=True)
+    return np.divide(v, n, out=np.zeros_like(v), where=n > 1e-12)
+
+
+def bone_directions(positions, parents) -> np.ndarray:
+    """Unit vector of each bone, parent to joint, shape (n_frames, n_joints, 3) (zero for the root)."""
+    pos = np.asarray(positions, dtype=float)
+    par = np.asarray(parents)
+    bones = pos - pos[:, np.where(par < 0, 0, par)]
+    bones[:, par < 0] = 0.0
+    return _unit(bones)
+
+
+def slerp_directions(u0, u1, alpha) -> np.ndarray:
+    """Spherical interpolation of unit vectors, shape (..., 3); ``alpha`` 0 gives ``u0``, 1 ``u1``.
+
+    Where the two are (nearly) parallel or opposite, the normalised linear blend is used.
+    """
+    dot = np.clip(np.einsum("...c,...c->...", u0, u1), -1.0, 1.0)
+    theta = np.arccos(dot)[..., None]
+    s = np.sin(theta)
+    ok = s > 1e-4
+    w0 = np.where(ok, np.sin((1.0 - alpha) * theta) / np.where(ok, s, 1.0), 1.0 - alpha)
+    w1 = np.where(ok, np.sin(alpha * theta) / np.where(ok, s, 1.0), alpha)
+    return _unit(w0 * u0 + w1 * u1)
+
+
+def build_from_directions(root, directions, parents, lengths) -> np.ndarray:
+    """Joint positions from the root path and bone directions, shape (n_frames, n_joints, 3).
+
+    Parameters
+    ----------
+    root : ndarray, shape (n_frames, 3)
+    directions : ndarray, shape (n_frames, n_joints, 3)
+        Unit bone directions (the root's is ignored).
+    parents : sequence of int
+        Parents first (the canonical order).
+    lengths : ndarray, shape (n_joints,)
+    """
+    par = [int(p) for p in parents]
+    out = np.empty_like(np.asarray(directions, dtype=float))
+    L = np.asarray(lengths, dtype=float)
+    for j, p in enumerate(par):
+        out[:, j] = root if p < 0 else out[:, p] + L[j] * directions[:, j]
+    return out
+
+
+def blend_in_directions(pos_a, pos_target, alpha, parents, lengths) -> np.ndarray:
+    """Move from A toward a target pose by turning bones, never stretching them.
+
+    Each bone turns from its direction in A toward its direction in the target along the great
+    circle by ``alpha`` (:func:`slerp_directions`); the root moves linearly. Bone lengths are
+    ``lengths`` on every frame, so restoring them afterwards moves nothing, whereas blending joint
+    positions shortens every bone whose two ends turn (a swinging arm blended with its mirror
+    image folds up).
+
+    Parameters
+    ----------
+    pos_a, pos_target : ndarray, shape (n_frames, n_joints, 3)
+        A, and what ``alpha = 1`` should look like.
+    alpha : float
+    parents : sequence of int
+    lengths : ndarray, shape (n_joints,)
+
+    Returns
+    -------
+    ndarray, shape (n_frames, n_joints, 3)
+    """
+    par = np.asarray(parents)
+    root = int(np.flatnonzero(par < 0)[0])
+    d = slerp_directions(bone_directions(pos_a, parents), bone_directions(pos_target, parents), alpha)
+    r = pos_a[:, root] + alpha * (pos_target[:, root] - pos_a[:, root])
+    return build_from_directions(r, d, parents, lengths)
+
+
+def _yaw2(d, cos, sin):
+    """Rotate ground-plane vectors (F, 2) ``(x, z)`` about +Y, the way ``preprocess._rotate_yaw`` does."""
+    return np.column_stack([cos * d[:, 0] + sin * d[:, 1], cos * d[:, 1] - sin * d[:, 0]])
+
+
+def trajectory_steps(trajectory) -> np.ndarray:
+    """Per-frame ground-plane steps of a root trajectory in its own heading frame, shape (n_frames, 2).
+
+    Row 0 is zero; row ``i`` is the move from frame ``i - 1`` to ``i`` as (left, forward) metres.
+    """
+    d = np.diff(trajectory.xz, axis=0, prepend=trajectory.xz[:1])
+    return _yaw2(d, trajectory.cos, -trajectory.sin)
+
+
+def blend_trajectory(trajectory_a, steps_a, steps_b, alpha):
+    """A's path, walked with steps blended between A's and B's (in A's timing).
+
+    B's legs carry B's stride: put on A's root speed they slide over the floor. Blending the step
+    (forward and sideways distance per frame, in the walker's own frame) lets the root move as far
+    per step as the blended legs reach, while A's heading (where it turns) is kept.
+
+    Parameters
+    ----------
+    trajectory_a : RootTrajectory
+    steps_a, steps_b : ndarray, shape (n_frames, 2)
+        :func:`trajectory_steps` of A and of B in A's timing.
+    alpha : float
+
+    Returns
+    -------
+    RootTrajectory
+    """
+    from motionviewer.core.preprocess import RootTrajectory
+
+    steps = steps_a + alpha * (steps_b - steps_a)
+    world = _yaw2(steps, trajectory_a.cos, trajectory_a.sin)
+    return RootTrajectory(trajectory_a.xz[0] + np.cumsum(world, axis=0), trajectory_a.heading)
 
 
 def restore_bone_lengths(positions, parents, lengths) -> np.ndarray:

@@ -318,10 +318,15 @@ def synthesis_panels(result, *, b_timing="warped") -> tuple:
     captions = [
         f"A: {name_a}",
         f"B: {name_b}" + ("\n(in A's timing)" if b_timing == "warped" else ""),
-        f"synthesised\n{params_caption(result.params)}\nRMSE {m['rmse_mm']:.1f} mm "
-        f"({m['ratio_to_svd_bound']:.2f}x SVD)",
+        f"synthesised\n{params_caption(result.params)}\n{_distances(m)}",
     ]
     return [prep.a, b, result.motion], captions
+
+
+def _distances(m) -> str:
+    """What a caption says of a result: how far it is from A and from B (A's reconstruction error
+    does not change with alpha, so it is not what a viewer of the result should read)."""
+    return f"{m['distance_to_a_mm']:.0f} mm from A, {m['distance_to_b_mm']:.0f} mm from B"
 
 
 def synthesis_video(path, result, *, b_timing="warped", **kwargs) -> dict:
@@ -345,7 +350,6 @@ def sweep_video(path, results, param, **kwargs) -> dict:
     for r in results:
         motions, captions = synthesis_panels(r)
         m = r.metrics
-        captions[2] = (f"{param} = {getattr(r.params, param):g}\n{params_caption(r.params)}\n"
-                       f"RMSE {m['rmse_mm']:.1f} mm ({m['ratio_to_svd_bound']:.2f}x SVD)")
+        captions[2] = (f"{param} = {getattr(r.params, param):g}\n{params_caption(r.params)}\n{_distances(m)}")
         segments.append((motions, captions))
     return write_video(path, None, segments=segments, **kwargs)

@@ -18,7 +18,10 @@ log = logging.getLogger(__name__)
 
 #: metrics shown, in order, with their label and unit
 METRIC_LABELS = [
-    ("rmse_mm", "RMSE", "mm"),
+    ("distance_to_a_mm", "distance to A", "mm"),
+    ("distance_to_b_mm", "distance to B", "mm"),
+    ("floor_penetration_mm", "feet below floor", "mm"),
+    ("rmse_mm", "A's reconstruction RMSE", "mm"),
     ("svd_bound_mm", "SVD bound", "mm"),
     ("ratio_to_svd_bound", "RMSE / SVD bound", "x"),
     ("nnz_fraction", "non-zero fraction", ""),

@@ -91,7 +91,7 @@ def test_still_against_walk_and_back(normal, old):
 def test_left_foot_never_moves(normal, old):
     waving = _waving(normal)
     s = Session(waving, old)
-    prep = s.prepared(Params())
+    prep = s.prepared(Params(dtw_feature="height"))
     assert np.ptp(prep.alignment.signal_a) < 1e-9  # the DTW signal really is constant
     path = prep.alignment.path
     assert tuple(path[0]) == (0, 0) and tuple(path[-1]) == (prep.a.n_frames - 1, prep.b.n_frames - 1)
@@ -140,7 +140,8 @@ def test_k_larger_than_the_rank(normal, old):
 
 def test_f_zero_gives_the_mean_pose(normal, old):
     s = Session(normal, old)
-    r = _finite(s.synthesize(Params(f=0.0, alpha=0.0, **FAST)))
+    # the paper's reconstruction-only synthesis: nothing but the mean pose is left at f = 0
+    r = _finite(s.synthesize(Params(f=0.0, alpha=0.0, synthesis="paper", feet="off", **FAST)))
     assert r.metrics["nnz_fraction"] == 0.0
     prep = r.prepared
     np.testing.assert_allclose(r.before_restoration, prep.to_world(np.zeros_like(prep.X1)), atol=1e-9)

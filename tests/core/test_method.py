@@ -227,8 +227,9 @@ def bandai_session(bandai_normal, bandai_old):
 
 
 def test_alpha_ends(bandai_session):
+    """The paper's reconstruction-only synthesis (eq. 5 as METHOD.md reads it)."""
     s = bandai_session
-    p = Params(alpha=0.0)
+    p = Params(alpha=0.0, synthesis="paper", feet="off")
     r0 = s.synthesize(p)
     bm1, bm2 = r0.basic_motions
     prep = r0.prepared
@@ -260,11 +261,12 @@ def test_identical_clips_every_alpha_same(bandai_normal):
 
 def test_literal_reading_and_exchange(bandai_session):
     s = bandai_session
-    lit = s.synthesize(Params(reading="literal", alpha=0.0))
-    con = s.synthesize(Params(alpha=0.0))
+    paper = dict(synthesis="paper", feet="off")
+    lit = s.synthesize(Params(reading="literal", alpha=0.0, **paper))
+    con = s.synthesize(Params(alpha=0.0, **paper))
     assert np.allclose(lit.motion.positions, con.motion.positions, atol=1e-9)  # alpha=0 agrees
-    assert not np.allclose(s.synthesize(Params(reading="literal", alpha=1.0)).motion.positions,
-                           s.synthesize(Params(alpha=1.0)).motion.positions)
+    assert not np.allclose(s.synthesize(Params(reading="literal", alpha=1.0, **paper)).motion.positions,
+                           s.synthesize(Params(alpha=1.0, **paper)).motion.positions)
     p = Params(mode="exchange", levels=3, level=1, alpha=1.0)
     r = s.synthesize(p)
     bm1, bm2 = r.basic_motions

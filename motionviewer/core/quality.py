@@ -1,0 +1,118 @@
+"""How good a synthesis is, measured: fidelity to A, style carried from B, and artefacts.
+
+One function, :func:`measure`, runs a :class:`~motionviewer.core.pipeline.Session` over a list
+of ``alpha`` values and returns, per alpha, the numbers the style benchmark
+(``benchmarks/style_transfer.py``) prints and the tests assert:
+
+* ``distance_to_a_mm``: mean joint distance from A with each clip's root ground position
+  removed (pose, not place: a walker whose stride grows toward B's walks further);
+* ``gap_share``: per gait feature (:mod:`motionviewer.core.style`), the share of the A->B gap;
+* ``foot_skate_mm``, ``floor_penetration_mm`` (below A's floor), ``jitter_mm``,
+  ``restore_max_mm`` (what bone-length restoration moved);
+* ``peak_offset_l`` / ``peak_offset_r``: the largest distance (frames) from one of A's swing
+  peaks to the nearest swing peak of the result, per foot;
+* ``blend_ms``: the time of the alpha change (blend, denormalise, restore, feet), decomposition cached.
+
+:func:`naive_interpolation` is the baseline a user could do without the method: per-frame
+interpolation of A's and warped B's world joint positions, on A's trajectory.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from motionviewer.core.metrics import (
+    floor_heights, floor_penetration_mm, foot_skate_mm, jitter_mm, peak_offsets, pose_distance_mm, swing_peaks,
+)
+from motionviewer.core.style import features_of_positions, gap_share
+
+__all__ = ["measure", "naive_interpolation", "monotone", "ALPHAS"]
+
+ALPHAS = (0.0, 0.25, 0.5, 0.75, 1.0)
+
+
+def naive_interpolation(prepared, alpha) -> np.ndarray:
+    """``(1 - alpha) A + alpha B_warped`` of world positions, shape (F1, N, 3) (no restoration)."""
+    a = prepared.a.positions
+    return a + alpha * (prepared.b_warped.positions - a)
+
+
+def _row(prep, positions, f_a, f_b, floor, peaks_a, fps) -> dict:
+    names = prep.joint_names
+    f_out = features_of_positions(positions, names, fps)
+    offs = {}
+    for side in ("l", "r"):
+        o = peak_offsets(peaks_a[side], swing_peaks(positions, names, side, fps))
+        offs[f"peak_offset_{side}"] = float(o.max()) if len(o) else 0.0
+    return {
+        "distance_to_a_mm": pose_distance_mm(positions, prep.a.positions),
+        "distance_to_b_mm": pose_distance_mm(positions, prep.b_warped.positions),
+        "features": f_out, "gap_share": gap_share(f_a, f_b, f_out),
+        "foot_skate_mm": foot_skate_mm(positions, names, fps),
+        "floor_penetration_mm": floor_penetration_mm(positions, names, floor),
+        "jitter_mm": jitter_mm(positions), **offs,
+    }
+
+
+def _interior_peaks(positions, names, side, fps, margin=3):
+    p = swing_peaks(positions, names, side, fps)
+    return p[(p >= margin) & (p < len(positions) - margin)]
+
+
+def measure(session, params, alphas=ALPHAS, naive=False) -> dict:
+    """Quality of one pair's synthesis at each ``alpha``.
+
+    Parameters
+    ----------
+    session : Session
+    params : Params
+        Everything but ``alpha``.
+    alphas : sequence of float
+    naive : bool
+        Measure :func:`naive_interpolation` instead of the session's synthesis.
+
+    Returns
+    -------
+    dict
+        ``{"a": features of A, "b": features of B, "reference": {skate, jitter of A and of warped
+        B}, "rows": [per-alpha dict (see the module docstring) with "alpha"]}``.
+    """
+    import time
+
+    params = params.validate()
+    prep = session.prepared(params)
+    names, fps = prep.joint_names, params.fps
+    f_a = features_of_positions(prep.a.positions, names, fps)
+    # B in A's timing is what alpha = 1 aims at; its means are over A's frames like the result's
+    f_b = features_of_positions(prep.b_warped.positions, names, fps)
+    floor = floor_heights(prep.a.positions, names)
+    peaks_a = {s: _interior_peaks(prep.a.positions, names, s, fps) for s in ("l", "r")}
+    rows = []
+    if not naive:
+        session.synthesize(params.replace(alpha=float(alphas[0])))  # warm every cached stage
+    for alpha in alphas:
+        t0 = time.perf_counter()
+        if naive:
+            from motionviewer.core.metrics import displacement_mm
+            from motionviewer.core.synthesis import restore_bone_lengths
+
+            pos = naive_interpolation(prep, alpha)
+            restore = displacement_mm(pos, restore_bone_lengths(pos, prep.parents, prep.lengths))[1]
+        else:
+            res = session.synthesize(params.replace(alpha=float(alpha)))
+            pos, restore = res.motion.positions, res.metrics["restore_max_mm"]
+        ms = (time.perf_counter() - t0) * 1e3
+        if not naive:
+            ms = sum(res.timings_ms.get(k, 0.0) for k in ("blend", "denormalise", "restore", "feet"))
+        row = _row(prep, pos, f_a, f_b, floor, peaks_a, fps)
+        row.update(alpha=float(alpha), restore_max_mm=restore, blend_ms=ms)
+        rows.append(row)
+    ref = {"foot_skate_a_mm": foot_skate_mm(prep.a.positions, names, fps), "jitter_a_mm": jitter_mm(prep.a.positions),
+           "jitter_b_warped_mm": jitter_mm(prep.b_warped.positions)}
+    return {"a": f_a, "b": f_b, "reference": ref, "rows": rows}
+
+
+def monotone(shares, tol=0.05) -> bool:
+    """True when a feature's gap shares (one per increasing alpha) never fall by more than ``tol``."""
+    s = [x for x in shares if x is not None]
+    return all(b >= a - tol for a, b in zip(s, s[1:]))
