@@ -66,3 +66,21 @@ def test_blender_reads_a_converted_120fps_capture_with_stretch_channels(tmp_path
         if name in got["joints"]:
             err = np.linalg.norm(np.array(got["joints"][name]) - ours.positions[:, j], axis=1).max()
             assert err < 1e-5, (name, err)
+
+
+def test_blender_imports_the_glb_to_the_micrometre(tmp_path, capsys):
+    """``synth --out walk.glb``: Blender's own glTF importer gives the joints where motionviewer
+    put them on every frame (measured: 0.002 mm at most)."""
+    assert main(["synth", "demo:neutral", "demo:limp-left", "--out", str(tmp_path / "walk.glb")]) == 0
+    assert main(["synth", "demo:neutral", "demo:limp-left", "--out", str(tmp_path / "walk.npz")]) == 0
+    capsys.readouterr()
+    ours = np.load(tmp_path / "walk.npz")
+    out = subprocess.run([BPY_PYTHON, str(SCRIPT), str(tmp_path / "walk.glb"), str(float(ours["fps"]))],
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr[-2000:]
+    got = json.loads([line for line in out.stdout.splitlines() if line.startswith("{")][-1])
+    P = ours["positions"]
+    assert got["n_frames"] == P.shape[0]
+    for j, name in enumerate(ours["joint_names"]):
+        err = np.linalg.norm(np.array(got["joints"][str(name)])[:P.shape[0]] - P[:, j], axis=1).max()
+        assert err < 1e-5, (name, err)

@@ -24,7 +24,7 @@ def add_output_options(p, *, bvh=True) -> None:
                         "Blender's front view)")
     if bvh:
         g.add_argument("--stretch", action="store_true",
-                       help="BVH: also write per-joint position channels where a bone's length drifts (exact "
+                       help="BVH/glTF: also write per-joint position channels where a bone's length drifts (exact "
                             "positions; pybvh and some other readers refuse such files). Default: rotations "
                             "only, bones at their median length, the position error this costs reported")
         g.add_argument("--order", default="ZXY", choices=["ZXY", "ZYX"], help="BVH rotation channel order (default ZXY)")
@@ -47,11 +47,11 @@ def output_kwargs(args) -> dict:
 
 
 def report_fixed_length(motion, path, stretch: bool, out=None) -> dict | None:
-    """For a rotations-only BVH, the position error fixing the bone lengths costs (and say it on
+    """For a rotations-only BVH or glTF, the position error fixing the bone lengths costs (and say it on
     stderr when it is over 0.01 mm, with how to avoid it); ``None`` for other files."""
     import os
 
-    if stretch or os.path.splitext(os.fspath(path))[1].lower() != ".bvh":
+    if stretch or os.path.splitext(os.fspath(path))[1].lower() not in (".bvh", ".glb"):
         return None
     from motionviewer.core.io.bvh_export import fixed_length_error
 

@@ -110,7 +110,7 @@ def convert(input_spec, output, *, canonical=False, mapping=None, order="ZXY", s
             f"{input_spec}: a {ext[1:].upper()} rotation hierarchy can only be rebuilt from joint positions on the "
             f"canonical skeleton: add --canonical (or convert from the source .bvh to keep its hierarchy)")
     save_motion(motion, output, order=order, stretch=stretch, unit=unit, up=up, forward=forward)
-    err = report_fixed_length(motion, output, stretch) if ext == ".bvh" else None
+    err = report_fixed_length(motion, output, stretch)
     if err is not None:
         summary["fixed_length_error_mm"] = {"max": err["max_mm"], "rms": err["rms_mm"]}
     summary.update(skeleton="canonical" if (canonical or ext in (".bvh", ".glb")) else "source",

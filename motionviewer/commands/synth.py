@@ -20,7 +20,7 @@ def register(sub):
     add_method_options(p)
     p.add_argument("--params", metavar="JSON", help="take inputs and parameters from a sidecar written by --out "
                    "(options given on the command line override it)")
-    p.add_argument("--out", "-o", metavar="FILE", help="write the synthesised motion (.npz, .csv or .bvh) and a "
+    p.add_argument("--out", "-o", metavar="FILE", help="write the synthesised motion (.npz, .csv, .bvh or .glb) and a "
                    "FILE.json sidecar with every parameter and metric")
     p.add_argument("--json", action="store_true", help="print the metrics as JSON (a stable interface)")
     add_output_options(p)

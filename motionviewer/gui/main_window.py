@@ -201,7 +201,7 @@ class MainWindow(QtWidgets.QMainWindow):
                             ("plot", "Alignment plot...")):
             shot.addAction(label, lambda n=name: self.screenshot_dialog(n))
         file.addSeparator()
-        self.act_export_motion = file.addAction("&Export synthesised motion (BVH, npz, CSV)...", self.export_motion_dialog)
+        self.act_export_motion = file.addAction("&Export synthesised motion (BVH, glTF, npz, CSV)...", self.export_motion_dialog)
         self.act_export_motion.setShortcut(QtGui.QKeySequence("Ctrl+E"))
         self.act_export_video = file.addAction("Export &video (MP4, GIF)...", self.export_video_dialog)
         file.addSeparator()
@@ -726,11 +726,11 @@ class MainWindow(QtWidgets.QMainWindow):
         if self._result_or_error("the motion") is None:
             return
         path, chosen = self._save_path("Export synthesised motion", "synthesised.bvh",
-                                       "BVH (*.bvh);;NumPy positions (*.npz);;CSV positions (*.csv)")
+                                       "BVH (*.bvh);;glTF binary (*.glb);;NumPy positions (*.npz);;CSV positions (*.csv)")
         if not path:
             return
         if not os.path.splitext(path)[1]:
-            path += "." + ("npz" if "npz" in chosen else "csv" if "csv" in chosen else "bvh")
+            path += "." + ("npz" if "npz" in chosen else "csv" if "csv" in chosen else "glb" if "glb" in chosen else "bvh")
         try:
             self.export_motion(path)
         except (MotionViewerError, OSError) as exc:

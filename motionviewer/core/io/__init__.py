@@ -289,6 +289,8 @@ register_reader(Reader("csv", (".csv",), _read_csv, lambda h: h.startswith(b"# f
                        "motionviewer's joint positions (one row a frame)"))
 register_reader(Reader("npy", (".npy",), _read_npy, lambda h: h.startswith(b"\x93NUMPY"),
                        "plain joint arrays (frames, joints, 3) with a joint layout"))
+register_reader(Reader("gltf", (".glb",), _read_glb, lambda h: h.startswith(b"glTF"),
+                       "glTF binary: a skin's joints under its first animation"))
 
 #: suffixes of the built-in readers (see :func:`read_suffixes` for plugins too)
 SUFFIXES = tuple(s for r in _READERS for s in r.suffixes)

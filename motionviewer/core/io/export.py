@@ -1,7 +1,8 @@
 """Write a motion to any supported format, picked by the file's suffix, with an optional JSON sidecar.
 
 Formats: ``.bvh`` (a rotation hierarchy on the canonical skeleton, see
-:mod:`motionviewer.core.io.bvh_export`), ``.npz`` and ``.csv`` (joint positions, see
+:mod:`motionviewer.core.io.bvh_export`), ``.glb`` (the same hierarchy as a skinned glTF skeleton,
+see :mod:`motionviewer.core.io.gltf`), ``.npz`` and ``.csv`` (joint positions, see
 :mod:`motionviewer.core.io.positions`). Every write is atomic: a temporary file beside the target,
 then a rename, so an existing file is never half overwritten and a failed write leaves nothing.
 
@@ -18,7 +19,7 @@ import os
 
 import numpy as np
 
-from motionviewer.core.errors import MotionFormatError
+from motionviewer.core.errors import MotionFormatError, ParameterError
 from motionviewer.core.io.atomic import atomic_write_text
 from motionviewer.core.io.axes import DEFAULT_FORWARD, DEFAULT_UNIT, DEFAULT_UP, axes_matrix, check_unit
 from motionviewer.core.motion import Motion
@@ -28,7 +29,7 @@ __all__ = ["save_motion", "sidecar_path", "write_sidecar", "WRITE_SUFFIXES", "to
 log = logging.getLogger(__name__)
 
 #: suffixes :func:`save_motion` writes
-WRITE_SUFFIXES = (".bvh", ".npz", ".csv")
+WRITE_SUFFIXES = (".bvh", ".npz", ".csv", ".glb")
 #: decimals of BVH numbers per unit: 0.01 micrometre in each
 BVH_PRECISION = {"m": 8, "cm": 6, "mm": 5}
 
@@ -97,6 +98,14 @@ def _write_motion(motion, path, ext, *, unit, up, forward, **bvh_options):
 
         bvh = motion_to_bvh(motion, unit=unit, up=up, forward=forward, **bvh_options)
         write_bvh(bvh, path, precision=BVH_PRECISION[unit])
+    elif ext == ".glb":
+        from motionviewer.core.io.bvh_export import motion_to_bvh
+        from motionviewer.core.io.gltf import write_gltf
+
+        if (unit, up, forward) != (DEFAULT_UNIT, DEFAULT_UP, DEFAULT_FORWARD):
+            raise ParameterError("glTF is in metres, Y up, facing +Z by its specification (importers turn it to "
+                                 "their own frame): leave out --unit, --up and --forward for .glb")
+        write_gltf(motion_to_bvh(motion, unit="m", **bvh_options), path, scale=1.0, name=motion.name)
     elif ext == ".npz":
         from motionviewer.core.io.positions import write_npz
 
@@ -118,11 +127,11 @@ def save_motion(motion: Motion, path, *, sidecar: dict | None = None, order: str
         Joint positions in metres; for ``.bvh`` on the canonical joints (map it first with
         :func:`~motionviewer.core.skeleton.map_to_canonical`).
     path : str or os.PathLike
-        ``.bvh``, ``.npz`` or ``.csv``.
+        ``.bvh``, ``.glb``, ``.npz`` or ``.csv``.
     sidecar : dict, optional
         Written as JSON to ``<path>.json`` after the motion (parameters and metrics).
     order, reference_lengths, stretch
-        BVH only: see :func:`~motionviewer.core.io.bvh_export.motion_to_bvh` (rotations only by
+        BVH and glTF only: see :func:`~motionviewer.core.io.bvh_export.motion_to_bvh` (rotations only by
         default).
     unit, up, forward : str
         The file's unit and axes (metres, Y up, facing +Z by default; see
