@@ -17,7 +17,8 @@ its own rig's local rotations, so it is not shared).
 from __future__ import annotations
 
 import numpy as np
-from scipy.ndimage import binary_closing, binary_opening
+
+from motionviewer.core.lite import binary_closing, binary_opening  # scipy.ndimage costs 0.1-0.25 s of start-up
 
 __all__ = ["detect_contacts", "blend_contacts", "contact_correction", "lock_feet", "two_bone_ik", "SIDES"]
 

@@ -162,7 +162,7 @@ def smooth_index(index, sigma=2.0) -> np.ndarray:
     jumps: warped motion stops and starts, which shows as jitter. A Gaussian of ``sigma`` frames
     smooths the index; it stays non-decreasing and keeps both ends, so no frame of B is reversed.
     """
-    from scipy.ndimage import gaussian_filter1d
+    from motionviewer.core.lite import gaussian_filter1d
 
     index = np.asarray(index, dtype=float)
     if len(index) < 3 or sigma <= 0:

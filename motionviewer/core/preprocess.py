@@ -24,10 +24,8 @@ import functools
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.interpolate import CubicSpline
-from scipy.ndimage import gaussian_filter1d
-
 from motionviewer.core.errors import MotionViewerError, check_range
+from motionviewer.core.lite import gaussian_filter1d
 from motionviewer.core.motion import Motion, bone_lengths
 
 __all__ = [
@@ -133,6 +131,10 @@ def resample(motion: Motion, fps: float = 30.0) -> Motion:
     t_old = np.arange(motion.n_frames) / motion.fps
     n_new = int(np.floor(motion.duration * fps + 1e-6)) + 1
     t_new = np.arange(n_new) / fps
+    # imported here, not at the top: scipy.interpolate pulls in scipy.optimize, 0.3-0.45 s of a
+    # fresh process (benchmarks/startup_cli.py), and clips already at the working rate never need it
+    from scipy.interpolate import CubicSpline
+
     spline = CubicSpline(t_old, pos, axis=0)
     meta = dict(motion.meta, source_fps=motion.meta.get("source_fps", motion.fps))
     return Motion(spline(t_new), fps, motion.joint_names, motion.parents, motion.name, motion.source, meta)

@@ -32,9 +32,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.ndimage import gaussian_filter1d
 
 from motionviewer.core.errors import MotionViewerError
+from motionviewer.core.lite import gaussian_filter1d  # scipy.ndimage costs 0.1-0.25 s of start-up
 from motionviewer.core.preprocess import split_root
 
 __all__ = ["FEATURES", "UNITS", "MIN_GAP", "gait_features", "gap_share", "style_block", "FeatureInfo"]

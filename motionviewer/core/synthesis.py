@@ -23,9 +23,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import linear_sum_assignment
 
 from motionviewer.core.errors import ParameterError, check_range
+from motionviewer.core.lite import linear_sum_assignment  # scipy.optimize costs 0.3-0.45 s of start-up
 from motionviewer.core.preprocess import set_bone_lengths
 
 __all__ = ["core_components", "match_components", "Blender", "READINGS", "MODES", "SYNTHESES", "FEET",

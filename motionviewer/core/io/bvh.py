@@ -21,9 +21,10 @@ import stat
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from motionviewer.core.errors import MotionFormatError
+# numpy Euler matrices: scipy.spatial.transform costs about 0.2 s of a fresh process (benchmarks/startup_cli.py)
+from motionviewer.core.lite import euler_matrices
 
 __all__ = ["BvhData", "read_bvh", "parse_bvh", "forward_kinematics", "write_bvh", "format_bvh",
            "read_file_bytes", "decode_text", "split_lines"]
@@ -429,7 +430,7 @@ def forward_kinematics(bvh: BvhData, frames=None):
             else:
                 axes += which
                 cols.append(s + c)
-        local_r = Rotation.from_euler(axes, motion[:, cols], degrees=True).as_matrix() if axes else eye
+        local_r = euler_matrices(axes, motion[:, cols], degrees=True) if axes else eye
         p = bvh.parents[j]
         if p < 0:
             rot[:, j] = local_r
