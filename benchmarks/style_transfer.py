@@ -46,7 +46,7 @@ DEMO = [("demo:neutral", "demo:limp-left"), ("demo:neutral", "demo:old"), ("demo
         ("demo:neutral", "demo:angry")]
 
 VARIANTS = {
-    "paper": (dict(synthesis="paper", feet="off", dtw_feature="height"), False),
+    "paper": (dict(synthesis="paper", feet="off", dtw_feature="height", dtw_open=False), False),
     "naive": (dict(synthesis="interpolate", feet="off", dtw_feature="feet"), True),
     "delta": (dict(synthesis="delta", feet="lock", dtw_feature="feet"), False),
     "interp": (dict(synthesis="interpolate", feet="lock", dtw_feature="feet"), False),

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import json
 
 from motionviewer.core.errors import MotionViewerError
@@ -25,8 +26,8 @@ def add_method_options(p, *, synthesis=True):
                        help="delta: the style change applied to A's own motion; paper: the paper's reconstruction-only "
                             "synthesis; interpolate: naive interpolation of A and warped B (a baseline)")
         g.add_argument("--feet", choices=["lock", "off"], help="lock ground contacts with IK (lock) or not (off)")
-        g.add_argument("--dtw-open", dest="dtw_open", action="store_true", default=None,
-                       help="open begin and end: B's first and last matched frames are free")
+        g.add_argument("--dtw-open", dest="dtw_open", action=argparse.BooleanOptionalAction, default=None,
+                       help="open begin and end: B's first and last matched frames are free (default on)")
         g.add_argument("--dtw-joint", dest="dtw_joint", help="canonical joint DTW aligns on (default l_ankle)")
         g.add_argument("--dtw-feature", dest="dtw_feature", choices=["height", "height+velocity", "feet", "position", "pose"],
                        help="signal DTW aligns (default feet: both ankle heights)")

@@ -20,7 +20,8 @@ import numpy as np
 
 from motionviewer.core.lite import binary_closing, binary_opening  # scipy.ndimage costs 0.1-0.25 s of start-up
 
-__all__ = ["detect_contacts", "blend_contacts", "contact_correction", "lock_feet", "two_bone_ik", "SIDES"]
+__all__ = ["detect_contacts", "blend_contacts", "contact_correction", "plant_references", "lock_feet", "two_bone_ik",
+           "SIDES"]
 
 SIDES = ("l", "r")
 
@@ -110,10 +111,24 @@ def _smoothstep(t):
     return t * t * (3.0 - 2.0 * t)
 
 
-def _intervals(c):
-    """(start, stop) of each run of True in a bool vector (stop exclusive)."""
-    x = np.diff(np.concatenate([[0], c.astype(np.int8), [0]]))
-    return list(zip(np.flatnonzero(x == 1), np.flatnonzero(x == -1)))
+def _ease(c, corr, ease):
+    """Fade each contact's first and last correction out over ``ease`` frames either side, in place.
+
+    Frames outside the contacts take ``w * corr[edge]`` of the nearer contact edge, ``w`` a
+    smoothstep from 1 at the edge to 0 at ``ease + 1`` frames away.
+    """
+    F = len(c)
+    idx = np.arange(F)
+    prev = np.maximum.accumulate(np.where(c, idx, -F - ease - 1))
+    nxt = np.minimum.accumulate(np.where(c, idx, 2 * F + ease + 1)[::-1])[::-1]
+    w_prev = _smoothstep(1.0 - (idx - prev) / (ease + 1.0))
+    w_next = _smoothstep(1.0 - (nxt - idx) / (ease + 1.0))
+    use_prev = w_prev >= w_next
+    w = np.where(use_prev, w_prev, w_next)
+    edge = np.clip(np.where(use_prev, prev, nxt), 0, F - 1)
+    out = ~c & (w > 0)
+    corr[out] = w[out, None] * corr[edge[out]]
+    return corr
 
 
 def contact_correction(res, ref, ref_contact, contact, ease=4, hover=0.01, max_shift=0.06):
@@ -121,8 +136,12 @@ def contact_correction(res, ref, ref_contact, contact, ease=4, hover=0.01, max_s
 
     Inside each contact interval the joint is held at one ground-plane point plus the small drift
     the reference clip's own foot has there (so where the result already is the reference, nothing
-    moves); its height follows the reference's. The correction at an interval's first and last
-    frames fades out over ``ease`` frames either side (a smoothstep), where the nearer interval wins.
+    moves); it is pulled down where it hovers more than ``hover`` above the reference's height
+    (never pushed up: the floor clamp does that, and the knee's bend in stance stays the result's
+    own). A contact that would drag the foot further than ``max_shift`` is not one the result
+    stands on (a contact carried over from the other clip, or a clip's first frames): it is only
+    planted that far. The correction at an interval's first and last frames fades out over
+    ``ease`` frames either side (a smoothstep); the nearer interval wins.
 
     Parameters
     ----------
@@ -130,7 +149,7 @@ def contact_correction(res, ref, ref_contact, contact, ease=4, hover=0.01, max_s
         The joint in the result.
     ref : ndarray, shape (n_frames, 3)
         The joint as it should move while planted (A's where A is planted, B's elsewhere), with
-        its height already relative to A's floor.
+        its height relative to A's floor.
     ref_contact : ndarray, shape (n_frames,), bool
         Frames where ``ref``'s ground-plane drift is followed (A's own contacts).
     contact : ndarray, shape (n_frames,), bool
@@ -140,37 +159,63 @@ def contact_correction(res, ref, ref_contact, contact, ease=4, hover=0.01, max_s
     max_shift : float
         Largest correction (metres) of one contact; a contact that needs more is scaled down.
     """
-    F = len(res)
-    corr = np.zeros((F, 3))
-    weight = np.zeros(F)
-    for s, e in _intervals(contact):
-        rc = ref_contact[s:e]
-        drift = np.zeros((e - s, 2))
-        if rc.any():
-            drift[rc] = ref[s:e][rc][:, [0, 2]] - ref[s:e][rc][:, [0, 2]].mean(axis=0)
-        anchor = (res[s:e, [0, 2]] - drift).mean(axis=0)
-        c = np.empty((e - s, 3))
-        c[:, [0, 2]] = anchor + drift - res[s:e][:, [0, 2]]
-        # height: only pulled down where the foot hovers above the planted height (never pushed up
-        # here: the floor clamp does that), so the knee's bend in stance stays the result's own
-        c[:, 1] = np.minimum(0.0, ref[s:e, 1] + hover - res[s:e, 1])
-        # a foot that would have to be dragged far is not standing there (a contact carried over
-        # from the other clip, or the clip's first frames): plant it only as far as max_shift
-        shift = np.linalg.norm(c[:, [0, 2]], axis=1).max()
-        if shift > max_shift:
-            c *= max_shift / shift
-        corr[s:e] = c
-        weight[s:e] = 1.0
-        for k in range(1, ease + 1):
-            w = _smoothstep(1.0 - k / (ease + 1.0))
-            for f, edge in ((s - k, 0), (e - 1 + k, -1)):
-                if 0 <= f < F and w > weight[f]:
-                    corr[f], weight[f] = w * c[edge], w
-    return corr
+    c = np.asarray(contact, bool)
+    res = np.asarray(res, dtype=float)
+    ref = np.asarray(ref, dtype=float)
+    one = res.ndim == 2
+    if one:
+        res, ref = res[:, None], ref[:, None]
+    F, J = res.shape[:2]
+    corr = np.zeros((F, J, 3))
+    if c.any():
+        lab_c = (np.cumsum(c & ~np.concatenate([[False], c[:-1]])) - 1)[c]  # interval of each contact frame
+        n = int(lab_c[-1]) + 1
+        # A's own drift within each interval, over the frames where A is planted
+        rc = np.asarray(ref_contact, bool)[c].astype(float)
+        xz_ref = ref[c][..., [0, 2]].reshape(len(lab_c), -1)
+        xz_res = res[c][..., [0, 2]].reshape(len(lab_c), -1)
+        cnt = np.maximum(np.bincount(lab_c, weights=rc, minlength=n), 1)
+        mean_ref = np.stack([np.bincount(lab_c, weights=xz_ref[:, k] * rc, minlength=n)
+                             for k in range(xz_ref.shape[1])], axis=1) / cnt[:, None]
+        drift = rc[:, None] * (xz_ref - mean_ref[lab_c])
+        size = np.bincount(lab_c, minlength=n)
+        anchor = np.stack([np.bincount(lab_c, weights=(xz_res - drift)[:, k], minlength=n)
+                           for k in range(xz_res.shape[1])], axis=1) / size[:, None]
+        cc = np.empty((len(lab_c), J, 3))
+        cc[..., [0, 2]] = (anchor[lab_c] + drift - xz_res).reshape(len(lab_c), J, 2)
+        cc[..., 1] = np.minimum(0.0, ref[c][..., 1] + hover - res[c][..., 1])
+        shift = np.zeros(n)
+        np.maximum.at(shift, lab_c, np.linalg.norm(cc[..., [0, 2]], axis=2).max(axis=1))
+        cc *= np.minimum(1.0, max_shift / np.maximum(shift, 1e-12))[lab_c, None, None]
+        corr[c] = cc
+        corr = _ease(c, corr.reshape(F, -1), ease).reshape(F, J, 3)
+    return corr[:, 0] if one else corr
 
 
-def lock_feet(positions, joint_names, parents, lengths, contacts, floor, reference, reference_contacts,
-              alternative=None, ease=4):
+def plant_references(reference, reference_contacts, joint_names, floor, alternative=None) -> dict:
+    """How each foot joint should move while planted, per side: ``{side: (joints, ref (F, J, 3), A's contacts)}``.
+
+    A's joint where A is planted; elsewhere its ground position is A's but its height is B's (in
+    A's timing) relative to B's floor, put on A's floor. Independent of ``alpha``: computed once.
+    """
+    names = list(joint_names)
+    out = {}
+    for c, side in enumerate(SIDES):
+        js = [(j, kind) for kind in ("ankle", "toe") if (j := _idx(names, f"{side}_{kind}")) is not None]
+        if not js:
+            continue
+        ref_c = np.asarray(reference_contacts[:, c], bool)
+        ref = np.array(reference[:, [j for j, _ in js]], dtype=float)
+        if alternative is not None:
+            for i, (j, kind) in enumerate(js):
+                alt = alternative[:, j, 1]
+                other = alt - alt.min() + floor.get(kind, alt.min())
+                ref[:, i, 1] = np.where(ref_c, ref[:, i, 1], other)
+        out[side] = ([j for j, _ in js], ref, ref_c)
+    return out
+
+
+def lock_feet(positions, joint_names, lengths, contacts, floor, references, ease=4):
     """Plant contact feet, keep feet above the floor, re-solve the knees.
 
     Parameters
@@ -178,20 +223,15 @@ def lock_feet(positions, joint_names, parents, lengths, contacts, floor, referen
     positions : ndarray, shape (n_frames, n_joints, 3)
         World positions with the right bone lengths (the result).
     joint_names : sequence of str
-    parents : sequence of int
     lengths : ndarray, shape (n_joints,)
         Bone lengths (from each joint's parent).
     contacts : ndarray, shape (n_frames, 2), bool
         Left and right contacts to plant (:func:`blend_contacts`).
     floor : dict
         ``{"ankle": h, "toe": h}`` (:func:`motionviewer.core.metrics.floor_heights` of A).
-    reference : ndarray, shape (n_frames, n_joints, 3)
-        Clip A (world): where A's own foot is planted the result's follows its small drift and its
-        height, so at ``alpha = 0`` the result is A exactly.
-    reference_contacts : ndarray, shape (n_frames, 2), bool
-        A's contacts.
-    alternative : ndarray, shape (n_frames, n_joints, 3), optional
-        B in A's timing: gives the planted height where A's foot is not planted (relative to the floor).
+    references : dict
+        :func:`plant_references` of A (and B in A's timing): where A's own foot is planted the
+        result's follows its small drift, so at ``alpha = 0`` the result is A exactly.
     ease : int
         Frames over which a lock eases in and out.
 
@@ -204,56 +244,55 @@ def lock_feet(positions, joint_names, parents, lengths, contacts, floor, referen
     names = list(joint_names)
     for c, side in enumerate(SIDES):
         hip, knee, ankle, toe = (_idx(names, f"{side}_{k}") for k in ("hip", "knee", "ankle", "toe"))
-        if hip is None or knee is None or ankle is None:
+        if hip is None or knee is None or ankle is None or side not in references:
             continue
-        planted = np.asarray(contacts[:, c], bool)
-        ref_c = np.asarray(reference_contacts[:, c], bool)
-        toe_off = pos[:, toe] - pos[:, ankle] if toe is not None else None
-        targets = {}
-        for j, kind in ((ankle, "ankle"), (toe, "toe")):
-            if j is None:
-                continue
-            ref = np.array(reference[:, j], dtype=float)
-            if alternative is not None:
-                alt_floor = np.min(alternative[:, j, 1])
-                other = alternative[:, j, 1] - alt_floor + floor.get(kind, alt_floor)
-                ref[:, 1] = np.where(ref_c, ref[:, 1], other)
-            t = pos[:, j] + contact_correction(pos[:, j], ref, ref_c, planted, ease)
-            t[:, 1] = np.maximum(t[:, 1], floor.get(kind, -np.inf))
-            targets[kind] = t
-        # swing the leg about the hip rather than bend it: the ankle keeps its distance from the
-        # hip (so the knee keeps its flexion, which is style) unless that would put it under the floor
-        t = targets["ankle"]
-        v = t - pos[:, hip]
-        reach = np.linalg.norm(pos[:, ankle] - pos[:, hip], axis=1)
-        swung = pos[:, hip] + v * (reach / np.maximum(np.linalg.norm(v, axis=1), 1e-9))[:, None]
-        keep = swung[:, 1] >= floor.get("ankle", -np.inf)
-        t = np.where(keep[:, None], swung, t)
-        k_new, a_new = two_bone_ik(pos[:, hip], pos[:, knee], t, lengths[knee], lengths[ankle])
-        # frames the lock leaves alone keep their leg as it is (IK keeps a straight leg a hair bent)
-        same = (np.linalg.norm(t - pos[:, ankle], axis=1) < 1e-9)[:, None]
-        k_new = np.where(same, pos[:, knee], k_new)
-        a_new = np.where(same, pos[:, ankle], a_new)
-        pos[:, knee], pos[:, ankle] = k_new, a_new
-        if toe is not None:
-            d = targets["toe"] - a_new
-            bad = np.linalg.norm(d, axis=1) < 1e-6
-            d[bad] = toe_off[bad]
-            d *= (lengths[toe] / np.maximum(np.linalg.norm(d, axis=1), 1e-9))[:, None]
-            # a toe under the floor turns up about the ankle until it touches it (length kept)
-            f_toe = floor.get("toe", -np.inf)
-            low = a_new[:, 1] + d[:, 1] < f_toe
-            if low.any():
-                dy = np.maximum(f_toe - a_new[low, 1], -lengths[toe])
-                dy = np.minimum(dy, lengths[toe])
-                h = np.sqrt(np.maximum(lengths[toe] ** 2 - dy ** 2, 0.0))
-                hn = np.linalg.norm(d[low][:, [0, 2]], axis=1)
-                scale = np.divide(h, hn, out=np.zeros_like(h), where=hn > 1e-9)
-                d[low, 0] *= scale
-                d[low, 2] *= scale
-                d[low, 1] = dy
-            pos[:, toe] = a_new + d
+        js, ref, ref_c = references[side]
+        targets = pos[:, js] + contact_correction(pos[:, js], ref, ref_c, np.asarray(contacts[:, c], bool), ease)
+        for i, j in enumerate(js):
+            kind = "toe" if j == toe else "ankle"
+            targets[:, i, 1] = np.maximum(targets[:, i, 1], floor.get(kind, -np.inf))
+        a_new = _place_leg(pos, hip, knee, ankle, targets[:, js.index(ankle)], lengths, floor)
+        if toe is not None and toe in js:
+            pos[:, toe] = _place_toe(a_new, targets[:, js.index(toe)], pos[:, toe] - positions[:, ankle],
+                                     lengths[toe], floor.get("toe", -np.inf))
     return pos
+
+
+def _place_leg(pos, hip, knee, ankle, target, lengths, floor):
+    """Move knee and ankle (in ``pos``) so the ankle reaches ``target``; returns the new ankle (F, 3).
+
+    The leg swings about the hip rather than bends: the ankle keeps its distance from the hip (so
+    the knee keeps its flexion, which is style) unless that would put it under the floor.
+    """
+    v = target - pos[:, hip]
+    reach = np.linalg.norm(pos[:, ankle] - pos[:, hip], axis=1)
+    swung = pos[:, hip] + v * (reach / np.maximum(np.linalg.norm(v, axis=1), 1e-9))[:, None]
+    t = np.where((swung[:, 1] >= floor.get("ankle", -np.inf))[:, None], swung, target)
+    k_new, a_new = two_bone_ik(pos[:, hip], pos[:, knee], t, lengths[knee], lengths[ankle])
+    # frames the lock leaves alone keep their leg as it is (IK keeps a straight leg a hair bent)
+    same = (np.linalg.norm(t - pos[:, ankle], axis=1) < 1e-9)[:, None]
+    pos[:, knee] = np.where(same, pos[:, knee], k_new)
+    pos[:, ankle] = np.where(same, pos[:, ankle], a_new)
+    return pos[:, ankle]
+
+
+def _place_toe(ankle, target, old_offset, length, floor_toe):
+    """The toe at ``length`` from the ankle toward its target, turned up about the ankle where it
+    would be under the floor, shape (F, 3)."""
+    d = target - ankle
+    bad = np.linalg.norm(d, axis=1) < 1e-6
+    d[bad] = old_offset[bad]
+    d *= (length / np.maximum(np.linalg.norm(d, axis=1), 1e-9))[:, None]
+    low = ankle[:, 1] + d[:, 1] < floor_toe
+    if low.any():
+        dy = np.clip(floor_toe - ankle[low, 1], -length, length)
+        h = np.sqrt(np.maximum(length ** 2 - dy ** 2, 0.0))
+        hn = np.linalg.norm(d[low][:, [0, 2]], axis=1)
+        scale = np.divide(h, hn, out=np.zeros_like(h), where=hn > 1e-9)
+        d[low, 0] *= scale
+        d[low, 2] *= scale
+        d[low, 1] = dy
+    return ankle + d
 
 
 def two_bone_ik(hip, knee, target, l1, l2):

@@ -107,10 +107,12 @@ def dtw_c(a, b, window=None):
     return float(dist) ** 2, np.asarray(path, dtype=np.int64)
 
 
-def dtw_numpy(a, b, window=None):
+def dtw_numpy(a, b, window=None, open_end=False):
     """The same DTW in plain numpy (test oracle; ~30x slower than :func:`dtw_c`).
 
-    Same parameters and returns as :func:`dtw_c`.
+    Same parameters and returns as :func:`dtw_c`; ``open_end`` frees B's first and last matched
+    frames (the path covers all of A; the cheapest end, the earliest on a tie; at A's first frame a
+    fresh start beats a step left on a tie), as :func:`motionviewer.core.dtw_kernel.dtw_path` does.
     """
     a2, b2 = _as_2d(a), _as_2d(b)
     r, c = len(a2), len(b2)
@@ -118,6 +120,8 @@ def dtw_numpy(a, b, window=None):
     w = max(r, c) if window is None else int(window)
     D = np.full((r + 1, c + 1), np.inf)
     D[0, 0] = 0.0
+    if open_end:
+        D[0, :] = 0.0
     for i in range(r):
         lo = max(0, i - max(0, r - c) - w + 1)
         hi = min(c, i + max(0, c - r) + w)
@@ -128,11 +132,13 @@ def dtw_numpy(a, b, window=None):
         t = ci + np.minimum(D[i, lo:hi], D[i, lo + 1:hi + 1])
         S = np.cumsum(ci)
         D[i + 1, lo + 1:hi + 1] = S + np.minimum.accumulate(t - S)
-    if not np.isfinite(D[r, c]):
+    j = int(np.argmin(D[r, 1:])) + 1 if open_end else c
+    if not np.isfinite(D[r, j]):
         raise MotionViewerError("the DTW window is too narrow to join the two clips' ends")
-    i, j = r, c
+    total = float(D[r, j])
+    i = r
     path = [(i - 1, j - 1)]
-    while i > 1 or j > 1:
+    while i > 1 or (j > 1 and not open_end):
         if i == 1:
             j -= 1
         elif j == 1:
@@ -146,7 +152,7 @@ def dtw_numpy(a, b, window=None):
             else:
                 j -= 1
         path.append((i - 1, j - 1))
-    return float(D[r, c]), np.array(path[::-1], dtype=np.int64)
+    return total, np.array(path[::-1], dtype=np.int64)
 
 
 def warp_index(path, n_a) -> np.ndarray:
@@ -223,7 +229,7 @@ def foot_signal(local, joint_names, joint="l_ankle", feature="height", fps=30.0)
     return np.column_stack([p[:, 1], vel])
 
 
-def align(signal_a, signal_b, window=None, method="auto") -> Alignment:
+def align(signal_a, signal_b, window=None, method="auto", open_end=False) -> Alignment:
     """Align clip B onto clip A by DTW of their signals.
 
     Parameters
@@ -236,6 +242,9 @@ def align(signal_a, signal_b, window=None, method="auto") -> Alignment:
         Kernel: ``auto`` (default) is the exact anti-diagonal kernel of
         :mod:`motionviewer.core.dtw_kernel` where it is built, else the numpy oracle (same
         paths); ``c`` is dtaidistance's C code (breaks ties its own way; kept for comparison).
+    open_end : bool
+        Open begin and end in B: the path covers every frame of A but may start and end anywhere
+        in B (for clips that start or stop at another phase of the stride). Not with ``c``.
 
     Returns
     -------
@@ -247,13 +256,17 @@ def align(signal_a, signal_b, window=None, method="auto") -> Alignment:
     if method == "auto":
         method = "kernel" if dtw_kernel.available() else "numpy"
     if method == "kernel":
-        cost, path = dtw_kernel.dtw_path(a, b, window)
+        cost, path = dtw_kernel.dtw_path(a, b, window, open_end=open_end)
     elif method == "c":
+        if open_end:
+            raise ParameterError("open begin and end needs the exact kernel or the numpy oracle, not method 'c'")
         cost, path = dtw_c(a, b, window)
     elif method == "numpy":
-        cost, path = dtw_numpy(a, b, window)
+        cost, path = dtw_numpy(a, b, window, open_end=open_end)
     else:
         raise ParameterError(f"dtw method must be 'auto', 'kernel', 'c' or 'numpy', got {method!r}")
-    if len(path) == 0 or tuple(path[0]) != (0, 0) or tuple(path[-1]) != (len(a) - 1, len(b) - 1):
+    ends = (path[0][0] == 0 and path[-1][0] == len(a) - 1) if open_end else \
+        (tuple(path[0]) == (0, 0) and tuple(path[-1]) == (len(a) - 1, len(b) - 1))
+    if len(path) == 0 or not ends:
         raise MotionViewerError("DTW found no path joining both clips' ends (is the window too narrow?)")
     return Alignment(cost, path, a, b, warp_index(path, len(a)))

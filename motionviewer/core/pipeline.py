@@ -38,7 +38,7 @@ from motionviewer.core.decomposition import (
     EXACT_MAX_K, INITS, SOLVERS, STEPS, THRESHOLDINGS, WEIGHTS, BasicMotions, decompose_levels, svd_bound,
 )
 from motionviewer.core.errors import MotionViewerError, ParameterError, check_range
-from motionviewer.core.contacts import blend_contacts, detect_contacts, lock_feet
+from motionviewer.core.contacts import blend_contacts, detect_contacts, lock_feet, plant_references
 from motionviewer.core.metrics import (
     bone_error_mm, displacement_mm, floor_heights, floor_penetration_mm, foot_skate_mm, jitter_mm, pose_distance_mm,
     rmse_mm,
@@ -51,8 +51,8 @@ from motionviewer.core.preprocess import (
 )
 from motionviewer.core.skeleton import CANONICAL_JOINTS, map_to_canonical
 from motionviewer.core.synthesis import (
-    FEET, MODES, READINGS, SYNTHESES, Blender, blend_trajectory, bone_directions, build_from_directions,
-    restore_bone_lengths, slerp_directions, trajectory_steps,
+    FEET, MODES, READINGS, SYNTHESES, Blender, DirectionSlerp, blend_trajectory, bone_directions,
+    build_from_directions, restore_bone_lengths, trajectory_steps,
 )
 
 __all__ = ["Params", "Session", "Prepared", "Result", "ClipDecomposition", "decompose_clip", "canonical_clip",
@@ -63,6 +63,12 @@ log = logging.getLogger(__name__)
 #: documented ranges of the numeric parameters (inclusive)
 PARAM_RANGES = {"alpha": (0.0, 1.0), "k": (1, 100), "f": (0.0, 1.0), "levels": (1, 10),
                 "max_iter": (1, 10000), "tol": (0.0, 0.1), "fps": (1.0, 240.0)}
+
+#: Gaussian width (frames) of the warp-index smoothing: the DTW path's stair steps make warped B
+#: stop and start. Measured on the 13 benchmark pairs (benchmarks/style_transfer.py): 2 frames keeps
+#: the most style (9 pairs with every feature monotone and >= 0.8 of the gap; 4 frames: 7, 6
+#: frames: 4) while taking warped B's jitter from 2-3x B's own down by a third
+WARP_SMOOTH_FRAMES = 2
 
 _blas_limited = False
 
@@ -143,7 +149,7 @@ class Params:
     dtw_joint: str = "l_ankle"
     dtw_feature: str = "feet"
     dtw_window: int | None = None
-    dtw_open: bool = False
+    dtw_open: bool = True
     max_iter: int = 300
     tol: float = 1e-5
     fps: float = 30.0
@@ -395,11 +401,11 @@ class Session:
         t0 = time.perf_counter()
         sa = dtw_mod.foot_signal(local_a, common, params.dtw_joint, params.dtw_feature, params.fps)
         sb = dtw_mod.foot_signal(local_b, common, params.dtw_joint, params.dtw_feature, params.fps)
-        alignment = dtw_mod.align(sa, sb, params.dtw_window)
+        alignment = dtw_mod.align(sa, sb, params.dtw_window, open_end=params.dtw_open)
         t_dtw = (time.perf_counter() - t0) * 1e3
         t0 = time.perf_counter()
         # the path's stair steps would make warped B stop and start (jitter): smooth the index
-        local_bw = dtw_mod.warp(local_b, dtw_mod.smooth_index(alignment.index_b))
+        local_bw = dtw_mod.warp(local_b, dtw_mod.smooth_index(alignment.index_b, WARP_SMOOTH_FRAMES))
         X1, X2 = flatten(local_a), flatten(local_bw)
         # one deviation pooled over both puts the components in one space; each clip is centred
         # on its own mean pose, so that no dense offset between the two mean poses has to be
@@ -495,7 +501,8 @@ class Session:
         # B's contacts on B's own motion (its feet really stop there), carried into A's timing
         cb = detect_contacts(prep.b.positions, names, fps)
         idx = np.clip(np.rint(prep.alignment.index_b).astype(int), 0, prep.b.n_frames - 1)
-        out = (floor, ca, cb[idx])
+        cb = cb[idx]
+        out = (floor, ca, cb, plant_references(prep.a.positions, ca, names, floor, prep.b_warped.positions))
         with self._lock:
             self._feet.setdefault(key, out)
             return self._feet[key]
@@ -546,11 +553,11 @@ class Session:
         a = prep.local_a
         steps_a = trajectory_steps(prep.traj_a)
         if params.mode == "blend":
-            steps_b = trajectory_steps(prep.traj_b.resampled(dtw_mod.smooth_index(prep.alignment.index_b)))
+            steps_b = trajectory_steps(prep.traj_b.resampled(dtw_mod.smooth_index(prep.alignment.index_b, WARP_SMOOTH_FRAMES)))
         else:
             steps_b = steps_a  # an exchange keeps A's stride
-        out = (bone_directions(a, prep.parents), bone_directions(target, prep.parents), a[:, root], target[:, root],
-               steps_a, steps_b)
+        out = (DirectionSlerp(bone_directions(a, prep.parents), bone_directions(target, prep.parents)),
+               a[:, root], target[:, root], steps_a, steps_b)
         with self._lock:
             self._blend.setdefault(key, out)
             return self._blend[key]
@@ -597,22 +604,21 @@ class Session:
             Xs, mean_alpha = self._form(params, prep, bms, bl)
             before = prep.to_world(Xs, mean_alpha)
         else:
-            ua, u1, ra, r1, steps_a, steps_b = self._directions(params, prep, bms, bl)
-            local = build_from_directions(ra + params.alpha * (r1 - ra), slerp_directions(ua, u1, params.alpha),
-                                          prep.parents, prep.lengths)
+            slerp, ra, r1, steps_a, steps_b = self._directions(params, prep, bms, bl)
+            local = build_from_directions(ra + params.alpha * (r1 - ra), slerp(params.alpha), prep.parents, prep.lengths)
             before = join_root(local, blend_trajectory(prep.traj_a, steps_a, steps_b, params.alpha))
         timings["blend"] = (time.perf_counter() - t0) * 1e3
         t0 = time.perf_counter()
-        after = restore_bone_lengths(before, prep.parents, prep.lengths)
+        # the delta and interpolate forms build every bone with A's length: restoring is the identity
+        after = restore_bone_lengths(before, prep.parents, prep.lengths) if params.synthesis == "paper" else before
         timings["restore"] = (time.perf_counter() - t0) * 1e3
         t0 = time.perf_counter()
         restored = after
         contacts = None
         if feet is not None:
-            floor, ca, cb = feet
+            floor, ca, cb, refs = feet
             contacts = blend_contacts(ca, cb, params.alpha)
-            after = lock_feet(after, prep.joint_names, prep.parents, prep.lengths, contacts, floor,
-                              prep.a.positions, ca, prep.b_warped.positions)
+            after = lock_feet(after, prep.joint_names, prep.lengths, contacts, floor, refs)
         timings["feet"] = (time.perf_counter() - t0) * 1e3
         t0 = time.perf_counter()
         metrics = self._result_metrics(params, prep, bl, before, restored, after, contacts)

@@ -30,7 +30,7 @@ from motionviewer.core.preprocess import set_bone_lengths
 
 __all__ = ["core_components", "match_components", "Blender", "READINGS", "MODES", "SYNTHESES", "FEET",
            "restore_bone_lengths", "bone_directions", "slerp_directions", "build_from_directions",
-           "blend_in_directions", "trajectory_steps", "blend_trajectory"]
+           "blend_in_directions", "trajectory_steps", "blend_trajectory", "DirectionSlerp"]
 
 READINGS = ("consistent", "literal")
 SYNTHESES = ("delta", "paper", "interpolate")
@@ -178,18 +178,43 @@ def bone_directions(positions, parents) -> np.ndarray:
     return _unit(bones)
 
 
+class DirectionSlerp:
+    """Spherical interpolation of unit vectors with everything but ``alpha`` precomputed.
+
+    Parameters
+    ----------
+    u0, u1 : ndarray, shape (..., 3)
+        Unit vectors (``alpha = 0`` gives ``u0``, ``1`` gives ``u1``). Where the two are (nearly)
+        parallel or opposite the normalised linear blend is used.
+    """
+
+    def __init__(self, u0, u1):
+        self.u0 = np.asarray(u0, dtype=float)
+        self.u1 = np.asarray(u1, dtype=float)
+        dot = np.clip(np.einsum("...c,...c->...", self.u0, self.u1), -1.0, 1.0)
+        self.theta = np.arccos(dot)
+        s = np.sin(self.theta)
+        self.ok = s > 1e-4
+        self.inv_sin = np.where(self.ok, 1.0 / np.where(self.ok, s, 1.0), 0.0)
+
+    def __call__(self, alpha) -> np.ndarray:
+        """The interpolated unit vectors, shape like ``u0``."""
+        w0 = np.sin((1.0 - alpha) * self.theta) * self.inv_sin
+        w1 = np.sin(alpha * self.theta) * self.inv_sin
+        out = w0[..., None] * self.u0 + w1[..., None] * self.u1
+        if not self.ok.all():
+            bad = ~self.ok
+            out[bad] = _unit((1.0 - alpha) * self.u0[bad] + alpha * self.u1[bad])
+        return out
+
+
 def slerp_directions(u0, u1, alpha) -> np.ndarray:
     """Spherical interpolation of unit vectors, shape (..., 3); ``alpha`` 0 gives ``u0``, 1 ``u1``.
 
-    Where the two are (nearly) parallel or opposite, the normalised linear blend is used.
+    Where the two are (nearly) parallel or opposite, the normalised linear blend is used. See
+    :class:`DirectionSlerp` to interpolate the same pair at many ``alpha``.
     """
-    dot = np.clip(np.einsum("...c,...c->...", u0, u1), -1.0, 1.0)
-    theta = np.arccos(dot)[..., None]
-    s = np.sin(theta)
-    ok = s > 1e-4
-    w0 = np.where(ok, np.sin((1.0 - alpha) * theta) / np.where(ok, s, 1.0), 1.0 - alpha)
-    w1 = np.where(ok, np.sin(alpha * theta) / np.where(ok, s, 1.0), alpha)
-    return _unit(w0 * u0 + w1 * u1)
+    return DirectionSlerp(u0, u1)(alpha)
 
 
 def build_from_directions(root, directions, parents, lengths) -> np.ndarray:
@@ -204,12 +229,17 @@ def build_from_directions(root, directions, parents, lengths) -> np.ndarray:
         Parents first (the canonical order).
     lengths : ndarray, shape (n_joints,)
     """
-    par = [int(p) for p in parents]
-    out = np.empty_like(np.asarray(directions, dtype=float))
-    L = np.asarray(lengths, dtype=float)
-    for j, p in enumerate(par):
-        out[:, j] = root if p < 0 else out[:, p] + L[j] * directions[:, j]
-    return out
+    from motionviewer.core.preprocess import _tree_levels
+
+    par = tuple(int(p) for p in parents)
+    # joints-first so each level's joints are contiguous blocks; one step per tree level, not per joint
+    d = np.ascontiguousarray(np.asarray(directions, dtype=float).transpose(1, 0, 2))
+    d *= np.asarray(lengths, dtype=float)[:, None, None]
+    out = np.empty_like(d)
+    out[par.index(-1)] = root
+    for js, ps in _tree_levels(par):
+        out[js] = out[ps] + d[js]
+    return out.transpose(1, 0, 2)
 
 
 def blend_in_directions(pos_a, pos_target, alpha, parents, lengths) -> np.ndarray:

@@ -91,7 +91,7 @@ def test_still_against_walk_and_back(normal, old):
 def test_left_foot_never_moves(normal, old):
     waving = _waving(normal)
     s = Session(waving, old)
-    prep = s.prepared(Params(dtw_feature="height"))
+    prep = s.prepared(Params(dtw_feature="height", dtw_open=False))
     assert np.ptp(prep.alignment.signal_a) < 1e-9  # the DTW signal really is constant
     path = prep.alignment.path
     assert tuple(path[0]) == (0, 0) and tuple(path[-1]) == (prep.a.n_frames - 1, prep.b.n_frames - 1)

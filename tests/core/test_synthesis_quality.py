@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from motionviewer.core.contacts import blend_contacts, detect_contacts, lock_feet, two_bone_ik
+from motionviewer.core.contacts import blend_contacts, detect_contacts, lock_feet, plant_references, two_bone_ik
 from motionviewer.core.dtw import smooth_index
 from motionviewer.core.motion import bone_lengths
 from motionviewer.core.pipeline import Params, Session
@@ -171,7 +171,8 @@ def test_locking_clip_a_onto_itself_changes_nothing():
     floor = floor_heights(a.positions, a.joint_names)
     c = detect_contacts(a.positions, a.joint_names, a.fps, floor)
     assert c.any(axis=0).all()
-    out = lock_feet(a.positions, a.joint_names, a.parents, lengths, blend_contacts(c, c, 0.5), floor, a.positions, c)
+    refs = plant_references(a.positions, c, a.joint_names, floor, a.positions)
+    out = lock_feet(a.positions, a.joint_names, lengths, blend_contacts(c, c, 0.5), floor, refs)
     assert np.abs(out - a.positions).max() < 2e-3  # only the retargeting's sub-mm rounding
 
 
@@ -182,3 +183,35 @@ def test_smooth_index_keeps_a_straight_warp():
     sm = smooth_index(stairs)
     assert np.all(np.diff(sm) >= 0) and sm[0] == 0 and sm[-1] == 49
     assert np.abs(np.diff(sm, 2)).max() < np.abs(np.diff(stairs, 2)).max()
+
+
+@pytest.mark.parametrize("integer", [False, True])
+def test_open_end_oracle_matches_the_kernel(integer):
+    from motionviewer.core import dtw, dtw_kernel
+
+    if not dtw_kernel.available():
+        pytest.skip("the compiled DTW kernel is not built here (pip install -e . builds it)")
+    rng = np.random.default_rng(7)
+    for _ in range(150):
+        n, m = rng.integers(2, 30, 2)
+        d = int(rng.integers(1, 3))
+        a, b = rng.normal(size=(n, d)), rng.normal(size=(m, d))
+        if integer:  # ties everywhere
+            a, b = np.round(a), np.round(b)
+        c1, p1 = dtw.dtw_numpy(a, b, open_end=True)
+        c2, p2 = dtw_kernel.dtw_path(a, b, open_end=True)
+        assert c1 == pytest.approx(c2) and np.array_equal(p1, p2)
+        assert p1[0][0] == 0 and p1[-1][0] == n - 1  # every frame of A is covered
+
+
+def test_open_end_lets_b_start_later():
+    from motionviewer.core.dtw import align
+
+    t = np.linspace(0, 4 * np.pi, 120)
+    a = np.sin(t)
+    b = np.sin(np.linspace(-np.pi, 4 * np.pi, 150))  # B starts half a cycle earlier
+    closed, opened = align(a, b), align(a, b, open_end=True)
+    assert opened.path[0][1] > 10 and opened.cost < closed.cost
+    s = Session(open_motion("demo:neutral"), open_motion("demo:limp-left"))
+    r = s.synthesize(Params(dtw_open=True))
+    assert r.prepared.alignment.path[0][0] == 0 and r.metrics["distance_to_b_mm"] > 0
