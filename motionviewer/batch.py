@@ -304,6 +304,34 @@ def _dask_client(scheduler, n_workers):
         yield client
 
 
+def _dask_map(client, func, chunks, kwargs):
+    """Submit chunks as earlier ones complete, a few per worker in flight: a run of millions of
+    pairs must not hold a future per chunk on the client."""
+    from dask.distributed import as_completed
+
+    n_workers = max(1, len(client.scheduler_info().get("workers", {})))
+    todo = iter(chunks)
+    futures = {}
+
+    def submit():
+        for c in todo:
+            fut = client.submit(func, c, pure=False, **kwargs)
+            futures[fut] = c
+            return fut
+        return None
+
+    ac = as_completed([f for f in (submit() for _ in range(4 * n_workers)) if f is not None])
+    for fut in ac:
+        chunk = futures.pop(fut)
+        try:
+            yield chunk, fut.result()
+        except Exception as exc:  # noqa: BLE001 - a lost worker fails its chunk only
+            yield chunk, exc
+        nxt = submit()
+        if nxt is not None:
+            ac.add(nxt)
+
+
 def execute(func, chunks, *, jobs=1, scheduler=None, **kwargs):
     """``func(chunk, **kwargs)`` for every chunk, yielding ``(chunk, result)`` as each completes.
 
@@ -326,14 +354,7 @@ def execute(func, chunks, *, jobs=1, scheduler=None, **kwargs):
     """
     if scheduler:
         with _dask_client(scheduler, max(1, jobs)) as client:
-            from dask.distributed import as_completed
-
-            futures = {client.submit(func, c, pure=False, **kwargs): c for c in chunks}
-            for fut in as_completed(futures):
-                try:
-                    yield futures[fut], fut.result()
-                except Exception as exc:  # noqa: BLE001 - a lost worker fails its chunk only
-                    yield futures[fut], exc
+            yield from _dask_map(client, func, chunks, kwargs)
         return
     if jobs == 1:
         for c in chunks:
