@@ -5,14 +5,23 @@ Each sub-command lives in its own module under :mod:`motionviewer.commands` with
 name, so adding a command is adding a file. Heavy imports happen inside the commands, so
 ``--help`` stays fast. Errors of the project's own types (and bad arguments) print one line on
 stderr and exit with status 2, never a traceback; ``-v``/``-vv`` turn on logging.
+
+Habits: options are never abbreviated (``--alph`` is an error, not ``--alpha``: an abbreviation
+that works today breaks silently when a new option shares its prefix); a mistyped option or
+command gets a suggestion (``did you mean --alpha?``, by :mod:`difflib`); every error names the
+sub-command (``motionviewer synth: error: ...``); a command that needs the GUI stack says in one
+line how to install it when it is missing; ``motionviewer completion bash`` prints a completion
+script.
 """
 
 from __future__ import annotations
 
 import argparse
+import difflib
 import importlib
 import logging
 import pkgutil
+import re
 import sys
 
 from motionviewer import __version__
@@ -23,9 +32,83 @@ __all__ = ["main", "build_parser"]
 _ORDER = ["view", "info", "synth", "decompose", "demo", "data", "convert", "video", "sweep", "batch", "similar"]
 
 
+#: top-level modules of the `gui` extra: a command that imports one without it gets one line
+GUI_MODULES = frozenset({"qtpy", "PySide6", "shiboken6", "pyvista", "pyvistaqt", "pyqtgraph", "vtk", "vtkmodules",
+                         "imageio", "imageio_ffmpeg", "matplotlib"})
+
+
+def _needs_extra(command, extra, module) -> int:
+    what = "the GUI stack" if extra == "gui" else f"the {extra} extra"
+    print(f"motionviewer {command}: error: this needs {what} ({module} is not installed): "
+          f'pip install "motionviewer[{extra}]"', file=sys.stderr)
+    return 2
+
+_VIEWER = ("qtpy", "PySide6", "pyvista", "pyvistaqt", "pyqtgraph")
+_VIDEO = ("pyvista", "imageio", "imageio_ffmpeg")
+
+
+def _modules_needed(args) -> tuple:
+    """(extra, modules) of an optional extra the parsed command will import: checked before it
+    starts, so an install without it fails at once, in one line, not after a progress bar (or,
+    for batch's Parquet table, after the whole batch)."""
+    if args.command == "view" or (args.command == "demo" and getattr(args, "preset", None)
+                                  and not (args.check or args.bvh or args.list)):
+        return "gui", _VIEWER
+    if args.command == "video":
+        return "gui", _VIDEO
+    if args.command == "sweep":
+        return "gui", _VIDEO + ("matplotlib",)
+    if args.command == "batch" and str(getattr(args, "out", "") or "").lower().endswith(".parquet"):
+        return "parquet", ("pyarrow",)
+    return None, ()
+
+
+def missing_module(args):
+    """``(extra, module)`` for the first module the command needs that is not installed, or ``None``."""
+    import importlib.util
+
+    extra, names = _modules_needed(args)
+    for name in names:
+        try:
+            if importlib.util.find_spec(name) is None:
+                return extra, name
+        except (ImportError, ValueError):
+            return extra, name
+    return None
+
+
 class _Parser(argparse.ArgumentParser):
+    def __init__(self, *args, **kwargs):
+        kwargs.setdefault("allow_abbrev", False)  # no silent abbreviations (see the module notes)
+        super().__init__(*args, **kwargs)
+
     def error(self, message):  # one line and exit 2, like every other failure
-        self.exit(2, f"{self.prog}: error: {message}\n")
+        self.exit(2, f"{self.prog}: error: {message}{suggestion(self, message)}\n")
+
+
+def option_strings(parser) -> list:
+    """Every option string ``parser`` takes (``--alpha``, ``-k`` ...)."""
+    return [s for a in parser._actions for s in a.option_strings]  # noqa: SLF001 - argparse has no public API
+
+
+def suggestion(parser, message: str) -> str:
+    """`` (did you mean X?)`` for an argparse error about a mistyped choice or option, else ``""``."""
+    close = []
+    m = re.search(r"invalid choice: '?([^'\s]+)'? \(choose from (.*)\)", message)
+    if m:
+        close = difflib.get_close_matches(m.group(1), re.findall(r"[\w.+-]+", m.group(2)), n=1, cutoff=0.6)
+    m = re.match(r"unrecognized arguments: (.*)", message)
+    if m:
+        for tok in m.group(1).split():
+            if tok.startswith("-"):
+                close = difflib.get_close_matches(tok.split("=", 1)[0], option_strings(parser), n=1, cutoff=0.6)
+                if close:
+                    break
+    return f" (did you mean {close[0]}?)" if close else ""
+
+
+def _subparser(parser, name):
+    return parser._subparsers._group_actions[0].choices.get(name)  # noqa: SLF001 - no public API for this
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -41,6 +124,16 @@ def build_parser() -> argparse.ArgumentParser:
     for name in names:
         importlib.import_module(f"motionviewer.commands.{name}").register(sub)
     return parser
+
+
+def _parse(parser, argv):
+    """``parse_args``, but an unknown option is reported by the sub-command it was given to (its
+    name in the message, a suggestion from its own options)."""
+    args, extras = parser.parse_known_args(argv)
+    if extras:
+        sub = _subparser(parser, args.command) if args.command else None
+        (sub or parser).error(f"unrecognized arguments: {' '.join(extras)}")
+    return args
 
 
 def _exit_on_sigterm():
@@ -60,19 +153,29 @@ def main(argv=None) -> int:
 
     argv = list(sys.argv[1:] if argv is None else argv)
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args = _parse(parser, argv)
     logging.basicConfig(level=[logging.WARNING, logging.INFO, logging.DEBUG][min(args.verbose, 2)],
                         format="%(levelname)s %(name)s: %(message)s")
     if args.command is None:
-        if "view" in parser._subparsers._group_actions[0].choices:  # noqa: SLF001 - argparse has no public API for this
-            args = parser.parse_args(["view"] + argv)
+        if _subparser(parser, "view") is not None:
+            args = _parse(parser, ["view"] + argv)
         else:
             parser.print_help()
             return 0
+    missing = missing_module(args)
+    if missing:
+        return _needs_extra(args.command, *missing)
     if args.command not in ("view", "demo"):
         _exit_on_sigterm()
     try:
         return int(args.func(args) or 0)
+    except ModuleNotFoundError as exc:
+        root = (exc.name or "").split(".")[0]
+        if root in GUI_MODULES:
+            return _needs_extra(args.command, "gui", exc.name)
+        if root == "pyarrow":
+            return _needs_extra(args.command, "parquet", exc.name)
+        raise
     except MotionViewerError as exc:
         print(f"motionviewer {args.command}: error: {exc}", file=sys.stderr)
         return 2
