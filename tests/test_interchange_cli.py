@@ -93,3 +93,18 @@ def test_humanml3d_array_converts_through_its_layout(tmp_path, capsys):
     assert load_motion(out).fps == 20
     rc = main(["info", str(tmp_path / "m.npy")])
     assert rc == 2 and "joints=" in capsys.readouterr().err
+
+
+def test_pybvh_reads_the_default_bvh_and_refuses_stretch_channels(bandai_old, tmp_path, capsys):
+    """pybvh, an independent reader, refuses position channels below the root: the default
+    (rotations only) is the file it reads, to the same joint positions."""
+    pybvh = pytest.importorskip("pybvh")
+    rot, stretched = tmp_path / "rot.bvh", tmp_path / "stretch.bvh"
+    assert main(["convert", str(bandai_old), str(rot), "--canonical"]) == 0
+    assert main(["convert", str(bandai_old), str(stretched), "--canonical", "--stretch"]) == 0
+    b = pybvh.read_bvh_file(str(rot))
+    names = [n.name for n in b.nodes if not n.name.startswith("EndSite")]
+    ours = load_motion(rot).subset(names).positions
+    assert np.abs(np.asarray(b.joint_positions()) - ours).max() < 1e-9
+    with pytest.raises(ValueError, match="position channels on non-root joints"):
+        pybvh.read_bvh_file(str(stretched))
