@@ -128,3 +128,30 @@ def test_batch_unreachable_scheduler(tmp_path, capsys):
     assert main(["batch", "demo:neutral", "demo:old", "--out", str(tmp_path / "r.csv"), "--scheduler",
                  "tcp://127.0.0.1:9", "--no-progress"]) == 2
     assert "cannot reach the Dask scheduler at tcp://127.0.0.1:9" in capsys.readouterr().err
+
+
+def test_interrupted_run_keeps_its_rows_and_resumes(tmp_path, monkeypatch):
+    out = tmp_path / "r.csv"
+    pairs = batch.make_pairs(["demo:neutral", "demo:old", "demo:sad"])
+    real, calls = batch.run_pair, []
+
+    def flaky(a, b, *args, **kw):
+        calls.append((a, b))
+        if len(calls) == 3:
+            raise KeyboardInterrupt
+        return real(a, b, *args, **kw)
+
+    monkeypatch.setattr(batch, "run_pair", flaky)
+    with pytest.raises(KeyboardInterrupt):
+        batch.run_batch(pairs, out, progress=False)
+    # the two pairs done before the interrupt are in the table, the journal is merged away
+    assert len(read_csv(out)) == 2 and not (tmp_path / "r.csv.part.jsonl").exists()
+    monkeypatch.setattr(batch, "run_pair", real)
+    s = batch.run_batch(pairs, out, progress=False)
+    assert (s["skipped"], s["ran"], s["ok"]) == (2, 4, 4) and len(read_csv(out)) == 6
+    # a journal left by a crash (no merge) counts as done too
+    journal = tmp_path / "r2.csv.part.jsonl"
+    journal.write_text(json.dumps({"a": "demo:neutral", "b": "demo:old", "status": "ok", "error": None}) + "\n"
+                       + '{"a": "cut by the cra')
+    s = batch.run_batch(pairs[:2], tmp_path / "r2.csv", progress=False)
+    assert (s["skipped"], s["ran"]) == (1, 1)
