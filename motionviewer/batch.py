@@ -400,6 +400,12 @@ class ResultStore:
         self.format = os.path.splitext(self.out)[1].lower().lstrip(".")
         if self.format not in ("csv", "parquet"):
             raise MotionViewerError(f"{self.out}: the results file must end in .csv or .parquet")
+        if self.format == "parquet":
+            try:  # said before the run, not after hours of work when the table is written
+                import pyarrow  # noqa: F401
+            except ImportError:
+                raise MotionViewerError(f"{self.out}: Parquet tables need pyarrow: pip install "
+                                        "'motionviewer[parquet]' (or write a .csv)") from None
         self.journal = self.out + ".part.jsonl"
         self.rows = {}
         if resume:

@@ -155,3 +155,19 @@ def test_interrupted_run_keeps_its_rows_and_resumes(tmp_path, monkeypatch):
                        + '{"a": "cut by the cra')
     s = batch.run_batch(pairs[:2], tmp_path / "r2.csv", progress=False)
     assert (s["skipped"], s["ran"]) == (1, 1)
+
+
+def test_parquet_without_pyarrow_is_refused_before_the_run(tmp_path, capsys, monkeypatch):
+    import builtins
+
+    real_import = builtins.__import__
+
+    def no_pyarrow(name, *args, **kw):
+        if name.startswith("pyarrow"):
+            raise ImportError(name)
+        return real_import(name, *args, **kw)
+
+    monkeypatch.setattr(builtins, "__import__", no_pyarrow)
+    assert main(["batch", "demo:neutral", "demo:old", "--out", str(tmp_path / "r.parquet"), "--no-progress"]) == 2
+    assert "pip install 'motionviewer[parquet]'" in capsys.readouterr().err
+    assert not list(tmp_path.iterdir())
