@@ -108,3 +108,28 @@ def test_pybvh_reads_the_default_bvh_and_refuses_stretch_channels(bandai_old, tm
     assert np.abs(np.asarray(b.joint_positions()) - ours).max() < 1e-9
     with pytest.raises(ValueError, match="position channels on non-root joints"):
         pybvh.read_bvh_file(str(stretched))
+
+
+def test_view_video_and_sweep_open_what_synth_wrote(written, tmp_path):
+    """The windowed commands read npz, CSV and glTF too (a screenshot of the real window, a short
+    GIF, a two-value sweep), through the same registry."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    assert main(["convert", str(written / "w.npz"), str(tmp_path / "w.glb")]) == 0
+    root = Path(__file__).resolve().parents[1]
+    env = {**__import__("os").environ, "PYTHONPATH": str(root)}
+    runs = [
+        ["view", str(written / "w.npz"), str(tmp_path / "w.glb"), "--screenshot", str(tmp_path / "v.png"),
+         "--size", "640x400"],
+        ["video", str(written / "w.csv"), str(written / "w.npz"), "--out", str(tmp_path / "v.gif"), "--frames", "4",
+         "--size", "320x120", "--no-sidecar"],
+        ["sweep", str(written / "w.npz"), str(written / "w.csv"), "--param", "f", "--values", "0.1,0.3",
+         "--plot", str(tmp_path / "s.png")],
+    ]
+    for argv in runs:
+        out = subprocess.run([sys.executable, "-m", "motionviewer", *argv], capture_output=True, text=True,
+                             timeout=300, env=env)
+        assert out.returncode == 0, (argv[0], out.stderr[-1500:])
+    assert all((tmp_path / f).stat().st_size > 1000 for f in ("v.png", "v.gif", "s.png"))

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 
-from motionviewer.commands._output import add_output_options, output_kwargs
+from motionviewer.commands._output import add_output_options, output_kwargs, report_fixed_length
 from motionviewer.commands._params import add_method_options, load_user_mapping, params_from_args
 
 
@@ -14,7 +14,7 @@ def register(sub):
                                    "against the rank-K SVD bound, sparsity, bone and foot-skating errors.")
     p.add_argument("file", help="a .bvh/.amc file, demo:<style> or <dataset>:<clip>")
     add_method_options(p, synthesis=False)
-    p.add_argument("--out", "-o", metavar="FILE", help="write the reconstruction (.npz, .csv or .bvh)")
+    p.add_argument("--out", "-o", metavar="FILE", help="write the reconstruction (.npz, .csv, .bvh or .glb)")
     p.add_argument("--json", action="store_true", help="print the metrics as JSON")
     add_output_options(p)
     p.set_defaults(func=run)
@@ -47,7 +47,9 @@ def run(args):
     if args.out:
         from motionviewer.core.io.export import save_motion
 
-        save_motion(res.reconstruction, args.out, sidecar=to_jsonable(rec), **output_kwargs(args))
+        out_kw = output_kwargs(args)
+        save_motion(res.reconstruction, args.out, sidecar=to_jsonable(rec), **out_kw)
+        report_fixed_length(res.reconstruction, args.out, out_kw.get("stretch", False))
     rec = to_jsonable(rec)
     if args.json:
         print(json.dumps(rec, indent=2))
