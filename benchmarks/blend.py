@@ -1,8 +1,12 @@
-"""Speed of an alpha change (issue 2): blend + denormalise + bone-length restoration, 600 frames.
+"""Speed of an alpha change, 600 frames: the default synthesis and the paper's, target under 2 ms.
 
-Baseline, measured in the same run: the straightforward implementation, which redoes the core
+The default (issue 10): turn A's bones toward warped B's (a slerp per bone), rebuild the body one
+tree level at a time, put it on the stride-blended root path and plant the feet (contacts, IK).
+The paper's form (issue 2): blend + denormalise + bone-length restoration. Baseline for both,
+measured in the same run: the straightforward paper implementation, which redoes the core
 components, the component matching and the basis products for every alpha (no precomputed
-Blender) and restores bone lengths by walking the tree one joint at a time. Run: python benchmarks/blend.py   Target: under 2 ms.
+Blender) and restores bone lengths by walking the tree one joint at a time.
+Run: python benchmarks/blend.py
 """
 
 from __future__ import annotations
@@ -36,7 +40,7 @@ def restore_joint_by_joint(positions, parents, lengths):
 def main():
     a, b = clip(shared("cmu-142/142_08.bvh")), clip(shared("cmu-142/142_09.bvh"))
     s = Session(a, b)
-    p = Params(k=10, f=0.1)
+    p = Params(k=10, f=0.1, synthesis="paper", feet="off")
     r = s.synthesize(p)
     prep = r.prepared
     bl = s.blender(p)
@@ -59,7 +63,21 @@ def main():
     res_ms, _ = median_ms(lambda: restore_bone_lengths(X, prep.parents, prep.lengths), repeat=200)
     naive_ms, _ = median_ms(naive, repeat=100, warmup=5)
     full_ms, _ = median_ms(lambda: s.synthesize(p.replace(alpha=next(alphas))), repeat=100, warmup=5)
-    row("blend + denormalise + restore (precomputed)", ours_ms, "ms", "target < 2 ms")
+    default = Params(k=10, f=0.1)
+    s.synthesize(default)
+    stages = ("blend", "denormalise", "restore", "feet")
+    per = {k: [] for k in stages}
+    for _ in range(200):
+        t = s.synthesize(default.replace(alpha=float(next(alphas)))).timings_ms
+        for k in stages:
+            per[k].append(t.get(k, 0.0))
+    tot = sorted(sum(v) for v in zip(*per.values()))
+    default_ms = tot[len(tot) // 2]
+    row("default: bones turned + root + feet planted", default_ms, "ms",
+        f"target < 2 ms; ratio to the baseline {default_ms / naive_ms:.3f}")
+    for k in ("blend", "feet"):
+        row(f"  of which {k}", sorted(per[k])[len(per[k]) // 2], "ms")
+    row("paper: blend + denormalise + restore (precomputed)", ours_ms, "ms", "target < 2 ms")
     row("  of which blend", blend_ms, "ms")
     row("  blend + denormalise", den_ms, "ms")
     row("  restoration", res_ms, "ms")

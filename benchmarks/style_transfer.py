@@ -50,6 +50,7 @@ VARIANTS = {
     "naive": (dict(synthesis="interpolate", feet="off", dtw_feature="feet"), True),
     "delta": (dict(synthesis="delta", feet="lock", dtw_feature="feet"), False),
     "interp": (dict(synthesis="interpolate", feet="lock", dtw_feature="feet"), False),
+    "interp-floor": (dict(synthesis="interpolate", feet="floor", dtw_feature="feet"), False),
     "interp-free": (dict(synthesis="interpolate", feet="off", dtw_feature="feet"), False),
 }
 
@@ -120,8 +121,31 @@ def main(argv=None):
               f"pen<=5: {ok(lambda s: s['pen'] <= 5)}  jitter<=1.5xA: {ok(lambda s: s['jit'] <= 1.5)}  "
               f"rest<=20: {ok(lambda s: s['rest'] <= 20)}  peaks<=2: {ok(lambda s: s['peaks'] <= 2)}  "
               f"median ms: {np.median([s['ms'] for s in rows]):.2f}")
+    exchange_table(pairs(args.quick))
     if args.json:
         Path(args.json).write_text(json.dumps(everything, indent=1, default=float))
+
+
+def exchange_table(pair_list, levels=3):
+    """What each basic motion carries: exchange level i alone (alpha = 1, default post-processing).
+
+    Prints, per pair and level, the median share of the A->B gap over the features where A and B
+    clearly differ, the number of those features moved at least a quarter of the way, and the
+    level's share of A's energy.
+    """
+    print(f"\nexchange of one basic motion of {levels} (alpha = 1): median gap share / features moved >= 0.25 "
+          f"/ energy share of the level")
+    for a, b in pair_list:
+        s = Session(open_motion(a), open_motion(b))
+        cells = []
+        for level in range(levels):
+            r = s.synthesize(Params(mode="exchange", levels=levels, level=level, alpha=1.0))
+            shares = [v for v in r.metrics["style"]["gap_share"].values() if v is not None]
+            energy = r.metrics["energy_share"][level]
+            med = float(np.median(shares)) if shares else float("nan")
+            moved = sum(v >= 0.25 for v in shares)
+            cells.append(f"L{level + 1}: {med:5.2f} {moved}/{len(shares)} {energy:4.2f}")
+        print(f"  {Path(a).stem[-12:]} vs {Path(b).stem[-14:]:16s} " + "   ".join(cells))
 
 
 if __name__ == "__main__":

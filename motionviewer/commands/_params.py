@@ -25,7 +25,9 @@ def add_method_options(p, *, synthesis=True):
         g.add_argument("--synthesis", choices=["delta", "paper", "interpolate"],
                        help="delta: the style change applied to A's own motion; paper: the paper's reconstruction-only "
                             "synthesis; interpolate: naive interpolation of A and warped B (a baseline)")
-        g.add_argument("--feet", choices=["lock", "off"], help="lock ground contacts with IK (lock) or not (off)")
+        g.add_argument("--feet", choices=["lock", "floor", "off"],
+                       help="plant ground contacts with IK and keep feet out of the floor (lock, default), only keep "
+                            "them out of the floor (floor), or leave them as blended (off)")
         g.add_argument("--dtw-open", dest="dtw_open", action=argparse.BooleanOptionalAction, default=None,
                        help="open begin and end: B's first and last matched frames are free (default on)")
         g.add_argument("--dtw-joint", dest="dtw_joint", help="canonical joint DTW aligns on (default l_ankle)")

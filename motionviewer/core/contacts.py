@@ -112,22 +112,26 @@ def _smoothstep(t):
 
 
 def _ease(c, corr, ease):
-    """Fade each contact's first and last correction out over ``ease`` frames either side, in place.
+    """Carry the corrections through the swings between contacts, in place.
 
-    Frames outside the contacts take ``w * corr[edge]`` of the nearer contact edge, ``w`` a
-    smoothstep from 1 at the edge to 0 at ``ease + 1`` frames away.
+    Between two contacts the correction moves from the first one's last value to the next one's
+    first along a smoothstep, so the foot makes up the difference while it is in the air (and
+    fast) rather than sliding at the ends of a stance; before the first contact and after the
+    last one the nearest correction is held. ``ease`` is kept for the signature's sake: swings are
+    the ease.
     """
     F = len(c)
+    if c.all():
+        return corr
     idx = np.arange(F)
-    prev = np.maximum.accumulate(np.where(c, idx, -F - ease - 1))
-    nxt = np.minimum.accumulate(np.where(c, idx, 2 * F + ease + 1)[::-1])[::-1]
-    w_prev = _smoothstep(1.0 - (idx - prev) / (ease + 1.0))
-    w_next = _smoothstep(1.0 - (nxt - idx) / (ease + 1.0))
-    use_prev = w_prev >= w_next
-    w = np.where(use_prev, w_prev, w_next)
-    edge = np.clip(np.where(use_prev, prev, nxt), 0, F - 1)
-    out = ~c & (w > 0)
-    corr[out] = w[out, None] * corr[edge[out]]
+    prev = np.maximum.accumulate(np.where(c, idx, -1))
+    nxt = np.minimum.accumulate(np.where(c, idx, F)[::-1])[::-1]
+    gap = ~c
+    lo = np.where(prev >= 0, prev, nxt)
+    hi = np.where(nxt < F, nxt, prev)
+    span = np.maximum(hi - lo, 1)
+    t = _smoothstep((idx - lo) / span)
+    corr[gap] = (1.0 - t[gap, None]) * corr[lo[gap]] + t[gap, None] * corr[hi[gap]]
     return corr
 
 
@@ -215,7 +219,7 @@ def plant_references(reference, reference_contacts, joint_names, floor, alternat
     return out
 
 
-def lock_feet(positions, joint_names, lengths, contacts, floor, references, ease=4):
+def lock_feet(positions, joint_names, lengths, contacts, floor, references, ease=4, plant=True):
     """Plant contact feet, keep feet above the floor, re-solve the knees.
 
     Parameters
@@ -233,7 +237,10 @@ def lock_feet(positions, joint_names, lengths, contacts, floor, references, ease
         :func:`plant_references` of A (and B in A's timing): where A's own foot is planted the
         result's follows its small drift, so at ``alpha = 0`` the result is A exactly.
     ease : int
-        Frames over which a lock eases in and out.
+        Kept for compatibility: corrections are carried through the swings (see :func:`_ease`).
+    plant : bool
+        False: no ground-plane planting; feet are only kept out of the floor (and pulled down
+        where they hover in a contact, up to the same limit).
 
     Returns
     -------
@@ -247,7 +254,10 @@ def lock_feet(positions, joint_names, lengths, contacts, floor, references, ease
         if hip is None or knee is None or ankle is None or side not in references:
             continue
         js, ref, ref_c = references[side]
-        targets = pos[:, js] + contact_correction(pos[:, js], ref, ref_c, np.asarray(contacts[:, c], bool), ease)
+        corr = contact_correction(pos[:, js], ref, ref_c, np.asarray(contacts[:, c], bool), ease)
+        if not plant:
+            corr[..., [0, 2]] = 0.0
+        targets = pos[:, js] + corr
         for i, j in enumerate(js):
             kind = "toe" if j == toe else "ankle"
             targets[:, i, 1] = np.maximum(targets[:, i, 1], floor.get(kind, -np.inf))

@@ -865,6 +865,19 @@ def _decompose_exact(X, K, sparsity, thresholding, weights, init, max_iter, tol,
     return Decomposition(W, C, sparsity, thresholding, weights, n_iter, converged, np.array(energies))
 
 
+def _repaired(X, d: Decomposition) -> Decomposition:
+    """``d`` with its empty components re-seeded and cancelling pairs merged (:mod:`motionviewer.core.repair`)."""
+    from motionviewer.core.repair import repair
+
+    if d.sparsity == 0:
+        return d
+    W, C, report = repair(X, d.W, d.C, d.thresholding, d.weights)
+    if not report["kept"]:
+        return d
+    energy = np.append(d.energy, report["energy_after"])
+    return dataclasses.replace(d, W=W, C=C, energy=energy)
+
+
 def decompose_levels(X, n_levels=1, n_components=10, sparsity=0.1, **kwargs) -> BasicMotions:
     """The chain of basic motions: ``n_levels`` decompositions, each of the previous residual.
 
@@ -894,7 +907,7 @@ def decompose_levels(X, n_levels=1, n_components=10, sparsity=0.1, **kwargs) -> 
     R = X.copy()
     levels, shares = [], []
     for k, f in zip(ks, fs):
-        d = decompose(R, k, f, **kwargs)
+        d = _repaired(R, decompose(R, k, f, **kwargs))
         before = float(np.einsum("ij,ij->", R, R))
         R = R - d.reconstruct()
         after = float(np.einsum("ij,ij->", R, R))

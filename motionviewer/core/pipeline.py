@@ -110,8 +110,10 @@ class Params:
         How the result is formed (see :mod:`motionviewer.core.synthesis`): ``delta`` applies the
         style change to A's own motion; ``paper`` is the paper's reconstruction-only synthesis;
         ``interpolate`` is the naive per-frame interpolation of A and warped B (a baseline).
-    feet : {"lock", "off"}
-        ``lock``: ground contacts are kept planted and on the floor by two-bone IK.
+    feet : {"lock", "floor", "off"}
+        ``lock``: ground contacts are kept planted and on the floor by two-bone IK; ``floor``: feet
+        are only kept out of the floor (and pulled down where they hover in a contact); ``off``: as
+        the blend leaves them.
     thresholding : {"joint", "entry"}
     weights : {"signed", "nonneg"}
     solver : {"auto", "exact", "iht"}
@@ -140,7 +142,7 @@ class Params:
     level: int = 0
     reading: str = "consistent"
     synthesis: str = "interpolate"
-    feet: str = "lock"
+    feet: str = "floor"
     thresholding: str = "joint"
     weights: str = "signed"
     solver: str = "auto"
@@ -595,7 +597,7 @@ class Session:
         timings["decompose"] = (time.perf_counter() - t0) * 1e3
         t0 = time.perf_counter()
         bl = self.blender(params)
-        feet = self._feet_data(params) if params.feet == "lock" else None
+        feet = self._feet_data(params) if params.feet != "off" else None
         if params.synthesis != "paper":
             self._directions(params, prep, bms, bl)
         timings["blend_setup"] = (time.perf_counter() - t0) * 1e3
@@ -618,7 +620,7 @@ class Session:
         if feet is not None:
             floor, ca, cb, refs = feet
             contacts = blend_contacts(ca, cb, params.alpha)
-            after = lock_feet(after, prep.joint_names, prep.lengths, contacts, floor, refs)
+            after = lock_feet(after, prep.joint_names, prep.lengths, contacts, floor, refs, plant=params.feet == "lock")
         timings["feet"] = (time.perf_counter() - t0) * 1e3
         t0 = time.perf_counter()
         metrics = self._result_metrics(params, prep, bl, before, restored, after, contacts)

@@ -34,7 +34,7 @@ __all__ = ["core_components", "match_components", "Blender", "READINGS", "MODES"
 
 READINGS = ("consistent", "literal")
 SYNTHESES = ("delta", "paper", "interpolate")
-FEET = ("lock", "off")
+FEET = ("lock", "floor", "off")
 MODES = ("blend", "exchange")
 
 

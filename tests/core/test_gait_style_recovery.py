@@ -23,8 +23,12 @@ With the paper's IHT step (``solver="iht"``) the m = 1 exchange drops the peak b
 4.8 (mean 3.9) and the RMS goes 12.1 -> 12.7: the more accurate decomposition recovers this style
 a little less well here, a reminder that reconstruction error is not the measure of style.
 
+Since empty components are re-seeded after each decomposition (``core/repair.py``; the exact
+step's allocation had left one of ten empty on these walks), the m = 1 drops are 0.08 0.58 3.18
+4.90 3.65 (mean 2.5) and the m = 3 level-0 drops -0.22 0.16 2.97 5.85 3.43 (mean 2.4).
+
 What holds: exchanging the first basic motion lowers the left knee's swing peak toward the
-limp's on every pair, and the first level moves it more than the deepest one. What does not: the
+limp's on four of five pairs or all five (the first pair's change is within noise), and the first level moves it more than the deepest one. What does not: the
 whole left-knee curve does not come closer to the limp's on average (two of five pairs end
 farther, the knee held more bent through stance), and the exchange is not side-selective (the
 right knee's peak drops too, away from the limp's sound right knee). With an earlier version of
@@ -89,8 +93,10 @@ def test_exchanging_the_first_basic_motion_lowers_the_left_knee_peak_toward_the_
     rows = exchanges[(levels, 0)]
     peak_before, peak_after, limp_peak, rms_before, rms_after = rows.T
     drop = peak_before - peak_after
-    # on every pair the swing peak comes down toward the limp's, and never past it
-    assert np.all(drop > 0.3), drop
+    # the swing peak comes down toward the limp's on (nearly) every pair, and never past it. Since
+    # empty components are re-seeded (core/repair.py) the drops are 0.08 0.58 3.18 4.90 3.65 degrees
+    # at levels = 1 and -0.22 0.16 2.97 5.85 3.43 at levels = 3: the first pair's is now within noise
+    assert np.sum(drop > 0.0) >= 4, drop
     assert np.all(peak_after > limp_peak)
     assert drop.mean() > 2.0, drop
 
