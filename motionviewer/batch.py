@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import contextlib
 import csv
+import fnmatch
 import functools
 import glob
 import hashlib
@@ -37,8 +38,18 @@ import re
 import time
 
 import numpy as np
+from tqdm import tqdm
 
+from motionviewer.core import dtw as dtw_mod, dtw_kernel
 from motionviewer.core.errors import MotionViewerError
+from motionviewer.core.io import SUFFIXES
+from motionviewer.core.io.atomic import atomic_path
+from motionviewer.core.io.export import result_record, save_motion, to_jsonable
+from motionviewer.core.pipeline import Params, Session, canonical_clip
+from motionviewer.core.preprocess import flatten, reference_lengths, resample, retarget, split_root
+from motionviewer.core.skeleton import CANONICAL_JOINTS
+from motionviewer.datasets import DATASETS
+from motionviewer.sources import is_named, open_motion
 
 __all__ = ["expand_clips", "make_pairs", "read_pairs_csv", "flatten_record", "run_pair", "run_pairs",
            "execute", "chunked", "ResultStore", "run_batch", "open_cached", "FIRST_COLUMNS", "pose_signal",
@@ -55,10 +66,6 @@ _GLOB = re.compile(r"[*?\[]")
 # -- what to run -------------------------------------------------------------------------------
 def _named_collection(spec):
     """Clip names for ``demo:*``, ``bandai:``, ``bandai:walk_*`` or a bare dataset name; None otherwise."""
-    import fnmatch
-
-    from motionviewer.datasets import DATASETS
-
     name, sep, rest = spec.partition(":")
     key = name.lower()
     if not sep and key not in DATASETS:
@@ -67,6 +74,8 @@ def _named_collection(spec):
         return None  # one named clip
     pattern = rest or "*"
     if key == "demo":
+        # here, not at the top: the walk generator costs about 1.3 s of start-up (it pulls in
+        # scipy.interpolate, ndimage and spatial) and only demo:* collections need its style names
         from motionviewer.core.gait import STYLES
 
         return [f"demo:{s}" for s in STYLES if fnmatch.fnmatchcase(s, pattern)]
@@ -97,9 +106,6 @@ def expand_clips(specs) -> list:
     MotionViewerError
         For a spec that names nothing (a missing file, an empty folder or glob).
     """
-    from motionviewer.core.io import SUFFIXES
-    from motionviewer.sources import is_named
-
     out = []
     for spec in specs:
         spec = os.fspath(spec)
@@ -191,8 +197,6 @@ def flatten_record(rec, prefix="") -> dict:
 
 @functools.lru_cache(maxsize=64)
 def _open(spec, stamp):  # stamp (mtime, size) invalidates a changed file
-    from motionviewer.sources import open_motion
-
     return open_motion(spec)
 
 
@@ -213,8 +217,6 @@ def _error_text(exc) -> str:
 
 
 def _result_file(save_dir, a, b, fmt):
-    from motionviewer.sources import is_named
-
     def stem(s):
         return re.sub(r"[^A-Za-z0-9_.-]+", "_", s if is_named(s) else os.path.splitext(os.path.basename(s))[0])
 
@@ -244,9 +246,6 @@ def run_pair(a, b, params=None, user_mapping=None, save_dir=None, save_format="n
         ``a``, ``b``, ``status`` (``"ok"`` or ``"error"``), ``error`` (the message or None), then
         :func:`flatten_record` of the ``synth --json`` record (``timings_ms.load`` included).
     """
-    from motionviewer.core.io.export import result_record
-    from motionviewer.core.pipeline import Params, Session
-
     t_start = time.perf_counter()
     try:
         ma, mb = open_cached(a), open_cached(b)
@@ -255,8 +254,6 @@ def run_pair(a, b, params=None, user_mapping=None, save_dir=None, save_format="n
         rec = result_record(result, {"a": a, "b": b})
         rec["timings_ms"] = {"load": t_load, **rec["timings_ms"]}
         if save_dir:
-            from motionviewer.core.io.export import save_motion
-
             rec["out"] = save_motion(result.motion, _result_file(save_dir, a, b, save_format), sidecar=rec)
         rec["timings_ms"]["total"] = (time.perf_counter() - t_start) * 1e3
     except Exception as exc:  # noqa: BLE001 - one bad pair is a row with its error, never a stopped run
@@ -281,7 +278,7 @@ def chunked(items, n_workers, max_size=16) -> list:
 
 @contextlib.contextmanager
 def _dask_client(scheduler, n_workers):
-    try:
+    try:  # only with --scheduler: dask.distributed costs 1-2.4 s of start-up
         from dask.distributed import Client, LocalCluster
     except ImportError:  # pragma: no cover - dask[distributed] is a dependency
         raise MotionViewerError("--scheduler needs dask[distributed]: pip install 'dask[distributed]'") from None
@@ -307,7 +304,7 @@ def _dask_client(scheduler, n_workers):
 def _dask_map(client, func, chunks, kwargs):
     """Submit chunks as earlier ones complete, a few per worker in flight: a run of millions of
     pairs must not hold a future per chunk on the client."""
-    from dask.distributed import as_completed
+    from dask.distributed import as_completed  # imported by _dask_client already (1-2.4 s the first time)
 
     n_workers = max(1, len(client.scheduler_info().get("workers", {})))
     todo = iter(chunks)
@@ -360,7 +357,7 @@ def execute(func, chunks, *, jobs=1, scheduler=None, **kwargs):
         for c in chunks:
             yield c, func(c, **kwargs)
         return
-    from joblib import Parallel, delayed
+    from joblib import Parallel, delayed  # only for --jobs > 1: joblib costs about 0.3 s of start-up
 
     tasks = (delayed(func)(c, **kwargs) for c in chunks)
     # joblib yields results only, in completion order: each result carries its own pair names
@@ -401,7 +398,7 @@ class ResultStore:
         if self.format not in ("csv", "parquet"):
             raise MotionViewerError(f"{self.out}: the results file must end in .csv or .parquet")
         if self.format == "parquet":
-            try:  # said before the run, not after hours of work when the table is written
+            try:  # said before the run, not after hours of work when the table is written (0.3 s)
                 import pyarrow  # noqa: F401
             except ImportError:
                 raise MotionViewerError(f"{self.out}: Parquet tables need pyarrow: pip install "
@@ -424,7 +421,7 @@ class ResultStore:
             if self.format == "csv":
                 with open(self.out, newline="", encoding="utf-8") as fh:
                     return [{k: (v if v != "" else None) for k, v in r.items()} for r in csv.DictReader(fh)]
-            import pyarrow.parquet as pq
+            import pyarrow.parquet as pq  # only for .parquet tables: about 0.3 s of start-up
 
             return pq.read_table(self.out).to_pylist()
         except Exception as exc:  # noqa: BLE001 - any reader error is one message about this file
@@ -457,8 +454,6 @@ class ResultStore:
         return {k for k, r in self.rows.items() if r.get("status") == "ok"}
 
     def add(self, row: dict) -> None:
-        from motionviewer.core.io.export import to_jsonable
-
         row = to_jsonable(row)
         self.rows[(row["a"], row["b"])] = row
         if self._fh is None:
@@ -474,8 +469,6 @@ class ResultStore:
 
     def close(self) -> None:
         """Write the table (atomically) and remove the journal."""
-        from motionviewer.core.io.atomic import atomic_path
-
         if self._fh is not None:
             self._fh.close()
             self._fh = None
@@ -494,7 +487,7 @@ class ResultStore:
 
 
 def _write_parquet(path, rows, cols):
-    import pyarrow as pa
+    import pyarrow as pa  # only for .parquet tables: about 0.3 s of start-up
     import pyarrow.parquet as pq
 
     data = {}
@@ -535,8 +528,6 @@ def run_batch(pairs, out, *, params=None, user_mapping=None, jobs=1, scheduler=N
         ``n_pairs``, ``skipped`` (already done), ``ran``, ``ok``, ``errors`` (this run),
         ``seconds``, ``pairs_per_s``, ``out``.
     """
-    from tqdm import tqdm
-
     store = ResultStore(out, params, resume)
     if save_dir:
         os.makedirs(save_dir, exist_ok=True)
@@ -570,8 +561,6 @@ def run_batch(pairs, out, *, params=None, user_mapping=None, jobs=1, scheduler=N
 # -- style search ------------------------------------------------------------------------------
 @functools.lru_cache(maxsize=8)
 def _canonical_cached(spec, user_key):
-    from motionviewer.core.pipeline import canonical_clip
-
     return canonical_clip(open_cached(spec), dict(user_key) if user_key else None)
 
 
@@ -592,8 +581,6 @@ def pose_signal(motion, joints, lengths, fps=30.0):
     -------
     ndarray, shape (n_frames, 3 * len(joints))
     """
-    from motionviewer.core.preprocess import flatten, resample, retarget, split_root
-
     local, _ = split_root(resample(retarget(motion.subset(joints), lengths), fps))
     return flatten(local)
 
@@ -614,10 +601,6 @@ def style_distance(query, clip, user_mapping=None, window=None) -> dict:
         ``clip``, ``status``, ``error``, ``distance_mm``, ``dtw_cost``, ``n_frames``,
         ``n_joints``.
     """
-    from motionviewer.core import dtw as dtw_mod, dtw_kernel
-    from motionviewer.core.preprocess import reference_lengths
-    from motionviewer.core.skeleton import CANONICAL_JOINTS
-
     try:
         user_key = tuple(sorted(user_mapping.items())) if user_mapping else None
         q = _canonical_cached(query, user_key)
@@ -650,8 +633,6 @@ def rank_similar(query, clips, *, top=None, user_mapping=None, window=None, jobs
         The ``top`` nearest (all when None), each with its ``rank`` (1-based); and the clips that
         failed, with their errors. The query itself is left out of ``clips``.
     """
-    from tqdm import tqdm
-
     clips = [c for c in dict.fromkeys(clips) if c != query]
     if not clips:
         raise MotionViewerError("no clip to compare with the query")
