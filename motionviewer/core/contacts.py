@@ -272,17 +272,17 @@ def _place_leg(pos, hip, knee, ankle, target, lengths, floor):
     """Move knee and ankle (in ``pos``) so the ankle reaches ``target``; returns the new ankle (F, 3).
 
     The leg swings about the hip rather than bends: the ankle keeps its distance from the hip (so
-    the knee keeps its flexion, which is style) unless that would put it under the floor.
+    the knee keeps its flexion, which is style) unless that would put it under the floor. Frames
+    whose ankle is already at its target are left as they are (most frames, with ``floor``).
     """
-    v = target - pos[:, hip]
-    reach = np.linalg.norm(pos[:, ankle] - pos[:, hip], axis=1)
-    swung = pos[:, hip] + v * (reach / np.maximum(np.linalg.norm(v, axis=1), 1e-9))[:, None]
-    t = np.where((swung[:, 1] >= floor.get("ankle", -np.inf))[:, None], swung, target)
-    k_new, a_new = two_bone_ik(pos[:, hip], pos[:, knee], t, lengths[knee], lengths[ankle])
-    # frames the lock leaves alone keep their leg as it is (IK keeps a straight leg a hair bent)
-    same = (np.linalg.norm(t - pos[:, ankle], axis=1) < 1e-9)[:, None]
-    pos[:, knee] = np.where(same, pos[:, knee], k_new)
-    pos[:, ankle] = np.where(same, pos[:, ankle], a_new)
+    moved = np.flatnonzero(np.linalg.norm(target - pos[:, ankle], axis=1) >= 1e-9)
+    if len(moved):
+        h, a, t = pos[moved, hip], pos[moved, ankle], target[moved]
+        v = t - h
+        reach = np.linalg.norm(a - h, axis=1)
+        swung = h + v * (reach / np.maximum(np.linalg.norm(v, axis=1), 1e-9))[:, None]
+        t = np.where((swung[:, 1] >= floor.get("ankle", -np.inf))[:, None], swung, t)
+        pos[moved, knee], pos[moved, ankle] = two_bone_ik(h, pos[moved, knee], t, lengths[knee], lengths[ankle])
     return pos[:, ankle]
 
 
