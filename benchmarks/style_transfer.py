@@ -6,7 +6,8 @@ the built-in demo pairs) and alpha in 0, 0.25, ..., 1 it prints, per variant:
 * fid0: mean joint distance from A at alpha = 0 (mm; target <= 1)
 * mono: features (where A and B clearly differ) whose gap share rises with alpha / all such features
 * min1: the smallest gap share at alpha = 1 (target >= 0.8), max1 the largest
-* skate: the largest foot skating over alpha, as a ratio to A's (target <= 1.1)
+* skate: the largest foot skating over alpha, as a ratio to A's (target <= 1.1); the summary also
+  counts it against the larger of A's and B's own (B's feet may slide more than A's)
 * pen: the deepest foot below A's floor over alpha (mm; target <= 5)
 * jit: the largest jitter over alpha as a ratio to A's (target <= 1.5), and to warped B's
 * rest: the largest joint move of bone restoration (mm; target <= 20)
@@ -79,6 +80,7 @@ def summarise(m):
         "mono": sum(monotone(v) for v in shares.values()), "n_feat": len(shares),
         "min1": min(at1) if at1 else float("nan"), "max1": max(at1) if at1 else float("nan"),
         "skate": max(r["foot_skate_mm"] for r in rows) / max(ref["foot_skate_a_mm"], 1e-9),
+        "skate_ab": max(r["foot_skate_mm"] for r in rows) / max(ref["foot_skate_a_mm"], ref["foot_skate_b_mm"], 1e-9),
         "pen": max(r["floor_penetration_mm"] for r in rows),
         "jit": max(r["jitter_mm"] for r in rows) / max(ref["jitter_a_mm"], 1e-9),
         "jit_b": max(r["jitter_mm"] for r in rows) / max(ref["jitter_b_warped_mm"], ref["jitter_a_mm"], 1e-9),
@@ -118,7 +120,7 @@ def main(argv=None):
         ok = lambda f: sum(1 for s in rows if f(s))  # noqa: E731
         print(f"  {name:7s} fid0<=1: {ok(lambda s: s['fid0'] <= 1)}/{len(rows)}  all features monotone & >=0.8: "
               f"{ok(lambda s: not s['failing'])}/{len(rows)}  skate<=1.1xA: {ok(lambda s: s['skate'] <= 1.1)}  "
-              f"pen<=5: {ok(lambda s: s['pen'] <= 5)}  jitter<=1.5xA: {ok(lambda s: s['jit'] <= 1.5)}  "
+              f"skate<=1.1x max(A, B): {ok(lambda s: s['skate_ab'] <= 1.1)}  pen<=5: {ok(lambda s: s['pen'] <= 5)}  jitter<=1.5xA: {ok(lambda s: s['jit'] <= 1.5)}  "
               f"rest<=20: {ok(lambda s: s['rest'] <= 20)}  peaks<=2: {ok(lambda s: s['peaks'] <= 2)}  "
               f"median ms: {np.median([s['ms'] for s in rows]):.2f}")
     exchange_table(pairs(args.quick))

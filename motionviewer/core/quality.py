@@ -109,7 +109,9 @@ def measure(session, params, alphas=ALPHAS, naive=False) -> dict:
         row = _row(prep, pos, f_a, f_b, floor, peaks_a, fps)
         row.update(alpha=float(alpha), restore_max_mm=restore, blend_ms=ms)
         rows.append(row)
-    ref = {"foot_skate_a_mm": foot_skate_mm(prep.a.positions, names, fps), "jitter_a_mm": jitter_mm(prep.a.positions),
+    ref = {"foot_skate_a_mm": foot_skate_mm(prep.a.positions, names, fps),
+           "foot_skate_b_mm": foot_skate_mm(prep.b.positions, names, fps),  # B's own, in its own world
+           "jitter_a_mm": jitter_mm(prep.a.positions),
            "jitter_b_warped_mm": jitter_mm(prep.b_warped.positions)}
     return {"a": f_a, "b": f_b, "reference": ref, "rows": rows}
 

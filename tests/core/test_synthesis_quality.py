@@ -35,6 +35,13 @@ def bandai_measures(shared_data):
 
 
 @pytest.fixture(scope="module")
+def cmu_measures(shared_data):
+    folder = shared_data / "cmu-142"
+    a = open_motion(str(folder / "142_08.bvh"))
+    return {b: measure(Session(a, open_motion(str(folder / f"{b}.bvh"))), Params()) for b in ("142_02", "142_09")}
+
+
+@pytest.fixture(scope="module")
 def limp_measure():
     return measure(Session(open_motion("demo:neutral"), open_motion("demo:limp-left")), Params())
 
@@ -43,8 +50,8 @@ def _all_rows(measures):
     return [(name, r) for name, m in measures.items() for r in m["rows"]]
 
 
-def test_alpha_zero_is_clip_a(bandai_measures, limp_measure):
-    for name, m in {**bandai_measures, "limp": limp_measure}.items():
+def test_alpha_zero_is_clip_a(bandai_measures, cmu_measures, limp_measure):
+    for name, m in {**bandai_measures, **cmu_measures, "limp": limp_measure}.items():
         assert m["rows"][0]["alpha"] == 0.0
         assert m["rows"][0]["distance_to_a_mm"] <= 1.0, name
 
@@ -62,13 +69,13 @@ def test_paper_reading_is_still_the_reconstruction():
     assert r.metrics["synthesis"] == "paper"
 
 
-def test_feet_stay_above_the_floor(bandai_measures, limp_measure):
-    for name, r in _all_rows({**bandai_measures, "limp": limp_measure}):
+def test_feet_stay_above_the_floor(bandai_measures, cmu_measures, limp_measure):
+    for name, r in _all_rows({**bandai_measures, **cmu_measures, "limp": limp_measure}):
         assert r["floor_penetration_mm"] <= 5.0, (name, r["alpha"])
 
 
-def test_restoration_barely_acts(bandai_measures, limp_measure):
-    for name, r in _all_rows({**bandai_measures, "limp": limp_measure}):
+def test_restoration_barely_acts(bandai_measures, cmu_measures, limp_measure):
+    for name, r in _all_rows({**bandai_measures, **cmu_measures, "limp": limp_measure}):
         assert r["restore_max_mm"] <= 20.0, (name, r["alpha"])
 
 
