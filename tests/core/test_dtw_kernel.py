@@ -30,21 +30,22 @@ def _pairs(rng, count, integer):
         yield a, b, (None if t % 3 else int(rng.integers(1, 12)))
 
 
+@pytest.mark.parametrize("open_end", [False, True])
 @pytest.mark.parametrize("integer", [True, False])
-def test_same_paths_as_the_oracle(integer):
+def test_same_paths_as_the_oracle(integer, open_end):
     rng = np.random.default_rng(14)
     compared = 0
     for a, b, window in _pairs(rng, 1000 if integer else 300, integer):
         try:
-            cost, path = dtw_numpy(a, b, window)
+            cost, path = dtw_numpy(a, b, window, open_end=open_end)
         except MotionViewerError:  # the window cannot join the ends: the kernel says so too
             with pytest.raises(MotionViewerError, match="too narrow"):
-                dtw_kernel.dtw_path(a, b, window)
+                dtw_kernel.dtw_path(a, b, window, open_end=open_end)
             continue
-        c1, p1 = dtw_kernel.dtw_path(a, b, window)
+        c1, p1 = dtw_kernel.dtw_path(a, b, window, open_end=open_end)
         assert np.array_equal(p1, path), (a, b, window)
         assert c1 == (cost if integer else pytest.approx(cost, rel=1e-12))
-        assert dtw_kernel.dtw_cost(a, b, window) == c1
+        assert dtw_kernel.dtw_cost(a, b, window, open_end=open_end) == c1
         compared += 1
     assert compared > (900 if integer else 250)
 
