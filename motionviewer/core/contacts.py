@@ -4,14 +4,18 @@ A foot is in contact on the frames where its lower point (toe, or ankle where th
 within ``height_tol`` of the clip's floor for that joint *and* moves horizontally slower than
 ``max_speed``; blips shorter than ``min_frames`` are dropped and gaps as short are filled.
 
-Locking (:func:`lock_feet`) works on world positions. For each contact interval the ankle and
-the toe are held at their mean ground-plane position over the interval; a lock weight eases in
-and out over ``ease`` frames (a smoothstep) so the foot does not pop. Every frame, ankles and toes
-are kept at or above the floor (the reference clip's lowest height of each kind of joint, see
-:func:`motionviewer.core.metrics.floor_heights`). The knee is then placed by analytic two-bone IK
-in the plane of hip, target and the current knee, so the thigh and shank keep their lengths.
-This is position-based IK on the canonical joints (the gait generator's rotation-based IK works on
-its own rig's local rotations, so it is not shared).
+:func:`lock_feet` works on world positions. Every frame, ankles and toes are kept at or above
+the floor (the reference clip's lowest height of each kind of joint, see
+:func:`motionviewer.core.metrics.floor_heights`), and a planted foot hovering above its planted
+height is pulled down. With ``plant=True`` each contact interval also holds the ankle and the
+toe at one ground-plane point (plus the reference clip's own drift, so a result that already is
+the reference does not move). Corrections are carried through the swings between contacts (a
+smoothstep from one contact's last correction to the next one's first), so the foot makes up the
+difference in the air, never with a pop. The leg then swings about the hip to the new ankle where
+it can (the knee keeps its flexion); otherwise analytic two-bone IK in the plane of hip, target
+and current knee bends it, thigh and shank keeping their lengths. This is position-based IK on the
+canonical joints (the gait generator's rotation-based IK works on its own rig's local rotations,
+so it is not shared).
 """
 
 from __future__ import annotations
@@ -111,14 +115,13 @@ def _smoothstep(t):
     return t * t * (3.0 - 2.0 * t)
 
 
-def _ease(c, corr, ease):
+def _carry(c, corr):
     """Carry the corrections through the swings between contacts, in place.
 
     Between two contacts the correction moves from the first one's last value to the next one's
     first along a smoothstep, so the foot makes up the difference while it is in the air (and
     fast) rather than sliding at the ends of a stance; before the first contact and after the
-    last one the nearest correction is held. ``ease`` is kept for the signature's sake: swings are
-    the ease.
+    last one the nearest correction is held.
     """
     F = len(c)
     if c.all():
@@ -135,8 +138,8 @@ def _ease(c, corr, ease):
     return corr
 
 
-def contact_correction(res, ref, ref_contact, contact, ease=4, hover=0.01, max_shift=0.06):
-    """How far one foot joint must move to be planted, per frame, shape (n_frames, 3).
+def contact_correction(res, ref, ref_contact, contact, hover=0.01, max_shift=0.06):
+    """How far foot joints must move to be planted, per frame, shape of ``res``.
 
     Inside each contact interval the joint is held at one ground-plane point plus the small drift
     the reference clip's own foot has there (so where the result already is the reference, nothing
@@ -144,14 +147,13 @@ def contact_correction(res, ref, ref_contact, contact, ease=4, hover=0.01, max_s
     (never pushed up: the floor clamp does that, and the knee's bend in stance stays the result's
     own). A contact that would drag the foot further than ``max_shift`` is not one the result
     stands on (a contact carried over from the other clip, or a clip's first frames): it is only
-    planted that far. The correction at an interval's first and last frames fades out over
-    ``ease`` frames either side (a smoothstep); the nearer interval wins.
+    planted that far. Between contacts the correction is carried through the swing (:func:`_carry`).
 
     Parameters
     ----------
-    res : ndarray, shape (n_frames, 3)
-        The joint in the result.
-    ref : ndarray, shape (n_frames, 3)
+    res : ndarray, shape (n_frames, 3) or (n_frames, n_feet_joints, 3)
+        The joint(s) in the result (one foot's ankle and toe are planted together).
+    ref : ndarray, shape like ``res``
         The joint as it should move while planted (A's where A is planted, B's elsewhere), with
         its height relative to A's floor.
     ref_contact : ndarray, shape (n_frames,), bool
@@ -192,7 +194,7 @@ def contact_correction(res, ref, ref_contact, contact, ease=4, hover=0.01, max_s
         np.maximum.at(shift, lab_c, np.linalg.norm(cc[..., [0, 2]], axis=2).max(axis=1))
         cc *= np.minimum(1.0, max_shift / np.maximum(shift, 1e-12))[lab_c, None, None]
         corr[c] = cc
-        corr = _ease(c, corr.reshape(F, -1), ease).reshape(F, J, 3)
+        corr = _carry(c, corr.reshape(F, -1)).reshape(F, J, 3)
     return corr[:, 0] if one else corr
 
 
@@ -219,7 +221,7 @@ def plant_references(reference, reference_contacts, joint_names, floor, alternat
     return out
 
 
-def lock_feet(positions, joint_names, lengths, contacts, floor, references, ease=4, plant=True):
+def lock_feet(positions, joint_names, lengths, contacts, floor, references, plant=True):
     """Plant contact feet, keep feet above the floor, re-solve the knees.
 
     Parameters
@@ -236,8 +238,6 @@ def lock_feet(positions, joint_names, lengths, contacts, floor, references, ease
     references : dict
         :func:`plant_references` of A (and B in A's timing): where A's own foot is planted the
         result's follows its small drift, so at ``alpha = 0`` the result is A exactly.
-    ease : int
-        Kept for compatibility: corrections are carried through the swings (see :func:`_ease`).
     plant : bool
         False: no ground-plane planting; feet are only kept out of the floor (and pulled down
         where they hover in a contact, up to the same limit).
@@ -254,7 +254,7 @@ def lock_feet(positions, joint_names, lengths, contacts, floor, references, ease
         if hip is None or knee is None or ankle is None or side not in references:
             continue
         js, ref, ref_c = references[side]
-        corr = contact_correction(pos[:, js], ref, ref_c, np.asarray(contacts[:, c], bool), ease)
+        corr = contact_correction(pos[:, js], ref, ref_c, np.asarray(contacts[:, c], bool))
         if not plant:
             corr[..., [0, 2]] = 0.0
         targets = pos[:, js] + corr

@@ -2,10 +2,12 @@
 
 Data flow (DESIGN.md): file -> ``Motion`` -> map to the canonical joints -> keep the joints both
 clips have -> retarget both to clip A's bone lengths -> resample to 30 fps -> split off the root
-trajectory and heading -> DTW of B onto A on the left-foot signal -> warp B to A's frames ->
-normalise (one deviation pooled over both, each clip centred on its own mean pose) -> decompose
-each (a chain of ``levels`` basic motions) -> blend (``alpha``) or exchange (``level``) -> denormalise -> put back on A's trajectory ->
-restore A's bone lengths -> ``Motion``.
+trajectory and heading -> DTW of B onto A on both feet's heights (open ends) -> warp B to A's
+frames (index smoothed) -> normalise (one deviation pooled over both, each clip centred on its own
+mean pose) -> decompose each (a chain of ``levels`` basic motions, degenerate components repaired)
+-> the result in the chosen form (``synthesis``: A's bones turned toward B's, or A plus the
+components' change, or the paper's reconstruction) on a stride-blended root path -> feet kept out
+of the floor (and planted, ``feet="lock"``) -> ``Motion``.
 
 Mean pose (a choice the paper leaves open): each clip is centred on its own mean pose before it is
 decomposed, and the blend moves the mean pose from A's to B's with the same ``alpha`` as the core

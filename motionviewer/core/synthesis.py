@@ -16,6 +16,22 @@ prints ``V1`` for clip 2's basis, a typo for ``V2``. Two readings are offered:
 
 Everything that does not depend on ``alpha`` is precomputed in a :class:`Blender`, so a new
 ``alpha`` costs one (n_frames x mK) @ (mK x 3N) product.
+
+How the result is formed (``Params.synthesis``; the pipeline does it, measured in docs/method.md):
+
+``interpolate`` (default)
+    Each of A's bones turns toward B's (in A's timing) by ``alpha`` along the great circle
+    (:func:`blend_in_directions`), the body rebuilt from the root with A's bone lengths, the root
+    walking A's path with steps blended toward B's stride (:func:`blend_trajectory`). ``alpha = 0``
+    is A exactly, and no bone ever stretches. An exchange in this form moves only the exchanged
+    basic motion's components (as ``delta``).
+``delta``
+    A's own motion plus what ``alpha`` changes in the components, :meth:`Blender.change`, plus the
+    change of what the components leave out (B's residual minus A's), then turned in bone
+    directions the same way. ``alpha = 0`` is A exactly.
+``paper``
+    The paper's reconstruction-only form, ``Blender.__call__``: ``alpha = 0`` is A's sparse
+    reconstruction, and bone lengths are restored afterwards.
 """
 
 from __future__ import annotations
