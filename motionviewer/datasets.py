@@ -182,13 +182,20 @@ def data_root(data_dir=None) -> Path:
         Overrides ``MOTIONVIEWER_DATA_DIR`` and the per-user cache folder.
     """
     if data_dir is not None:
-        return Path(data_dir).expanduser()
+        return _expand(data_dir, "--dir")
     env = os.environ.get(ENV_DIR)
     if env:
-        return Path(env).expanduser()
+        return _expand(env, ENV_DIR)
     import platformdirs
 
     return platformdirs.user_cache_path("motionviewer") / "datasets"
+
+
+def _expand(path, what) -> Path:
+    try:
+        return Path(path).expanduser()
+    except RuntimeError:  # ~nosuchuser/x
+        raise MotionViewerError(f"{what}={path}: no such user's home folder") from None
 
 
 def dataset_dir(name, data_dir=None) -> Path:

@@ -74,13 +74,16 @@ def load_params_file(path):
     """
     from motionviewer.core.pipeline import Params
 
+    from motionviewer.core.io.files import load_json_file
+
+    # regular files only, size-capped, bounded nesting, finite numbers (a FIFO or /dev/zero
+    # would block or fill memory; 1e400 would become inf and overflow an int)
+    from motionviewer.core.errors import MotionFormatError
+
     try:
-        with open(path, encoding="utf-8") as fh:
-            data = json.load(fh)
-    except OSError as exc:
-        raise MotionViewerError(f"{path}: cannot read parameters file: {exc.strerror or exc}") from None
-    except json.JSONDecodeError as exc:
-        raise MotionViewerError(f"{path}: not valid JSON: line {exc.lineno}: {exc.msg}") from None
+        data = load_json_file(path, "parameters (JSON)")
+    except MotionFormatError as exc:
+        raise MotionViewerError(f"cannot read parameters file {exc}") from None
     if not isinstance(data, dict) or not isinstance(data.get("params", {}), dict):
         raise MotionViewerError(f"{path}: expected a JSON object with a 'params' object")
     fields = set(Params.__dataclass_fields__)
@@ -88,7 +91,9 @@ def load_params_file(path):
     unknown = sorted(set(raw) - fields)
     if unknown:
         raise MotionViewerError(f"{path}: unknown parameters {', '.join(unknown)}")
-    inputs = data.get("inputs", {}) if isinstance(data.get("inputs", {}), dict) else {}
+    inputs = data.get("inputs", {})
+    if not isinstance(inputs, dict) or not all(isinstance(inputs.get(k, ""), str) for k in ("a", "b")):
+        raise MotionViewerError(f"{path}: 'inputs' must be an object like {{\"a\": \"demo:neutral\", \"b\": ...}}")
     return inputs, Params(**raw).validate()
 
 

@@ -56,7 +56,7 @@ def run(args):
         return 0
     print(f"{args.file}: {rec['n_frames']} frames at {rec['fps']:g} fps on {len(rec['joints'])} joints")
     print(f"  k {params.k}  f {params.f:g}  levels {params.levels}  ({params.thresholding} thresholding, {params.weights} weights)")
-    print(f"  reconstruction   {rec['rmse_mm']:.2f} mm RMSE, {rec['ratio_to_svd_bound']:.2f}x the SVD bound ({rec['svd_bound_mm']:.2f} mm)")
+    print(f"  reconstruction   {rec['rmse_mm']:.2f} mm RMSE, {_ratio(rec['ratio_to_svd_bound'])} the SVD bound ({rec['svd_bound_mm']:.2f} mm)")
     print(f"  sparsity         {rec['nnz_fraction']:.3f} of C non-zero")
     print(f"  bone error       {rec['bone_error_before_mm']:.2f} mm before restoration, {rec['bone_error_after_mm']:.2g} mm after")
     print(f"  foot skating     {rec['foot_skate_mm']:.2f} mm/frame (input {rec['foot_skate_input_mm']:.2f})")
@@ -66,3 +66,10 @@ def run(args):
     if args.out:
         print(f"  wrote            {args.out}")
     return 0
+
+
+def _ratio(value, width=0) -> str:
+    """``1.23x``, or ``n/a`` when the SVD bound is zero (k components reproduce the clip exactly,
+    e.g. k at least the number of frames): the ratio is then undefined, stored as null."""
+    text = "n/a" if value is None else f"{value:.2f}" + ("" if width else "x")
+    return text.rjust(width)

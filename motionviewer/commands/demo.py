@@ -10,6 +10,8 @@ a fit to positions).
 
 from __future__ import annotations
 
+import sys
+
 
 def register(sub):
     p = sub.add_parser("demo", help="list or open the built-in demos",
@@ -38,13 +40,18 @@ def _list():
     print("  options: " + ", ".join(f"{k} in [{lo}, {hi}]" if integer else f"{k} in [{lo:g}, {hi:g}]"
                                     for k, (lo, hi, integer) in OPTION_RANGES.items()))
     print("presets (motionviewer demo NAME):")
-    for name, pr in load_presets().items():
+    problems = {}
+    presets = load_presets(problems=problems)
+    for name, pr in presets.items():
         params = f"{pr.mode} alpha={pr.alpha:g} k={pr.k} f={pr.f:g}"
         if pr.mode == "exchange" or pr.levels > 1:
             params += f" levels={pr.levels} level={pr.level}"
-        print(f"  {name:<15} {pr.a} vs {pr.b}  [{params}]")
+        print(f"  {name:<15} {_printable(pr.a)} vs {_printable(pr.b)}  [{params}]")
         if pr.description:
-            print(f"  {'':<15} {pr.description}")
+            print(f"  {'':<15} {_printable(pr.description)}")
+    for name, msg in problems.items():  # the rest of the list stays usable
+        print(f"motionviewer demo: warning: skipped {'the presets file' if name is None else 'a preset'}: "
+              f"{_printable(msg)}", file=sys.stderr)
     from motionviewer.demos import DEMOS
 
     print("guided demos (motionviewer demo NAME, or Help > Demos in the viewer):")
@@ -53,11 +60,21 @@ def _list():
     return 0
 
 
+def _printable(text) -> str:
+    """``text`` with control characters (terminal escape codes) shown as ``\\x1b`` escapes."""
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in str(text))
+
+
 def _preset(name):
-    from motionviewer.core.errors import ParameterError
+    from motionviewer.core.errors import MotionViewerError, ParameterError
     from motionviewer.core.gait import load_presets
 
-    presets = load_presets()
+    problems = {}
+    presets = load_presets(problems=problems)
+    if name in problems:
+        raise MotionViewerError(problems[name])
+    if name not in presets and None in problems:
+        raise MotionViewerError(problems[None])
     if name not in presets:
         from motionviewer.demos import demo_names
 
@@ -91,7 +108,7 @@ def run(args):
     from motionviewer.core.gait import load_presets
     from motionviewer.demos import demo_names
 
-    if args.preset not in load_presets() and args.preset in demo_names():
+    if args.preset not in load_presets(problems={}) and args.preset in demo_names():
         return _run_guided(args)
     preset = _preset(args.preset)
     from motionviewer.core.pipeline import Params

@@ -222,7 +222,7 @@ def run(args):
     for r in records:
         print(f"  {r['value']:>10g}  {r.get('distance_to_a_mm', float('nan')):8.1f}  "
               f"{r.get('distance_to_b_mm', float('nan')):8.1f}  {r['rmse_mm']:8.2f}  {r['svd_bound_mm']:7.2f}  "
-              f"{r['ratio_to_svd_bound']:6.2f}  {r['nnz_fraction']:6.3f}  {r['bone_error_before_mm']:8.2f}  "
+              f"{_ratio(r['ratio_to_svd_bound'], 6)}  {r['nnz_fraction']:6.3f}  {r['bone_error_before_mm']:8.2f}  "
               f"{r['foot_skate_mm']:8.2f}")
     if "plot" in written:
         print(f"  wrote {written['plot']}")
@@ -245,3 +245,10 @@ def sweep_title(inputs, base, param) -> str:
     fixed = {"alpha": f"alpha={base.alpha:g}", "k": f"k={base.k}", "f": f"f={base.f:g}"}
     fixed.pop(param, None)
     return f"{a} + {b}: {param} varies ({base.mode} {' '.join(fixed.values())})"
+
+
+def _ratio(value, width=0) -> str:
+    """``1.23x``, or ``n/a`` when the SVD bound is zero (k components reproduce the clip exactly,
+    e.g. k at least the number of frames): the ratio is then undefined, stored as null."""
+    text = "n/a" if value is None else f"{value:.2f}" + ("" if width else "x")
+    return text.rjust(width)

@@ -39,7 +39,7 @@ def print_metrics(rec, out=None):
     if "distance_to_a_mm" in rec:
         print(f"  result           {rec['distance_to_a_mm']:.1f} mm from A, {rec['distance_to_b_mm']:.1f} mm from B "
               f"(mean joint distance of the poses)", file=out)
-    print(f"  A reconstructed  {rec['rmse_mm']:.2f} mm RMSE by its basic motions, {rec['ratio_to_svd_bound']:.2f}x the "
+    print(f"  A reconstructed  {rec['rmse_mm']:.2f} mm RMSE by its basic motions, {_ratio(rec['ratio_to_svd_bound'])} the "
           f"SVD bound ({rec['svd_bound_mm']:.2f} mm); does not change with alpha", file=out)
     print(f"  sparsity         {rec['nnz_fraction']:.3f} of C non-zero ({rec['joint_fraction']:.3f} of joint groups)", file=out)
     print(f"  bone error       {rec['bone_error_before_mm']:.2f} mm before restoration, "
@@ -97,3 +97,10 @@ def run(args):
         if args.out:
             print(f"  wrote            {args.out} (+ {args.out}.json)")
     return 0
+
+
+def _ratio(value, width=0) -> str:
+    """``1.23x``, or ``n/a`` when the SVD bound is zero (k components reproduce the clip exactly,
+    e.g. k at least the number of frames): the ratio is then undefined, stored as null."""
+    text = "n/a" if value is None else f"{value:.2f}" + ("" if width else "x")
+    return text.rjust(width)

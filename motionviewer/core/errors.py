@@ -88,10 +88,19 @@ def check_range(name, value, low=None, high=None, *, integer=False, low_open=Fal
         v = int(value) if integer else float(value)
         if integer and v != value:
             raise TypeError
-    except (TypeError, ValueError):
-        raise ParameterError(f"{name} must be {kind} in {rng}, got {value!r}") from None
+    except (TypeError, ValueError, OverflowError):  # OverflowError: int(inf) for k = inf
+        raise ParameterError(f"{name} must be {kind} in {rng}, got {_short(value)}") from None
     if not integer and not math.isfinite(v):
-        raise ParameterError(f"{name} must be a finite number in {rng}, got {value!r}")
+        raise ParameterError(f"{name} must be a finite number in {rng}, got {_short(value)}")
     if (low is not None and (v < low or (low_open and v == low))) or (high is not None and v > high):
-        raise ParameterError(f"{name} must be in {rng}, got {value!r}")
+        raise ParameterError(f"{name} must be in {rng}, got {_short(value)}")
     return v
+
+
+def _short(value) -> str:
+    # a 5,000-digit seed must not become a 5,000-character message (nor hit int's str limit)
+    try:
+        text = repr(value)
+    except ValueError:
+        return "a number of more than 4300 digits"
+    return text if len(text) <= 40 else text[:20] + f"...({len(text)} characters)"

@@ -957,13 +957,17 @@ def presets_path() -> Path:
     return Path(motionviewer.__file__).resolve().parents[1] / "resources" / "demos.toml"
 
 
-def load_presets(path=None) -> dict:
+def load_presets(path=None, problems=None) -> dict:
     """Read the demo presets.
 
     Parameters
     ----------
     path : path, optional
         A TOML file with ``[presets.<name>]`` tables; :func:`presets_path` by default.
+    problems : dict, optional
+        When given, a broken preset is left out and its error stored under its name (an
+        unreadable file under ``None``) instead of raised, so one bad entry (or a bad file) does
+        not take the guided demos and the other presets down with it.
 
     Returns
     -------
@@ -975,47 +979,60 @@ def load_presets(path=None) -> dict:
     MotionViewerError
         If the file is missing or invalid, naming the preset and key at fault.
     """
-    import tomllib
+    from motionviewer.core.io.files import load_toml_file
 
     path = Path(path) if path is not None else presets_path()
     try:
-        with open(path, "rb") as fh:
-            data = tomllib.load(fh)
-    except FileNotFoundError:
-        raise MotionViewerError(f"{path}: demo presets file not found") from None
-    except OSError as exc:
-        raise MotionViewerError(f"{path}: cannot read demo presets: {exc.strerror or exc}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise MotionViewerError(f"{path}: not valid TOML: {exc}") from None
-    table = data.get("presets")
-    if not isinstance(table, dict) or not table:
-        raise MotionViewerError(f"{path}: needs [presets.<name>] tables")
+        if not path.exists():
+            raise MotionViewerError(f"{path}: demo presets file not found")
+        # size-capped, regular files only, nesting bounded (a 100,000-deep table is an error)
+        data = load_toml_file(str(path), "demo presets (TOML)", limit=2**20)
+        table = data.get("presets")
+        if not isinstance(table, dict) or not table:
+            raise MotionViewerError(f"{path}: needs [presets.<name>] tables")
+    except MotionViewerError as exc:
+        if problems is None:
+            raise
+        problems[None] = str(exc)
+        return {}
     known = {f.name for f in fields(Preset)} - {"name"}
     out = {}
     for name, entry in table.items():
-        where = f"{path}: preset {name!r}"
-        if not isinstance(entry, dict):
-            raise MotionViewerError(f"{where} must be a table")
-        bad = sorted(set(entry) - known)
-        if bad:
-            raise MotionViewerError(f"{where}: unknown keys {', '.join(bad)}; the keys are {', '.join(sorted(known))}")
-        for key in ("a", "b"):
-            if not isinstance(entry.get(key), str) or not entry[key].strip():
-                raise MotionViewerError(f"{where}: {key} must name a clip, e.g. \"demo:neutral\"")
-        mode = entry.get("mode", "blend")
-        if mode not in ("blend", "exchange"):
-            raise MotionViewerError(f"{where}: mode must be \"blend\" or \"exchange\", got {mode!r}")
         try:
-            levels = check_range(f"{name}.levels", entry.get("levels", 1), 1, None, integer=True)
-            values = {
-                "alpha": check_range(f"{name}.alpha", entry.get("alpha", 0.5), 0, 1),
-                "k": check_range(f"{name}.k", entry.get("k", 10), 1, None, integer=True),
-                "f": check_range(f"{name}.f", entry.get("f", 0.1), 0, 1, low_open=True),
-                "levels": levels,
-                "level": check_range(f"{name}.level", entry.get("level", 0), 0, levels - 1, integer=True),
-            }
-        except ParameterError as exc:
-            raise MotionViewerError(f"{path}: {exc}") from None
-        out[name] = Preset(name=name, a=entry["a"].strip(), b=entry["b"].strip(), mode=mode,
-                           description=str(entry.get("description", "")), **values)
+            out[name] = _preset_entry(path, name, entry, known)
+        except MotionViewerError as exc:
+            if problems is None:
+                raise
+            problems[name] = str(exc)
     return out
+
+
+def _preset_entry(path, name, entry, known):
+    """One checked :class:`Preset` of :func:`load_presets`'s file."""
+    where = f"{path}: preset {name!r}"
+    if not name.isprintable():
+        raise MotionViewerError(f"{where}: the name holds control characters")
+    if not isinstance(entry, dict):
+        raise MotionViewerError(f"{where} must be a table")
+    bad = sorted(set(entry) - known)
+    if bad:
+        raise MotionViewerError(f"{where}: unknown keys {', '.join(bad)}; the keys are {', '.join(sorted(known))}")
+    for key in ("a", "b"):
+        if not isinstance(entry.get(key), str) or not entry[key].strip():
+            raise MotionViewerError(f"{where}: {key} must name a clip, e.g. \"demo:neutral\"")
+    mode = entry.get("mode", "blend")
+    if mode not in ("blend", "exchange"):
+        raise MotionViewerError(f"{where}: mode must be \"blend\" or \"exchange\", got {mode!r}")
+    try:
+        levels = check_range(f"{name}.levels", entry.get("levels", 1), 1, None, integer=True)
+        values = {
+            "alpha": check_range(f"{name}.alpha", entry.get("alpha", 0.5), 0, 1),
+            "k": check_range(f"{name}.k", entry.get("k", 10), 1, None, integer=True),
+            "f": check_range(f"{name}.f", entry.get("f", 0.1), 0, 1, low_open=True),
+            "levels": levels,
+            "level": check_range(f"{name}.level", entry.get("level", 0), 0, levels - 1, integer=True),
+        }
+    except ParameterError as exc:
+        raise MotionViewerError(f"{path}: {exc}") from None
+    return Preset(name=name, a=entry["a"].strip(), b=entry["b"].strip(), mode=mode,
+                  description=str(entry.get("description", "")), **values)

@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from motionviewer.core.errors import MotionViewerError, check_range
+from motionviewer.core.io.files import memory_budget
 from motionviewer.core.lite import gaussian_filter1d
 from motionviewer.core.motion import Motion, bone_lengths
 
@@ -124,12 +125,20 @@ def resample(motion: Motion, fps: float = 30.0) -> Motion:
         return motion
     pos = motion.positions
     ratio = motion.fps / fps
+    n_new = _resampled_frames(motion, fps)
+    t_old = np.arange(motion.n_frames) / motion.fps
+    if ratio > 8:
+        # a box pre-filter and every q-th frame first: the Gaussian's cost grows with its width,
+        # and a 1e9 fps header would otherwise make it run for hours
+        from scipy.ndimage import uniform_filter1d
+
+        q = int(ratio // 4)
+        pos = uniform_filter1d(pos, q, axis=0, mode="nearest")[::q]
+        t_old, ratio = t_old[::q], ratio / q
     if ratio > 1.0:
         # Gaussian with its -3 dB point near the new Nyquist rate
         sigma = 0.35 * ratio
         pos = gaussian_filter1d(pos, sigma, axis=0, mode="nearest")
-    t_old = np.arange(motion.n_frames) / motion.fps
-    n_new = int(np.floor(motion.duration * fps + 1e-6)) + 1
     t_new = np.arange(n_new) / fps
     # imported here, not at the top: scipy.interpolate pulls in scipy.optimize, 0.3-0.45 s of a
     # fresh process (benchmarks/startup_cli.py), and clips already at the working rate never need it
@@ -138,6 +147,23 @@ def resample(motion: Motion, fps: float = 30.0) -> Motion:
     spline = CubicSpline(t_old, pos, axis=0)
     meta = dict(motion.meta, source_fps=motion.meta.get("source_fps", motion.fps))
     return Motion(spline(t_new), fps, motion.joint_names, motion.parents, motion.name, motion.source, meta)
+
+
+#: most frames a resampled clip may have (9 hours at 30 fps): a ``Frame Time: 1000`` header
+#: would otherwise ask for millions of frames and tens of GiB
+MAX_RESAMPLED_FRAMES = 1_000_000
+
+
+def _resampled_frames(motion, fps) -> int:
+    """Frames of ``motion`` resampled to ``fps``; refused when fewer than 2 or too many."""
+    n_new = int(np.floor(motion.duration * fps + 1e-6)) + 1
+    said = f"{motion.name}: {motion.n_frames} frames at {motion.fps:.6g} fps last {motion.duration:.6g} s"
+    if n_new < 2:
+        raise MotionViewerError(f"{said}: at {fps:g} fps that is a single frame (is the file's frame time right?)")
+    if n_new > MAX_RESAMPLED_FRAMES or n_new * motion.n_joints * 3 * 8 * 6 > memory_budget():
+        raise MotionViewerError(f"{said}: at {fps:g} fps that is {n_new:,} frames, more than the "
+                                f"{MAX_RESAMPLED_FRAMES:,} (or the memory) a clip may take (is the file's frame time right?)")
+    return n_new
 
 
 @dataclass(frozen=True)

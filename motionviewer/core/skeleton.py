@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from motionviewer.core.errors import MappingError, MotionViewerError
+from motionviewer.core.errors import MappingError, MotionFormatError, MotionViewerError
 from motionviewer.core.motion import Motion
 
 __all__ = [
@@ -136,17 +136,12 @@ def load_mapping_file(path) -> dict:
     -------
     dict of str to str
     """
-    import tomllib
+    from motionviewer.core.io.files import load_toml_file
 
     try:
-        with open(path, "rb") as fh:
-            data = tomllib.load(fh)
-    except OSError as exc:
-        raise MappingError(f"{path}: cannot read mapping file: {exc.strerror or exc}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise MappingError(f"{path}: not valid TOML: {exc}") from None
-    except UnicodeDecodeError as exc:
-        raise MappingError(f"{path}: not UTF-8 text (byte 0x{exc.object[exc.start]:02x} at offset {exc.start})") from None
+        data = load_toml_file(path, "mapping (TOML)", limit=2**20)
+    except MotionFormatError as exc:
+        raise MappingError(f"cannot read mapping file {exc}") from None
     table = data.get("joints")
     if not isinstance(table, dict):
         raise MappingError(f"{path}: needs a [joints] table of slot = \"source joint\"")

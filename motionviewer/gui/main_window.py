@@ -52,6 +52,10 @@ def make_settings() -> QtCore.QSettings:
     per-user INI of organisation/application ``motionviewer``."""
     path = os.environ.get("MOTIONVIEWER_SETTINGS")
     if path:
+        if os.path.lexists(path):  # a FIFO would block and /dev/zero fill memory (issue 15)
+            from motionviewer.core.io.files import MAX_CONFIG_BYTES, check_regular_file
+
+            check_regular_file(path, "settings (INI)", MAX_CONFIG_BYTES)
         return QtCore.QSettings(path, QtCore.QSettings.Format.IniFormat)
     return QtCore.QSettings(QtCore.QSettings.Format.IniFormat, QtCore.QSettings.Scope.UserScope,
                             "motionviewer", "motionviewer")

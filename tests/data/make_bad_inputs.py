@@ -378,8 +378,142 @@ def cases():
                     "found 'root' before the first frame number", "a frame number")
     yield from text("tiny_keyword_late.amc", good_amc.replace("\n2\n", "\n@@:RADIANS\n2\n"),
                     "keyword ':RADIANS' after the first frame", "a bone line or a frame number")
+    yield from text("tiny_frame_huge.amc", good_amc.replace("\n3\n", "\n@@10000000000000000000\n"),
+                    "frame number 10000000000000000000 is too large", "below 10^12")
     yield "orphan_01.amc", good_amc.encode(), {"error": "no skeleton file beside it (tried orphan.asf, orphan_01.asf)",
                                                "line": None, "expected": "the subject's .asf"}
+
+
+# --- made at test time (binary, or too big for git) -------------------------------------------
+
+
+def deep_json(depth: int) -> str:
+    """A sidecar whose ``params`` is nested ``depth`` lists deep."""
+    return '{"params": ' + "[" * depth + "]" * depth + "}"
+
+
+def deep_toml(depth: int, table: str = "joints") -> str:
+    """A TOML file whose ``[table]`` holds an inline array nested ``depth`` deep."""
+    return f"[{table}]\nx = " + "[" * depth + "]" * depth + "\n"
+
+
+#: JSON sidecars with numbers out of range, and the message fragment each must give
+JSON_NUMBERS = {
+    '{"params": {"k": 1e400}}': "beyond the range of a float",
+    '{"params": {"k": -1e400}}': "beyond the range of a float",
+    '{"params": {"k": NaN}}': "NaN",
+    '{"params": {"k": Infinity}}': "Infinity",
+    '{"params": {"k": ' + "9" * 5000 + "}}": "5000-digit integer",
+    '{"params": {"k": 1e308}}': "k must be in [1, 100]",
+    '{"params": {"f": 5e-324}}': None,  # a legal (tiny) sparsity: runs
+    '{"params": {"k": true}}': "k must be an integer",
+    '{"params": {}, "inputs": [1, 2]}': "'inputs' must be an object",
+    '{"params": {}, "inputs": {"a": 5}}': "'inputs' must be an object",
+}
+
+#: preset values that must be refused with the preset's key named
+PRESET_NUMBERS = {"k = inf": "k must be an integer", "k = nan": "k must be an integer",
+                  "alpha = inf": "alpha must be a finite number", "k = 1e400": "k must be an integer",
+                  "levels = " + "9" * 5000: "not valid TOML", "f = -0.0": "f must be in"}
+
+
+def bad_npz_cases(folder):
+    """Write the hostile npz corpus into ``folder``; yields ``(path, message fragment)``.
+
+    Each file is a motionviewer npz with one thing wrong: fps as a vector, 0-d names, 2-D
+    parents, 0 frames, a huge header, truncated, empty, complex positions, object arrays, a
+    zip bomb (a small file that would decompress to gigabytes), an entry that lies about its size.
+    """
+    import io
+    import zipfile
+
+    import numpy as np
+
+    folder = Path(folder)
+    pos = np.zeros((4, 3, 3))
+    good = {"positions": pos, "fps": np.float64(30), "joint_names": np.array(["a", "b", "c"]),
+            "parents": np.array([-1, 0, 1])}
+
+    def npz(name, **changes):
+        arrays = {k: v for k, v in {**good, **changes}.items() if v is not None}
+        path = folder / name
+        np.savez(path, **arrays)
+        return path
+
+    yield npz("fps_vector.npz", fps=np.array([30.0, 60.0])), "fps has shape (2,)"
+    yield npz("names_0d.npz", joint_names=np.array("abc")), "joint_names have shape ()"
+    yield npz("parents_2d.npz", parents=np.array([[-1, 0, 1]])), "parents have shape (1, 3)"
+    yield npz("zero_frames.npz", positions=np.zeros((0, 3, 3))), "at least one frame"
+    yield npz("complex.npz", positions=pos + 1j), "complex"
+    yield npz("no_fps.npz", fps=None), "has no array 'fps'"
+    yield npz("fps_nan.npz", fps=np.float64("nan")), "fps is nan"
+    yield npz("positions_2d.npz", positions=np.zeros((4, 9))), "(n_frames, n_joints, 3)"
+    yield npz("parents_float.npz", parents=np.array([-1.0, 0.0, 1.0])), "parents have shape (3,) and type float64"
+    yield npz("parents_cycle.npz", parents=np.array([-1, 2, 1])), "parents must come first"
+    (folder / "empty.npz").write_bytes(b"")
+    yield folder / "empty.npz", "not a readable npz"
+    whole = npz("whole.npz").read_bytes()
+    (folder / "truncated.npz").write_bytes(whole[: len(whole) // 2])
+    yield folder / "truncated.npz", "not a readable npz"
+    # an object array: numpy would need a pickle to read it (never allowed)
+    buf = io.BytesIO()
+    np.lib.format.write_array(buf, np.array([1, "x"], dtype=object), allow_pickle=True)
+    yield _zip(folder / "object.npz", {**_npy(good), "joint_names.npy": buf.getvalue()}), "Python objects"
+    # a header of 1 MB (numpy refuses headers beyond 10,000 bytes: a slow-parse attack)
+    hdr = "{'descr': '<f8', 'fortran_order': False, 'shape': (4, 3, 3), " + " " * 1_000_000 + "}\n"
+    huge = b"\x93NUMPY\x02\x00" + len(hdr).to_bytes(4, "little") + hdr.encode() + pos.tobytes()
+    yield _zip(folder / "huge_header.npz", {**_npy(good), "positions.npy": huge}), "not a readable npz"
+    # a header that declares far more data than the entry holds
+    lie = _npy_header((10**6, 3, 3)) + pos.tobytes()
+    yield _zip(folder / "shape_lie.npz", {**_npy(good), "positions.npy": lie}), "truncated or inconsistent"
+    # a zip bomb: 512 MiB of zeros deflated to 0.5 MB (the tests lower the memory budget below
+    # it; a real one declares gigabytes); refused from the zip directory, before decompressing
+    yield _bomb(folder / "bomb.npz", good), "would decompress to more than"
+
+
+def _npy(arrays) -> dict:
+    import io
+
+    import numpy as np
+
+    out = {}
+    for k, v in arrays.items():
+        buf = io.BytesIO()
+        np.lib.format.write_array(buf, np.asanyarray(v), allow_pickle=False)
+        out[k + ".npy"] = buf.getvalue()
+    return out
+
+
+def _npy_header(shape, descr="<f8") -> bytes:
+    hdr = f"{{'descr': '{descr}', 'fortran_order': False, 'shape': {shape}, }}"
+    hdr += " " * (63 - (len(hdr) + 10) % 64) + "\n"
+    return b"\x93NUMPY\x01\x00" + len(hdr).to_bytes(2, "little") + hdr.encode()
+
+
+def _zip(path, members: dict) -> Path:
+    import zipfile
+
+    with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as zf:
+        for name, data in members.items():
+            zf.writestr(name, data)
+    return path
+
+
+def _bomb(path, good) -> Path:
+    """An npz whose positions entry inflates to 512 MiB; written by streaming zlib (about a second)."""
+    import zipfile
+
+    members = _npy({k: v for k, v in good.items() if k != "positions"})
+    n = 2**26  # float64 values: 512 MiB
+    with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED, compresslevel=1) as zf:
+        for name, data in members.items():
+            zf.writestr(name, data)
+        with zf.open("positions.npy", "w", force_zip64=True) as fh:
+            fh.write(_npy_header((n // 3, 1, 3)))
+            block = bytes(2**24)
+            for _ in range(8 * n // len(block)):
+                fh.write(block)
+    return path
 
 
 def main(argv=None):

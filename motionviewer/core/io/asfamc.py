@@ -43,7 +43,8 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from motionviewer.core.errors import MotionFormatError
-from motionviewer.core.io.bvh import MAX_ABS, decode_text, read_file_bytes, split_lines
+from motionviewer.core.io.bvh import MAX_ABS
+from motionviewer.core.io.files import decode_text, read_file_bytes, split_lines
 from motionviewer.core.motion import Motion
 
 __all__ = [
@@ -576,6 +577,10 @@ def parse_amc(data, skeleton: AsfSkeleton, path=None) -> AmcData:
             continue
         if len(toks) == 1 and head.isdigit() and head.isascii():
             close_frame(n)
+            # beyond int64 (10^19) the frame numbers cannot be stored; no capture numbers 10^12 frames
+            if len(head.lstrip("0")) > 12:
+                raise MotionFormatError(f"frame number {head[:20]}{'...' if len(head) > 20 else ''} is too large",
+                                        path, n, "a frame number below 10^12")
             f = int(head)
             if frame_numbers and f <= frame_numbers[-1]:
                 raise MotionFormatError(f"frame number {f} after frame {frame_numbers[-1]}", path, n,

@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import os
 import re
-import stat
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -25,6 +24,8 @@ import numpy as np
 from motionviewer.core.errors import MotionFormatError
 # numpy Euler matrices: scipy.spatial.transform costs about 0.2 s of a fresh process (benchmarks/startup_cli.py)
 from motionviewer.core.lite import euler_matrices
+# the text helpers live in files.py (asfamc.py uses them too); re-exported for old imports
+from motionviewer.core.io.files import decode_text, read_file_bytes, split_lines
 
 __all__ = ["BvhData", "read_bvh", "parse_bvh", "forward_kinematics", "write_bvh", "format_bvh",
            "read_file_bytes", "decode_text", "split_lines"]
@@ -41,7 +42,6 @@ MAX_FRAMES = 10_000_000
 #: degrees millions of turns), and beyond it forward kinematics and the decomposition's squares
 #: overflow to inf, which would surface far from the file as a NaN error without a line
 MAX_ABS = 1e9
-_LINE_END = re.compile(r"\r\n|\r|\n")
 
 
 @dataclass
@@ -104,76 +104,6 @@ def read_bvh(path) -> BvhData:
     path = os.fspath(path)
     raw = read_file_bytes(path, "BVH")
     return parse_bvh(raw, path)
-
-
-def read_file_bytes(path, kind="motion") -> bytes:
-    """The bytes of a motion file, with every way of failing turned into a MotionFormatError.
-
-    Parameters
-    ----------
-    path : str
-    kind : str
-        Format name for the messages ("BVH", "ASF" ...).
-
-    Notes
-    -----
-    Only regular files are opened: a FIFO or a device would block ``open`` or stream forever,
-    so they are refused from their ``stat`` before any read.
-    """
-    try:
-        st = os.stat(path)
-    except FileNotFoundError:
-        msg = "is a broken symbolic link" if os.path.islink(path) else "no such file"
-        raise MotionFormatError(msg, path) from None
-    except PermissionError:
-        raise MotionFormatError("permission denied", path) from None
-    except OSError as exc:
-        raise MotionFormatError(f"cannot be read: {exc.strerror or exc}", path) from None
-    if stat.S_ISDIR(st.st_mode):
-        raise MotionFormatError(f"is a directory, not a {kind} file", path)
-    if not stat.S_ISREG(st.st_mode):
-        raise MotionFormatError(f"is not a regular file (a pipe, socket or device), not a {kind} file", path)
-    try:
-        with open(path, "rb") as fh:
-            return fh.read()
-    except IsADirectoryError:
-        raise MotionFormatError(f"is a directory, not a {kind} file", path) from None
-    except PermissionError:
-        raise MotionFormatError("permission denied", path) from None
-    except FileNotFoundError:
-        raise MotionFormatError("no such file", path) from None
-    except OSError as exc:
-        raise MotionFormatError(f"cannot be read: {exc.strerror or exc}", path) from None
-
-
-def split_lines(text: str) -> list:
-    """Lines split at CRLF, CR or LF only (``str.splitlines`` also splits at form feeds and
-    Unicode separators, which would make the reported line numbers disagree with editors)."""
-    lines = _LINE_END.split(text)
-    if lines and lines[-1] == "":
-        lines.pop()
-    return lines
-
-
-def decode_text(raw: bytes, path, kind="BVH", expected="the word HIERARCHY") -> str:
-    """UTF-8 text of ``raw`` (a BOM is dropped).
-
-    Raises
-    ------
-    MotionFormatError
-        For binary data (a NUL byte in the first 4 KiB) or bytes that are not UTF-8, with the line.
-    """
-    nul = raw.find(b"\x00", 0, 4096)
-    if nul >= 0:
-        line = raw[:nul].count(b"\n") + 1
-        raise MotionFormatError(f"is a binary file (NUL byte at offset {nul}), not {kind} text", path, line, expected)
-    try:
-        return raw.decode("utf-8-sig")
-    except UnicodeDecodeError as exc:
-        line = raw[: exc.start].count(b"\n") + 1
-        raise MotionFormatError(
-            f"is not UTF-8 text (byte 0x{raw[exc.start]:02x} at offset {exc.start})", path, line, f"UTF-8 {kind} text"
-        ) from None
 
 
 def parse_bvh(data, path=None) -> BvhData:

@@ -25,6 +25,7 @@ import numpy as np
 
 from motionviewer.core.errors import MotionFormatError, MotionViewerError
 from motionviewer.core.io.atomic import atomic_path, atomic_write_text
+from motionviewer.core.io.files import check_regular_file, load_json_file
 from motionviewer.core.io.axes import DEFAULT_FORWARD, DEFAULT_UNIT, DEFAULT_UP, from_file_frame, to_file_frame
 from motionviewer.core.motion import Motion
 
@@ -156,6 +157,7 @@ def read_npz(path, name=None) -> Motion:
         Naming the file, for anything but a well-formed motion.
     """
     path = os.fspath(path)
+    check_regular_file(path, "npz")  # a FIFO would block zipfile's open, /dev/zero stream forever
     headers = _array_headers(path)
     missing = [k for k in ("positions", "fps", "joint_names", "parents") if k not in headers]
     if missing:
@@ -204,9 +206,9 @@ def read_sidecar(path):
     try:
         if not os.path.isfile(side) or os.path.getsize(side) > MAX_SIDECAR_BYTES:
             return None
-        with open(side, encoding="utf-8") as fh:
-            data = json.load(fh)
-    except (OSError, ValueError) as exc:
+        # bounded nesting and finite numbers: a 100,000-deep sidecar raised RecursionError
+        data = load_json_file(side, "sidecar (JSON)", MAX_SIDECAR_BYTES)
+    except (OSError, MotionFormatError) as exc:
         log.warning("%s: sidecar not read: %s", side, exc)
         return None
     return data if isinstance(data, dict) else None
@@ -285,6 +287,7 @@ def read_csv(path, name=None) -> Motion:
     from motionviewer.core.skeleton import CANONICAL_JOINTS, CANONICAL_PARENTS
 
     path = os.fspath(path)
+    check_regular_file(path, "CSV")
     try:
         if os.path.getsize(path) > MAX_CSV_BYTES:
             raise MotionFormatError("file is too large", path, None, f"at most {MAX_CSV_BYTES} bytes")

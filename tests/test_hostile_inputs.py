@@ -1,0 +1,235 @@
+"""Hostile inputs, part two (issue 15): readers of the small files (sidecars, mappings, presets,
+npz) refuse FIFOs, devices, deep nesting and numbers out of range with one line and exit 2; the
+documented parameter ranges never end in a traceback; absurd frame times are refused in seconds."""
+
+from __future__ import annotations
+
+import importlib.util
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from motionviewer.cli import main
+from motionviewer.core.errors import MotionFormatError, MotionViewerError
+
+DATA = Path(__file__).resolve().parent / "data"
+
+
+def _generator():
+    spec = importlib.util.spec_from_file_location("make_bad_inputs", DATA / "make_bad_inputs.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+GEN = _generator()
+
+
+def run_cli(capsys, *args):
+    """(exit status, stdout, stderr) of the CLI run in-process."""
+    rc = main([str(a) for a in args])
+    out, err = capsys.readouterr()
+    return rc, out, err
+
+
+def assert_one_line_error(rc, err, fragment=None):
+    assert rc == 2, err
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    assert len(lines) == 1 and "Traceback" not in err, err
+    if fragment:
+        assert fragment in err, err
+
+
+PAIR = ("demo:neutral", "demo:limp-left")
+
+
+@pytest.mark.parametrize("text", sorted(GEN.JSON_NUMBERS))
+def test_sidecar_numbers_out_of_range(tmp_path, capsys, text):
+    f = tmp_path / "p.json"
+    f.write_text(text)
+    rc, out, err = run_cli(capsys, "synth", *PAIR, "--params", f, "-k", "2", "--max-iter", "3") if \
+        GEN.JSON_NUMBERS[text] is None else run_cli(capsys, "synth", *PAIR, "--params", f)
+    if GEN.JSON_NUMBERS[text] is None:
+        assert rc == 0, err
+    else:
+        assert_one_line_error(rc, err, GEN.JSON_NUMBERS[text])
+
+
+@pytest.mark.parametrize("option", ["--params", "--mapping"])
+@pytest.mark.parametrize("kind", ["fifo", "dev_zero", "deep", "not_utf8", "directory", "huge"])
+def test_small_file_readers_refuse_hostile_files(tmp_path, capsys, option, kind):
+    f = tmp_path / ("x.json" if option == "--params" else "x.toml")
+    if kind == "fifo":
+        os.mkfifo(f)  # would block open() forever
+    elif kind == "dev_zero":
+        f = Path("/dev/zero")  # would be read until memory runs out
+    elif kind == "deep":
+        f.write_text(GEN.deep_json(100_000) if option == "--params" else GEN.deep_toml(100_000))
+    elif kind == "not_utf8":
+        f.write_bytes(b"\xff\xfe{")
+    elif kind == "directory":
+        f.mkdir()
+    else:
+        with open(f, "wb") as fh:
+            fh.truncate(64 * 2**20)  # sparse: 64 MiB on paper, nothing on disk
+    rc, out, err = run_cli(capsys, "synth", *PAIR, option, f)
+    fragment = {"fifo": "not a regular file", "dev_zero": "not a regular file", "deep": "nested more than",
+                "not_utf8": "not UTF-8", "directory": "is a directory", "huge": "larger than"}[kind]
+    assert_one_line_error(rc, err, fragment)
+
+
+@pytest.fixture()
+def presets(tmp_path, monkeypatch):
+    """Point the demo presets at a file of the test's own."""
+    from motionviewer.core import gait
+
+    path = tmp_path / "demos.toml"
+    monkeypatch.setattr(gait, "presets_path", lambda: path)
+    return path
+
+
+GOOD_PRESET = '[presets.good]\na = "demo:neutral"\nb = "demo:limp-left"\ndescription = "fine"\n'
+
+
+@pytest.mark.parametrize("value", sorted(GEN.PRESET_NUMBERS))
+def test_preset_numbers_out_of_range_break_only_that_preset(presets, capsys, value):
+    presets.write_text(GOOD_PRESET + f'[presets.bad]\na = "demo:neutral"\nb = "demo:limp-left"\n{value}\n')
+    rc, out, err = run_cli(capsys, "demo", "bad", "--check")
+    assert_one_line_error(rc, err, GEN.PRESET_NUMBERS[value])
+    if "TOML" not in GEN.PRESET_NUMBERS[value]:  # the file parses: the other preset still works
+        assert run_cli(capsys, "demo", "good", "--check")[0] == 0
+        rc, out, err = run_cli(capsys, "demo", "--list")
+        assert rc == 0 and "good" in out and "skipped a preset" in err
+
+
+def test_a_broken_presets_file_does_not_break_the_guided_demos(presets, capsys):
+    presets.write_text(GEN.deep_toml(100_000, "presets"))
+    rc, out, err = run_cli(capsys, "demo", "--list")
+    assert rc == 0 and "guided demos" in out and "nested more than" in err
+    rc, out, err = run_cli(capsys, "demo", "dtw", "--check")
+    assert rc == 0, err
+    assert_one_line_error(*run_cli(capsys, "demo", "paper", "--check")[::2], "nested more than")
+
+
+def test_escape_codes_in_presets_are_not_printed_raw(presets, capsys):
+    presets.write_text('[presets.good]\na = "demo:neutral"\nb = "demo:limp-left"\n'
+                       'description = "x \\u001b[2J\\u001b]0;pwned\\u0007 y"\n'
+                       '[presets."evil\\u001b[31m"]\na = "demo:neutral"\nb = "demo:limp-left"\n')
+    rc, out, err = run_cli(capsys, "demo", "--list")
+    assert rc == 0
+    assert "\x1b" not in out + err and "\x07" not in out + err
+    assert "\\x1b[2J" in out and "control characters" in err
+
+
+@pytest.mark.parametrize("seed", ["9" * 5000, "1e400", "-1", "inf", "2147483648"])
+def test_huge_demo_seeds(capsys, seed):
+    rc, out, err = run_cli(capsys, "info", f"demo:neutral?seed={seed}")
+    assert_one_line_error(rc, err, "seed must be")
+    assert len(err) < 300
+
+
+@pytest.mark.parametrize("cmd", [["synth", *PAIR, "-k", "100", "-f", "1"], ["decompose", "demo:neutral", "-k", "100", "-f", "1"],
+                                 ["sweep", *PAIR, "--param", "k", "--values", "99,100", "-f", "1"],
+                                 ["sweep", *PAIR, "--param", "f", "--values", "0,5e-324,1", "-k", "3"]])
+def test_documented_ranges_never_end_in_a_traceback(capsys, cmd):
+    rc, out, err = run_cli(capsys, *cmd)
+    assert rc == 0, err
+
+
+def _bvh_with(tmp_path, name, n_frames, frame_time):
+    from motionviewer.core.gait import generate
+    from motionviewer.core.io.bvh import format_bvh
+
+    bvh = generate("neutral", duration=max(1.0, n_frames / 30))
+    bvh.motion = bvh.motion[:n_frames]
+    bvh.frame_time = frame_time
+    path = tmp_path / name
+    path.write_text(format_bvh(bvh).replace(f"Frame Time: {frame_time:.8f}", f"Frame Time: {frame_time!r}"))
+    return path
+
+
+def test_fewer_frames_than_k(tmp_path, capsys):
+    short = _bvh_with(tmp_path, "short.bvh", 6, 1 / 30)
+    rc, out, err = run_cli(capsys, "synth", short, "demo:limp-left", "-k", "10", "--out", tmp_path / "o.npz")
+    assert rc == 0, err
+    assert (tmp_path / "o.npz").exists()
+
+
+@pytest.mark.parametrize("frame_time,fragment", [(1e-9, "a single frame"), (1000.0, "more than the 1,000,000"),
+                                                 (1e6, "more than the 1,000,000")])
+def test_absurd_frame_times_are_refused_quickly(tmp_path, capsys, frame_time, fragment):
+    clip = _bvh_with(tmp_path, "odd.bvh", 195, frame_time)
+    rc, out, err = run_cli(capsys, "synth", clip, "demo:limp-left")
+    assert_one_line_error(rc, err, fragment)
+
+
+def test_resampling_a_fast_clip_keeps_the_signal():
+    """The box pre-filter for large rate ratios (here 1000 -> 30 fps) keeps a slow signal."""
+    from motionviewer.core.motion import Motion
+    from motionviewer.core.preprocess import resample
+
+    t = np.arange(5000) / 1000.0
+    pos = np.zeros((5000, 1, 3))
+    pos[:, 0, 1] = np.sin(2 * np.pi * 0.5 * t)
+    out = resample(Motion(pos, 1000.0, ("root",), (-1,), "fast"), 30.0)
+    t_new = np.arange(out.n_frames) / 30.0
+    assert out.n_frames == 150
+    assert np.abs(out.positions[:, 0, 1] - np.sin(2 * np.pi * 0.5 * t_new)).max() < 0.02
+
+
+def test_npz_corpus(tmp_path, monkeypatch):
+    from motionviewer.core.io import files
+    from motionviewer.core.io.positions import read_npz
+
+    monkeypatch.setattr(files, "memory_budget", lambda: 256 * 2**20)  # below the bomb's 512 MiB
+    cases = list(GEN.bad_npz_cases(tmp_path))
+    assert len(cases) >= 16
+    for path, fragment in cases:
+        with pytest.raises(MotionFormatError) as info:
+            read_npz(str(path))
+        assert fragment in str(info.value) and "\n" not in str(info.value), (path.name, str(info.value))
+    m = read_npz(str(tmp_path / "whole.npz"))
+    assert m.n_frames == 4 and m.joint_names == ("a", "b", "c")
+
+
+@pytest.mark.parametrize("name", ["complex.npz", "truncated.npz", "fps_vector.npz"])
+def test_npz_through_convert(tmp_path, capsys, name):
+    dict(GEN.bad_npz_cases(tmp_path)) if not (tmp_path / name).exists() else None
+    rc, out, err = run_cli(capsys, "convert", tmp_path / name, tmp_path / "o.csv")
+    assert_one_line_error(rc, err)
+    assert not (tmp_path / "o.csv").exists()
+
+
+def test_data_dir_of_an_unknown_user(capsys, monkeypatch):
+    monkeypatch.setenv("MOTIONVIEWER_DATA_DIR", "~nosuchuser-xyz/x")
+    rc, out, err = run_cli(capsys, "data", "list")
+    assert_one_line_error(rc, err, "nosuchuser")
+
+
+def test_check_range_overflow():
+    from motionviewer.core.errors import ParameterError, check_range
+
+    for v in (float("inf"), float("nan"), 1e400):
+        with pytest.raises(ParameterError):
+            check_range("k", v, 1, 100, integer=True)
+    with pytest.raises(MotionViewerError):
+        check_range("seed", 10**5000, 0, 10)
+
+
+@pytest.mark.parametrize("kind", ["fifo", "dev_zero"])
+def test_settings_file_that_is_not_a_file(tmp_path, kind):
+    import subprocess
+    import sys
+
+    pytest.importorskip("qtpy")
+    path = tmp_path / "s.ini"
+    if kind == "fifo":
+        os.mkfifo(path)
+    else:
+        path = "/dev/zero"
+    env = dict(os.environ, MOTIONVIEWER_SETTINGS=str(path))
+    r = subprocess.run([sys.executable, "-m", "motionviewer", "demo", "paper", "--screenshot", str(tmp_path / "x.png")],
+                       env=env, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2 and "not a regular file" in r.stderr and "Traceback" not in r.stderr, r.stderr
