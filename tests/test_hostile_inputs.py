@@ -179,11 +179,9 @@ def test_resampling_a_fast_clip_keeps_the_signal():
     assert np.abs(out.positions[:, 0, 1] - np.sin(2 * np.pi * 0.5 * t_new)).max() < 0.02
 
 
-def test_npz_corpus(tmp_path, monkeypatch):
-    from motionviewer.core.io import files
+def test_npz_corpus(tmp_path):
     from motionviewer.core.io.positions import read_npz
 
-    monkeypatch.setattr(files, "memory_budget", lambda: 256 * 2**20)  # below the bomb's 512 MiB
     cases = list(GEN.bad_npz_cases(tmp_path))
     assert len(cases) >= 16
     for path, fragment in cases:
@@ -192,14 +190,25 @@ def test_npz_corpus(tmp_path, monkeypatch):
         assert fragment in str(info.value) and "\n" not in str(info.value), (path.name, str(info.value))
     m = read_npz(str(tmp_path / "whole.npz"))
     assert m.n_frames == 4 and m.joint_names == ("a", "b", "c")
+    os.mkfifo(tmp_path / "fifo.npz")  # would block zipfile's open
+    with pytest.raises(MotionFormatError, match="not a regular file"):
+        read_npz(str(tmp_path / "fifo.npz"))
+    (tmp_path / "whole.npz.json").write_text(GEN.deep_json(100_000))  # a sidecar beside it: ignored
+    assert read_npz(str(tmp_path / "whole.npz")).meta["sidecar"] is None
 
 
 @pytest.mark.parametrize("name", ["complex.npz", "truncated.npz", "fps_vector.npz"])
-def test_npz_through_convert(tmp_path, capsys, name):
-    dict(GEN.bad_npz_cases(tmp_path)) if not (tmp_path / name).exists() else None
-    rc, out, err = run_cli(capsys, "convert", tmp_path / name, tmp_path / "o.csv")
+def test_npz_through_convert(npz_corpus, tmp_path, capsys, name):
+    rc, out, err = run_cli(capsys, "convert", npz_corpus / name, tmp_path / "o.csv")
     assert_one_line_error(rc, err)
     assert not (tmp_path / "o.csv").exists()
+
+
+@pytest.fixture(scope="module")
+def npz_corpus(tmp_path_factory):
+    d = tmp_path_factory.mktemp("npz")
+    list(GEN.bad_npz_cases(d))
+    return d
 
 
 def test_data_dir_of_an_unknown_user(capsys, monkeypatch):

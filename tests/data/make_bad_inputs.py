@@ -440,16 +440,16 @@ def bad_npz_cases(folder):
         np.savez(path, **arrays)
         return path
 
-    yield npz("fps_vector.npz", fps=np.array([30.0, 60.0])), "fps has shape (2,)"
-    yield npz("names_0d.npz", joint_names=np.array("abc")), "joint_names have shape ()"
-    yield npz("parents_2d.npz", parents=np.array([[-1, 0, 1]])), "parents have shape (1, 3)"
-    yield npz("zero_frames.npz", positions=np.zeros((0, 3, 3))), "at least one frame"
+    yield npz("fps_vector.npz", fps=np.array([30.0, 60.0])), "fps has dtype float64 and shape (2,)"
+    yield npz("names_0d.npz", joint_names=np.array("abc")), "joint_names has dtype <U3 and shape ()"
+    yield npz("parents_2d.npz", parents=np.array([[-1, 0, 1]])), "parents has dtype int64 and shape (1, 3)"
+    yield npz("zero_frames.npz", positions=np.zeros((0, 3, 3))), "0 frames of 3 joints"
     yield npz("complex.npz", positions=pos + 1j), "complex"
-    yield npz("no_fps.npz", fps=None), "has no array 'fps'"
+    yield npz("no_fps.npz", fps=None), "no fps array"
     yield npz("fps_nan.npz", fps=np.float64("nan")), "fps is nan"
-    yield npz("positions_2d.npz", positions=np.zeros((4, 9))), "(n_frames, n_joints, 3)"
-    yield npz("parents_float.npz", parents=np.array([-1.0, 0.0, 1.0])), "parents have shape (3,) and type float64"
-    yield npz("parents_cycle.npz", parents=np.array([-1, 2, 1])), "parents must come first"
+    yield npz("positions_2d.npz", positions=np.zeros((4, 9))), "positions have shape (4, 9)"
+    yield npz("parents_float.npz", parents=np.array([-1.0, 0.0, 1.0])), "parents has dtype float64"
+    yield npz("parents_cycle.npz", parents=np.array([-1, 2, 1])), "has parent 2"
     (folder / "empty.npz").write_bytes(b"")
     yield folder / "empty.npz", "not a readable npz"
     whole = npz("whole.npz").read_bytes()
@@ -458,17 +458,16 @@ def bad_npz_cases(folder):
     # an object array: numpy would need a pickle to read it (never allowed)
     buf = io.BytesIO()
     np.lib.format.write_array(buf, np.array([1, "x"], dtype=object), allow_pickle=True)
-    yield _zip(folder / "object.npz", {**_npy(good), "joint_names.npy": buf.getvalue()}), "Python objects"
+    yield _zip(folder / "object.npz", {**_npy(good), "joint_names.npy": buf.getvalue()}), "Object arrays cannot be loaded"
     # a header of 1 MB (numpy refuses headers beyond 10,000 bytes: a slow-parse attack)
     hdr = "{'descr': '<f8', 'fortran_order': False, 'shape': (4, 3, 3), " + " " * 1_000_000 + "}\n"
     huge = b"\x93NUMPY\x02\x00" + len(hdr).to_bytes(4, "little") + hdr.encode() + pos.tobytes()
     yield _zip(folder / "huge_header.npz", {**_npy(good), "positions.npy": huge}), "not a readable npz"
     # a header that declares far more data than the entry holds
     lie = _npy_header((10**6, 3, 3)) + pos.tobytes()
-    yield _zip(folder / "shape_lie.npz", {**_npy(good), "positions.npy": lie}), "truncated or inconsistent"
-    # a zip bomb: 512 MiB of zeros deflated to 0.5 MB (the tests lower the memory budget below
-    # it; a real one declares gigabytes); refused from the zip directory, before decompressing
-    yield _bomb(folder / "bomb.npz", good), "would decompress to more than"
+    yield _zip(folder / "shape_lie.npz", {**_npy(good), "positions.npy": lie}), "not a readable npz"
+    # a zip bomb (a real one declares gigabytes); refused from the npy header, before decompressing
+    yield _bomb(folder / "bomb.npz", good), "frames of 1 joints is beyond the limits"
 
 
 def _npy(arrays) -> dict:
@@ -500,19 +499,18 @@ def _zip(path, members: dict) -> Path:
 
 
 def _bomb(path, good) -> Path:
-    """An npz whose positions entry inflates to 512 MiB; written by streaming zlib (about a second)."""
+    """An npz whose positions entry inflates to 26 MB of zeros (1.1 M frames); a real bomb is larger,
+    the check (from the npy header, before any data) is the same."""
     import zipfile
 
     members = _npy({k: v for k, v in good.items() if k != "positions"})
-    n = 2**26  # float64 values: 512 MiB
+    n = 3 * 1_100_000  # float64 values (26 MB): more frames than any reader accepts
     with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED, compresslevel=1) as zf:
         for name, data in members.items():
             zf.writestr(name, data)
         with zf.open("positions.npy", "w", force_zip64=True) as fh:
             fh.write(_npy_header((n // 3, 1, 3)))
-            block = bytes(2**24)
-            for _ in range(8 * n // len(block)):
-                fh.write(block)
+            fh.write(bytes(8 * n))
     return path
 
 

@@ -14,7 +14,6 @@ tree checked; any fault is a :class:`MotionFormatError` naming the file. Both gi
 from __future__ import annotations
 
 import io
-import json
 import logging
 import os
 import re
@@ -123,7 +122,7 @@ def _array_headers(path) -> dict:
     except MotionFormatError:
         raise
     except (zipfile.BadZipFile, zlib.error, EOFError, OSError, ValueError, KeyError, RuntimeError) as exc:
-        raise MotionFormatError(f"not a readable npz: {exc}", path) from None
+        raise MotionFormatError(f"not a readable npz: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}", path) from None
     return out
 
 
@@ -163,6 +162,10 @@ def read_npz(path, name=None) -> Motion:
     if missing:
         raise MotionFormatError(f"not a motionviewer npz: no {', '.join(missing)} array", path, None,
                                 "positions, fps, joint_names and parents")
+    shape = headers["positions"][0]
+    if len(shape) == 3 and (shape[0] > MAX_FRAMES or shape[1] > MAX_JOINTS):  # before decompressing it
+        raise MotionFormatError(f"{shape[0]} frames of {shape[1]} joints is beyond the limits", path, None,
+                                f"at most {MAX_FRAMES} frames and {MAX_JOINTS} joints")
     try:
         with np.load(path, allow_pickle=False) as data:
             pos, fps, names, parents = (data[k] for k in ("positions", "fps", "joint_names", "parents"))
@@ -171,7 +174,7 @@ def read_npz(path, name=None) -> Motion:
     except MotionFormatError:
         raise
     except (OSError, KeyError, ValueError, zipfile.BadZipFile, zlib.error, EOFError) as exc:
-        raise MotionFormatError(f"not a readable npz: {exc}", path) from None
+        raise MotionFormatError(f"not a readable npz: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}", path) from None
     if fps.dtype.kind not in "fiu" or fps.size != 1:
         raise MotionFormatError(f"fps has dtype {fps.dtype} and shape {fps.shape}", path, None, "one number")
     if names.dtype.kind not in "US" or names.ndim != 1:
