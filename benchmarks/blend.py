@@ -54,7 +54,7 @@ def main():
 
     def naive():
         al = next(alphas)
-        fresh = Blender.build(bm1, bm2, p.mode, p.reading, p.level)
+        fresh = Blender.build(bm1, bm2, p.mode, p.reading, p.level_index)
         return restore_joint_by_joint(prep.to_world(fresh(al), al), prep.parents, prep.lengths)
 
     ours_ms, _ = median_ms(ours, repeat=200, warmup=10)

@@ -72,7 +72,7 @@ def test_decompose_json(capsys, cmu_happy):
     (["synth", "{a}", "{b}", "--alpha", "1.5"], "alpha must be in [0.0, 1.0]"),
     (["synth", "{a}", "{b}", "-k", "0"], "k must be in [1, 100]"),
     (["synth", "{a}", "{b}", "-f", "nan"], "f must be a finite number"),
-    (["synth", "{a}", "{b}", "--levels", "2", "--level", "5", "--mode", "exchange"], "level (0 to levels-1 = 1)"),
+    (["synth", "{a}", "{b}", "--levels", "2", "--level", "5", "--mode", "exchange"], "raise --levels (m) to at least 5"),
     (["synth", "{a}", "missing.bvh"], "no such file"),
     (["synth", "{a}"], "give two clips"),
     (["decompose", "{a}", "--out", "/nonexistent-dir/x.npz"], "x.npz"),
@@ -105,7 +105,7 @@ def test_help_for_every_command():
 
 
 def test_demo_resolves_presets_then_guided_demos(capsys):
-    from motionviewer.core.gait import load_presets
+    from motionviewer.demos.presets import load_presets
     from motionviewer.demos import demo_names
 
     assert not set(load_presets()) & set(demo_names())

@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 from motionviewer.cli import main
-from motionviewer.core.gait import STYLES, load_presets
+from motionviewer.core.gait import STYLES
+from motionviewer.demos.presets import load_presets
 
 FOLDERS = {"bandai": "bandai-walks", "cmu142": "cmu-142"}
 
@@ -55,7 +56,7 @@ def test_demo_errors_are_one_line(capsys):
 
 
 def test_demo_bvh_writes_the_generators_file(capsys, tmp_path):
-    from motionviewer.core.gait import demo_motion
+    from motionviewer.sources import demo_motion
     from motionviewer.core.io import load_motion
 
     out_path = tmp_path / "limp.bvh"

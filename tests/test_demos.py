@@ -27,7 +27,7 @@ def test_demos_are_well_formed():
 
 
 def test_demo_names_do_not_collide_with_presets():
-    from motionviewer.core.gait import load_presets
+    from motionviewer.demos.presets import load_presets
 
     assert not set(demo_names()) & set(load_presets())
 

@@ -17,7 +17,7 @@ def test_pyproject_lists_every_subpackage():
 
 
 def test_presets_resolve_from_the_package():
-    from motionviewer.core.gait import load_presets, presets_path
+    from motionviewer.demos.presets import load_presets, presets_path
 
     assert presets_path().is_file() and "paper" in load_presets()
 

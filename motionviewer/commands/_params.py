@@ -7,61 +7,52 @@ import json
 
 from motionviewer.core.errors import MotionViewerError
 
-#: option dest -> Params field
-_FIELDS = {"mode": "mode", "alpha": "alpha", "k": "k", "f": "f", "levels": "levels", "level": "level",
-           "reading": "reading", "synthesis": "synthesis", "feet": "feet", "dtw_open": "dtw_open", "thresholding": "thresholding", "weights": "weights", "solver": "solver", "step": "step", "init": "init",
-           "dtw_joint": "dtw_joint", "dtw_feature": "dtw_feature", "dtw_window": "dtw_window",
-           "max_iter": "max_iter", "tol": "tol"}
+
+def _option(g, spec) -> None:
+    """One CLI option made from a row of the parameter table."""
+    default = "none" if spec.default is None else f"{spec.default:g}" if isinstance(spec.default, float) else spec.default
+    rng = spec.range_text()
+    text = spec.help + (f" ({rng}; default {default})" if rng and spec.choices is None else f" (default {default})")
+    kw = dict(dest=spec.name, default=None, help=text.replace("%", "%%"))
+    if spec.type is bool:
+        # --dtw-open / --no-dtw-open: a default that is on must be able to be turned off
+        g.add_argument(*spec.flags, action=argparse.BooleanOptionalAction, **kw)
+    elif spec.choices is not None and len(spec.choices) <= 8:
+        g.add_argument(*spec.flags, choices=list(spec.choices), **kw)
+    else:
+        g.add_argument(*spec.flags, type=spec.type, metavar=spec.name.upper(), **kw)
 
 
-def add_method_options(p, *, synthesis=True):
-    """Add the method's parameters to parser ``p`` (defaults come from :class:`Params`)."""
-    g = p.add_argument_group("method parameters (defaults: the paper's f=0.1, k=10, alpha=0.5)")
-    if synthesis:
-        g.add_argument("--mode", choices=["blend", "exchange"], help="components blend (default) or basic-motion exchange")
-        g.add_argument("--alpha", type=float, help="blend amount in [0, 1] (default 0.5; 1 in exchange mode)")
-        g.add_argument("--level", type=int, help="exchanged basic motion, 0-based (default 0)")
-        g.add_argument("--reading", choices=["consistent", "literal"], help="reading of eq. 5 (default consistent)")
-        g.add_argument("--synthesis", choices=["delta", "paper", "interpolate"],
-                       help="delta: the style change applied to A's own motion; paper: the paper's reconstruction-only "
-                            "synthesis; interpolate: naive interpolation of A and warped B (a baseline)")
-        g.add_argument("--feet", choices=["lock", "floor", "off"],
-                       help="plant ground contacts with IK and keep feet out of the floor (lock, default), only keep "
-                            "them out of the floor (floor), or leave them as blended (off)")
-        g.add_argument("--dtw-open", dest="dtw_open", action=argparse.BooleanOptionalAction, default=None,
-                       help="open begin and end: B's first and last matched frames are free (default on)")
-        g.add_argument("--dtw-joint", dest="dtw_joint", help="canonical joint DTW aligns on (default l_ankle)")
-        g.add_argument("--dtw-feature", dest="dtw_feature", choices=["height", "height+velocity", "feet", "position", "pose"],
-                       help="signal DTW aligns (default feet: both ankle heights)")
-        g.add_argument("--dtw-window", dest="dtw_window", type=int, help="Sakoe-Chiba window half-width in frames")
-    g.add_argument("-k", type=int, help="components per basic motion, 1-100 (default 10)")
-    g.add_argument("-f", type=float, help="sparsity: fraction of C non-zero, 0-1 (default 0.1)")
-    g.add_argument("--levels", "-m", type=int, help="number of basic motions, 1-10 (default 1)")
-    g.add_argument("--thresholding", choices=["joint", "entry"], help="threshold joint groups (default) or entries")
-    g.add_argument("--weights", choices=["signed", "nonneg"], help="weight projection (default signed)")
-    g.add_argument("--solver", choices=["auto", "exact", "iht"],
-                   help="component update: exact best-subset step (k <= 12) or the paper's IHT; "
-                        "auto (default) takes exact where it can")
-    g.add_argument("--step", choices=["adaptive", "fixed"], help="IHT step (default adaptive)")
-    g.add_argument("--init", choices=["best", "greedy", "greedy-dense"], help="decomposition initialisation (default best)")
-    g.add_argument("--max-iter", dest="max_iter", type=int, help="iteration cap (default 300)")
-    g.add_argument("--tol", type=float, help="relative energy change to stop at (default 1e-5)")
+def add_method_options(p, *, synthesis=True) -> None:
+    """Add the method's parameters to parser ``p``, one option per row of
+    :data:`motionviewer.params.TABLE` that has flags (defaults come from the table).
+
+    With ``synthesis=False`` (``decompose``) only the decomposition's options are added.
+    """
+    from motionviewer.params import TABLE
+
+    g = p.add_argument_group("method parameters (defaults: the paper's f=0.1, k=10, alpha=0.5; "
+                             "basic motions are counted from 1)")
+    for spec in TABLE:
+        if spec.flags and (synthesis or spec.stage == "decompose"):
+            _option(g, spec)
     p.add_argument("--mapping", metavar="TOML", help="user joint mapping file for both clips")
 
 
-def params_from_args(args, base=None):
-    """:class:`Params` from parsed options (over ``base``, e.g. a ``--params`` file); validated."""
-    from motionviewer.core.pipeline import Params
+def explicit_params(args) -> bool:
+    """True when the command line sets any method parameter."""
+    from motionviewer.params import TABLE
 
-    changes = {}
-    for dest, fld in _FIELDS.items():
-        v = getattr(args, dest, None)
-        if v is not None:
-            changes[fld] = v
+    return any(getattr(args, s.name, None) is not None for s in TABLE)
+
+
+def params_from_args(args, base=None):
+    """:class:`Params` from parsed options (over ``base``, e.g. a ``--params`` file); validated once."""
+    from motionviewer.params import TABLE, Params, exchange_alpha
+
+    changes = {s.name: getattr(args, s.name) for s in TABLE if getattr(args, s.name, None) is not None}
     params = base or Params()
-    if changes.get("mode") == "exchange" and getattr(args, "alpha", None) is None and (base is None or base.mode != "exchange"):
-        changes["alpha"] = 1.0  # an exchange swaps the basic motion unless told otherwise
-    return params.replace(**changes).validate()
+    return params.replace(**exchange_alpha(params.mode, changes)).validate()
 
 
 def load_params_file(path):
@@ -72,7 +63,7 @@ def load_params_file(path):
     (dict, Params)
         ``{"a": spec, "b": spec}`` (may be empty) and the parameters.
     """
-    from motionviewer.core.pipeline import Params
+    from motionviewer.params import Params
 
     from motionviewer.core.io.files import load_json_file
 
@@ -86,15 +77,11 @@ def load_params_file(path):
         raise MotionViewerError(f"cannot read parameters file {exc}") from None
     if not isinstance(data, dict) or not isinstance(data.get("params", {}), dict):
         raise MotionViewerError(f"{path}: expected a JSON object with a 'params' object")
-    fields = set(Params.__dataclass_fields__)
-    raw = data.get("params", {})
-    unknown = sorted(set(raw) - fields)
-    if unknown:
-        raise MotionViewerError(f"{path}: unknown parameters {', '.join(unknown)}")
     inputs = data.get("inputs", {})
     if not isinstance(inputs, dict) or not all(isinstance(inputs.get(k, ""), str) for k in ("a", "b")):
         raise MotionViewerError(f"{path}: 'inputs' must be an object like {{\"a\": \"demo:neutral\", \"b\": ...}}")
-    return inputs, Params(**raw).validate()
+    # older sidecars counted basic motions from 0: from_record reads them as meant
+    return inputs, Params.from_record(data.get("params", {}), str(path))
 
 
 def load_user_mapping(args):

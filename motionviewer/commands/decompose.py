@@ -62,7 +62,7 @@ def run(args):
     print(f"  foot skating     {rec['foot_skate_mm']:.2f} mm/frame (input {rec['foot_skate_input_mm']:.2f})")
     print(f"  iterations       {rec['n_iter']}; energy share per level " + ", ".join(f"{x:.3f}" for x in rec["energy_share"]))
     for i, lv in enumerate(rec["levels_detail"]):
-        print(f"  level {i}: " + "; ".join("+".join(c) if c else "-" for c in lv["components"]))
+        print(f"  level {i + 1}: " + "; ".join("+".join(c) if c else "-" for c in lv["components"]))
     if args.out:
         print(f"  wrote            {args.out}")
     return 0

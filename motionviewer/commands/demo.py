@@ -32,7 +32,8 @@ def register(sub):
 
 
 def _list():
-    from motionviewer.core.gait import OPTION_RANGES, STYLES, load_presets
+    from motionviewer.core.gait import OPTION_RANGES, STYLES
+    from motionviewer.demos.presets import load_presets
 
     print("built-in clips (open as demo:<style>, e.g. demo:neutral?seed=3&speed=1.2):")
     for name, st in STYLES.items():
@@ -43,9 +44,10 @@ def _list():
     problems = {}
     presets = load_presets(problems=problems)
     for name, pr in presets.items():
-        params = f"{pr.mode} alpha={pr.alpha:g} k={pr.k} f={pr.f:g}"
-        if pr.mode == "exchange" or pr.levels > 1:
-            params += f" levels={pr.levels} level={pr.level}"
+        p = pr.params
+        params = f"{p.mode} alpha={p.alpha:g} k={p.k} f={p.f:g}"
+        if p.mode == "exchange" or p.levels > 1:
+            params += f" levels={p.levels} level={p.level}"
         print(f"  {name:<15} {_printable(pr.a)} vs {_printable(pr.b)}  [{params}]")
         if pr.description:
             print(f"  {'':<15} {_printable(pr.description)}")
@@ -67,7 +69,7 @@ def _printable(text) -> str:
 
 def _preset(name):
     from motionviewer.core.errors import MotionViewerError, ParameterError
-    from motionviewer.core.gait import load_presets
+    from motionviewer.demos.presets import load_presets
 
     problems = {}
     presets = load_presets(problems=problems)
@@ -90,11 +92,12 @@ def run(args):
         return _list()
     if args.bvh:
         from motionviewer.commands._output import output_kwargs
-        from motionviewer.core.gait import generate, parse_demo_spec
+        from motionviewer.core.gait import generate
         from motionviewer.core.io.axes import UNIT_SCALE, axes_matrix
         from motionviewer.core.io.bvh import write_bvh
         from motionviewer.core.io.bvh_export import transform_bvh
         from motionviewer.core.io.export import BVH_PRECISION
+        from motionviewer.sources import parse_demo_spec
 
         spec, out = args.bvh
         style, options = parse_demo_spec(spec)
@@ -105,22 +108,21 @@ def run(args):
         return 0
     if not args.preset:
         raise ParameterError("name a preset or guided demo to open (motionviewer demo --list shows them), or give --list")
-    from motionviewer.core.gait import load_presets
     from motionviewer.demos import demo_names
+    from motionviewer.demos.presets import load_presets
 
     if args.preset not in load_presets(problems={}) and args.preset in demo_names():
         return _run_guided(args)
     preset = _preset(args.preset)
-    from motionviewer.core.pipeline import Params
     from motionviewer.sources import open_motion
 
-    params = Params(**preset.params_dict()).validate()
+    params = preset.params
     a = open_motion(preset.a)
     b = open_motion(preset.b)
     if args.check:
         print(f"{preset.name}: {a.name} ({a.n_frames} frames at {a.fps:g} fps) vs {b.name} "
               f"({b.n_frames} frames at {b.fps:g} fps)")
-        print("  " + ", ".join(f"{k}={v}" for k, v in preset.params_dict().items()))
+        print("  " + ", ".join(f"{k}={v}" for k, v in params.as_dict().items()))
         return 0
     try:
         from motionviewer.gui.app import run_viewer

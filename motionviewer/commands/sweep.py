@@ -113,8 +113,8 @@ def run_sweep(session, base, param, values, progress=None) -> list:
         changes = {param: v}
         if param == "level" and base.mode != "exchange":
             raise ParameterError("sweeping level needs --mode exchange")
-        if param == "levels" and base.level >= v:
-            changes["level"] = 0
+        if param == "levels" and base.level > v:
+            changes["level"] = 1  # basic motions count from 1
         plist.append(base.replace(**changes).validate())
     results = []
     for i, p in enumerate(plist):

@@ -3,7 +3,8 @@
 With ``--screenshot OUT.png`` it renders the window (or one viewport) at ``--frame N`` and exits
 without showing anything on screen; on a machine without a display it starts its own Xvfb.
 The method's options are the same as ``synth``'s (``-k``, ``-f``, ``--alpha``, ``--level``
-0-based, ...), so a command line can move between the two.
+counted from 1, ...: all made from :data:`motionviewer.params.TABLE`), so a command line can move
+between the two.
 """
 
 from __future__ import annotations
@@ -29,16 +30,15 @@ def register(sub):
 
 
 def _preset(name):
-    """(a, b, Params) of a named preset of :func:`motionviewer.core.gait.load_presets`."""
+    """(a, b, Params) of a named preset of :func:`motionviewer.demos.presets.load_presets`."""
     from motionviewer.core.errors import ParameterError
-    from motionviewer.core.gait import load_presets
-    from motionviewer.core.pipeline import Params
+    from motionviewer.demos.presets import load_presets
 
     presets = load_presets()
     if name not in presets:
         raise ParameterError(f"unknown preset {name!r}; known: {', '.join(sorted(presets))}")
     pr = presets[name]
-    return pr.a, pr.b, Params(**pr.params_dict()).validate()
+    return pr.a, pr.b, pr.params
 
 
 def _size(text):
@@ -56,7 +56,7 @@ def _size(text):
 
 
 def run(args):
-    from motionviewer.commands._params import load_params_file, load_user_mapping, params_from_args
+    from motionviewer.commands._params import explicit_params, load_params_file, load_user_mapping, params_from_args
     from motionviewer.gui.app import run_viewer
 
     a, b, base = args.a, args.b, None
@@ -68,9 +68,7 @@ def run(args):
         inputs, base = load_params_file(args.params)
         if a is None and b is None:
             a, b = inputs.get("a"), inputs.get("b")
-    explicit = base is not None or any(getattr(args, k, None) is not None for k in (
-        "mode", "alpha", "k", "f", "levels", "level", "reading", "synthesis", "feet", "dtw_open", "thresholding", "weights", "solver", "step", "init",
-        "dtw_joint", "dtw_feature", "dtw_window", "max_iter", "tol"))
+    explicit = base is not None or explicit_params(args)
     # without any parameter on the command line the interactive viewer restores the saved ones
     params = params_from_args(args, base) if explicit else None
     return run_viewer(a, b, params=params, screenshot=args.screenshot, frame=args.frame,

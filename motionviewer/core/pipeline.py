@@ -27,7 +27,6 @@ process (``limit_blas=False`` opts out).
 
 from __future__ import annotations
 
-import dataclasses
 import logging
 import threading
 import time
@@ -36,10 +35,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from motionviewer.core import dtw as dtw_mod
-from motionviewer.core.decomposition import (
-    EXACT_MAX_K, INITS, SOLVERS, STEPS, THRESHOLDINGS, WEIGHTS, BasicMotions, decompose_levels, svd_bound,
-)
-from motionviewer.core.errors import MotionViewerError, ParameterError, check_range
+from motionviewer.core.decomposition import BasicMotions, decompose_levels, svd_bound
+from motionviewer.core.errors import MotionViewerError
 from motionviewer.core.contacts import blend_contacts, detect_contacts, lock_feet, plant_references
 from motionviewer.core.metrics import (
     bone_error_mm, displacement_mm, floor_heights, floor_penetration_mm, foot_skate_mm, jitter_mm, pose_distance_mm,
@@ -47,13 +44,14 @@ from motionviewer.core.metrics import (
 )
 from motionviewer.core.style import features_of_positions, style_block
 from motionviewer.core.motion import Motion
+from motionviewer.core.params import PARAM_RANGES, Params  # Params lives with its table; re-exported here
 from motionviewer.core.preprocess import (
     MIN_FRAMES, Normaliser, RootTrajectory, fit_normaliser, flatten, join_root, reference_lengths, resample,
     retarget, split_root, unflatten,
 )
 from motionviewer.core.skeleton import CANONICAL_JOINTS, map_to_canonical
 from motionviewer.core.synthesis import (
-    FEET, MODES, READINGS, SYNTHESES, Blender, DirectionSlerp, blend_trajectory, bone_directions,
+    Blender, DirectionSlerp, blend_trajectory, bone_directions,
     build_from_directions, restore_bone_lengths, trajectory_steps,
 )
 
@@ -61,10 +59,6 @@ __all__ = ["Params", "Session", "Prepared", "Result", "ClipDecomposition", "deco
            "limit_blas_threads", "PARAM_RANGES"]
 
 log = logging.getLogger(__name__)
-
-#: documented ranges of the numeric parameters (inclusive)
-PARAM_RANGES = {"alpha": (0.0, 1.0), "k": (1, 100), "f": (0.0, 1.0), "levels": (1, 10),
-                "max_iter": (1, 10000), "tol": (0.0, 0.1), "fps": (1.0, 240.0)}
 
 #: Gaussian width (frames) of the warp-index smoothing: the DTW path's stair steps make warped B
 #: stop and start. Measured on the 13 benchmark pairs (benchmarks/style_transfer.py): 2 frames keeps
@@ -87,140 +81,6 @@ def limit_blas_threads() -> None:
     except Exception:  # pragma: no cover - threadpoolctl is a dependency; never fail over a speed tweak
         log.debug("could not limit BLAS threads", exc_info=True)
     _blas_limited = True
-
-
-@dataclass(frozen=True)
-class Params:
-    """Every parameter of the method, with its documented range.
-
-    Attributes
-    ----------
-    mode : {"blend", "exchange"}
-    alpha : float in [0, 1]
-        Blend amount (in ``exchange`` mode, how far the chosen basic motion moves; 1 = swapped).
-    k : int in [1, 100]
-        Components per basic motion (the paper's ``k``).
-    f : float in [0, 1]
-        Sparsity: fraction of ``C`` non-zero.
-    levels : int in [1, 10]
-        Number of basic motions ``m``.
-    level : int in [0, levels - 1]
-        Exchanged basic motion (0-based).
-    reading : {"consistent", "literal"}
-        Reading of eq. 5 (see :mod:`motionviewer.core.synthesis`).
-    synthesis : {"delta", "paper", "interpolate"}
-        How the result is formed (see :mod:`motionviewer.core.synthesis`): ``delta`` applies the
-        style change to A's own motion; ``paper`` is the paper's reconstruction-only synthesis;
-        ``interpolate`` is the naive per-frame interpolation of A and warped B (a baseline).
-    feet : {"lock", "floor", "off"}
-        ``lock``: ground contacts are kept planted and on the floor by two-bone IK; ``floor``: feet
-        are only kept out of the floor (and pulled down where they hover in a contact); ``off``: as
-        the blend leaves them.
-    thresholding : {"joint", "entry"}
-    weights : {"signed", "nonneg"}
-    solver : {"auto", "exact", "iht"}
-        How the components are updated (see :func:`motionviewer.core.decomposition.decompose`).
-    step : {"adaptive", "fixed"}
-    init : {"best", "greedy", "greedy-dense"}
-        Decomposition initialisation (see :func:`motionviewer.core.decomposition.decompose`).
-    dtw_joint : str
-        Canonical joint whose signal DTW aligns (default the left ankle).
-    dtw_feature : {"height", "height+velocity", "position", "pose"}
-    dtw_window : int or None
-        Sakoe-Chiba half-width in frames.
-    dtw_open : bool
-        Open begin and end: B's first and last matched frames are free (A's are not).
-    max_iter : int, tol : float
-        Decomposition stopping rule.
-    fps : float
-        Working frame rate (30 as in the paper).
-    """
-
-    mode: str = "blend"
-    alpha: float = 0.5
-    k: int = 10
-    f: float = 0.1
-    levels: int = 1
-    level: int = 0
-    reading: str = "consistent"
-    synthesis: str = "interpolate"
-    feet: str = "floor"
-    thresholding: str = "joint"
-    weights: str = "signed"
-    solver: str = "auto"
-    step: str = "adaptive"
-    init: str = "best"
-    dtw_joint: str = "l_ankle"
-    dtw_feature: str = "feet"
-    dtw_window: int | None = None
-    dtw_open: bool = True
-    max_iter: int = 300
-    tol: float = 1e-5
-    fps: float = 30.0
-
-    def validate(self) -> "Params":
-        """Check every field; returns ``self`` with numbers coerced to their types.
-
-        Raises
-        ------
-        ParameterError
-            Naming the parameter and its allowed range or values.
-        """
-        def choice(name, value, options):
-            if value not in options:
-                raise ParameterError(f"{name} must be one of {', '.join(options)}, got {value!r}")
-
-        choice("mode", self.mode, MODES)
-        choice("reading", self.reading, READINGS)
-        choice("synthesis", self.synthesis, SYNTHESES)
-        choice("feet", self.feet, FEET)
-        choice("thresholding", self.thresholding, THRESHOLDINGS)
-        choice("weights", self.weights, WEIGHTS)
-        choice("solver", self.solver, SOLVERS)
-        choice("step", self.step, STEPS)
-        choice("init", self.init, INITS)
-        choice("dtw_feature", self.dtw_feature, dtw_mod.FEATURES)
-        choice("dtw_joint", self.dtw_joint, CANONICAL_JOINTS)
-        r = PARAM_RANGES
-        levels = check_range("levels", self.levels, *r["levels"], integer=True)
-        changes = dict(
-            alpha=check_range("alpha", self.alpha, *r["alpha"]),
-            k=check_range("k", self.k, *r["k"], integer=True),
-            f=check_range("f", self.f, *r["f"]),
-            levels=levels,
-            level=check_range(f"level (0 to levels-1 = {levels - 1})", self.level, 0, levels - 1, integer=True),
-            max_iter=check_range("max_iter", self.max_iter, *r["max_iter"], integer=True),
-            tol=check_range("tol", self.tol, *r["tol"]),
-            fps=check_range("fps", self.fps, *r["fps"]),
-        )
-        if self.solver == "exact" and changes["k"] > EXACT_MAX_K:
-            raise ParameterError(f"solver 'exact' needs k <= {EXACT_MAX_K} (it tries every subset of the k "
-                                 f"components), got k = {changes['k']}; use solver 'auto' or 'iht'")
-        if not isinstance(self.dtw_open, (bool, np.bool_)):
-            raise ParameterError(f"dtw_open must be true or false, got {self.dtw_open!r}")
-        changes["dtw_open"] = bool(self.dtw_open)
-        if self.dtw_window is not None:
-            changes["dtw_window"] = check_range("dtw_window", self.dtw_window, 1, 100000, integer=True)
-        return dataclasses.replace(self, **changes)
-
-    def replace(self, **changes) -> "Params":
-        """A copy with some fields changed (not validated; call :meth:`validate`)."""
-        return dataclasses.replace(self, **changes)
-
-    def as_dict(self) -> dict:
-        return dataclasses.asdict(self)
-
-    # which fields each stage depends on (cache keys)
-    def _prep_key(self):
-        return (self.fps, self.dtw_joint, self.dtw_feature, self.dtw_window, self.dtw_open)
-
-    def _decomp_key(self):
-        return self._prep_key() + (self.k, self.f, self.levels, self.thresholding, self.weights, self.solver,
-                                   self.step, self.init, self.max_iter, self.tol)
-
-    def _blend_key(self):
-        return self._decomp_key() + (self.mode, self.reading, self.level if self.mode == "exchange" else 0,
-                                    self.synthesis, self.feet)
 
 
 def _ratio(rmse, bound) -> float:
@@ -487,7 +347,7 @@ class Session:
             if key in self._blend:
                 return self._blend[key]
         bm1, bm2 = self.decompose(params)
-        bl = Blender.build(bm1, bm2, params.mode, params.reading, params.level)
+        bl = Blender.build(bm1, bm2, params.mode, params.reading, params.level_index)
         with self._lock:
             self._blend.setdefault(key, bl)
             return self._blend[key]

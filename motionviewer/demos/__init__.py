@@ -133,7 +133,7 @@ DEMOS = [
         "so only that layer of the style changes: the result is {move:.0f} mm from A on average, "
         "against {move_blend:.0f} mm for a full blend at alpha = 1. Choose another level to swap a "
         "finer layer.",
-        {"mode": "exchange", "alpha": 1.0, "levels": 3, "level": 0}, highlight="level"),
+        {"mode": "exchange", "alpha": 1.0, "levels": 3, "level": 1}, highlight="level"),
     Demo(
         "bones", "Why bone lengths drift, and how restoration fixes them",
         "The method mixes joint positions, not rotations, and nothing in a blend of positions knows "
@@ -254,7 +254,7 @@ def measure(demo: Demo, session=None) -> dict:
     elif demo.name == "exchange":
         shares = [float(v) for v in m["energy_share"]]
         blend_full = s.synthesize(params.replace(mode="blend", alpha=1.0).validate()).motion.positions
-        out.update(levels=params.levels, level_1=params.level + 1,
+        out.update(levels=params.levels, level_1=params.level,
                    shares=", ".join(f"{v:.1%}" for v in shares), energy_share=shares,
                    move=_mean_mm(result.motion.positions, prep.a.positions),
                    move_blend=_mean_mm(blend_full, prep.a.positions))

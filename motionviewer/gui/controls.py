@@ -116,14 +116,37 @@ class FloatSlider(QtWidgets.QWidget):
         self.value_changed.emit(self.to_float(position))
 
 
+def _widget(spec):
+    """The panel widget of one row of the parameter table (its range and tooltip from the row)."""
+    if spec.widget == "slider":
+        w = FloatSlider(spec.low, spec.high, 100, 2)
+    elif spec.widget == "spin":
+        w = QtWidgets.QSpinBox()
+        w.setRange(int(spec.low), int(spec.high))
+    elif spec.widget == "combo":
+        w = QtWidgets.QComboBox()
+        for choice, label in zip(spec.choices, spec.labels or spec.choices):
+            w.addItem(label, choice)
+    elif spec.widget == "check":
+        w = QtWidgets.QCheckBox()
+    else:  # pragma: no cover - a table row with an unknown widget kind
+        raise ValueError(f"no panel widget of kind {spec.widget!r} ({spec.name})")
+    w.setToolTip(spec.help)
+    return w
+
+
 class ControlsPanel(QtWidgets.QWidget):
-    """Mode, alpha, k, f, m, exchanged index, reading and options; a busy indicator; metrics.
+    """Every parameter with a panel widget in :data:`motionviewer.params.TABLE`, a busy indicator
+    and the metrics.
+
+    The widgets, their ranges, labels and tooltips are made from the table; each is an attribute
+    named after its parameter (``panel.alpha``, ``panel.k``, ``panel.synthesis`` ...).
 
     Signals
     -------
     params_changed(dict)
-        Field name -> new value, for the fields the user changed (names of
-        :class:`motionviewer.core.pipeline.Params`).
+        Field name -> new value, for the field the user changed (names of
+        :class:`motionviewer.params.Params`; ``level`` counted from 1 as everywhere).
     """
 
     params_changed = QtCore.Signal(dict)
@@ -131,53 +154,7 @@ class ControlsPanel(QtWidgets.QWidget):
     def __init__(self, parent=None):
         super().__init__(parent)
         outer = QtWidgets.QVBoxLayout(self)
-        box = QtWidgets.QGroupBox("Synthesis")
-        form = QtWidgets.QFormLayout(box)
-        self.mode = QtWidgets.QComboBox()
-        self.mode.addItem("components blend", "blend")
-        self.mode.addItem("basic-motion exchange", "exchange")
-        self.mode.setToolTip("blend: X = W1((1-alpha) Kc1 + alpha Kc2) V1^T (eq. 5); "
-                             "exchange: clip 2's core component for one basic motion (eq. 7)")
-        self.alpha = FloatSlider(0.0, 1.0, 100, 2)
-        self.alpha.setToolTip("blend: 0 is clip A's reconstruction, 1 clip B's components in A's timing; "
-                              "exchange: how far the chosen basic motion moves (1 = swapped)")
-        self.k = QtWidgets.QSpinBox()
-        self.k.setRange(1, 100)
-        self.k.setToolTip("number of components K (re-runs the decomposition)")
-        self.f = FloatSlider(0.0, 1.0, 100, 2)
-        self.f.setToolTip("sparsity: fraction of joints (or entries) each component may use")
-        self.levels = QtWidgets.QSpinBox()
-        self.levels.setRange(1, 10)
-        self.levels.setToolTip("m: number of basic motions (levels of the residual chain)")
-        self.level = QtWidgets.QSpinBox()
-        self.level.setRange(1, 10)
-        self.level.setToolTip("the basic motion taken from clip B in exchange mode (1 = first)")
-        self.reading = QtWidgets.QComboBox()
-        self.reading.addItem("consistent (B in A's basis)", "consistent")
-        self.reading.addItem("literal (Kc2 = U2 S2)", "literal")
-        self.thresholding = QtWidgets.QComboBox()
-        self.thresholding.addItem("whole joints", "joint")
-        self.thresholding.addItem("single entries", "entry")
-        self.weights = QtWidgets.QComboBox()
-        self.weights.addItem("signed", "signed")
-        self.weights.addItem("non-negative (SPLOCS)", "nonneg")
-        self.solver = QtWidgets.QComboBox()
-        self.solver.addItem("exact where k <= 12", "auto")
-        self.solver.addItem("exact (best subsets)", "exact")
-        self.solver.addItem("IHT (the paper's)", "iht")
-        self.solver.setToolTip("component update: the exact best-subset step is more accurate; IHT is the paper's method")
-        form.addRow("mode", self.mode)
-        form.addRow("alpha", self.alpha)
-        form.addRow("k (components)", self.k)
-        form.addRow("f (sparsity)", self.f)
-        form.addRow("m (basic motions)", self.levels)
-        form.addRow("exchanged motion", self.level)
-        form.addRow("reading", self.reading)
-        form.addRow("thresholding", self.thresholding)
-        form.addRow("weights", self.weights)
-        form.addRow("solver", self.solver)
-        outer.addWidget(box)
-
+        outer.addWidget(self._build_parameters())
         self.busy = QtWidgets.QProgressBar()
         self.busy.setRange(0, 0)  # indeterminate
         self.busy.setTextVisible(False)
@@ -187,7 +164,38 @@ class ControlsPanel(QtWidgets.QWidget):
         self.status.setWordWrap(True)
         outer.addWidget(self.busy)
         outer.addWidget(self.status)
+        outer.addWidget(self._build_metrics())
+        outer.addStretch(1)
+        self._update_enabled()
 
+    def _build_parameters(self):
+        from motionviewer.params import TABLE
+
+        box = QtWidgets.QGroupBox("Synthesis")
+        form = QtWidgets.QFormLayout(box)
+        self.widgets = {}
+        for spec in TABLE:
+            if spec.widget is None:
+                continue
+            w = _widget(spec)
+            self.widgets[spec.name] = w
+            setattr(self, spec.name, w)
+            form.addRow(spec.label, w)
+            self._connect(spec, w)
+        return box
+
+    def _connect(self, spec, w):
+        name = spec.name
+        if spec.widget == "slider":
+            w.value_changed.connect(lambda v: self._emit(**{name: round(v, 6)}))
+        elif spec.widget == "spin":
+            w.valueChanged.connect(lambda v: self._emit(**{name: int(v)}))
+        elif spec.widget == "combo":
+            w.currentIndexChanged.connect(lambda _: self._emit(**{name: w.currentData()}))
+        else:
+            w.toggled.connect(lambda on: self._emit(**{name: bool(on)}))
+
+    def _build_metrics(self):
         mbox = QtWidgets.QGroupBox("Metrics")
         mform = QtWidgets.QFormLayout(mbox)
         self.metric_labels = {}
@@ -198,55 +206,37 @@ class ControlsPanel(QtWidgets.QWidget):
             mform.addRow(label, w)
         self.timing = QtWidgets.QLabel("-")
         mform.addRow("synthesis time", self.timing)
-        outer.addWidget(mbox)
-        outer.addStretch(1)
-
-        self.mode.currentIndexChanged.connect(lambda _: self._emit(mode=self.mode.currentData()))
-        self.alpha.value_changed.connect(lambda v: self._emit(alpha=round(v, 6)))
-        self.k.valueChanged.connect(lambda v: self._emit(k=int(v)))
-        self.f.value_changed.connect(lambda v: self._emit(f=round(v, 6)))
-        self.levels.valueChanged.connect(self._on_levels)
-        self.level.valueChanged.connect(lambda v: self._emit(level=int(v) - 1))
-        self.reading.currentIndexChanged.connect(lambda _: self._emit(reading=self.reading.currentData()))
-        self.thresholding.currentIndexChanged.connect(lambda _: self._emit(thresholding=self.thresholding.currentData()))
-        self.weights.currentIndexChanged.connect(lambda _: self._emit(weights=self.weights.currentData()))
-        self.solver.currentIndexChanged.connect(lambda _: self._emit(solver=self.solver.currentData()))
-        self._update_enabled()
+        return mbox
 
     # -- values ------------------------------------------------------------------------------
     def set_params(self, params) -> None:
-        """Show ``params`` (a :class:`~motionviewer.core.pipeline.Params`) without emitting anything."""
-        widgets = [self.mode, self.k, self.levels, self.level, self.reading, self.thresholding, self.weights,
-                   self.solver]
-        blocked = [w.blockSignals(True) for w in widgets]
+        """Show ``params`` (a :class:`~motionviewer.params.Params`) without emitting anything."""
+        blocked = [w.blockSignals(True) for w in self.widgets.values()]
         try:
-            self._set_combo(self.mode, params.mode)
-            self.alpha.set_value(params.alpha)
-            self.k.setValue(int(params.k))
-            self.f.set_value(params.f)
-            self.levels.setValue(int(params.levels))
             self.level.setMaximum(max(1, int(params.levels)))
-            self.level.setValue(int(params.level) + 1)
-            self._set_combo(self.reading, params.reading)
-            self._set_combo(self.thresholding, params.thresholding)
-            self._set_combo(self.weights, params.weights)
-            self._set_combo(self.solver, params.solver)
+            for name, w in self.widgets.items():
+                value = getattr(params, name)
+                if isinstance(w, FloatSlider):
+                    w.set_value(value)
+                elif isinstance(w, QtWidgets.QSpinBox):
+                    w.setValue(int(value))
+                elif isinstance(w, QtWidgets.QComboBox):
+                    i = w.findData(value)
+                    if i >= 0:
+                        w.setCurrentIndex(i)
+                else:
+                    w.setChecked(bool(value))
         finally:
-            for w, b in zip(widgets, blocked):
+            for w, b in zip(self.widgets.values(), blocked):
                 w.blockSignals(b)
         self._update_enabled()
 
-    @staticmethod
-    def _set_combo(combo, data):
-        i = combo.findData(data)
-        if i >= 0:
-            combo.setCurrentIndex(i)
-
-    def _on_levels(self, v):
-        self.level.setMaximum(max(1, int(v)))
-        self._emit(levels=int(v))
-
     def _emit(self, **changes):
+        if "levels" in changes:
+            # the exchanged motion can only be one of the basic motions there are
+            blocked = self.level.blockSignals(True)
+            self.level.setMaximum(max(1, int(changes["levels"])))
+            self.level.blockSignals(blocked)
         self._update_enabled()
         self.params_changed.emit(changes)
 

@@ -16,7 +16,7 @@ import logging
 import numpy as np
 from qtpy import QtCore, QtWidgets
 
-__all__ = ["ComponentInspector", "joint_values"]
+__all__ = ["colour_skeletons", "ComponentInspector", "joint_values"]
 
 log = logging.getLogger(__name__)
 
@@ -105,6 +105,7 @@ class ComponentInspector(QtWidgets.QWidget):
         mrow.addWidget(self.goto_match)
         lay.addLayout(mrow)
         self._matching = None
+        self._x = None  # frames the weight curves are drawn over (A's, or B's own matched frames)
         self._pair = None
         self._wanted = None
         self.joint_names = ()
@@ -212,7 +213,9 @@ class ComponentInspector(QtWidgets.QWidget):
         k = self.component.currentData()
         W = np.asarray(dec.W)
         y = W.sum(1) if k is None else W[:, k]
-        self.curve.setData(np.arange(len(y)), y)
+        x = self._x if self._x is not None and len(self._x) == len(y) else np.arange(len(y))
+        self.curve.setData(x, y)
+        self.plot.setLabel("bottom", f"frame of clip {self.view_name.upper()}")
         self.plot.setLabel("left", "sum of weights" if k is None else f"weight {k + 1}")
         e = joint_values(bm, self.joint_names, level, k, self.joint_names)
         total = e.sum()
@@ -222,5 +225,50 @@ class ComponentInspector(QtWidgets.QWidget):
         self._show_match()
         self.selection_changed.emit()
 
+    def state(self) -> dict:
+        """What the user chose, as fields of :class:`motionviewer.viewer.InspectorState`."""
+        return dict(enabled=self.enabled.isChecked(), clip=self.view_name, level=self.level.value(),
+                    component=self.component.currentData())
+
+    def show_state(self, state, frames=None) -> None:
+        """Show a :class:`motionviewer.viewer.InspectorState` without emitting anything."""
+        blocked = self.blockSignals(True)
+        try:
+            self.enabled.setChecked(state.enabled)
+            self.select(state.clip, state.component)
+            self.level.setValue(state.level)
+            self.set_frame_axis(frames)
+        finally:
+            self.blockSignals(blocked)
+
+    def set_frame_axis(self, frames) -> None:
+        """The frames the weight curves are drawn over, shape (F,): clip B is decomposed in A's
+        timing, and its curves are drawn over B's own frames matched to A's (the model's
+        :meth:`~motionviewer.viewer.ViewerModel.weight_frames`)."""
+        x = None if frames is None else np.asarray(frames, dtype=float)
+        if x is None and self._x is None or x is not None and self._x is not None and np.array_equal(x, self._x):
+            return
+        self._x = x
+        if self._pair is not None:
+            blocked = self.blockSignals(True)
+            self._refresh(components=False)
+            self.blockSignals(blocked)
+
     def set_frame(self, frame: int) -> None:
+        """Move the cursor to ``frame`` (of the clip shown: the model gives B's matched frame)."""
         self.cursor.setValue(frame)
+
+
+def colour_skeletons(inspector, views) -> None:
+    """Colour the joints of the chosen clip's skeleton by the inspector's selection; the other
+    skeleton (and both when the inspector is off) get their usual colours back (no render)."""
+    sel = inspector.selection()
+    for name in ("a", "b"):
+        v = views[name]
+        if v.stage is None:
+            continue
+        if sel is not None and sel[0] == name:
+            v.stage.set_joint_colors(joint_values(inspector.basic_motions(), inspector.joint_names, sel[1], sel[2],
+                                                  v.motion.joint_names))
+        else:
+            v.stage.reset_colors()

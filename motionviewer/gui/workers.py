@@ -11,12 +11,13 @@ job finishes and nothing stale reaches the screen.
 from __future__ import annotations
 
 import logging
+import threading
 
-from qtpy import QtCore
+from qtpy import QtCore, QtWidgets
 
 from motionviewer.core.errors import MotionViewerError
 
-__all__ = ["Worker"]
+__all__ = ["Worker", "run_off_thread"]
 
 log = logging.getLogger(__name__)
 
@@ -131,3 +132,35 @@ class Worker(QtCore.QObject):
         """Block until the running task ends (used on close)."""
         self._pending = None
         return self.pool.waitForDone(int(msecs))
+
+
+def run_off_thread(fn, waiting=None, label="motionviewer-open"):
+    """``fn()`` on a helper thread while the GUI keeps painting; returns or raises its outcome.
+
+    Reading a 120 fps capture and preparing a pair take 0.2-0.5 s (more under load). The window
+    must not freeze meanwhile: it keeps repainting (``waiting()`` is called once if ``fn`` is
+    not done within 50 ms, to show a busy bar), but keyboard and mouse input waits until ``fn``
+    is done, so nothing can change under it (``fn`` must not touch Qt or VTK: it reads files and
+    computes).
+    """
+    box = {}
+
+    def run():
+        try:
+            box["value"] = fn()
+        except BaseException as exc:  # handed back to the GUI thread below
+            box["error"] = exc
+
+    thread = threading.Thread(target=run, name=label, daemon=True)
+    thread.start()
+    thread.join(0.05)  # most opens are over by now: no flicker of the busy bar
+    if thread.is_alive():
+        if waiting is not None:
+            waiting()
+        app = QtWidgets.QApplication.instance()
+        while thread.is_alive():
+            app.processEvents(QtCore.QEventLoop.ProcessEventsFlag.ExcludeUserInputEvents, 30)
+            thread.join(0.02)
+    if "error" in box:
+        raise box["error"]
+    return box["value"]

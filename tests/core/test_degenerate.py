@@ -157,7 +157,7 @@ def test_f_zero_gives_the_mean_pose(normal, old):
     (dict(f=1.01), "f must be in [0.0, 1.0]"),
     (dict(f=-0.5), "f must be in [0.0, 1.0]"),
     (dict(levels=0), "levels must be in [1, 10]"),
-    (dict(levels=2, level=2), "level (0 to levels-1 = 1) must be in [0, 1]"),
+    (dict(levels=2, level=3), "level (the exchanged basic motion) must be in [1, 2] with --levels 2"),
     (dict(mode="mix"), "mode must be one of blend, exchange"),
     (dict(reading="free"), "reading must be one of consistent, literal"),
     (dict(dtw_joint="tail"), "dtw_joint must be one of hips"),

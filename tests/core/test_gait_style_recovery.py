@@ -43,7 +43,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from motionviewer.core.gait import demo_motion
+from motionviewer.sources import demo_motion
 from motionviewer.core.pipeline import Params, Session
 
 PAIRS = ((0, 0), (1, 2), (3, 4), (5, 6), (7, 8))
@@ -68,12 +68,12 @@ def exchanges():
         session = Session(demo_motion(f"demo:neutral?seed={seed_a}"), demo_motion(f"demo:limp-left?seed={seed_b}"))
         for levels in (1, 2, 3):
             params = PAPER.replace(levels=levels)
-            before = session.synthesize(params.replace(alpha=0.0, level=0))
+            before = session.synthesize(params.replace(alpha=0.0, level=1))
             prep = before.prepared
             limp = knee_flexion(prep.b_warped.positions, prep.joint_names)
             k0 = knee_flexion(before.motion.positions, prep.joint_names)
             for level in range(levels):
-                after = session.synthesize(params.replace(alpha=1.0, level=level))
+                after = session.synthesize(params.replace(alpha=1.0, level=level + 1))  # levels count from 1
                 k1 = knee_flexion(after.motion.positions, prep.joint_names)
                 out.setdefault((levels, level), []).append((
                     np.percentile(k0, 99), np.percentile(k1, 99), np.percentile(limp, 99),

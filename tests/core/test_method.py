@@ -267,7 +267,7 @@ def test_literal_reading_and_exchange(bandai_session):
     assert np.allclose(lit.motion.positions, con.motion.positions, atol=1e-9)  # alpha=0 agrees
     assert not np.allclose(s.synthesize(Params(reading="literal", alpha=1.0, **paper)).motion.positions,
                            s.synthesize(Params(alpha=1.0, **paper)).motion.positions)
-    p = Params(mode="exchange", levels=3, level=1, alpha=1.0)
+    p = Params(mode="exchange", levels=3, level=2, alpha=1.0)  # the second basic motion (index 1)
     r = s.synthesize(p)
     bm1, bm2 = r.basic_motions
     bl = Blender.build(bm1, bm2, "exchange", "consistent", 1)
@@ -275,8 +275,8 @@ def test_literal_reading_and_exchange(bandai_session):
     k = p.k
     diff = np.abs(bl.Q - bl.P).sum(axis=1)
     assert np.all(diff[:k] == 0) and np.all(diff[2 * k:] == 0) and np.any(diff[k:2 * k] > 0)
-    with pytest.raises(ParameterError, match=r"level \(0 to levels-1 = 2\)"):
-        s.synthesize(p.replace(level=3))
+    with pytest.raises(ParameterError, match=r"must be in \[1, 3\] with --levels 3, got 4; raise --levels"):
+        s.synthesize(p.replace(level=4))
 
 
 def test_params_validation_states_range():

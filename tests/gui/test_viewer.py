@@ -375,14 +375,15 @@ def test_exchange_mode_through_the_controls(wait_result, bandai_window, bandai_n
     assert c.level.isEnabled() and c.alpha.value() == 1.0  # an exchange swaps the motion unless told otherwise
     c.levels.setValue(2)
     r = wait_result(w, levels=2, mode="exchange")
-    c.level.setValue(2)  # the second basic motion (shown 1-based)
-    assert w.result.params.level == 1  # decomposition cached: no worker needed
-    want = expected_positions(bandai_normal, bandai_old, Params(mode="exchange", alpha=1.0, levels=2, level=1))
+    c.level.setValue(2)  # the second basic motion (counted from 1 everywhere)
+    assert w.result.params.level == 2  # decomposition cached: no worker needed
+    want = expected_positions(bandai_normal, bandai_old, Params(mode="exchange", alpha=1.0, levels=2, level=2))
     assert np.allclose(w.result.motion.positions, want)
-    assert r.params.level == 0 and not np.allclose(r.motion.positions, want)
+    assert r.params.level == 1 and not np.allclose(r.motion.positions, want)
+    assert "exchange 2/2" in w.views["synth"].stage._caption_text
     c.levels.setValue(1)  # the exchanged index follows the number of basic motions down
     r = wait_result(w, levels=1)
-    assert r.params.level == 0 and c.level.value() == 1
+    assert r.params.level == 1 and c.level.value() == 1
 
 
 def test_recent_files_menu_and_free_cameras(wait_result, bandai_window, shared_data):
@@ -452,7 +453,7 @@ def test_mouse_drag_in_one_viewport_turns_the_linked_others(bandai_window, qtbot
 def test_view_command_options_reach_run_viewer(monkeypatch, tmp_path):
     import motionviewer.gui.app as app
     from motionviewer.cli import main
-    from motionviewer.core.gait import load_presets
+    from motionviewer.demos.presets import load_presets
 
     calls = []
     monkeypatch.setattr(app, "run_viewer", lambda a, b, **kw: calls.append((a, b, kw)) or 0)
@@ -543,3 +544,53 @@ def test_opening_runs_off_the_gui_thread_and_the_window_keeps_painting(bandai_wi
     result = w.result
     assert not w.open_clip("b", "/nonexistent/clip.bvh")
     assert "no such file" in dialogs[-1][1] and w.result is result
+
+
+def test_new_pair_resets_the_synthesised_camera_too(wait_result, bandai_window, qtbot):
+    """Regression: after a new pair the synthesised view kept the old camera (seen from the other side)."""
+    w = bandai_window
+    w.model.set_options(link=False)
+    w.views["synth"].set_camera_offset(np.array([-4.0, 1.0, -4.0]), (0.0, 1.0, 0.0))  # turned round
+    w.model.set_options(link=True)
+    assert w.open_pair("demo:neutral", "demo:old")
+    wait_result(w)
+    a, _ = w.views["a"].camera_offset()
+    s, _ = w.views["synth"].camera_offset()
+    assert np.allclose(a / np.linalg.norm(a), s / np.linalg.norm(s), atol=1e-6)
+
+
+def test_inspector_cursor_follows_clip_bs_matched_frame(bandai_window, qtbot):
+    """Regression: with clip B chosen, the weight-curve cursor sat at A's frame."""
+    w = bandai_window
+    idx = np.asarray(w.prepared.alignment.index_b)
+    frame = int(np.flatnonzero(idx != np.arange(len(idx)))[len(idx) // 4])
+    w.clock.seek(frame)
+    w.show_frame(frame)
+    assert w.inspector.cursor.value() == frame
+    w.inspector.clip.setCurrentIndex(w.inspector.clip.findData("b"))
+    w.show_frame(frame)
+    assert w.model.inspector.clip == "b" and w.inspector.cursor.value() == idx[frame]
+    x, _ = w.inspector.curve.getData()
+    assert np.array_equal(x, idx.astype(float))  # B's curves over B's own frames
+
+
+def test_panel_is_made_from_the_parameter_table(wait_result, bandai_window, qtbot):
+    from motionviewer.params import TABLE
+
+    w = bandai_window
+    c = w.controls
+    for spec in TABLE:
+        if spec.widget:
+            widget = getattr(c, spec.name)
+            assert widget.toolTip() == spec.help
+            if spec.widget == "spin":
+                assert (widget.minimum(), widget.maximum())[0] == spec.low
+    assert c.k.maximum() == 100 and c.levels.maximum() == 10
+    c.synthesis.setCurrentIndex(c.synthesis.findData("delta"))
+    r = wait_result(w, synthesis="delta")
+    assert "(delta)" in w.views["synth"].stage._caption_text
+    c.feet.setCurrentIndex(c.feet.findData("lock"))
+    wait_result(w, feet="lock")
+    c.dtw_open.setChecked(True)
+    r = wait_result(w, dtw_open=True)
+    assert r.params.synthesis == "delta"

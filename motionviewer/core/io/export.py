@@ -78,7 +78,7 @@ def result_record(result, inputs) -> dict:
         The metrics at the top level, plus ``params``, ``inputs`` and ``timings_ms``; JSON-ready.
     """
     rec = dict(result.metrics)
-    rec["params"] = result.params.as_dict()
+    rec["params"] = result.params.as_record()  # marks the level convention (Params.from_record)
     rec["inputs"] = dict(inputs)
     rec["timings_ms"] = dict(result.timings_ms)
     return to_jsonable(rec)

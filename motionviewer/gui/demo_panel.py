@@ -1,0 +1,67 @@
+"""The demo panel: a guided demo's paragraph, and the widgets it asks to look at highlighted.
+
+What a demo sets (clips, parameters, view and inspector settings) is the model's business
+(:meth:`motionviewer.viewer.ViewerModel.apply_scene`); this panel only shows the scene's text and
+points at widgets.
+"""
+
+from __future__ import annotations
+
+import html
+
+from qtpy import QtWidgets
+
+from motionviewer.demos import HIGHLIGHTS
+
+__all__ = ["DemoPanel", "highlight_targets", "HIGHLIGHT_STYLE", "PLOT_HIGHLIGHT_STYLE"]
+
+#: colour of a highlighted widget (Help > Demos)
+HIGHLIGHT_STYLE = "background-color: #fff1a8;"
+#: the plot is drawn by pyqtgraph: a frame shows there where a background would not
+PLOT_HIGHLIGHT_STYLE = "border: 3px solid #fff1a8;"
+
+
+def highlight_targets(window, key) -> list:
+    """The widgets of ``window`` that a :data:`~motionviewer.demos.HIGHLIGHTS` key names."""
+    c = window.controls
+    return {
+        "alignment": [window.plot],
+        "component": [window.inspector],
+        "sparsity": [c.f, c.metric_labels["rmse_mm"], c.metric_labels["ratio_to_svd_bound"]],
+        "alpha": [c.alpha],
+        "level": [c.mode, c.levels, c.level],
+        "bones": [c.metric_labels[k] for k in ("bone_error_before_mm", "bone_error_after_mm", "foot_skate_mm")],
+    }.get(key, [])
+
+
+class DemoPanel(QtWidgets.QTextBrowser):
+    """The demo's title, paragraph and "Look at:" line.
+
+    Parameters
+    ----------
+    targets : callable
+        ``targets(key)`` returns the widgets a :data:`~motionviewer.demos.HIGHLIGHTS` key names.
+    """
+
+    def __init__(self, targets, parent=None) -> None:
+        super().__init__(parent)
+        self._targets = targets
+        self.highlighted: list = []
+
+    def show_scene(self, scene) -> None:
+        """Show a :class:`~motionviewer.viewer.DemoScene` and highlight what it names."""
+        text = f"<h3>{html.escape(scene.title)}</h3><p>{html.escape(scene.text)}</p>"
+        if scene.highlight:
+            text += f"<p><b>Look at:</b> {html.escape(HIGHLIGHTS.get(scene.highlight, scene.highlight))}</p>"
+        self.setHtml(text)
+        self.highlight(scene.highlight)
+
+    def highlight(self, key) -> list:
+        """Point at the widgets ``key`` names (earlier highlights are cleared first); returns them."""
+        for w in self.highlighted:
+            w.setStyleSheet("")
+        widgets = list(self._targets(key)) if key else []
+        for w in widgets:
+            w.setStyleSheet(PLOT_HIGHLIGHT_STYLE if hasattr(w, "matched_frame") else HIGHLIGHT_STYLE)
+        self.highlighted = widgets
+        return widgets

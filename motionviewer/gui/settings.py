@@ -1,0 +1,131 @@
+"""What the window keeps between sessions (QSettings), its recent files, and dropped files.
+
+Settings (organisation and application ``motionviewer``; tests point ``MOTIONVIEWER_SETTINGS``
+at an INI file): window geometry and dock layout, splitter sizes, the last pair opened, the
+recent files, the view options and the parameters (as :meth:`Params.as_record`, so the level
+convention is marked; settings saved before it are read as meant).
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+
+from qtpy import QtCore
+
+from motionviewer.core.errors import MotionViewerError
+from motionviewer.core.io import read_suffixes
+from motionviewer.params import Params
+from motionviewer.viewer import push_recent
+
+__all__ = ["make_settings", "recent", "add_recent", "save", "restore", "saved_params", "drag_enter", "drop",
+           "MOTION_SUFFIXES", "MAX_RECENT"]
+
+log = logging.getLogger(__name__)
+
+MOTION_SUFFIXES = read_suffixes()  # every suffix the reader registry (plugins included) reads
+MAX_RECENT = 10
+
+
+def make_settings() -> QtCore.QSettings:
+    """The application's QSettings: ``$MOTIONVIEWER_SETTINGS`` (an INI file) if set, else the
+    per-user INI of organisation/application ``motionviewer``."""
+    path = os.environ.get("MOTIONVIEWER_SETTINGS")
+    if path:
+        if os.path.lexists(path):  # a FIFO would block and /dev/zero fill memory (issue 15)
+            from motionviewer.core.io.files import MAX_CONFIG_BYTES, check_regular_file
+
+            check_regular_file(path, "settings (INI)", MAX_CONFIG_BYTES)
+        return QtCore.QSettings(path, QtCore.QSettings.Format.IniFormat)
+    return QtCore.QSettings(QtCore.QSettings.Format.IniFormat, QtCore.QSettings.Scope.UserScope,
+                            "motionviewer", "motionviewer")
+
+
+def recent(settings) -> list:
+    """The recent clips, newest first."""
+    try:
+        items = json.loads(settings.value("recent", "[]", type=str))
+    except ValueError:
+        items = []
+    return [str(x) for x in items if isinstance(x, str)][:MAX_RECENT]
+
+
+def add_recent(w, spec) -> None:
+    if spec:
+        from motionviewer.gui import menus
+
+        w.settings.setValue("recent", json.dumps(push_recent(recent(w.settings), spec, MAX_RECENT)))
+        menus.refresh_recent(w)
+
+
+def save(w) -> None:
+    """Window layout, parameters, last pair and view options of window ``w``."""
+    s = w.settings
+    s.setValue("geometry", w.saveGeometry())
+    s.setValue("state", w.saveState())
+    s.setValue("main_splitter", w.main_splitter.saveState())
+    s.setValue("params", json.dumps(w.model.params.as_record()))
+    specs = w.model.specs
+    if specs["a"] and specs["b"]:
+        s.setValue("last_pair", json.dumps([specs["a"], specs["b"]]))
+    o = w.model.options
+    for key in ("follow", "link", "trails"):
+        s.setValue(key, getattr(o, key))
+    s.sync()
+
+
+def saved_params(settings):
+    """The parameters stored in the settings, or None (unreadable ones are ignored)."""
+    raw = settings.value("params", "", type=str)
+    if not raw:
+        return None
+    try:
+        data = json.loads(raw)
+        # unknown names (a parameter since removed) are dropped; an old level is read as meant
+        return Params.from_record({k: v for k, v in data.items()
+                                   if k in Params.__dataclass_fields__ or k == "level_base"})
+    except (ValueError, TypeError, AttributeError, MotionViewerError) as exc:
+        log.warning("ignoring saved parameters: %s", exc)
+        return None
+
+
+def restore(w) -> None:
+    s = w.settings
+    for key, apply in (("geometry", w.restoreGeometry), ("state", w.restoreState),
+                       ("main_splitter", w.main_splitter.restoreState)):
+        v = s.value(key)
+        if v is not None:
+            apply(v)
+    w.model.set_options(**{k: s.value(k, True, type=bool) for k in ("follow", "link", "trails")})
+    p = saved_params(s)
+    if p is not None:
+        w.model.update(p)
+
+
+def _dropped_paths(mime) -> list:
+    if not mime.hasUrls():
+        return []
+    return [u.toLocalFile() for u in mime.urls()
+            if u.isLocalFile() and u.toLocalFile().lower().endswith(MOTION_SUFFIXES)]
+
+
+def drag_enter(w, event) -> None:
+    if _dropped_paths(event.mimeData()):
+        event.acceptProposedAction()
+    else:
+        event.ignore()
+
+
+def drop(w, event) -> None:
+    """Two motion files open as a pair; one replaces the clip of the viewport it is dropped on."""
+    paths = _dropped_paths(event.mimeData())
+    if not paths:
+        event.ignore()
+        return
+    event.acceptProposedAction()
+    if len(paths) >= 2:
+        w.open_pair(paths[0], paths[1])
+        return
+    pos = event.position().toPoint() if hasattr(event, "position") else event.pos()
+    w.open_clip(w.view_at(w.mapTo(w, pos)), paths[0])

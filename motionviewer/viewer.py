@@ -1,0 +1,550 @@
+"""The viewer's state and rules, without Qt (napari's ``components/`` is the model followed).
+
+:class:`ViewerModel` owns the two clips, the :class:`~motionviewer.params.Params`, the
+:class:`~motionviewer.core.pipeline.Session` and the current result; it decides which stages
+re-run for a change (from the parameter table), how the cameras behave and what a demo scene
+resets, and tells whoever listens through plain dataclass events (:data:`Event`). The Qt window
+(:mod:`motionviewer.gui.main_window`) subscribes to them and turns them into widget updates; it
+holds no rule of its own. Everything here is tested without a display (tests/test_viewer_model.py).
+
+The rules, each a fixed bug of the window that held them before:
+
+* a new pair or a demo resets all three cameras, the synthesised one included (it used to keep
+  the old view, seen from the other side);
+* switching to exchange sets alpha to 1 (the exchange swaps the basic motion) and switching back
+  gives the user's own blend alpha back; the caption names ``m`` whenever there is more than one
+  basic motion;
+* a demo resets every parameter and view setting it does not set (the inspector's "colour
+  joints by energy" no longer leaks from one demo into the next);
+* with clip B chosen in the inspector, its weight curves are drawn over B's own frames and the
+  cursor sits at B's frame matched to A's (:meth:`ViewerModel.inspector_frame`);
+* basic motions are counted from 1 in every caption, as on the CLI and in JSON.
+
+Decompositions are slow, so they run through the ``submit`` callable the model is given (the
+window's worker thread; by default they run at once, as in the tests); everything else is quick
+and runs in the caller's thread.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+from dataclasses import dataclass, field
+from typing import Any, Callable, Mapping, Sequence, Union
+
+import numpy as np
+
+from motionviewer.core.errors import MotionViewerError
+from motionviewer.core.motion import Motion
+from motionviewer.core.pipeline import Prepared, Result, Session
+from motionviewer.params import Params, exchange_alpha, invalidated
+
+__all__ = ["ViewerModel", "ViewOptions", "InspectorState", "DemoScene", "PairOpened", "ParamsChanged",
+           "AlignmentChanged", "DecompositionStarted", "ResultReady", "CamerasReset", "OptionsChanged",
+           "InspectorChanged", "DemoApplied", "Failed", "Event", "VIEW_NAMES", "caption", "push_recent"]
+
+log = logging.getLogger(__name__)
+
+VIEW_NAMES = ("a", "b", "synth")
+#: errors of the method that are not the project's own types still must not crash the viewer
+FALLBACK_ERRORS = (ValueError, np.linalg.LinAlgError, OSError)
+
+
+# -- state -----------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class ViewOptions:
+    """How the viewports are drawn (View menu)."""
+
+    follow: bool = True
+    link: bool = True
+    trails: bool = True
+
+
+@dataclass(frozen=True)
+class InspectorState:
+    """What the component inspector shows.
+
+    Attributes
+    ----------
+    enabled : bool
+        "colour joints by energy" on the chosen clip's skeleton.
+    clip : {"a", "b"}
+    level : int
+        Basic motion, counted from 1.
+    component : int or None
+        0-based component, None for all.
+    """
+
+    enabled: bool = False
+    clip: str = "a"
+    level: int = 1
+    component: int | None = None
+
+
+@dataclass(frozen=True)
+class DemoScene:
+    """Everything a demo sets: a scene leaves nothing of the one before.
+
+    Attributes
+    ----------
+    name, title : str
+    a, b : str or None
+        Clips to open (None keeps the current pair).
+    params : Params
+        The demo's parameters over the table's defaults.
+    options : ViewOptions
+    inspector : InspectorState
+    highlight : str or None
+        A key of :data:`motionviewer.demos.HIGHLIGHTS`.
+    text : str
+        The paragraph (numbers filled in when the demo measures them).
+    demo : object
+        The demo or preset it was made from.
+    """
+
+    name: str
+    title: str
+    a: str | None
+    b: str | None
+    params: Params
+    options: ViewOptions = ViewOptions()
+    inspector: InspectorState = InspectorState()
+    highlight: str | None = None
+    text: str = ""
+    demo: Any = None
+
+
+# -- events ----------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class PairOpened:
+    """A new pair is prepared and shown; ``names`` are the clips' names, ``specs`` how to reopen them."""
+
+    prepared: Prepared
+    names: tuple
+    specs: dict
+
+
+@dataclass(frozen=True)
+class ParamsChanged:
+    """The parameters changed; ``stages`` are those that re-run (see :data:`motionviewer.params.STAGES`)."""
+
+    params: Params
+    stages: frozenset
+
+
+@dataclass(frozen=True)
+class AlignmentChanged:
+    """A DTW setting changed: a new alignment (and B's matched frames)."""
+
+    prepared: Prepared
+
+
+@dataclass(frozen=True)
+class DecompositionStarted:
+    """A decomposition was submitted; the last result stays on screen until it is done."""
+
+    params: Params
+
+
+@dataclass(frozen=True)
+class ResultReady:
+    """A new result to show.
+
+    Attributes
+    ----------
+    result : Result
+    caption : str
+    reset_camera : bool
+        The synthesised view starts from its default camera (first result of a new pair or demo).
+    new_decomposition : bool
+        The basic motions differ from the last result's (the inspector reloads).
+    """
+
+    result: Result
+    caption: str
+    reset_camera: bool
+    new_decomposition: bool
+
+
+@dataclass(frozen=True)
+class CamerasReset:
+    """These viewports go back to their default camera."""
+
+    views: tuple
+
+
+@dataclass(frozen=True)
+class OptionsChanged:
+    options: ViewOptions
+
+
+@dataclass(frozen=True)
+class InspectorChanged:
+    state: InspectorState
+
+
+@dataclass(frozen=True)
+class DemoApplied:
+    scene: DemoScene
+
+
+@dataclass(frozen=True)
+class Failed:
+    """Something the user asked for cannot be done; nothing changed. ``title`` and ``text`` for a dialog."""
+
+    title: str
+    text: str
+
+
+Event = Union[PairOpened, ParamsChanged, AlignmentChanged, DecompositionStarted, ResultReady, CamerasReset,
+              OptionsChanged, InspectorChanged, DemoApplied, Failed]
+
+
+# -- pure helpers ----------------------------------------------------------------------------
+def caption(p: Params) -> str:
+    """The synthesised viewport's caption: the mode and every parameter that shapes the result.
+
+    Basic motions are counted from 1 (``exchange 1/3``); ``m`` is named whenever it is above 1,
+    in blend mode too.
+    """
+    common = f"alpha={p.alpha:.2f}  k={p.k}  f={p.f:.2f}"
+    if p.mode == "exchange":
+        head = f"exchange {p.level}/{p.levels} {common}"
+    else:
+        head = f"blend {common}" + (f"  m={p.levels}" if p.levels > 1 else "")
+    return f"synthesised ({p.synthesis})\n{head}"
+
+
+def push_recent(items: Sequence[str], spec: str | None, limit: int = 10) -> list:
+    """``items`` with ``spec`` moved to the front, at most ``limit`` long."""
+    if not spec:
+        return list(items)[:limit]
+    return ([spec] + [s for s in items if s != spec])[:limit]
+
+
+def prepare_pair(ma: Motion, mb: Motion, params: Params, user_mapping=None) -> tuple:
+    """A new :class:`Session` of two clips and its prepared pair (no GUI: may run on any thread).
+
+    Raises
+    ------
+    MotionViewerError
+        For any reason the pair cannot be prepared (too short, no common joints...).
+    """
+    try:
+        session = Session(ma, mb, user_mapping=user_mapping)
+        return session, session.prepared(params)
+    except FALLBACK_ERRORS as exc:
+        raise MotionViewerError(str(exc)) from exc
+
+
+def scene_of(demo: Any) -> DemoScene:
+    """The :class:`DemoScene` of a guided demo (:class:`motionviewer.demos.Demo`) or a preset
+    (:class:`motionviewer.demos.presets.Preset`): its parameters over the defaults, the view and
+    inspector settings it asks for over theirs.
+
+    Raises
+    ------
+    ParameterError
+        If the demo's parameters are invalid.
+    """
+    params = demo.params if isinstance(demo.params, Params) else Params.from_dict(demo.params, demo.name)
+    highlight = getattr(demo, "highlight", None)
+    options = dict(getattr(demo, "options", {}) or {})
+    inspector = InspectorState()
+    if highlight == "component":
+        inspector = InspectorState(enabled=True, clip="a", level=1, component=options.get("component"))
+    text = getattr(demo, "text", None) or getattr(demo, "description", "") or ""
+    return DemoScene(demo.name, getattr(demo, "title", None) or demo.name, demo.a, demo.b, params,
+                     ViewOptions(), inspector, highlight, text, demo)
+
+
+# -- the model -------------------------------------------------------------------------------
+class ViewerModel:
+    """The viewer's state: two clips, their Session, the parameters, the result, view settings.
+
+    Parameters
+    ----------
+    params : Params, optional
+        Starting parameters (the table's defaults).
+    submit : callable, optional
+        ``submit(fn, params)`` runs ``fn()`` (a decomposition) somewhere and then calls
+        :meth:`decomposed` (or :meth:`decomposition_failed`); by default ``fn`` runs at once.
+    cancel : callable, optional
+        Drops a decomposition that was submitted and not yet done.
+    user_mapping : dict, optional
+        Joint-mapping overrides for every clip opened.
+    """
+
+    def __init__(self, params: Params | None = None, submit: Callable | None = None,
+                 cancel: Callable | None = None, user_mapping: Mapping | None = None) -> None:
+        self.params: Params = (params or Params()).validate()
+        self.motions: dict = {"a": None, "b": None}
+        self.specs: dict = {"a": None, "b": None}
+        self.session: Session | None = None
+        self.prepared: Prepared | None = None
+        self.result: Result | None = None
+        self.options = ViewOptions()
+        self.inspector = InspectorState()
+        self.scene: DemoScene | None = None
+        self.user_mapping = user_mapping
+        #: the user's own alpha in blend mode, given back when an exchange is left
+        self.blend_alpha: float = self.params.alpha if self.params.mode == "blend" else 0.5
+        self._submit = submit
+        self._cancel = cancel or (lambda: None)
+        self._pending: Params | None = None
+        self._reset_synth_camera = True
+        self._listeners: list = []
+
+    # -- events ------------------------------------------------------------------------------
+    def subscribe(self, callback: Callable[[Event], None], *kinds: type) -> None:
+        """Call ``callback(event)`` for every event (or only those of ``kinds``)."""
+        self._listeners.append((callback, kinds))
+
+    def _emit(self, event: Event) -> None:
+        for callback, kinds in list(self._listeners):
+            if not kinds or isinstance(event, kinds):
+                callback(event)
+
+    def fail(self, title: str, text: str) -> bool:
+        """Emit :class:`Failed`; returns False (for ``return model.fail(...)``)."""
+        log.warning("%s: %s", title, text)
+        self._emit(Failed(title, text))
+        return False
+
+    # -- the pair ----------------------------------------------------------------------------
+    def set_pair(self, ma: Motion, mb: Motion, session: Session, prepared: Prepared,
+                 params: Params | None = None, specs: Mapping | None = None) -> None:
+        """Show a pair prepared by :func:`prepare_pair` and synthesise it.
+
+        All three cameras reset: the synthesised view's too, when its first result arrives.
+        """
+        self._cancel()
+        params = (params or self.params).validate()
+        self.session, self.prepared = session, prepared
+        self.motions = {"a": ma, "b": mb}
+        self.specs = dict(specs or {"a": ma.source or ma.name, "b": mb.source or mb.name})
+        self.result = None
+        self._reset_synth_camera = True
+        stages = invalidated(self.params, params) | {"prepare", "decompose", "blend", "alpha"}
+        self._set(params)
+        self._emit(PairOpened(prepared, (ma.name, mb.name), dict(self.specs)))
+        self._emit(CamerasReset(VIEW_NAMES))
+        self._emit(ParamsChanged(self.params, frozenset(stages)))
+        self.request_synthesis()
+
+    def open_pair(self, a: Any, b: Any, params: Params | None = None) -> bool:
+        """Open two clips (paths, ``demo:``/dataset names or Motions) in this thread (scripts, tests)."""
+        from motionviewer.sources import open_motion
+
+        try:
+            ma = a if isinstance(a, Motion) else open_motion(a)
+            mb = b if isinstance(b, Motion) else open_motion(b)
+            p = (params or self.params).validate()
+            session, prepared = prepare_pair(ma, mb, p, self.user_mapping)
+        except MotionViewerError as exc:
+            return self.fail("Cannot open clips", str(exc))
+        self.set_pair(ma, mb, session, prepared, p, {"a": _spec(a, ma), "b": _spec(b, mb)})
+        return True
+
+    # -- parameters --------------------------------------------------------------------------
+    def _set(self, params: Params) -> None:
+        self.params = params
+        if params.mode == "blend":
+            self.blend_alpha = params.alpha
+
+    def changes_for(self, changes: Mapping[str, Any]) -> dict:
+        """The user's ``changes`` with the rules applied: an exchange swaps the basic motion
+        (alpha 1) unless alpha is given; leaving it gives the user's blend alpha back; fewer basic
+        motions bring the exchanged one down with them."""
+        out = exchange_alpha(self.params.mode, changes)
+        if out.get("mode") == "blend" and self.params.mode == "exchange" and "alpha" not in changes:
+            out["alpha"] = self.blend_alpha
+        if "levels" in out and "level" not in out and self.params.level > out["levels"]:
+            out["level"] = max(1, out["levels"])
+        return out
+
+    def update(self, params: Params | None = None, **changes: Any) -> bool:
+        """Apply a whole Params or field changes (validated once); re-run what they invalidate.
+
+        Returns False (after :class:`Failed`) when a value is impossible; nothing changes then.
+        """
+        try:
+            new = (params if params is not None else self.params.replace(**self.changes_for(changes))).validate()
+            stages = invalidated(self.params, new)
+            if self.session is not None and "prepare" in stages:
+                prepared = self.session.prepared(new)
+            else:
+                prepared = self.prepared
+        except (MotionViewerError, TypeError) as exc:
+            self._emit(ParamsChanged(self.params, frozenset()))  # widgets go back to the kept values
+            return self.fail("Impossible parameter", str(exc))
+        except FALLBACK_ERRORS as exc:
+            self._emit(ParamsChanged(self.params, frozenset()))
+            return self.fail("Cannot align the clips", str(exc))
+        self._set(new)
+        if prepared is not self.prepared:
+            self.prepared = prepared
+            self._emit(AlignmentChanged(prepared))
+        self._emit(ParamsChanged(new, stages))
+        if stages:
+            self.request_synthesis()
+        return True
+
+    def reset_params(self) -> bool:
+        """Every parameter back to the table's default."""
+        return self.update(Params())
+
+    # -- synthesis ---------------------------------------------------------------------------
+    def request_synthesis(self) -> None:
+        """Synthesise now if the decomposition is cached, else submit the decomposition first."""
+        if self.session is None:
+            return
+        params, session = self.params, self.session
+        try:
+            cached = session.has_decomposition(params)
+        except MotionViewerError as exc:
+            self.fail("Cannot synthesise", str(exc))
+            return
+        if cached:
+            self._cancel()  # an older k/f still running must not overwrite this
+            self._pending = None
+            self._synthesize(params)
+            return
+        self._pending = params
+        self._emit(DecompositionStarted(params))
+        job = lambda: session.decompose(params)  # noqa: E731 - handed to a thread
+        if self._submit is None:
+            try:
+                job()
+            except (MotionViewerError,) + FALLBACK_ERRORS as exc:
+                self.decomposition_failed(str(exc))
+                return
+            self.decomposed(params)
+        else:
+            self._submit(job, params)
+
+    def decomposed(self, params: Params | None = None) -> bool:
+        """A submitted decomposition finished: synthesise if it is still what the user wants."""
+        wanted = self._pending
+        if wanted is None or self.session is None or (params is not None and params != wanted):
+            return False
+        if wanted != self.params:  # the user moved on while it ran; the newer request follows
+            return False
+        self._pending = None
+        return self._synthesize(wanted)
+
+    def decomposition_failed(self, message: str) -> None:
+        self._pending = None
+        self.fail("Decomposition failed", message)
+
+    def _synthesize(self, params: Params) -> bool:
+        try:
+            result = self.session.synthesize(params)
+        except (MotionViewerError,) + FALLBACK_ERRORS as exc:
+            return self.fail("Cannot synthesise", str(exc))
+        new_bm = self.result is None or result.basic_motions is not self.result.basic_motions
+        self.result = result
+        reset, self._reset_synth_camera = self._reset_synth_camera, False
+        if new_bm:
+            self._clamp_inspector(len(result.basic_motions[0].levels))
+        self._emit(ResultReady(result, caption(params), reset, new_bm))
+        return True
+
+    @property
+    def busy(self) -> bool:
+        """A decomposition is running for the current parameters."""
+        return self._pending is not None
+
+    # -- frames ------------------------------------------------------------------------------
+    @property
+    def n_frames(self) -> int:
+        return 0 if self.prepared is None else self.prepared.a.n_frames
+
+    def matched_frame(self, frame: int) -> int:
+        """B's own frame matched to A's ``frame`` by the DTW path (``frame`` without a pair)."""
+        if self.prepared is None:
+            return int(frame)
+        index_b = np.asarray(self.prepared.alignment.index_b)
+        return int(index_b[min(max(int(frame), 0), len(index_b) - 1)])
+
+    def inspector_frame(self, frame: int) -> int:
+        """Where the inspector's cursor goes at A's ``frame``: B's matched frame when it shows B."""
+        return self.matched_frame(frame) if self.inspector.clip == "b" else int(frame)
+
+    def weight_frames(self, clip: str | None = None) -> np.ndarray:
+        """x of the inspector's weight curves, shape (F1,): A's frames, or B's own matched frames
+        (B is decomposed in A's timing; each of those frames is one of B's)."""
+        clip = self.inspector.clip if clip is None else clip
+        n = self.n_frames
+        if clip == "b" and self.prepared is not None:
+            return np.asarray(self.prepared.alignment.index_b, dtype=float)
+        return np.arange(n, dtype=float)
+
+    # -- view settings, cameras, inspector ---------------------------------------------------
+    def set_options(self, **changes: bool) -> None:
+        new = dataclasses.replace(self.options, **changes)
+        if new != self.options:
+            self.options = new
+            self._emit(OptionsChanged(new))
+
+    def camera_followers(self, moved: str) -> tuple:
+        """The viewports that take the camera of ``moved`` (all the others when linked)."""
+        return tuple(n for n in VIEW_NAMES if n != moved) if self.options.link else ()
+
+    def reset_cameras(self) -> None:
+        self._emit(CamerasReset(VIEW_NAMES))
+
+    def set_inspector(self, **changes: Any) -> None:
+        new = dataclasses.replace(self.inspector, **changes)
+        if new != self.inspector:
+            self.inspector = new
+            self._emit(InspectorChanged(new))
+
+    def _clamp_inspector(self, n_levels: int) -> None:
+        if self.inspector.level > n_levels:
+            self.set_inspector(level=n_levels)
+
+    # -- demos -------------------------------------------------------------------------------
+    def needs_pair(self, scene: DemoScene) -> bool:
+        """True when ``scene`` names clips other than the ones open."""
+        return bool(scene.a and scene.b) and (scene.a, scene.b) != (self.specs["a"], self.specs["b"])
+
+    def apply_scene(self, scene: DemoScene, measure: bool = True) -> bool:
+        """Apply a demo scene to the open pair (open its clips first when :meth:`needs_pair`).
+
+        Every parameter, view setting and inspector setting the scene does not set goes back to
+        its default, and the cameras reset.
+        """
+        if self.needs_pair(scene):
+            return self.fail("Cannot apply demo", f"open {scene.a} and {scene.b} first")
+        if not self.update(scene.params):
+            return False
+        self.blend_alpha = scene.params.alpha if scene.params.mode == "blend" else Params().alpha
+        if self.options != scene.options:
+            self.options = scene.options
+            self._emit(OptionsChanged(scene.options))
+        self.inspector = scene.inspector
+        self._emit(InspectorChanged(scene.inspector))
+        self._reset_synth_camera = self.result is None
+        self._emit(CamerasReset(VIEW_NAMES))
+        text = self._measured_text(scene) if measure else scene.text
+        self.scene = dataclasses.replace(scene, text=text)
+        self._emit(DemoApplied(self.scene))
+        return True
+
+    def _measured_text(self, scene: DemoScene) -> str:
+        from motionviewer.demos import DEMOS, explain
+
+        if not any(d is scene.demo for d in DEMOS):
+            return scene.text
+        try:
+            return explain(scene.name, session=self.session)[1]
+        except (MotionViewerError, KeyError, IndexError, ValueError) as exc:
+            log.warning("demo %s: could not measure its numbers: %s", scene.name, exc)
+            return scene.text
+
+
+def _spec(spec: Any, motion: Motion) -> str:
+    import os
+
+    return motion.source if not isinstance(spec, (str, os.PathLike)) else os.fspath(spec)
