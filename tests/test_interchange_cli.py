@@ -78,7 +78,7 @@ def test_humanml3d_array_converts_through_its_layout(tmp_path, capsys):
     import importlib.util
     from pathlib import Path
 
-    from motionviewer.core.gait import demo_motion
+    from motionviewer.sources import demo_motion
 
     spec = importlib.util.spec_from_file_location("test_readers", Path(__file__).parent / "core" / "test_readers.py")
     readers = importlib.util.module_from_spec(spec)

@@ -110,6 +110,7 @@ _J = {n: i for i, n in enumerate(CANONICAL_JOINTS)}
 _HEEL = np.array([0.0, -0.07, -0.05])
 _BALL = np.array(REST_OFFSETS["l_toe"])
 _TOE_OFF_P = 0.6  # leg phase of toe off: the curves are written with stance on [0, 0.6)
+_TOE_OUT = 6.0  # degrees each foot points outward
 _EPS = 1e-9
 
 # Neutral joint-angle key values on the leg phase p (0 = heel strike, 0.6 = toe off), degrees,
@@ -565,26 +566,53 @@ def generate(style="neutral", *, seed=0, speed=1.0, step_length=1.0, noise=None,
     st = _style(style)
     opts = _check_options(speed, step_length, st.noise if noise is None else noise, duration, fps, seed)
     fps = opts["fps"]
-    noise = opts["noise"]
     n_out = max(2, int(round(opts["duration"] * fps)))
     if n_out > MAX_FRAMES:
         raise ParameterError(f"duration x fps must be at most {MAX_FRAMES} frames (e.g. 600 s at 60 fps), "
                              f"got {opts['duration']:g} s at {fps:g} fps = {n_out} frames")
     rng = np.random.default_rng([opts["seed"], zlib.crc32(st.name.encode())])
+    clock = _timing(st, opts, rng, n_out)
+    local, legs, tilt = _joint_angles(st, opts, clock)
+    n = clock["n"]
+    _, rot0 = _fk(np.zeros((n, 3)), local)
+    _set_feet(local, rot0, legs, n)
+    pos0, _ = _fk(np.zeros((n, 3)), local)
+    root = _root_travel(st, pos0, legs, n)
+    l1 = float(np.linalg.norm(_OFFSETS[_J["l_knee"]]))
+    l2 = float(np.linalg.norm(_OFFSETS[_J["l_ankle"]]))
+    reach = math.sqrt(l1 ** 2 + l2 ** 2 + 2 * l1 * l2 * math.cos(math.radians(1.0)))
+    for side, g in legs.items():
+        g["target"] = _ankle_targets(st, side, g, root, local, fps, l1, l2)
+    _solve_legs(st, root, local, legs, fps, clock["cyc_rate"], l1, l2, reach)
+    _, rot1 = _fk(root, local)
+    _set_feet(local, rot1, legs, n)
+    return _channels(local, root, clock["pad"], n_out, fps)
+
+
+# The stages of :func:`generate`, in order. ``legs`` maps "l"/"r" to a dict of that leg's curves
+# (phase ``p``, anchor weight ``w``, angles, foot orientation...), filled in stage by stage.
+
+def _timing(st, opts, rng, n_out) -> dict:
+    """Cadence with smooth cycle-to-cycle variation, a random start phase, both legs' phases, the
+    per-cycle amplitude drift and the joint-angle noise, over the clip padded by a cycle."""
+    fps, noise = opts["fps"], opts["noise"]
     cyc_rate = st.cadence / 120.0 * opts["speed"]  # cycles per second
     # one cycle more on either side, cut off at the end: every stance and swing in the clip is
     # then whole, so footprints and the corrections that fade in and out never meet an edge
     pad = int(math.ceil(fps / cyc_rate))
     n = n_out + 2 * pad
-
-    # --- timing: cadence with smooth cycle-to-cycle variation, random start phase
     rate = cyc_rate * (1 + 0.02 * _smooth_noise(rng, n, 1, fps * 1.2, noise)[:, 0])
     tau = rng.uniform(0, 1) + np.concatenate([[0.0], np.cumsum(rate[:-1]) / fps])
     p_l, p_r, t_l, t_r, h, d = _leg_phases(tau, st)
     amp = 1 + 0.03 * _smooth_noise(rng, n, 4, fps / cyc_rate * 0.8, noise)  # per-cycle amplitude drift
     jitter = _smooth_noise(rng, n, 12, fps * 0.12, noise)  # joint-angle noise, degrees
+    return dict(n=n, pad=pad, cyc_rate=cyc_rate, tau=tau, p_l=p_l, p_r=p_r, t_l=t_l, t_r=t_r, h=h, d=d,
+                amp=amp, jitter=jitter, fps=fps)
 
-    # --- leg angles
+
+def _leg_angles(st, opts, c) -> dict:
+    """Hip flexion, knee flexion, anchor weights and hip adduction of both legs (degrees)."""
+    amp, jitter = c["amp"], c["jitter"]
     hip_keys_mean = np.mean([k[1] for k in _HIP_KEYS])
     hip_scale = st.hip_range * opts["step_length"]
 
@@ -592,27 +620,49 @@ def generate(style="neutral", *, seed=0, speed=1.0, step_length=1.0, noise=None,
         base = _periodic(_HIP_KEYS, p)
         return hip_keys_mean + st.hip_offset + (base - hip_keys_mean) * hip_scale * extra_scale * a
 
-    hip_l = hip_flex(p_l, st.left_hip_range, amp[:, 0]) + jitter[:, 0]
-    hip_r = hip_flex(p_r, st.right_hip_range, amp[:, 1]) + jitter[:, 1]
+    hip_l = hip_flex(c["p_l"], st.left_hip_range, amp[:, 0]) + jitter[:, 0]
+    hip_r = hip_flex(c["p_r"], st.right_hip_range, amp[:, 1]) + jitter[:, 1]
     kl = [st.knee_rest if st.left_knee_rest is None else st.left_knee_rest,
           st.knee_load if st.left_knee_load is None else st.left_knee_load,
           st.knee_swing if st.left_knee_swing is None else st.left_knee_swing]
-    knee_l = np.maximum(_knee_curve(p_l, *kl) * (1 + 0.5 * (amp[:, 2] - 1)) + 0.5 * jitter[:, 2], 0.5)
-    knee_r = np.maximum(_knee_curve(p_r, st.knee_rest, st.knee_load, st.knee_swing)
+    knee_l = np.maximum(_knee_curve(c["p_l"], *kl) * (1 + 0.5 * (amp[:, 2] - 1)) + 0.5 * jitter[:, 2], 0.5)
+    knee_r = np.maximum(_knee_curve(c["p_r"], st.knee_rest, st.knee_load, st.knee_swing)
                         * (1 + 0.5 * (amp[:, 3] - 1)) + 0.5 * jitter[:, 3], 0.5)
-    w_l = _anchor_weight(t_l, h, d)
-    w_r = _anchor_weight(t_r, 1 - h, d)
-    swing_l = 1 - _stance_blend(p_l)
-    swing_r = 1 - _stance_blend(p_r)
+    w_l = _anchor_weight(c["t_l"], c["h"], c["d"])
+    w_r = _anchor_weight(c["t_r"], 1 - c["h"], c["d"])
+    swing_l = 1 - _stance_blend(c["p_l"])
+    swing_r = 1 - _stance_blend(c["p_r"])
     # hip adduction in stance carries the pelvis over the stance foot
     add_l = st.hip_abduction * w_l - st.swing_abduction[0] * swing_l
     add_r = st.hip_abduction * w_r - st.swing_abduction[1] * swing_r
+    return {
+        "l": dict(hip=hip_l, knee=knee_l, add=add_l, p=c["p_l"], w=w_l, sign=1.0, jit=jitter[:, 10], swing=swing_l),
+        "r": dict(hip=hip_r, knee=knee_r, add=add_r, p=c["p_r"], w=w_r, sign=-1.0, jit=jitter[:, 11], swing=swing_r),
+        "hip_keys_mean": hip_keys_mean,
+    }
 
+
+def _joint_angles(st, opts, c):
+    """Every joint's local rotation but the feet's: pelvis, trunk, head, arms and legs.
+
+    Returns
+    -------
+    local : ndarray, shape (n, J, 3, 3)
+    legs : dict
+    tilt : ndarray, shape (n,)
+        Pelvis tilt, degrees.
+    """
+    n, tau, jitter, fps = c["n"], c["tau"], c["jitter"], c["fps"]
+    angles = _leg_angles(st, opts, c)
+    hip_keys_mean = angles.pop("hip_keys_mean")
+    legs = angles
+    hip_l, hip_r = legs["l"]["hip"], legs["r"]["hip"]
+    w_l, w_r = legs["l"]["w"], legs["r"]["w"]
     # --- pelvis, trunk, head (degrees)
     neutral_half_range = (max(k[1] for k in _HIP_KEYS) - min(k[1] for k in _HIP_KEYS)) / 2
     yaw = -st.pelvis_yaw * (hip_l - hip_r) / (2 * neutral_half_range) + 0.5 * jitter[:, 4]
     roll = (st.pelvis_roll * gaussian_filter1d(w_l - w_r, fps * 0.03 + 0.5, mode="nearest")
-            + st.left_hip_hike * gaussian_filter1d(swing_l, fps * 0.03 + 0.5, mode="nearest"))
+            + st.left_hip_hike * gaussian_filter1d(legs["l"]["swing"], fps * 0.03 + 0.5, mode="nearest"))
     tilt = st.pelvis_tilt + 1.5 * np.cos(4 * np.pi * tau) * st.pelvis_tilt / 3 + 0.3 * jitter[:, 5]
     lean = st.trunk_lean + 0.5 * jitter[:, 6]
     lateral = st.trunk_lateral * gaussian_filter1d(w_l - w_r, fps * 0.05 + 0.5, mode="nearest")
@@ -632,11 +682,6 @@ def generate(style="neutral", *, seed=0, speed=1.0, step_length=1.0, noise=None,
         elbow = st.elbow_flex + st.elbow_swing * np.maximum(swing, 0) + 0.5 * jitter[:, k + 2]
         local[:, _J[f"{side}_elbow"]] = _rx(-np.maximum(elbow, 0.0))
         local[:, _J[f"{side}_wrist"]] = _rx(-0.3 * elbow)
-    legs = {
-        "l": dict(hip=hip_l, knee=knee_l, add=add_l, p=p_l, w=w_l, sign=1.0, jit=jitter[:, 10]),
-        "r": dict(hip=hip_r, knee=knee_r, add=add_r, p=p_r, w=w_r, sign=-1.0, jit=jitter[:, 11]),
-    }
-    toe_out = 6.0
     for side, g in legs.items():
         # thigh world pitch follows the curve: the local hip angle takes back the pelvis tilt
         local[:, _J[f"{side}_hip"]] = _mm(_rz(-g["sign"] * g["add"]), _rx(-g["hip"] - tilt))
@@ -645,22 +690,23 @@ def generate(style="neutral", *, seed=0, speed=1.0, step_length=1.0, noise=None,
         # noise on the foot only in swing: a planted foot's sole stays on the ground
         pitch = _foot_pitch(g["p"], st) + np.where(stance, 0.0, 0.5 * g["jit"] * (1 - _stance_blend(g["p"])))
         g["pitch"] = pitch
-        g["foot_world"] = _mm(_ry(np.full(n, g["sign"] * toe_out)), _rx(-pitch))
+        g["foot_world"] = _mm(_ry(np.full(n, g["sign"] * _TOE_OUT)), _rx(-pitch))
         g["blend"] = _stance_blend(g["p"])
+    return local, legs, tilt
 
-    def set_feet(loc, rot):
-        for side, g in legs.items():
-            shank = rot[:, _J[f"{side}_knee"]]
-            foot = g["foot_world"]
-            loc[:, _J[f"{side}_ankle"]] = _tr(shank) @ foot
-            flat = _ry(np.full(n, g["sign"] * toe_out))
-            loc[:, _J[f"{side}_toe"]] = _tr(foot) @ _slerp(foot, flat, g["blend"])
 
-    _, rot0 = _fk(np.zeros((n, 3)), local)
-    set_feet(local, rot0)
-    pos0, rot0 = _fk(np.zeros((n, 3)), local)
+def _set_feet(local, rot, legs, n) -> None:
+    """Ankle and toe rotations from each foot's world orientation under its shank's (in place)."""
+    for side, g in legs.items():
+        shank = rot[:, _J[f"{side}_knee"]]
+        foot = g["foot_world"]
+        local[:, _J[f"{side}_ankle"]] = _tr(shank) @ foot
+        flat = _ry(np.full(n, g["sign"] * _TOE_OUT))
+        local[:, _J[f"{side}_toe"]] = _tr(foot) @ _slerp(foot, flat, g["blend"])
 
-    # --- root travel from the stance foot (root at the origin in pos0)
+
+def _root_travel(st, pos0, legs, n) -> np.ndarray:
+    """The root's path, shape (n, 3), from the stance foot's pivot (root at the origin in ``pos0``)."""
     delta_xz = np.zeros((n, 2))
     root_y = np.zeros(n)
     for side, g in legs.items():
@@ -676,92 +722,118 @@ def generate(style="neutral", *, seed=0, speed=1.0, step_length=1.0, noise=None,
     root = np.zeros((n, 3))
     root[:, [0, 2]] = np.cumsum(delta_xz, axis=0)
     root[:, 1] = root_y
+    return root
 
-    # --- footprints and the ankle targets that roll each stance foot over its footprint
-    l1 = float(np.linalg.norm(_OFFSETS[_J["l_knee"]]))
-    l2 = float(np.linalg.norm(_OFFSETS[_J["l_ankle"]]))
-    reach = math.sqrt(l1 ** 2 + l2 ** 2 + 2 * l1 * l2 * math.cos(math.radians(1.0)))
-    for side, g in legs.items():
-        p = np.mod(g["p"], 1.0)
-        stance = p < _TOE_OFF_P
-        flat = _ry(g["sign"] * toe_out)
-        ankle_orig = root + g["ankle0"]
-        target = ankle_orig.copy()
-        starts = np.flatnonzero(stance & ~np.concatenate([[False], stance[:-1]]))
-        ends = np.flatnonzero(stance & ~np.concatenate([stance[1:], [False]]))
-        corr_after = np.zeros((n, 3))
-        corr_before = np.zeros((n, 3))
-        # swing frames between one stance and the next (the clip is padded, so every stance in
-        # it has both neighbours); a window must never reach into another cycle's swing
-        prev_end = {s: (ends[ends < s].max() if np.any(ends < s) else -1) for s in starts}
-        next_start = {e: (starts[starts > e].min() if np.any(starts > e) else n) for e in ends}
-        for s, e in zip(starts, ends):
-            pivot_ball = g["on_ball"][s]
-            q = root[s] + (g["ball0"][s] if pivot_ball else g["heel0"][s])
-            q[1] = 0.0
-            ankle_flat = q - flat @ (_BALL if pivot_ball else _HEEL)
-            q_heel = ankle_flat + flat @ _HEEL
-            q_ball = ankle_flat + flat @ _BALL
-            idx = np.arange(s, e + 1)
-            raised = _heel_rise(q_ball, root[idx] + _apply(local[idx, _J["hips"]], _OFFSETS[_J[f"{side}_hip"]]),
-                                g["knee"][idx], -g["pitch"][idx], p[idx] >= 0.15, g["sign"] * toe_out, l1, l2)
-            lifted = raised > -g["pitch"][idx] + 1e-9
-            # the TO pitch the swing starts from changes by as much: fade the difference out
-            g["pitch"][idx] = -raised
-            g["on_ball"][idx] |= lifted
-            r_st = _mm(_ry(np.full(len(idx), g["sign"] * toe_out)), _rx(raised))
-            on_ball = g["on_ball"][idx]
-            tgt = np.where(on_ball[:, None], q_ball - _apply(r_st, _BALL), q_heel - _apply(r_st, _HEEL))
-            target[idx] = tgt
-            # the correction fades out in early swing and in before the next heel strike
-            after = np.arange(e + 1, next_start[e])
-            after = after[(p[after] >= _TOE_OFF_P) & (p[after] < 0.72)]
-            corr_after[after] = (tgt[-1] - ankle_orig[e]) * (1 - _smoothstep((p[after] - _TOE_OFF_P) / 0.12))[:, None]
-            extra = raised[-1] - float(-_foot_pitch(np.array([p[e]]), st)[0])
-            g["pitch"][after] -= extra * (1 - _smoothstep((p[after] - _TOE_OFF_P) / 0.12))
-            before = np.arange(prev_end[s] + 1, s)
-            before = before[p[before] >= 0.86]
-            corr_before[before] = (tgt[0] - ankle_orig[s]) * _smoothstep((p[before] - 0.86) / 0.12)[:, None]
-        g["foot_world"] = _mm(_ry(np.full(n, g["sign"] * toe_out)), _rx(-g["pitch"]))
-        swing = ~stance
-        target[swing] = ankle_orig[swing] + corr_after[swing] + corr_before[swing]
-        # toe clearance: where the swing foot would come closer to the ground than a bump of
-        # up to 2.5 cm over the swing, lift the ankle target (the IK then bends hip and knee more)
-        low = target[:, 1] + np.minimum(_apply(g["foot_world"], _HEEL)[:, 1], _apply(g["foot_world"], _BALL)[:, 1])
-        s = np.clip((p - _TOE_OFF_P) / (1 - _TOE_OFF_P), 0, 1)
-        need = np.where(swing, np.maximum(0.0, st.toe_clearance * np.sin(np.pi * s) - low), 0.0)
-        if np.any(need > 0):
-            k = max(1, int(fps * 0.04))
-            lift = gaussian_filter1d(maximum_filter1d(need, 6 * k + 1), k, mode="nearest")
-            # in at once after toe off (a stiff knee's toes would scrape the ground before any
-            # fade-in finished), out before heel strike
-            fade = 1 - _smoothstep((p - 0.9) / 0.1)
-            # whatever the fade leaves, never below the ground (fast or noisy walks land early)
-            lift = np.maximum(lift * fade, np.maximum(0.0, -low))
-            target[:, 1] += np.where(swing, lift, 0.0)
-        # landing: over the last tenth of the swing the ankle follows a cubic from where it is
-        # (position and velocity) to its first stance position, arriving at rest, so that a fast
-        # walk's foot does not hit its footprint at full speed and stop within one frame
-        for s0 in starts:
-            pre = np.arange(prev_end[s0] + 1, s0)
-            pre = pre[p[pre] >= 0.9]
-            if len(pre) == 0 or pre[0] < 2:
-                continue
-            f0 = pre[0] - 1
-            p0, v0, p1 = target[f0], target[f0] - target[f0 - 1], target[s0]
-            m = s0 - f0
-            u = (np.arange(1, m) / m)[:, None]
-            h00, h10, h01 = 2 * u ** 3 - 3 * u ** 2 + 1, u ** 3 - 2 * u ** 2 + u, -2 * u ** 3 + 3 * u ** 2
-            target[f0 + 1:s0] = h00 * p0 + h10 * (v0 * m) + h01 * p1
-            # the sole stays above the ground on the way down
-            fw = g["foot_world"][f0 + 1:s0]
-            low = target[f0 + 1:s0, 1] + np.minimum(_apply(fw, _HEEL)[:, 1], _apply(fw, _BALL)[:, 1])
-            target[f0 + 1:s0, 1] += np.maximum(0.0, -low)
-        g["target"] = target
 
-    # --- lower the root where a target would need a straight knee (a leading leg reaching for
-    # the ground at heel strike), spread over a tenth of a cycle either side so that the body
-    # sinks into double support as a walker's does, then solve the legs
+def _stances(stance, n):
+    """First and last frames of every stance, and each one's neighbouring swing bounds."""
+    starts = np.flatnonzero(stance & ~np.concatenate([[False], stance[:-1]]))
+    ends = np.flatnonzero(stance & ~np.concatenate([stance[1:], [False]]))
+    # swing frames between one stance and the next (the clip is padded, so every stance in
+    # it has both neighbours); a window must never reach into another cycle's swing
+    prev_end = {s: (ends[ends < s].max() if np.any(ends < s) else -1) for s in starts}
+    next_start = {e: (starts[starts > e].min() if np.any(starts > e) else n) for e in ends}
+    return starts, ends, prev_end, next_start
+
+
+def _stance_targets(st, side, g, root, local, p, stances, ankle_orig, l1, l2):
+    """Ankle targets that roll each stance foot over its footprint, and the corrections that fade
+    the swing in and out of them; updates the leg's pitch and pivot in place."""
+    starts, ends, prev_end, next_start = stances
+    n = len(p)
+    flat = _ry(g["sign"] * _TOE_OUT)
+    target = ankle_orig.copy()
+    corr_after = np.zeros((n, 3))
+    corr_before = np.zeros((n, 3))
+    for s, e in zip(starts, ends):
+        pivot_ball = g["on_ball"][s]
+        q = root[s] + (g["ball0"][s] if pivot_ball else g["heel0"][s])
+        q[1] = 0.0
+        ankle_flat = q - flat @ (_BALL if pivot_ball else _HEEL)
+        q_heel = ankle_flat + flat @ _HEEL
+        q_ball = ankle_flat + flat @ _BALL
+        idx = np.arange(s, e + 1)
+        raised = _heel_rise(q_ball, root[idx] + _apply(local[idx, _J["hips"]], _OFFSETS[_J[f"{side}_hip"]]),
+                            g["knee"][idx], -g["pitch"][idx], p[idx] >= 0.15, g["sign"] * _TOE_OUT, l1, l2)
+        lifted = raised > -g["pitch"][idx] + 1e-9
+        # the TO pitch the swing starts from changes by as much: fade the difference out
+        g["pitch"][idx] = -raised
+        g["on_ball"][idx] |= lifted
+        r_st = _mm(_ry(np.full(len(idx), g["sign"] * _TOE_OUT)), _rx(raised))
+        on_ball = g["on_ball"][idx]
+        tgt = np.where(on_ball[:, None], q_ball - _apply(r_st, _BALL), q_heel - _apply(r_st, _HEEL))
+        target[idx] = tgt
+        # the correction fades out in early swing and in before the next heel strike
+        after = np.arange(e + 1, next_start[e])
+        after = after[(p[after] >= _TOE_OFF_P) & (p[after] < 0.72)]
+        corr_after[after] = (tgt[-1] - ankle_orig[e]) * (1 - _smoothstep((p[after] - _TOE_OFF_P) / 0.12))[:, None]
+        extra = raised[-1] - float(-_foot_pitch(np.array([p[e]]), st)[0])
+        g["pitch"][after] -= extra * (1 - _smoothstep((p[after] - _TOE_OFF_P) / 0.12))
+        before = np.arange(prev_end[s] + 1, s)
+        before = before[p[before] >= 0.86]
+        corr_before[before] = (tgt[0] - ankle_orig[s]) * _smoothstep((p[before] - 0.86) / 0.12)[:, None]
+    return target, corr_after, corr_before
+
+
+def _toe_clearance(st, g, target, p, swing, fps) -> None:
+    """Where the swing foot would come closer to the ground than a bump of up to 2.5 cm over the
+    swing, lift the ankle target (the IK then bends hip and knee more); in place."""
+    low = target[:, 1] + np.minimum(_apply(g["foot_world"], _HEEL)[:, 1], _apply(g["foot_world"], _BALL)[:, 1])
+    s = np.clip((p - _TOE_OFF_P) / (1 - _TOE_OFF_P), 0, 1)
+    need = np.where(swing, np.maximum(0.0, st.toe_clearance * np.sin(np.pi * s) - low), 0.0)
+    if np.any(need > 0):
+        k = max(1, int(fps * 0.04))
+        lift = gaussian_filter1d(maximum_filter1d(need, 6 * k + 1), k, mode="nearest")
+        # in at once after toe off (a stiff knee's toes would scrape the ground before any
+        # fade-in finished), out before heel strike
+        fade = 1 - _smoothstep((p - 0.9) / 0.1)
+        # whatever the fade leaves, never below the ground (fast or noisy walks land early)
+        lift = np.maximum(lift * fade, np.maximum(0.0, -low))
+        target[:, 1] += np.where(swing, lift, 0.0)
+
+
+def _landing(g, target, p, starts, prev_end) -> None:
+    """Over the last tenth of the swing the ankle follows a cubic from where it is (position and
+    velocity) to its first stance position, arriving at rest, so that a fast walk's foot does not
+    hit its footprint at full speed and stop within one frame; in place."""
+    for s0 in starts:
+        pre = np.arange(prev_end[s0] + 1, s0)
+        pre = pre[p[pre] >= 0.9]
+        if len(pre) == 0 or pre[0] < 2:
+            continue
+        f0 = pre[0] - 1
+        p0, v0, p1 = target[f0], target[f0] - target[f0 - 1], target[s0]
+        m = s0 - f0
+        u = (np.arange(1, m) / m)[:, None]
+        h00, h10, h01 = 2 * u ** 3 - 3 * u ** 2 + 1, u ** 3 - 2 * u ** 2 + u, -2 * u ** 3 + 3 * u ** 2
+        target[f0 + 1:s0] = h00 * p0 + h10 * (v0 * m) + h01 * p1
+        # the sole stays above the ground on the way down
+        fw = g["foot_world"][f0 + 1:s0]
+        low = target[f0 + 1:s0, 1] + np.minimum(_apply(fw, _HEEL)[:, 1], _apply(fw, _BALL)[:, 1])
+        target[f0 + 1:s0, 1] += np.maximum(0.0, -low)
+
+
+def _ankle_targets(st, side, g, root, local, fps, l1, l2) -> np.ndarray:
+    """Footprints and the ankle target of one leg at every frame, shape (n, 3)."""
+    n = len(root)
+    p = np.mod(g["p"], 1.0)
+    stance = p < _TOE_OFF_P
+    ankle_orig = root + g["ankle0"]
+    stances = _stances(stance, n)
+    target, corr_after, corr_before = _stance_targets(st, side, g, root, local, p, stances, ankle_orig, l1, l2)
+    g["foot_world"] = _mm(_ry(np.full(n, g["sign"] * _TOE_OUT)), _rx(-g["pitch"]))
+    swing = ~stance
+    target[swing] = ankle_orig[swing] + corr_after[swing] + corr_before[swing]
+    _toe_clearance(st, g, target, p, swing, fps)
+    _landing(g, target, p, stances[0], stances[2])
+    return target
+
+
+def _solve_legs(st, root, local, legs, fps, cyc_rate, l1, l2, reach) -> None:
+    """Lower the root where a target would need a straight knee (a leading leg reaching for the
+    ground at heel strike), spread over a tenth of a cycle either side so that the body sinks into
+    double support as a walker's does, then solve both legs by two-bone IK; in place."""
+    n = len(root)
     r_pelvis = local[:, _J["hips"]]
     drop = np.zeros(n)
     for side, g in legs.items():
@@ -780,10 +852,10 @@ def generate(style="neutral", *, seed=0, speed=1.0, step_length=1.0, noise=None,
         lh, lk = _two_bone_ik(hip_w, r_pelvis, local[:, _J[f"{side}_hip"]], g["target"], l1, l2, reach)
         local[:, _J[f"{side}_hip"]] = lh
         local[:, _J[f"{side}_knee"]] = lk
-    _, rot1 = _fk(root, local)
-    set_feet(local, rot1)
 
-    # --- channels of the frames kept, the walk starting above the origin
+
+def _channels(local, root, pad, n_out, fps) -> BvhData:
+    """BVH channels of the frames kept, the walk starting above the origin."""
     local = local[pad:pad + n_out]
     root = root[pad:pad + n_out] - np.array([root[pad, 0], 0.0, root[pad, 2]])
     n = n_out

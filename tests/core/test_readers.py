@@ -11,7 +11,7 @@ import pytest
 
 import motionviewer.core.io as mio
 from motionviewer.core.errors import MotionFormatError, MotionViewerError
-from motionviewer.core.gait import demo_motion
+from motionviewer.sources import demo_motion
 from motionviewer.core.io import Reader, find_reader, load_motion, read_suffixes, register_reader
 from motionviewer.core.io.export import save_motion, write_sidecar
 from motionviewer.core.motion import Motion
