@@ -124,13 +124,7 @@ def run(args):
               f"({b.n_frames} frames at {b.fps:g} fps)")
         print("  " + ", ".join(f"{k}={v}" for k, v in params.as_dict().items()))
         return 0
-    try:
-        from motionviewer.gui.app import run_viewer
-    except ImportError as exc:
-        from motionviewer.core.errors import MotionViewerError
-
-        raise MotionViewerError(f"the viewer is not available ({exc}); `motionviewer demo {preset.name} --check` "
-                                "checks the preset without it") from None
+    from motionviewer.gui.app import run_viewer
     if args.screenshot:
         return run_viewer(a, b, params=params, screenshot=args.screenshot)
     return run_viewer(a, b, params=params)

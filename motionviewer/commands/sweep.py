@@ -183,12 +183,12 @@ def plot_errors(path, records, param, title=""):
 def run(args):
     from motionviewer.core.errors import ParameterError
     from motionviewer.core.pipeline import Session
-    from motionviewer.export.video import _check, params_caption, parse_size, sweep_video
+    from motionviewer.export.video import check_output, params_caption, parse_size, sweep_video
 
     values = parse_values(args.values, integer=SWEEPABLE[args.param])
     size = parse_size(args.size)
     if args.out:
-        _check(args.out, size, args.fps, args.frames)
+        check_output(args.out, size, args.fps, args.frames)
     if args.plot and not str(args.plot).lower().endswith(".png"):
         raise ParameterError(f"--plot writes a PNG: give a name ending in .png, got {args.plot!r}")
     ma, mb, base, inputs, user = open_pair(args)

@@ -61,10 +61,10 @@ def progress_bar(enabled: bool, desc: str):
 
 def run(args):
     from motionviewer.core.pipeline import Session
-    from motionviewer.export.video import _check, parse_size, synthesis_video
+    from motionviewer.export.video import check_output, parse_size, synthesis_video
 
     size = parse_size(args.size)
-    _check(args.out, size, args.fps, args.frames)  # fail on a bad name before the slow part
+    check_output(args.out, size, args.fps, args.frames)  # fail on a bad name before the slow part
     ma, mb, params, inputs, user = open_pair(args)
     from motionviewer.core.io.atomic import check_outputs
 

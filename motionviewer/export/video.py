@@ -35,7 +35,7 @@ import numpy as np
 
 from motionviewer.core.errors import MotionViewerError, ParameterError
 
-__all__ = ["write_video", "synthesis_video", "sweep_video", "ExportCancelled", "VIDEO_SUFFIXES",
+__all__ = ["write_video", "check_output", "synthesis_video", "sweep_video", "ExportCancelled", "VIDEO_SUFFIXES",
            "parse_size", "params_caption", "video_frame_indices"]
 
 log = logging.getLogger(__name__)
@@ -108,7 +108,18 @@ def video_frame_indices(motion, fps=None, n_frames=None) -> np.ndarray:
     return np.minimum(np.round(np.arange(total) * motion.fps / fps).astype(int), motion.n_frames - 1)
 
 
-def _check(path, size, fps, frames):
+def check_output(path, size, fps, frames):
+    """Fail early on a video that cannot be written: suffix, folder, size, fps and frame count.
+
+    Returns
+    -------
+    (str, str, (int, int))
+        The path, its suffix and the size.
+
+    Raises
+    ------
+    ParameterError, MotionViewerError
+    """
     path = os.fspath(path)
     ext = os.path.splitext(path)[1].lower()
     if ext not in VIDEO_SUFFIXES:
@@ -218,7 +229,7 @@ def write_video(path, motions, captions=None, *, size=(1280, 480), fps=None, fra
 
     from motionviewer.core.io.atomic import atomic_path
 
-    path, ext, size = _check(path, size, fps, frames)
+    path, ext, size = check_output(path, size, fps, frames)
     if segments is None:
         segments = [(list(motions), captions)]
     segments = [(list(ms), None if cs is None else list(cs)) for ms, cs in segments]

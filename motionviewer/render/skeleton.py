@@ -171,10 +171,6 @@ class SkeletonActor:
         self._bones.cell_data["rgb"][:] = rgb[self._bone_child]
         self._bones.cell_data.GetArray("rgb").Modified()
 
-    def set_visible(self, visible: bool) -> None:
-        self.joint_actor.SetVisibility(bool(visible))
-        self.bone_actor.SetVisibility(bool(visible))
-
     def remove(self) -> None:
         """Take both actors out of the plotter."""
         self._plotter.remove_actor(self.bone_actor, render=False)

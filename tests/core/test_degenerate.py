@@ -232,7 +232,7 @@ def test_any_parameters_in_range_give_finite_output(short_session):
             k=data.draw(st.integers(1, 100)),
             f=data.draw(st.floats(0, 1)),
             levels=levels,
-            level=data.draw(st.integers(0, levels - 1)),
+            level=data.draw(st.integers(1, levels)),  # basic motions count from 1
             reading=data.draw(st.sampled_from(["consistent", "literal"])),
             thresholding=data.draw(st.sampled_from(["joint", "entry"])),
             weights=data.draw(st.sampled_from(["signed", "nonneg"])),
