@@ -128,7 +128,7 @@ def test_demo_preset_opens_the_viewer_with_the_presets_parameters(capsys, monkey
     assert code == 0, err
     assert seen["a"].name == "demo:neutral" and seen["b"].name == "demo:limp-left"
     p = seen["params"]
-    assert (p.mode, p.k, p.f, p.levels, p.level, p.alpha) == ("exchange", 10, 0.1, 3, 0, 1.0)
+    assert (p.mode, p.k, p.f, p.levels, p.level, p.alpha) == ("exchange", 10, 0.1, 3, 1, 1.0)  # the first basic motion, counted from 1
 
 
 @pytest.mark.timeout(240)
