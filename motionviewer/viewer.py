@@ -41,7 +41,8 @@ from motionviewer.params import Params, exchange_alpha, invalidated
 
 __all__ = ["ViewerModel", "ViewOptions", "InspectorState", "DemoScene", "PairOpened", "ParamsChanged",
            "AlignmentChanged", "DecompositionStarted", "ResultReady", "CamerasReset", "OptionsChanged",
-           "InspectorChanged", "DemoApplied", "Failed", "Event", "VIEW_NAMES", "caption", "push_recent"]
+           "InspectorChanged", "DemoApplied", "Failed", "Event", "VIEW_NAMES", "caption", "push_recent",
+           "matched_index", "prepare_pair", "scene_of"]
 
 log = logging.getLogger(__name__)
 
@@ -220,6 +221,18 @@ def push_recent(items: Sequence[str], spec: str | None, limit: int = 10) -> list
     if not spec:
         return list(items)[:limit]
     return ([spec] + [s for s in items if s != spec])[:limit]
+
+
+def matched_index(path, n_a: int) -> np.ndarray:
+    """B's own frame shown with each of A's frames, shape (n_a,) of int: the first pair of the
+    DTW path for that frame of A, never going back (what viewport B and the plot's dot show)."""
+    path = np.asarray(path, dtype=int).reshape(-1, 2)
+    match = np.zeros(n_a, dtype=int)
+    seen = np.zeros(n_a, dtype=bool)
+    for i, j in path:
+        if 0 <= i < n_a and not seen[i]:
+            match[i], seen[i] = j, True
+    return np.maximum.accumulate(match) if n_a else match
 
 
 def prepare_pair(ma: Motion, mb: Motion, params: Params, user_mapping=None) -> tuple:
@@ -460,12 +473,21 @@ class ViewerModel:
     def n_frames(self) -> int:
         return 0 if self.prepared is None else self.prepared.a.n_frames
 
+    def matched_frames(self) -> np.ndarray | None:
+        """:func:`matched_index` of the current alignment (cached per alignment), or None."""
+        if self.prepared is None:
+            return None
+        al = self.prepared.alignment
+        if getattr(self, "_matched_for", None) is not al:
+            self._matched_for, self._matched = al, matched_index(al.path, self.prepared.a.n_frames)
+        return self._matched
+
     def matched_frame(self, frame: int) -> int:
         """B's own frame matched to A's ``frame`` by the DTW path (``frame`` without a pair)."""
-        if self.prepared is None:
+        match = self.matched_frames()
+        if match is None or len(match) == 0:
             return int(frame)
-        index_b = np.asarray(self.prepared.alignment.index_b)
-        return int(index_b[min(max(int(frame), 0), len(index_b) - 1)])
+        return int(match[min(max(int(frame), 0), len(match) - 1)])
 
     def inspector_frame(self, frame: int) -> int:
         """Where the inspector's cursor goes at A's ``frame``: B's matched frame when it shows B."""
@@ -477,7 +499,7 @@ class ViewerModel:
         clip = self.inspector.clip if clip is None else clip
         n = self.n_frames
         if clip == "b" and self.prepared is not None:
-            return np.asarray(self.prepared.alignment.index_b, dtype=float)
+            return self.matched_frames().astype(float)
         return np.arange(n, dtype=float)
 
     # -- view settings, cameras, inspector ---------------------------------------------------

@@ -156,7 +156,7 @@ def test_bug_caption_hides_m_in_blend_mode_and_counts_levels_from_one():
     assert "m=" not in vm.caption(Params(levels=1).validate())
     text = vm.caption(Params(mode="exchange", levels=3, level=1).validate())
     assert "exchange 1/3" in text and "level=0" not in text
-    assert "(paper)" in vm.caption(Params().validate())  # says which synthesis ran
+    assert "(paper)" in vm.caption(Params(synthesis="paper").validate())  # says which synthesis ran
 
 
 def test_fewer_basic_motions_bring_the_exchanged_one_down(model):
@@ -185,7 +185,7 @@ def test_bug_demo_state_leaks_into_the_next_demo(model):
 
 def test_bug_inspector_cursor_for_clip_b_sits_at_bs_matched_frame(model):
     """With clip B in the inspector, the weight-curve cursor sat at A's frame."""
-    idx = np.asarray(model.prepared.alignment.index_b)
+    idx = vm.matched_index(model.prepared.alignment.path, model.n_frames)
     frame = 60
     assert idx[frame] != frame  # the pair is not in step: the bug would show here
     assert model.inspector_frame(frame) == frame

@@ -16,6 +16,8 @@ import logging
 import numpy as np
 from qtpy import QtCore, QtWidgets
 
+from motionviewer.viewer import matched_index
+
 __all__ = ["AlignmentPlot", "pair_lines"]
 
 log = logging.getLogger(__name__)
@@ -154,13 +156,9 @@ class AlignmentPlot(QtWidgets.QWidget):
         self.curve_b.setData(np.arange(len(sb)), sb - off)
         self.warp_a.setData(np.arange(len(sa)), sa)
         self.warp_b.setData(np.arange(len(sbw)), sbw)
-        # frame of B matched to each frame of A: the first pair of the path for that frame
-        match = np.zeros(len(sa), dtype=int)
-        seen = np.zeros(len(sa), dtype=bool)
-        for i, j in path:
-            if 0 <= i < len(sa) and not seen[i]:
-                match[i], seen[i] = j, True
-        self._match = np.maximum.accumulate(match)
+        # frame of B matched to each frame of A: the first pair of the path for that frame (the
+        # model's rule, so that the dot and viewport B agree)
+        self._match = matched_index(path, len(sa))
         cost = getattr(alignment, "cost", None)
         self.top.setTitle(f"DTW alignment of the left-foot signal: A (top, blue) and B (bottom, orange)"
                           f"{'' if cost is None else f', cost {float(cost):.3g}'}", size="9pt")

@@ -562,7 +562,7 @@ def test_new_pair_resets_the_synthesised_camera_too(wait_result, bandai_window, 
 def test_inspector_cursor_follows_clip_bs_matched_frame(bandai_window, qtbot):
     """Regression: with clip B chosen, the weight-curve cursor sat at A's frame."""
     w = bandai_window
-    idx = np.asarray(w.prepared.alignment.index_b)
+    idx = w.plot._match
     frame = int(np.flatnonzero(idx != np.arange(len(idx)))[len(idx) // 4])
     w.clock.seek(frame)
     w.show_frame(frame)
