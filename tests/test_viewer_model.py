@@ -113,7 +113,7 @@ def test_only_the_invalidated_stages_rerun(model, monkeypatch):
     assert rec.of(vm.DecompositionStarted)[-1].params.k == 6 and calls
     assert model.result.params.k == 6
     n = len(rec.of(vm.AlignmentChanged))
-    model.update(dtw_open=True)
+    model.update(dtw_open=not model.params.dtw_open)
     assert len(rec.of(vm.AlignmentChanged)) == n + 1 and model.prepared.alignment is not None
 
 

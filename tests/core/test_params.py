@@ -78,7 +78,7 @@ def test_stages_a_change_invalidates():
     assert invalidated(p, p.replace(alpha=0.2)) == {"alpha"}
     assert invalidated(p, p.replace(mode="exchange")) == {"blend", "alpha"}
     assert invalidated(p, p.replace(k=5)) == {"decompose", "blend", "alpha"}
-    assert invalidated(p, p.replace(dtw_open=True)) == {"prepare", "decompose", "blend", "alpha"}
+    assert invalidated(p, p.replace(dtw_open=not p.dtw_open)) == {"prepare", "decompose", "blend", "alpha"}
     # the cache keys agree with the stages
     assert p._decomp_key() != p.replace(f=0.2)._decomp_key()
     assert p._prep_key() == p.replace(f=0.2)._prep_key()
@@ -102,10 +102,10 @@ def test_cli_options_are_made_from_the_table():
     text = " ".join(parser.format_help().split())
     assert "1 (the first, largest) to --levels" in text and "0-based" not in text
     args = parser.parse_args(["--mode", "exchange", "--levels", "3", "--level", "3", "--synthesis", "delta",
-                              "--feet", "lock", "--dtw-open", "--dtw-feature", "feet"])
+                              "--feet", "lock", "--no-dtw-open", "--dtw-feature", "feet"])
     p = params_from_args(args)
     assert (p.mode, p.alpha, p.level, p.level_index, p.synthesis, p.feet, p.dtw_open, p.dtw_feature) == \
-        ("exchange", 1.0, 3, 2, "delta", "lock", True, "feet")
+        ("exchange", 1.0, 3, 2, "delta", "lock", False, "feet")
     decompose_only = argparse.ArgumentParser()
     add_method_options(decompose_only, synthesis=False)
     dests = {a.dest for a in decompose_only._actions}

@@ -591,6 +591,6 @@ def test_panel_is_made_from_the_parameter_table(wait_result, bandai_window, qtbo
     assert "(delta)" in w.views["synth"].stage._caption_text
     c.feet.setCurrentIndex(c.feet.findData("lock"))
     wait_result(w, feet="lock")
-    c.dtw_open.setChecked(True)
-    r = wait_result(w, dtw_open=True)
+    c.dtw_open.setChecked(not c.dtw_open.isChecked())
+    r = wait_result(w, dtw_open=not Params().dtw_open)
     assert r.params.synthesis == "delta"
