@@ -83,10 +83,10 @@ def test_small_file_readers_refuse_hostile_files(tmp_path, capsys, option, kind)
 @pytest.fixture()
 def presets(tmp_path, monkeypatch):
     """Point the demo presets at a file of the test's own."""
-    from motionviewer.core import gait
+    from motionviewer.demos import presets as presets_module
 
     path = tmp_path / "demos.toml"
-    monkeypatch.setattr(gait, "presets_path", lambda: path)
+    monkeypatch.setattr(presets_module, "presets_path", lambda: path)
     return path
 
 

@@ -414,7 +414,7 @@ JSON_NUMBERS = {
 #: preset values that must be refused with the preset's key named
 PRESET_NUMBERS = {"k = inf": "k must be an integer", "k = nan": "k must be an integer",
                   "alpha = inf": "alpha must be a finite number", "k = 1e400": "k must be an integer",
-                  "levels = " + "9" * 5000: "not valid TOML", "f = -0.0": "f must be in"}
+                  "levels = " + "9" * 5000: "not valid TOML", "f = -0.5": "f must be in"}  # presets take the CLI's ranges (f = 0 is allowed)
 
 
 def bad_npz_cases(folder):
