@@ -6,8 +6,8 @@ re-exported here, and ``from motionviewer.core.pipeline import Params`` keeps wo
 """
 
 from motionviewer.core.params import (  # noqa: F401 - re-exports
-    LEVEL_BASE, PARAM_RANGES, SPECS, STAGES, TABLE, Params, Spec, exchange_alpha, invalidated, names, stage_of,
+    LEVEL_BASE, PARAM_RANGES, SPECS, STAGES, TABLE, Params, Spec, exchange_alpha, invalidated, names, solver_used, stage_of,
 )
 
 __all__ = ["Params", "Spec", "TABLE", "SPECS", "STAGES", "PARAM_RANGES", "LEVEL_BASE", "stage_of", "invalidated",
-           "exchange_alpha", "names"]
+           "exchange_alpha", "names", "solver_used"]

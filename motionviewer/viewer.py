@@ -41,7 +41,7 @@ from motionviewer.params import Params, exchange_alpha, invalidated
 
 __all__ = ["ViewerModel", "ViewOptions", "InspectorState", "DemoScene", "PairOpened", "ParamsChanged",
            "AlignmentChanged", "DecompositionStarted", "ResultReady", "CamerasReset", "OptionsChanged",
-           "InspectorChanged", "DemoApplied", "Failed", "Event", "VIEW_NAMES", "caption", "push_recent",
+           "InspectorChanged", "DemoApplied", "HistoryChanged", "Failed", "Event", "VIEW_NAMES", "caption", "push_recent",
            "matched_index", "prepare_pair", "scene_of"]
 
 log = logging.getLogger(__name__)
@@ -190,6 +190,14 @@ class DemoApplied:
 
 
 @dataclass(frozen=True)
+class HistoryChanged:
+    """What Edit > Undo and Redo can do now."""
+
+    can_undo: bool
+    can_redo: bool
+
+
+@dataclass(frozen=True)
 class Failed:
     """Something the user asked for cannot be done; nothing changed. ``title`` and ``text`` for a dialog."""
 
@@ -198,7 +206,7 @@ class Failed:
 
 
 Event = Union[PairOpened, ParamsChanged, AlignmentChanged, DecompositionStarted, ResultReady, CamerasReset,
-              OptionsChanged, InspectorChanged, DemoApplied, Failed]
+              OptionsChanged, InspectorChanged, DemoApplied, HistoryChanged, Failed]
 
 
 # -- pure helpers ----------------------------------------------------------------------------
@@ -307,6 +315,10 @@ class ViewerModel:
         self._pending: Params | None = None
         self._reset_synth_camera = True
         self._listeners: list = []
+        #: parameter history for undo/redo (older first), and the fields the last step changed
+        self._undo: list = []
+        self._redo: list = []
+        self._last_fields: frozenset | None = None
 
     # -- events ------------------------------------------------------------------------------
     def subscribe(self, callback: Callable[[Event], None], *kinds: type) -> None:
@@ -376,10 +388,12 @@ class ViewerModel:
             out["level"] = max(1, out["levels"])
         return out
 
-    def update(self, params: Params | None = None, **changes: Any) -> bool:
+    def update(self, params: Params | None = None, *, record: bool = True, **changes: Any) -> bool:
         """Apply a whole Params or field changes (validated once); re-run what they invalidate.
 
-        Returns False (after :class:`Failed`) when a value is impossible; nothing changes then.
+        Every change is a step of Edit > Undo (``record=False`` for undo and redo themselves);
+        successive changes of the same one field (a slider dragged, a spin box stepped) are one
+        step. Returns False (after :class:`Failed`) when a value is impossible; nothing changes then.
         """
         try:
             new = (params if params is not None else self.params.replace(**self.changes_for(changes))).validate()
@@ -394,7 +408,10 @@ class ViewerModel:
         except FALLBACK_ERRORS as exc:
             self._emit(ParamsChanged(self.params, frozenset()))
             return self.fail("Cannot align the clips", str(exc))
+        old = self.params
         self._set(new)
+        if record and new != old:
+            self._remember(old, new)
         if prepared is not self.prepared:
             self.prepared = prepared
             self._emit(AlignmentChanged(prepared))
@@ -404,8 +421,47 @@ class ViewerModel:
         return True
 
     def reset_params(self) -> bool:
-        """Every parameter back to the table's default."""
+        """Every parameter back to the table's default (one step of undo)."""
         return self.update(Params())
+
+    # -- undo and redo -----------------------------------------------------------------------
+    def _remember(self, old: Params, new: Params) -> None:
+        fields = frozenset(s for s in Params.__dataclass_fields__ if getattr(old, s) != getattr(new, s))
+        # one drag of a slider is one step: the first value before it is what undo goes back to
+        if not (self._undo and len(fields) == 1 and fields == self._last_fields):
+            self._undo.append(old)
+        self._last_fields = fields
+        self._redo.clear()
+        self._history_changed()
+
+    def _history_changed(self) -> None:
+        self._emit(HistoryChanged(bool(self._undo), bool(self._redo)))
+
+    @property
+    def can_undo(self) -> bool:
+        return bool(self._undo)
+
+    @property
+    def can_redo(self) -> bool:
+        return bool(self._redo)
+
+    def undo(self) -> bool:
+        """Go back to the parameters before the last change (False when there is none)."""
+        return self._step(self._undo, self._redo)
+
+    def redo(self) -> bool:
+        """Re-apply the last change undone (False when there is none)."""
+        return self._step(self._redo, self._undo)
+
+    def _step(self, source: list, target: list) -> bool:
+        if not source:
+            return False
+        params = source.pop()
+        target.append(self.params)
+        self._last_fields = None  # the next change is a step of its own
+        ok = self.update(params, record=False)
+        self._history_changed()
+        return ok
 
     # -- synthesis ---------------------------------------------------------------------------
     def request_synthesis(self) -> None:

@@ -228,3 +228,29 @@ def test_recent_list():
     assert vm.push_recent(["x", "y", "z"], "y", 10) == ["y", "x", "z"]
     assert vm.push_recent([str(i) for i in range(12)], "new", 10)[0] == "new"
     assert len(vm.push_recent([str(i) for i in range(12)], "new", 10)) == 10
+
+
+def test_undo_and_redo_of_parameter_changes(model):
+    rec = Recorder(model)
+    start = model.params
+    assert not model.can_undo and not model.undo()
+    for a in (0.51, 0.55, 0.6, 0.7):  # one drag of the alpha slider
+        model.update(alpha=a)
+    model.update(k=8)
+    model.update(mode="exchange")
+    assert model.undo() and model.params.mode == "blend" and model.params.k == 8
+    assert model.undo() and model.params.k == 10 and model.params.alpha == 0.7
+    assert model.undo() and model.params == start  # the whole drag is one step
+    assert not model.can_undo and model.can_redo
+    assert model.result.params == start  # what is shown follows
+    assert model.redo() and model.params.alpha == 0.7
+    model.update(f=0.2)  # a new change forgets the redo branch
+    assert not model.can_redo
+    assert rec.of(vm.HistoryChanged)[-1] == vm.HistoryChanged(True, False)
+
+
+def test_reset_parameters_is_one_undoable_step(model):
+    model.update(alpha=0.9)
+    model.update(k=6)
+    assert model.reset_params() and model.params == Params()
+    assert model.undo() and (model.params.alpha, model.params.k) == (0.9, 6)

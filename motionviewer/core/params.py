@@ -28,7 +28,7 @@ from typing import Any, Iterable, Mapping
 
 from motionviewer.core.errors import ParameterError, check_range
 
-__all__ = ["Spec", "TABLE", "SPECS", "STAGES", "Params", "PARAM_RANGES", "stage_of", "invalidated",
+__all__ = ["Spec", "TABLE", "SPECS", "STAGES", "Params", "PARAM_RANGES", "stage_of", "invalidated", "solver_used",
            "exchange_alpha", "LEVEL_BASE"]
 
 #: stages of the method in order; a change of a parameter re-runs its stage and every later one
@@ -183,6 +183,14 @@ SPECS: dict[str, Spec] = {s.name: s for s in TABLE}
 
 #: documented ranges of the numeric parameters (inclusive), from the table
 PARAM_RANGES = {s.name: (s.low, s.high) for s in TABLE if s.low is not None and s.name not in ("dtw_window", "level")}
+
+
+def solver_used(params) -> str:
+    """The component update that actually runs for ``params``: ``"exact"`` or ``"iht"``
+    (``auto`` takes exact where k <= EXACT_MAX_K, as :func:`motionviewer.core.decomposition.decompose`)."""
+    if params.solver == "exact" or (params.solver == "auto" and params.k <= EXACT_MAX_K):
+        return "exact"
+    return "iht"
 
 
 def stage_of(name: str) -> str:

@@ -1,6 +1,6 @@
 """The DTW alignment plot (the paper's figure 2), drawn with pyqtgraph.
 
-Top: both clips' left-foot signals, A raised and B lowered, with one line per matched frame pair
+Top: both clips' signals (the DTW feature, e.g. both ankle heights), A raised and B lowered, with one line per matched frame pair
 drawn as a single ``connect="pairs"`` item. Bottom: A's signal and B's warped onto A's timeline.
 A vertical line marks the current frame of A (both plots) and a dot the matched frame of B.
 
@@ -56,6 +56,33 @@ def pair_lines(path, signal_a, signal_b, offset, max_lines=MAX_LINES):
     return x, y
 
 
+#: what the plot's curve is, for each DTW feature (a signal of several columns shows its first)
+SIGNAL_TEXT = {
+    "height": "{joint} height",
+    "height+velocity": "{joint} height and vertical speed (height shown)",
+    "feet": "both ankle heights (left ankle shown)",
+    "position": "{joint} position (x shown)",
+    "pose": "every joint (the first coordinate shown)",
+}
+
+
+def _key(colour, text, dashed=False):
+    mark = "- -" if dashed else "&#9473;&#9473;"
+    return f"<span style='color:{colour}'>{mark}</span> {text}"
+
+
+#: the legends, in the titles (HTML, in the curves' colours)
+LEGEND_TOP = "   ".join([_key("#5aaaff", "A (raised)"), _key("#ff963c", "B, its own frames (lowered)"),
+                         _key("#9696a0", "matched frames")])
+LEGEND_BOTTOM = "   ".join([_key("#5aaaff", "A"), _key("#ff963c", "B warped onto A", dashed=True)])
+
+
+def signal_text(feature: str | None, joint: str = "l_ankle") -> str:
+    """``SIGNAL_TEXT`` of a feature, the joint spoken (``l_ankle`` -> ``left ankle``)."""
+    spoken = joint.replace("l_", "left ", 1).replace("r_", "right ", 1).replace("_", " ")
+    return SIGNAL_TEXT.get(feature or "height", "{joint} height").format(joint=spoken)
+
+
 def _flat(signal):
     """A 1-D view of a signal (the first column of a multi-feature one)."""
     s = np.asarray(signal, dtype=float)
@@ -87,26 +114,30 @@ class AlignmentPlot(QtWidgets.QWidget):
                           size="9pt")
         self.bottom = self.widget.addPlot(row=1, col=0)
         self.bottom.setTitle("after warping: A and B on A's timeline", size="9pt")
-        self.bottom.setLabel("bottom", "frame of A (B: own frames in the top plot)")
+        self.bottom.setLabel("bottom", "frame of A")
+        self.bottom.setToolTip("both signals on A's frames after warping: where they overlap, DTW lined B up")
         for p in (self.top, self.bottom):
             for side in ("left", "bottom"):
                 p.getAxis(side).enableAutoSIPrefix(False)  # heights in metres, not "x0.001"
             p.showGrid(x=True, y=True, alpha=0.15)
             p.setMouseEnabled(x=True, y=False)
             p.hideButtons()
-        self.bottom.setXLink(self.top)
+        # not linked to the top plot: after warping everything is on A's frames, so the bottom
+        # plot spans A's frames even where B is the longer clip
         # the top plot's heights are offset (A up, B down) for legibility: their values would mislead
         self.top.getAxis("left").setStyle(showValues=False)
         self.top.setLabel("left", "A / B")
         self.bottom.setLabel("left", "height (m)")
         pen_a = pg.mkPen((90, 170, 255), width=2)
         pen_b = pg.mkPen((255, 150, 60), width=2)
-        self.lines = self.top.plot([], [], pen=pg.mkPen((150, 150, 160, 90), width=1), connect="pairs")
+        # legends, in a corner, with a see-through background so that they hide no curve
+        self.lines = self.top.plot([], [], pen=pg.mkPen((150, 150, 160, 90), width=1), connect="pairs",
+                                   name="matched frames")
         self.curve_a = self.top.plot([], [], pen=pen_a, name="A")
-        self.curve_b = self.top.plot([], [], pen=pen_b, name="B")
+        self.curve_b = self.top.plot([], [], pen=pen_b, name="B (own frames)")
         self.warp_a = self.bottom.plot([], [], pen=pen_a, name="A")
         self.warp_b = self.bottom.plot([], [], pen=pg.mkPen((255, 150, 60), width=2, style=QtCore.Qt.PenStyle.DashLine),
-                                       name="B warped")
+                                       name="B warped onto A")
         marker_pen = pg.mkPen((255, 255, 255), width=1)
         self.cursor_top = pg.InfiniteLine(0, angle=90, pen=marker_pen, movable=False)
         self.cursor_bottom = pg.InfiniteLine(0, angle=90, pen=marker_pen, movable=False)
@@ -122,9 +153,12 @@ class AlignmentPlot(QtWidgets.QWidget):
         self._offset = 0.0
         self._sa = self._sb = None
         self.widget.scene().sigMouseClicked.connect(self._on_click)
+        for plot in (self.top, self.bottom):
+            plot.vb.mouseDragEvent = self._drag_handler(plot.vb)
+        self.setToolTip("click or drag with the left button to scrub to a frame; the right button zooms")
         self.set_alignment(None)
 
-    def set_alignment(self, alignment, message="") -> None:
+    def set_alignment(self, alignment, message="", feature=None, joint="l_ankle") -> None:
         """Draw an :class:`~motionviewer.core.dtw.Alignment` (``None`` clears the plot).
 
         Parameters
@@ -133,6 +167,9 @@ class AlignmentPlot(QtWidgets.QWidget):
             ``signal_b_warped (F1,)`` and ``cost``, or None
         message : str
             Shown in an empty plot (e.g. why there is no alignment).
+        feature, joint : str, optional
+            The DTW feature and joint the signals are of (``Params.dtw_feature``, ``dtw_joint``),
+            named in the title.
         """
         self._alignment = alignment
         if alignment is None:
@@ -160,9 +197,13 @@ class AlignmentPlot(QtWidgets.QWidget):
         # model's rule, so that the dot and viewport B agree)
         self._match = matched_index(path, len(sa))
         cost = getattr(alignment, "cost", None)
-        self.top.setTitle(f"DTW alignment of the left-foot signal: A (top, blue) and B (bottom, orange)"
-                          f"{'' if cost is None else f', cost {float(cost):.3g}'}", size="9pt")
+        # the legend is in the titles, in the curves' colours: the plots are too short for a
+        # legend box that hides no curve
+        self.top.setTitle(f"DTW alignment on {signal_text(feature, joint)}: {LEGEND_TOP}"
+                          f"{'' if cost is None else f'; cost {float(cost):.3g}'}", size="9pt")
+        self.bottom.setTitle(f"after warping, on A's frames: {LEGEND_BOTTOM}", size="9pt")
         self.top.setXRange(0, max(len(sa), len(sb)), padding=0.01)
+        self.bottom.setXRange(0, len(sa), padding=0.01)
         for plot in (self.top, self.bottom):
             plot.enableAutoRange(axis="y")
             plot.vb.updateAutoRange()
@@ -181,6 +222,20 @@ class AlignmentPlot(QtWidgets.QWidget):
             i = min(max(int(frame), 0), len(self._sa) - 1)
             j = self.matched_frame(i)
             self.dots.setData([i, j], [self._sa[i] + self._offset, self._sb[j] - self._offset])
+
+    def _drag_handler(self, vb):
+        """A left-button drag scrubs (emits :attr:`frame_clicked` as it moves); other buttons keep
+        pyqtgraph's own drag (the right button zooms)."""
+        own = vb.mouseDragEvent
+
+        def drag(ev, axis=None):
+            if ev.button() != QtCore.Qt.MouseButton.LeftButton:
+                return own(ev, axis) if axis is not None else own(ev)
+            ev.accept()
+            x = vb.mapSceneToView(ev.scenePos()).x()
+            self.frame_clicked.emit(int(round(max(x, 0))))
+
+        return drag
 
     def _on_click(self, event):
         for plot in (self.top, self.bottom):

@@ -12,7 +12,8 @@ import logging
 
 from qtpy import QtCore, QtWidgets
 
-__all__ = ["FloatSlider", "ControlsPanel", "format_metric", "METRIC_LABELS"]
+__all__ = ["FloatSlider", "ControlsPanel", "format_metric", "METRIC_LABELS", "METRIC_HELP", "metric_tooltip",
+           "metrics_help_html"]
 
 log = logging.getLogger(__name__)
 
@@ -33,8 +34,62 @@ METRIC_LABELS = [
 ]
 
 
+#: what each metric is, its unit, and what a good value is (tooltips and Help > Metrics)
+METRIC_HELP = {
+    "distance_to_a_mm": ("Mean distance of the result's joints from clip A's, frame by frame (the root's ground "
+                         "position removed).", "mm", "0 at alpha = 0 (the result is A); it grows with alpha."),
+    "distance_to_b_mm": ("Mean distance of the result's joints from clip B's, B in A's timing.", "mm",
+                         "Falls as alpha goes to 1; what is left at 1 is timing and body B does not give."),
+    "floor_penetration_mm": ("How deep the lowest foot goes below clip A's floor.", "mm",
+                             "0; a few mm do not show, centimetres look like wading."),
+    "rmse_mm": ("Clip A's reconstruction error by its basic motions (root-mean-square over every "
+                "coordinate). It measures the decomposition and does not change with alpha.", "mm",
+                "Close to the SVD bound; it rises as f falls (sparser components)."),
+    "svd_bound_mm": ("The error of the best possible k x m components (A's truncated SVD): no decomposition "
+                     "of that size does better.", "mm", "A floor for the RMSE, not a target."),
+    "ratio_to_svd_bound": ("RMSE over the SVD bound: what sparsity costs.", "x",
+                           "1x at f = 1; 2-6x is usual at the paper's f = 0.1."),
+    "nnz_fraction": ("Fraction of A's component entries that are not zero.", "",
+                     "About f (the sparsity asked for)."),
+    "bone_error_before_mm": ("Mean bone-length error of the result before bone lengths are restored, against "
+                             "A's lengths.", "mm", "Small: the blend kept a body. Large: restoration has to act."),
+    "bone_error_after_mm": ("The same after restoration.", "mm", "0 (rounding only)."),
+    "foot_skate_mm": ("How far a foot slides per frame while it should stand on the ground.", "mm per frame",
+                      "Close to clip A's own (shown in the tooltip); 0 is a locked foot."),
+    "dtw_cost": ("The distance between the two aligned signals that dynamic time warping leaves.",
+                 "units of the signal", "Lower: the walks are alike once in step; it says nothing of style."),
+    "n_iter": ("Iterations the decomposition of A's first basic motion took.", "",
+               "Below the iteration cap (it stopped because it converged)."),
+    "solver": ("The component update that actually ran: the exact best-subset step (solver auto at k <= 12) "
+               "or the paper's IHT.", "", "exact where it can run: lower error at the same sparsity."),
+    "timing": ("Time to compute the result for the last change (hover for each stage).", "ms",
+               "An alpha change takes a few milliseconds; k, f or m re-run the decomposition."),
+}
+
+
+def metric_tooltip(key: str) -> str:
+    """One metric's tooltip: what it is, its unit and what a good value is."""
+    what, unit, good = METRIC_HELP[key]
+    return f"{what}\nUnit: {unit or 'none'}. Good: {good}"
+
+
+def metrics_help_html() -> str:
+    """Help > Metrics: every metric, its unit and what a good value is, as an HTML table."""
+    import html
+
+    names = dict((k, label) for k, label, _ in METRIC_LABELS)
+    names.update(solver="solver", timing="synthesis time")
+    rows = "".join(f"<tr><td><b>{html.escape(names[k])}</b></td><td>{html.escape(w)}</td>"
+                   f"<td>{html.escape(u or '-')}</td><td>{html.escape(g)}</td></tr>"
+                   for k, (w, u, g) in METRIC_HELP.items())
+    return ("<p>The numbers under <i>Metrics</i>, for the result on screen.</p>"
+            "<table cellpadding='4'><tr><th align='left'>metric</th><th align='left'>what it is</th>"
+            f"<th align='left'>unit</th><th align='left'>a good value</th></tr>{rows}</table>")
+
+
 def format_metric(value, unit="") -> str:
-    """A metric as short text: 3 significant digits, the unit appended (``"x"`` for ratios)."""
+    """A metric as short text, rounded to what it means: millimetres to 0.01 mm (so rounding noise
+    reads ``0 mm``, not ``6.39e-14 mm``), ratios to 3 digits with an ``x``, counts as integers."""
     if value is None:
         return "-"
     if isinstance(value, (bool,)) or not isinstance(value, (int, float)) and not hasattr(value, "__float__"):
@@ -42,19 +97,25 @@ def format_metric(value, unit="") -> str:
     v = float(value)
     if v != v:  # NaN
         return "n/a"
-    if float(v).is_integer() and abs(v) < 1e6 and unit == "":
-        return f"{int(v)}"
-    text = f"{v:.3g}"
+    if unit == "mm":
+        if abs(v) < 0.005:
+            return "0 mm"
+        return f"{v:.2f} mm" if abs(v) < 10 else f"{v:.1f} mm" if abs(v) < 100 else f"{v:.0f} mm"
     if unit == "x":
-        return f"{text}x"
-    return f"{text} {unit}".strip()
+        return f"{v:.3g}x"
+    if float(v).is_integer() and abs(v) < 1e6:
+        return f"{int(v)}"
+    if abs(v) < 1e-9:
+        return "0"
+    return f"{v:.3g} {unit}".strip()
 
 
 class FloatSlider(QtWidgets.QWidget):
-    """A horizontal ``QSlider`` mapped onto a float range, with the value shown beside it.
+    """A horizontal ``QSlider`` mapped onto a float range, with a spin box beside it to type an
+    exact value.
 
     The one helper for every float slider: integer positions ``0..steps`` map linearly onto
-    ``[low, high]``, so a value survives a round trip within ``(high - low) / steps``.
+    ``[low, high]``; a typed value is kept exactly (the slider shows the nearest position).
 
     Parameters
     ----------
@@ -62,12 +123,12 @@ class FloatSlider(QtWidgets.QWidget):
     steps : int
         Slider positions (100 gives 0.01 steps on [0, 1]).
     decimals : int
-        Digits shown in the label.
+        Digits of the spin box (one more than the slider's step, so 0.125 can be typed).
 
     Signals
     -------
     value_changed(float)
-        Emitted as the user drags (and on keyboard/page steps).
+        Emitted as the user drags (and on keyboard/page steps) or types a value.
     """
 
     value_changed = QtCore.Signal(float)
@@ -79,15 +140,26 @@ class FloatSlider(QtWidgets.QWidget):
         self.slider.setRange(0, self.steps)
         self.slider.setSingleStep(1)
         self.slider.setPageStep(max(1, self.steps // 10))
-        self.label = QtWidgets.QLabel()
-        self.label.setMinimumWidth(40)
-        self.label.setAlignment(QtCore.Qt.AlignmentFlag.AlignRight | QtCore.Qt.AlignmentFlag.AlignVCenter)
+        self.spin = QtWidgets.QDoubleSpinBox()
+        self.spin.setRange(self.low, self.high)
+        self.spin.setDecimals(self.decimals + 1)
+        self.spin.setSingleStep((self.high - self.low) / self.steps)
+        self.spin.setKeyboardTracking(False)  # a typed value counts when it is complete (Enter, focus out)
+        self.spin.setMinimumWidth(60)
+        self.slider.setMinimumWidth(60)
         lay = QtWidgets.QHBoxLayout(self)
         lay.setContentsMargins(0, 0, 0, 0)
         lay.addWidget(self.slider, 1)
-        lay.addWidget(self.label)
+        lay.addWidget(self.spin)
+        self._value = self.to_float(self.slider.value())
         self.slider.valueChanged.connect(self._on_slider)
-        self._update_label()
+        self.spin.valueChanged.connect(self._on_spin)
+        self._show_spin()
+
+    def setToolTip(self, text: str) -> None:  # noqa: N802 - Qt API
+        super().setToolTip(text)
+        self.slider.setToolTip(text)
+        self.spin.setToolTip(text + " (type an exact value)")
 
     def to_int(self, value: float) -> int:
         t = (float(value) - self.low) / (self.high - self.low)
@@ -97,23 +169,34 @@ class FloatSlider(QtWidgets.QWidget):
         return self.low + (self.high - self.low) * int(position) / self.steps
 
     def value(self) -> float:
-        return self.to_float(self.slider.value())
+        return self._value
 
     def set_value(self, value: float) -> None:
         """Set without emitting :attr:`value_changed`."""
+        self._value = min(max(float(value), self.low), self.high)
         blocked = self.slider.blockSignals(True)
         try:
-            self.slider.setValue(self.to_int(value))
+            self.slider.setValue(self.to_int(self._value))
         finally:
             self.slider.blockSignals(blocked)
-        self._update_label()
+        self._show_spin()
 
-    def _update_label(self):
-        self.label.setText(f"{self.value():.{self.decimals}f}")
+    def _show_spin(self):
+        blocked = self.spin.blockSignals(True)
+        self.spin.setValue(self._value)
+        self.spin.blockSignals(blocked)
 
     def _on_slider(self, position):
-        self._update_label()
-        self.value_changed.emit(self.to_float(position))
+        self._value = self.to_float(position)
+        self._show_spin()
+        self.value_changed.emit(self._value)
+
+    def _on_spin(self, value):
+        self._value = float(value)
+        blocked = self.slider.blockSignals(True)
+        self.slider.setValue(self.to_int(self._value))
+        self.slider.blockSignals(blocked)
+        self.value_changed.emit(self._value)
 
 
 def _widget(spec):
@@ -125,6 +208,10 @@ def _widget(spec):
         w.setRange(int(spec.low), int(spec.high))
     elif spec.widget == "combo":
         w = QtWidgets.QComboBox()
+        # the panel must fit the right column at 1280 pixels: combos shrink to 12 characters (the
+        # full text is in the list and the tooltip) rather than widen the dock
+        w.setSizeAdjustPolicy(QtWidgets.QComboBox.SizeAdjustPolicy.AdjustToMinimumContentsLengthWithIcon)
+        w.setMinimumContentsLength(12)
         for choice, label in zip(spec.choices, spec.labels or spec.choices):
             w.addItem(label, choice)
     elif spec.widget == "check":
@@ -199,13 +286,18 @@ class ControlsPanel(QtWidgets.QWidget):
         mbox = QtWidgets.QGroupBox("Metrics")
         mform = QtWidgets.QFormLayout(mbox)
         self.metric_labels = {}
-        for key, label, _ in METRIC_LABELS:
+        for key, label, _ in METRIC_LABELS + [("solver", "solver (ran)", "")]:
             w = QtWidgets.QLabel("-")
             w.setTextInteractionFlags(QtCore.Qt.TextInteractionFlag.TextSelectableByMouse)
+            w.setToolTip(metric_tooltip(key))
+            name = QtWidgets.QLabel(label)
+            name.setToolTip(metric_tooltip(key))
             self.metric_labels[key] = w
-            mform.addRow(label, w)
+            mform.addRow(name, w)
         self.timing = QtWidgets.QLabel("-")
-        mform.addRow("synthesis time", self.timing)
+        name = QtWidgets.QLabel("synthesis time")
+        name.setToolTip(metric_tooltip("timing"))
+        mform.addRow(name, self.timing)
         return mbox
 
     # -- values ------------------------------------------------------------------------------
@@ -250,10 +342,15 @@ class ControlsPanel(QtWidgets.QWidget):
         self.busy.setVisible(bool(busy))
         self.status.setText(text)
 
-    def set_metrics(self, metrics: dict, timings_ms: dict | None = None) -> None:
-        """Show the metrics of a result (missing keys show ``-``)."""
+    def set_metrics(self, metrics: dict, timings_ms: dict | None = None, solver: str | None = None) -> None:
+        """Show the metrics of a result (missing keys show ``-``) and the solver that ran."""
         for key, _, unit in METRIC_LABELS:
             self.metric_labels[key].setText(format_metric(metrics.get(key) if metrics else None, unit))
+        self.metric_labels["solver"].setText({"exact": "exact (best subsets)", "iht": "IHT (the paper's)"}.get(
+            solver, solver or "-"))
+        skate_a = metrics.get("foot_skate_a_mm") if metrics else None
+        self.metric_labels["foot_skate_mm"].setToolTip(metric_tooltip("foot_skate_mm") + (
+            f"\nClip A's own: {format_metric(skate_a, 'mm')} per frame." if skate_a is not None else ""))
         if timings_ms:
             total = sum(float(v) for v in timings_ms.values() if isinstance(v, (int, float)))
             self.timing.setText(f"{total:.1f} ms")

@@ -77,10 +77,23 @@ class ComponentInspector(QtWidgets.QWidget):
         self.level.setRange(1, 1)
         self.level.setPrefix("basic motion ")
         self.component = QtWidgets.QComboBox()
-        for w in (self.enabled, self.clip, self.level, self.component):
-            row.addWidget(w)
+        self.component.setMinimumContentsLength(13)  # "all components" shows whole
+        self.enabled.setToolTip("light the joints of the chosen component on that clip's skeleton "
+                                "(brighter = more energy)")
+        self.clip.setToolTip("whose decomposition to inspect: clip A or clip B (B in A's timing)")
+        self.level.setToolTip("which basic motion (1 = the first, largest)")
+        self.component.setToolTip("one component, or all of them (the sum of the weights)")
+        # two rows: the dock shares the right column with the controls, and one row of four
+        # widgets clipped the combos at 1280 pixels
+        row.addWidget(self.enabled)
+        row.addWidget(self.clip)
         row.addStretch(1)
         lay.addLayout(row)
+        row2 = QtWidgets.QHBoxLayout()
+        row2.addWidget(self.level)
+        row2.addWidget(self.component)
+        row2.addStretch(1)
+        lay.addLayout(row2)
         self.plot = pg.PlotWidget()
         self.plot.setMinimumHeight(90)
         self.plot.setLabel("bottom", "frame")

@@ -32,6 +32,7 @@ from motionviewer.gui.playback import PlaybackBar, PlaybackClock
 from motionviewer.gui.settings import MOTION_SUFFIXES, make_settings
 from motionviewer.gui.skeleton_view import ViewportGrid
 from motionviewer.gui.workers import Worker, run_off_thread
+from motionviewer.params import solver_used
 from motionviewer.sources import open_motion
 
 __all__ = ["MainWindow", "make_settings", "VIEW_NAMES", "MOTION_SUFFIXES", "qimage_to_rgb"]
@@ -145,12 +146,13 @@ class MainWindow(QtWidgets.QMainWindow):
         m = self.model
         m.subscribe(self._on_pair, vm.PairOpened)
         m.subscribe(lambda e: self.controls.set_params(e.params), vm.ParamsChanged)
-        m.subscribe(lambda e: self.plot.set_alignment(e.prepared.alignment), vm.AlignmentChanged)
+        m.subscribe(lambda e: self._show_alignment(e.prepared), vm.AlignmentChanged)
         m.subscribe(self._on_result, vm.ResultReady)
         m.subscribe(self._on_cameras_reset, vm.CamerasReset)
         m.subscribe(self._on_options, vm.OptionsChanged)
         m.subscribe(self._on_inspector_state, vm.InspectorChanged)
         m.subscribe(self._on_demo, vm.DemoApplied)
+        m.subscribe(lambda e: menus.history_changed(self, e), vm.HistoryChanged)
         m.subscribe(lambda e: self.show_error(e.title, e.text), vm.Failed)
         self.controls.params_changed.connect(lambda changes: m.update(**changes))
         for v in self.views.values():
@@ -271,11 +273,15 @@ class MainWindow(QtWidgets.QMainWindow):
         self.inspector.set_decomposition(None)
         for name, motion, title in (("a", e.prepared.a, e.names[0]), ("b", e.prepared.b, e.names[1])):
             self.views[name].set_motion(motion, caption=f"{name.upper()}: {title}", reset_camera=True)
-        self.plot.set_alignment(e.prepared.alignment)
+        self._show_alignment(e.prepared)
         self.clock.set_length(e.prepared.a.n_frames, e.prepared.a.fps)
         self.bar.sync()
         self.setWindowTitle(f"motionviewer - {e.names[0]} / {e.names[1]}")
         self.show_frame(self.clock.frame)
+
+    def _show_alignment(self, prepared):
+        p = self.model.params
+        self.plot.set_alignment(prepared.alignment, feature=p.dtw_feature, joint=p.dtw_joint)
 
     def _on_result(self, e: vm.ResultReady):
         r = e.result
@@ -283,7 +289,7 @@ class MainWindow(QtWidgets.QMainWindow):
         synth.set_motion(r.motion, caption=e.caption, reset_camera=e.reset_camera)
         if e.reset_camera and self.model.options.link:
             self._follow_camera("a")
-        self.controls.set_metrics(r.metrics, r.timings_ms)
+        self.controls.set_metrics(r.metrics, r.timings_ms, solver_used(r.params))
         if e.new_decomposition:
             self.inspector.set_matching(r.metrics.get("matching"))
             self.inspector.set_decomposition(r.basic_motions, r.prepared.joint_names)

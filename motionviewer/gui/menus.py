@@ -20,6 +20,7 @@ log = logging.getLogger(__name__)
 def build(w) -> None:
     """File, View and Help menus of window ``w`` (sets ``w.act_*``, ``w.recent_menu``, ``w.demos_menu``)."""
     _file_menu(w, w.menuBar().addMenu("&File"))
+    _edit_menu(w, w.menuBar().addMenu("&Edit"))
     view = w.menuBar().addMenu("&View")
     for attr, text, key in (("act_follow", "Cameras &follow the walk", "follow"), ("act_link", "&Link cameras", "link"),
                             ("act_trails", "Foot &trails", "trails")):
@@ -38,6 +39,7 @@ def build(w) -> None:
         act = w.demos_menu.addAction(demo.title, lambda d=demo: w.apply_demo(d))
         act.setObjectName(f"demo-{demo.name}")
     w.demos_menu.setEnabled(bool(w.demos))
+    help_.addAction("&Metrics", lambda: metrics_help(w))
     help_.addAction("&About", lambda: _about(w))
     refresh_recent(w)
 
@@ -64,15 +66,64 @@ def _file_menu(w, file) -> None:
     file.addAction("&Quit", w.close, QtGui.QKeySequence("Ctrl+Q"))
 
 
+def _edit_menu(w, edit) -> None:
+    """Undo/redo of parameter changes (the model's history) and Reset parameters."""
+    w.act_undo = edit.addAction("&Undo parameter change", w.model.undo)
+    w.act_undo.setShortcut(QtGui.QKeySequence("Ctrl+Z"))
+    w.act_redo = edit.addAction("&Redo parameter change", w.model.redo)
+    w.act_redo.setShortcuts([QtGui.QKeySequence("Ctrl+Shift+Z"), QtGui.QKeySequence("Ctrl+Y")])
+    for act in (w.act_undo, w.act_redo):
+        # the window's, even when a spin box (which has an undo of its own text) has the focus
+        act.setShortcutContext(QtCore.Qt.ShortcutContext.WindowShortcut)
+        act.setEnabled(False)
+    edit.addSeparator()
+    w.act_reset_params = edit.addAction("Reset &parameters", w.model.reset_params)
+    w.act_reset_params.setToolTip("every parameter back to its default (Undo brings them back)")
+
+
+def history_changed(w, e) -> None:
+    """Enable Undo/Redo as the model's history allows."""
+    w.act_undo.setEnabled(e.can_undo)
+    w.act_redo.setEnabled(e.can_redo)
+
+
+class _StepKeys(QtCore.QObject):
+    """Left/Right step frames even when a spin box has the focus (its text cursor gives them up:
+    a number's digits are typed or changed with Up/Down). A focused slider keeps them, since
+    moving is what a slider's arrows do."""
+
+    def __init__(self, window):
+        super().__init__(window)
+        self.window = window
+
+    def eventFilter(self, obj, event):  # noqa: N802 - Qt API
+        if event.type() != QtCore.QEvent.Type.KeyPress or event.modifiers() not in (
+                QtCore.Qt.KeyboardModifier.NoModifier, QtCore.Qt.KeyboardModifier.KeypadModifier):
+            return False
+        step = {QtCore.Qt.Key.Key_Left: -1, QtCore.Qt.Key.Key_Right: 1}.get(event.key())
+        focus = QtWidgets.QApplication.focusWidget()
+        if step is None or focus is None or focus.window() is not self.window:
+            return False
+        spin = focus if isinstance(focus, QtWidgets.QAbstractSpinBox) else focus.parent()
+        if not isinstance(spin, QtWidgets.QAbstractSpinBox):
+            return False
+        self.window.clock.step(step)
+        return True
+
+
 def shortcuts(w) -> None:
-    """Space plays/pauses, the arrows step, Home goes to the first frame (anywhere in the window)."""
-    for key, fn in ((QtCore.Qt.Key.Key_Space, w.clock.toggle),
-                    (QtCore.Qt.Key.Key_Right, lambda: w.clock.step(1)),
-                    (QtCore.Qt.Key.Key_Left, lambda: w.clock.step(-1)),
-                    (QtCore.Qt.Key.Key_Home, lambda: w.clock.seek(0))):
+    """Space plays/pauses, the arrows step, Home/End go to the in/out points (anywhere in the window)."""
+    c = w.clock
+    for key, fn in ((QtCore.Qt.Key.Key_Space, c.toggle),
+                    (QtCore.Qt.Key.Key_Right, lambda: c.step(1)),
+                    (QtCore.Qt.Key.Key_Left, lambda: c.step(-1)),
+                    (QtCore.Qt.Key.Key_Home, lambda: c.seek(c.first)),
+                    (QtCore.Qt.Key.Key_End, lambda: c.seek(c.last))):
         sc = QtGui.QShortcut(QtGui.QKeySequence(key), w)
         sc.setContext(QtCore.Qt.ShortcutContext.WindowShortcut)
         sc.activated.connect(fn)
+    w.step_keys = _StepKeys(w)
+    QtWidgets.QApplication.instance().installEventFilter(w.step_keys)
 
 
 def refresh_recent(w) -> None:
@@ -94,6 +145,25 @@ def refresh_recent(w) -> None:
         sub.addAction("as clip A", lambda s=spec: w.open_clip("a", s))
         sub.addAction("as clip B", lambda s=spec: w.open_clip("b", s))
     w.recent_menu.setEnabled(bool(w.recent_menu.actions()))
+
+
+def metrics_help(w) -> QtWidgets.QDialog:
+    """Help > Metrics: what each number under Metrics is, its unit and what a good value is."""
+    from motionviewer.gui.controls import metrics_help_html
+
+    dialog = QtWidgets.QDialog(w)
+    dialog.setWindowTitle("Metrics")
+    lay = QtWidgets.QVBoxLayout(dialog)
+    text = QtWidgets.QTextBrowser()
+    text.setHtml(metrics_help_html())
+    lay.addWidget(text)
+    buttons = QtWidgets.QDialogButtonBox(QtWidgets.QDialogButtonBox.StandardButton.Close)
+    buttons.rejected.connect(dialog.close)
+    lay.addWidget(buttons)
+    dialog.resize(760, 520)
+    w.metrics_dialog = dialog  # tests reach it here
+    dialog.show()
+    return dialog
 
 
 def _about(w) -> None:

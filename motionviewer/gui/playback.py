@@ -1,9 +1,15 @@
-"""One playback clock that every view follows, and its toolbar.
+"""One playback clock that every view follows, and its timeline.
 
 The clock keeps real time: each tick computes the frame from the time elapsed since play
 started (``frame = start + elapsed * fps * speed``), so when rendering is slower than the clip,
 frames are dropped rather than the motion slowing down. It emits ``frame_changed(i)`` only when
-the frame changes, and counts the frames actually shown per second (``achieved_fps``).
+the frame changes, and counts the frames actually shown per second (``achieved_fps``). Playback
+and looping stay inside an in/out range (the whole clip by default), as in Blender or Maya.
+
+The timeline (:class:`PlaybackBar`): play/pause, first/previous/next/last buttons, a frame box
+to type a frame, the slider (drag to scrub; the DTW plot scrubs too), in and out points, speed,
+loop and the frame rate achieved (the last measured value stays readable after a pause).
+Frames are counted from 1 in the bar, as in the frame label.
 """
 
 from __future__ import annotations
@@ -35,6 +41,7 @@ class PlaybackClock(QtCore.QObject):
     frame_changed = QtCore.Signal(int)
     playing_changed = QtCore.Signal(bool)
     fps_measured = QtCore.Signal(float)
+    range_changed = QtCore.Signal(int, int)
 
     def __init__(self, n_frames=1, fps=30.0, parent=None):
         super().__init__(parent)
@@ -50,18 +57,32 @@ class PlaybackClock(QtCore.QObject):
         self._f0 = 0
         self._shown = []  # perf_counter of frames shown while playing
         self.achieved_fps = 0.0
+        #: the in/out loop range, inclusive, 0-based
+        self.first, self.last = 0, self.n_frames - 1
 
     @property
     def playing(self) -> bool:
         return self._timer.isActive()
 
     def set_length(self, n_frames: int, fps: float) -> None:
-        """A new clip: keep the frame when it still exists."""
+        """A new clip: keep the frame when it still exists; the in/out range is the whole clip."""
         self.n_frames = max(1, int(n_frames))
         self.fps = float(fps)
         self._restart_reference()
+        self.set_range(0, self.n_frames - 1)
         if self.frame >= self.n_frames:
             self.seek(self.n_frames - 1)
+
+    def set_range(self, first: int, last: int) -> None:
+        """Play and loop within frames ``first..last`` (clamped to the clip, ``first <= last``)."""
+        first = min(max(int(first), 0), self.n_frames - 1)
+        last = min(max(int(last), first), self.n_frames - 1)
+        if (first, last) != (self.first, self.last):
+            self.first, self.last = first, last
+            self.range_changed.emit(first, last)
+
+    def clear_range(self) -> None:
+        self.set_range(0, self.n_frames - 1)
 
     def set_speed(self, speed: float) -> None:
         self.speed = float(speed)
@@ -74,8 +95,8 @@ class PlaybackClock(QtCore.QObject):
     def play(self) -> None:
         if self.playing:
             return
-        if not self.loop and self.frame >= self.n_frames - 1:
-            self.frame = 0
+        if not self.first <= self.frame < self.last:
+            self.seek(self.first)  # outside the range, or at its end: start from its beginning
         self._restart_reference()
         self._shown = []
         # tick at twice the clip rate so a frame is never late by more than half a frame
@@ -99,21 +120,21 @@ class PlaybackClock(QtCore.QObject):
             self.frame_changed.emit(f)
 
     def step(self, delta: int) -> None:
-        """Move by ``delta`` frames (wrapping when looping)."""
+        """Move by ``delta`` frames (wrapping around the in/out range when looping)."""
         f = self.frame + int(delta)
-        if self.loop:
-            f %= self.n_frames
+        if self.loop and self.first <= self.frame <= self.last:
+            f = self.first + (f - self.first) % (self.last - self.first + 1)
         self.seek(f)
 
     def _on_tick(self):
         now = time.perf_counter()
         target = self._f0 + int((now - self._t0) * self.fps * self.speed)
-        if target >= self.n_frames:
+        if target > self.last:
             if self.loop:
-                target %= self.n_frames
+                target = self.first + (target - self.first) % (self.last - self.first + 1)
                 self._f0, self._t0 = target, now
             else:
-                target = self.n_frames - 1
+                target = self.last
                 self.pause()
         if target != self.frame:
             self.frame = target
@@ -126,60 +147,103 @@ class PlaybackClock(QtCore.QObject):
                 self.fps_measured.emit(self.achieved_fps)
 
 
+def _tool(text, tip, slot):
+    b = QtWidgets.QToolButton()
+    b.setText(text)
+    b.setToolTip(tip)
+    b.setFocusPolicy(QtCore.Qt.FocusPolicy.NoFocus)  # the arrows belong to the window
+    b.clicked.connect(slot)
+    return b
+
+
+def _frame_box(tip, prefix=""):
+    box = QtWidgets.QSpinBox()
+    box.setToolTip(tip)
+    box.setPrefix(prefix)
+    box.setKeyboardTracking(False)  # typing 120 goes to 120, not to 1 and 12 on the way
+    return box
+
+
 class PlaybackBar(QtWidgets.QWidget):
-    """Play/pause, frame slider, frame label, speed, loop and the achieved frame rate."""
+    """The timeline: transport buttons, frame box, slider, in/out points, speed, loop and fps."""
 
     def __init__(self, clock: PlaybackClock, parent=None):
         super().__init__(parent)
         self.clock = clock
         lay = QtWidgets.QHBoxLayout(self)
         lay.setContentsMargins(4, 2, 4, 2)
-        self.play_button = QtWidgets.QToolButton()
-        self.play_button.setText("Play")
-        self.play_button.setToolTip("play / pause (Space)")
-        self.play_button.setFocusPolicy(QtCore.Qt.FocusPolicy.NoFocus)
+        self._build(lay)
+        self._connect()
+        self.sync()
+
+    def _build(self, lay):
+        c = self.clock
+        self.play_button = _tool("Play", "play / pause (Space)", c.toggle)
+        self.first_button = _tool("|<", "first frame of the in/out range (Home)", lambda: c.seek(c.first))
+        self.prev_button = _tool("<", "previous frame (Left)", lambda: c.step(-1))
+        self.next_button = _tool(">", "next frame (Right)", lambda: c.step(1))
+        self.last_button = _tool(">|", "last frame of the in/out range (End)", lambda: c.seek(c.last))
+        self.frame_box = _frame_box("the current frame: type one and press Enter")
         self.slider = QtWidgets.QSlider(QtCore.Qt.Orientation.Horizontal)
         self.slider.setFocusPolicy(QtCore.Qt.FocusPolicy.NoFocus)  # arrows belong to the window
+        self.slider.setToolTip("drag to scrub through the clip")
         self.frame_label = QtWidgets.QLabel()
-        self.frame_label.setMinimumWidth(110)
+        self.frame_label.setToolTip("frames in the clip, and the current time")
+        self.in_box = _frame_box("in point: playback and looping start here", "in ")
+        self.out_box = _frame_box("out point: playback and looping end here", "out ")
+        self.set_in_button = _tool("[", "set the in point to the current frame", lambda: c.set_range(c.frame, c.last))
+        self.set_out_button = _tool("]", "set the out point to the current frame", lambda: c.set_range(c.first, c.frame))
+        self.clear_range_button = _tool("[ ]", "play the whole clip (clear the in/out range)", c.clear_range)
         self.speed = QtWidgets.QComboBox()
         for s in SPEEDS:
             self.speed.addItem(f"{s:g}x", s)
         self.speed.setCurrentIndex(SPEEDS.index(1.0))
         self.speed.setFocusPolicy(QtCore.Qt.FocusPolicy.NoFocus)
+        self.speed.setToolTip("playback speed (real time is 1x)")
         self.loop = QtWidgets.QCheckBox("loop")
         self.loop.setChecked(True)
         self.loop.setFocusPolicy(QtCore.Qt.FocusPolicy.NoFocus)
+        self.loop.setToolTip("loop the in/out range (off: stop at the out point)")
         self.fps_label = QtWidgets.QLabel("- fps")
-        self.fps_label.setMinimumWidth(70)
-        self.fps_label.setToolTip("frames shown per second (frames are dropped to keep real time)")
-        for w in (self.play_button,):
+        self.fps_label.setMinimumWidth(60)
+        self.fps_label.setToolTip("frames shown per second (frames are dropped to keep real time); after a "
+                                  "pause, the last rate measured")
+        lay.setSpacing(3)
+        for w in (self.play_button, self.first_button, self.prev_button, self.frame_box, self.next_button,
+                  self.last_button, self.frame_label):
             lay.addWidget(w)
+        self.slider.setMinimumWidth(120)
         lay.addWidget(self.slider, 1)
-        lay.addWidget(self.frame_label)
-        lay.addWidget(QtWidgets.QLabel("speed"))
-        lay.addWidget(self.speed)
-        lay.addWidget(self.loop)
-        lay.addWidget(self.fps_label)
-        self.play_button.clicked.connect(clock.toggle)
+        for w in (self.in_box, self.set_in_button, self.out_box, self.set_out_button, self.clear_range_button,
+                  self.speed, self.loop, self.fps_label):
+            lay.addWidget(w)
+
+    def _connect(self):
+        c = self.clock
         self.slider.valueChanged.connect(self._on_slider)
-        self.speed.currentIndexChanged.connect(lambda _: clock.set_speed(self.speed.currentData()))
+        self.frame_box.valueChanged.connect(lambda v: c.seek(v - 1))
+        self.in_box.valueChanged.connect(lambda v: c.set_range(v - 1, max(c.last, v - 1)))
+        self.out_box.valueChanged.connect(lambda v: c.set_range(min(c.first, v - 1), v - 1))
+        self.speed.currentIndexChanged.connect(lambda _: c.set_speed(self.speed.currentData()))
         self.loop.toggled.connect(self._on_loop)
-        clock.frame_changed.connect(self._on_frame)
-        clock.playing_changed.connect(self._on_playing)
-        clock.fps_measured.connect(lambda v: self.fps_label.setText(f"{v:.1f} fps"))
-        self.sync()
+        c.frame_changed.connect(self._on_frame)
+        c.playing_changed.connect(self._on_playing)
+        c.range_changed.connect(lambda first, last: self.sync())
+        c.fps_measured.connect(lambda v: self.fps_label.setText(f"{v:.1f} fps"))
 
     def sync(self) -> None:
-        """Match the slider range and label to the clock (after a new clip)."""
-        blocked = self.slider.blockSignals(True)
-        self.slider.setRange(0, self.clock.n_frames - 1)
-        self.slider.setValue(self.clock.frame)
-        self.slider.blockSignals(blocked)
-        self._update_label(self.clock.frame)
+        """Match the slider, boxes and label to the clock (after a new clip or range)."""
+        c = self.clock
+        for w, lo, hi, value in ((self.slider, 0, c.n_frames - 1, c.frame), (self.frame_box, 1, c.n_frames, c.frame + 1),
+                                 (self.in_box, 1, c.n_frames, c.first + 1), (self.out_box, 1, c.n_frames, c.last + 1)):
+            blocked = w.blockSignals(True)
+            w.setRange(lo, hi)
+            w.setValue(value)
+            w.blockSignals(blocked)
+        self._update_label(c.frame)
 
     def _update_label(self, frame):
-        self.frame_label.setText(f"frame {frame + 1} / {self.clock.n_frames}  {frame / self.clock.fps:5.2f} s")
+        self.frame_label.setText(f"/ {self.clock.n_frames}  {frame / self.clock.fps:.2f} s")
 
     def _on_slider(self, value):
         self.clock.seek(value)
@@ -188,13 +252,15 @@ class PlaybackBar(QtWidgets.QWidget):
         self.clock.loop = bool(on)
 
     def _on_frame(self, frame):
-        if self.slider.value() != frame:
-            blocked = self.slider.blockSignals(True)
-            self.slider.setValue(frame)
-            self.slider.blockSignals(blocked)
+        for w, value in ((self.slider, frame), (self.frame_box, frame + 1)):
+            if w.value() != value:
+                blocked = w.blockSignals(True)
+                w.setValue(value)
+                w.blockSignals(blocked)
         self._update_label(frame)
 
     def _on_playing(self, playing):
         self.play_button.setText("Pause" if playing else "Play")
-        if not playing:
-            self.fps_label.setText("- fps")
+        if not playing and self.clock.achieved_fps > 0:
+            # the rate stays readable after a pause: what it was while playing
+            self.fps_label.setText(f"{self.clock.achieved_fps:.1f} fps")

@@ -60,7 +60,9 @@ def test_float_slider_maps_both_ways(qtbot):
     s.set_value(0.37)
     assert s.value() == pytest.approx(0.37) and got == []  # set from code: no signal
     s.slider.setValue(80)
-    assert got == [pytest.approx(0.8)] and s.label.text() == "0.80"
+    assert got == [pytest.approx(0.8)] and s.spin.value() == pytest.approx(0.8)
+    s.spin.setValue(0.125)  # typed: kept exactly, the slider at the nearest position
+    assert got[-1] == pytest.approx(0.125) and s.value() == pytest.approx(0.125) and s.slider.value() in (12, 13)
     s.set_value(7.0)
     assert s.value() == 1.0  # clamped to the range
     assert format_metric(3.14159, "mm") == "3.14 mm" and format_metric(2.0, "x") == "2x"

@@ -147,7 +147,7 @@ def test_settings_round_trip(wait_result, make_window, bandai_normal, bandai_old
     w = make_window(str(bandai_normal), str(bandai_old))
     wait_result(w)
     w.set_params(alpha=0.3, k=8)
-    w.resize(1100, 700)
+    w.resize(1240, 700)  # above the window's minimum width (about 1170 with the timeline)
     w.act_trails.setChecked(False)
     wait_result(w, k=8)
     size = (w.width(), w.height())  # as the window manager granted it
@@ -156,7 +156,7 @@ def test_settings_round_trip(wait_result, make_window, bandai_normal, bandai_old
     w2 = make_window(size=None)
     assert w2.params.alpha == pytest.approx(0.3) and w2.params.k == 8
     assert w2.controls.k.value() == 8
-    assert (w2.width(), w2.height()) == size and size[0] == 1100
+    assert (w2.width(), w2.height()) == size and size[0] == 1240
     assert not w2.act_trails.isChecked()
     assert w2.recent()[:2] == [str(bandai_old), str(bandai_normal)]
     assert json.loads(w2.settings.value("last_pair")) == [str(bandai_normal), str(bandai_old)]

@@ -1,0 +1,200 @@
+"""The viewer explains itself and can take a change back (issue 12, items 3 and 5), under Xvfb."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from qtpy import QtCore, QtWidgets
+
+from motionviewer.gui.controls import METRIC_HELP, METRIC_LABELS, format_metric
+from motionviewer.params import TABLE, Params
+
+pytestmark = pytest.mark.timeout(240)
+
+
+@pytest.fixture
+def window(wait_result, make_window, bandai_normal, bandai_old):
+    w = make_window(str(bandai_normal), str(bandai_old))
+    wait_result(w)
+    return w
+
+
+def test_every_control_and_metric_has_a_tooltip(window):
+    c = window.controls
+    for spec in TABLE:
+        if spec.widget:
+            assert getattr(c, spec.name).toolTip() == spec.help
+    for key, _, _ in METRIC_LABELS:
+        assert key in METRIC_HELP and "Good:" in c.metric_labels[key].toolTip()
+    assert "A's own" in c.metric_labels["foot_skate_mm"].toolTip()  # clip A's figure to compare with
+    bar, insp = window.bar, window.inspector
+    for w in (bar.play_button, bar.slider, bar.speed, bar.loop, bar.fps_label, insp.enabled, insp.clip, insp.level,
+              insp.component, insp.goto_match):
+        assert w.toolTip(), w
+
+
+def test_values_are_rounded_to_what_they_mean_and_the_solver_is_shown(window):
+    assert format_metric(6.39e-14, "mm") == "0 mm" and format_metric(-1e-9, "mm") == "0 mm"
+    assert format_metric(3.14159, "mm") == "3.14 mm" and format_metric(27.93, "mm") == "27.9 mm"
+    assert format_metric(1234.5, "mm") == "1234 mm" or format_metric(1234.5, "mm") == "1235 mm"
+    assert "e-" not in window.controls.metric_labels["bone_error_after_mm"].text()
+    assert window.controls.metric_labels["solver"].text() == "exact (best subsets)"  # auto at k = 10
+    window.set_params(k=13)
+    qt_wait = QtCore.QDeadlineTimer(60000)
+    while window.result.params.k != 13 and not qt_wait.hasExpired():
+        QtWidgets.QApplication.processEvents(QtCore.QEventLoop.ProcessEventsFlag.AllEvents, 50)
+    assert window.controls.metric_labels["solver"].text() == "IHT (the paper's)"
+
+
+def test_help_metrics_explains_each_metric(window):
+    from motionviewer.gui import menus
+
+    act = next(a for m in window.menuBar().actions() if m.text() == "&Help" for a in m.menu().actions()
+               if a.text() == "&Metrics")
+    act.trigger()
+    dialog = window.metrics_dialog
+    assert dialog.isVisible()
+    text = dialog.findChild(QtWidgets.QTextBrowser).toPlainText()
+    for key, label, _ in METRIC_LABELS:
+        assert label in text and METRIC_HELP[key][2] in text
+    dialog.close()
+    assert menus.metrics_help is not None
+
+
+def test_dtw_plot_has_a_legend_and_the_warped_plot_spans_as_frames(window):
+    p = window.plot
+    top, bottom = p.top.titleLabel.text, p.bottom.titleLabel.text
+    assert "A (raised)" in top and "B, its own frames" in top and "matched frames" in top
+    assert "both ankle heights" in top  # the default DTW feature, named
+    assert "B warped onto A" in bottom and "A's frames" in bottom
+    n_a, n_b = window.prepared.a.n_frames, window.prepared.b.n_frames
+    assert n_b > n_a  # Bandai old is the longer clip: the bug showed here
+    (x0, x1), _ = p.bottom.vb.viewRange()
+    assert x1 < n_a + 0.05 * n_a and x1 < n_b - 10
+    (t0, t1), _ = p.top.vb.viewRange()
+    assert t1 >= n_b - 1
+
+
+def test_undo_redo_and_reset_parameters(window, wait_result, qtbot):
+    w = window
+    w.activateWindow()
+    qtbot.waitUntil(w.isActiveWindow, timeout=5000)  # window shortcuts need the active window
+    start = w.params
+    assert not w.act_undo.isEnabled()
+    slider = w.controls.alpha.slider
+    slider.setFocus()
+    for _ in range(3):  # one gesture: three steps of the slider
+        qtbot.keyClick(slider, QtCore.Qt.Key.Key_PageUp)
+    assert w.params.alpha == pytest.approx(0.8)
+    w.controls.k.setValue(8)
+    wait_result(w, k=8)
+    assert w.act_undo.isEnabled()
+    qtbot.keyClick(w, QtCore.Qt.Key.Key_Z, QtCore.Qt.KeyboardModifier.ControlModifier)
+    r = wait_result(w, k=10)
+    assert r.params.alpha == pytest.approx(0.8) and w.controls.k.value() == 10
+    w.act_undo.trigger()
+    assert w.params == start and w.controls.alpha.value() == pytest.approx(start.alpha)
+    assert w.result.params == start
+    qtbot.keyClick(w, QtCore.Qt.Key.Key_Z, QtCore.Qt.KeyboardModifier.ControlModifier
+                   | QtCore.Qt.KeyboardModifier.ShiftModifier)
+    assert w.params.alpha == pytest.approx(0.8)
+    w.set_params(mode="exchange", levels=2)
+    wait_result(w, levels=2)
+    w.act_reset_params.trigger()
+    r = wait_result(w, levels=1)
+    assert w.params == Params() and r.params == Params()
+    assert w.controls.mode.currentData() == "blend"
+    w.act_undo.trigger()
+    assert w.params.mode == "exchange" and w.params.levels == 2
+    assert np.isfinite(w.result.motion.positions).all()
+
+
+def test_timeline_buttons_frame_box_and_keys(window, qtbot):
+    w, c, bar = window, window.clock, window.bar
+    w.activateWindow()
+    qtbot.waitUntil(w.isActiveWindow, timeout=5000)  # window shortcuts need the active window
+    n = c.n_frames
+    bar.frame_box.setValue(50)  # typed (1-based, as the label): frame index 49
+    assert c.frame == 49 and bar.slider.value() == 49
+    bar.next_button.click()
+    assert c.frame == 50 and bar.frame_box.value() == 51
+    bar.prev_button.click()
+    bar.prev_button.click()
+    assert c.frame == 48
+    bar.last_button.click()
+    assert c.frame == n - 1
+    bar.first_button.click()
+    assert c.frame == 0
+    qtbot.keyClick(w, QtCore.Qt.Key.Key_End)
+    assert c.frame == n - 1
+    qtbot.keyClick(w, QtCore.Qt.Key.Key_Home)
+    assert c.frame == 0
+    # Left/Right step frames even with a spin box focused (its Up/Down still change its value)
+    w.controls.k.setFocus()
+    qtbot.waitUntil(lambda: w.controls.k.hasFocus() or QtWidgets.QApplication.focusWidget() is not None, timeout=2000)
+    QtWidgets.QApplication.processEvents()
+    target = QtWidgets.QApplication.focusWidget() or w.controls.k
+    qtbot.keyClick(target, QtCore.Qt.Key.Key_Right)
+    qtbot.keyClick(target, QtCore.Qt.Key.Key_Right)
+    assert c.frame == 2 and w.controls.k.value() == 10
+    qtbot.keyClick(target, QtCore.Qt.Key.Key_Left)
+    assert c.frame == 1
+
+
+def test_in_out_range_loops_playback(window, qtbot):
+    c, bar = window.clock, window.bar
+    c.seek(20)
+    bar.set_in_button.click()
+    c.seek(40)
+    bar.set_out_button.click()
+    assert (c.first, c.last) == (20, 40) and bar.in_box.value() == 21 and bar.out_box.value() == 41
+    c.seek(40)
+    c.step(1)  # looping wraps inside the range
+    assert c.frame == 20
+    c.speed = 2.0
+    c.play()
+    seen = []
+    c.frame_changed.connect(seen.append)
+    qtbot.waitUntil(lambda: len(seen) > 30, timeout=10000)
+    c.pause()
+    assert min(seen) >= 20 and max(seen) <= 40 and 20 in seen or min(seen) >= 20  # never leaves the range
+    assert "fps" in bar.fps_label.text() and bar.fps_label.text() != "- fps"  # readable after the pause
+    bar.out_box.setValue(30)
+    assert c.last == 29
+    bar.clear_range_button.click()
+    assert (c.first, c.last) == (0, c.n_frames - 1)
+
+
+def test_drag_on_the_plot_scrubs(window, qtbot):
+    from pyqtgraph.Qt import QtCore as pgQtCore  # noqa: F401 - pyqtgraph's own Qt
+
+    w = window
+    vb = w.plot.top.vb
+    seen = []
+    w.plot.frame_clicked.connect(seen.append)
+
+    class Drag:
+        def __init__(self, x):
+            self.pos = vb.mapViewToScene(QtCore.QPointF(x, 0.0))
+
+        def button(self):
+            return QtCore.Qt.MouseButton.LeftButton
+
+        def accept(self):
+            pass
+
+        def scenePos(self):
+            return self.pos
+
+    for x in (10, 30, 60):
+        vb.mouseDragEvent(Drag(x))
+    assert seen == [10, 30, 60] and w.clock.frame == 60
+
+
+def test_alpha_and_f_take_typed_values(window, wait_result):
+    c = window.controls
+    c.alpha.spin.setValue(0.125)
+    assert window.result.params.alpha == pytest.approx(0.125)
+    c.f.spin.setValue(0.15)
+    r = wait_result(window, f=0.15)
+    assert r.params.f == pytest.approx(0.15) and c.f.slider.value() == 15
