@@ -48,11 +48,12 @@ DEMO = [("demo:neutral", "demo:limp-left"), ("demo:neutral", "demo:old"), ("demo
 
 VARIANTS = {
     "paper": (dict(synthesis="paper", feet="off", dtw_feature="height", dtw_open=False), False),
-    "naive": (dict(synthesis="interpolate", feet="off", dtw_feature="feet"), True),
-    "delta": (dict(synthesis="delta", feet="lock", dtw_feature="feet"), False),
-    "interp": (dict(synthesis="interpolate", feet="lock", dtw_feature="feet"), False),
-    "interp-floor": (dict(synthesis="interpolate", feet="floor", dtw_feature="feet"), False),
-    "interp-free": (dict(synthesis="interpolate", feet="off", dtw_feature="feet"), False),
+    "naive": (dict(synthesis="interpolate", feet="off"), True),
+    "delta": (dict(synthesis="delta", feet="floor"), False),
+    "interp-lock": (dict(synthesis="interpolate", feet="lock"), False),
+    "interp-feet": (dict(synthesis="interpolate", feet="floor", dtw_feature="feet"), False),
+    "default": (dict(), False),
+    "interp-free": (dict(synthesis="interpolate", feet="off"), False),
 }
 
 

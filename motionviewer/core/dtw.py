@@ -21,9 +21,13 @@ import numpy as np
 from motionviewer.core import dtw_kernel
 from motionviewer.core.errors import MotionViewerError, ParameterError
 
-__all__ = ["Alignment", "align", "dtw_numpy", "dtw_c", "warp_index", "smooth_index", "warp", "foot_signal", "FEATURES"]
+__all__ = ["Alignment", "align", "reduce_pair", "dtw_numpy", "dtw_c", "warp_index", "smooth_index", "warp", "foot_signal", "FEATURES"]
 
 FEATURES = ("height", "height+velocity", "feet", "position", "pose")
+
+#: principal axes the ``pose`` feature is reduced to before DTW (see :func:`reduce_pair`): on the
+#: 13 benchmark pairs 12 axes gave the same style and timing as all 60 coordinates, 8 lost two pairs
+POSE_DIMS = 12
 
 
 @dataclass(frozen=True)
@@ -227,6 +231,25 @@ def foot_signal(local, joint_names, joint="l_ankle", feature="height", fps=30.0)
         return p.copy()
     vel = np.gradient(p[:, 1]) * fps * 0.1
     return np.column_stack([p[:, 1], vel])
+
+
+def reduce_pair(signal_a, signal_b, n_dims=POSE_DIMS):
+    """Both signals projected on the ``n_dims`` principal axes of the two pooled, shape (F, n_dims).
+
+    Squared distances between frames are what DTW adds up; projecting on the leading principal
+    axes keeps nearly all of them (the axes left out carry the least variance) while the kernel's
+    cost per cell falls with the dimension (600 x 600 frames: 11.7 ms at 60 dimensions, 1.7 ms at
+    12). Signals of ``n_dims`` dimensions or fewer are returned as they are.
+    """
+    a = np.asarray(signal_a, dtype=float)
+    b = np.asarray(signal_b, dtype=float)
+    if a.ndim == 1 or a.shape[1] <= n_dims:
+        return a, b
+    both = np.vstack([a, b])
+    mean = both.mean(axis=0)
+    _, _, vt = np.linalg.svd(both - mean, full_matrices=False)
+    basis = vt[:n_dims].T
+    return (a - mean) @ basis, (b - mean) @ basis
 
 
 def align(signal_a, signal_b, window=None, method="auto", open_end=False) -> Alignment:

@@ -166,7 +166,8 @@ TABLE: tuple[Spec, ...] = (
     Spec("init", str, "best", "decomposition initialisation", "decompose", choices=INITS, flags=("--init",)),
     Spec("dtw_joint", str, "l_ankle", "canonical joint DTW aligns on", "prepare", choices=_CANONICAL,
          flags=("--dtw-joint",)),
-    Spec("dtw_feature", str, "feet", "signal DTW aligns (feet: both ankle heights)", "prepare", choices=DTW_FEATURES,
+    Spec("dtw_feature", str, "pose", "signal DTW aligns (pose: every joint, reduced to 12 principal axes; feet: both "
+         "ankle heights; height: the paper's left ankle)", "prepare", choices=DTW_FEATURES,
          flags=("--dtw-feature",)),
     Spec("dtw_window", int, None, "Sakoe-Chiba window half-width in frames", "prepare", 1, 100000,
          optional=True, flags=("--dtw-window",)),

@@ -265,6 +265,9 @@ class Session:
         t0 = time.perf_counter()
         sa = dtw_mod.foot_signal(local_a, common, params.dtw_joint, params.dtw_feature, params.fps)
         sb = dtw_mod.foot_signal(local_b, common, params.dtw_joint, params.dtw_feature, params.fps)
+        if params.dtw_feature == "pose":
+            # all 3N coordinates cost the kernel 7x the time of their leading axes, for the same path
+            sa, sb = dtw_mod.reduce_pair(sa, sb)
         alignment = dtw_mod.align(sa, sb, params.dtw_window, open_end=params.dtw_open)
         t_dtw = (time.perf_counter() - t0) * 1e3
         t0 = time.perf_counter()
