@@ -157,6 +157,15 @@ class Prepared:
     def n_frames(self) -> int:
         return self.X1.shape[0]
 
+    def joint_heights(self, joint="l_ankle"):
+        """One joint's height in A, in B and in B warped to A's timing, shapes (F1,), (F2,), (F1,).
+
+        A readable curve to draw under the DTW path when the aligned signal itself is not (the
+        ``pose`` feature's principal axes).
+        """
+        j = self.joint_names.index(joint)
+        return self.local_a[:, j, 1], self.local_b[:, j, 1], self.b_warped.positions[:, j, 1]
+
     def mean_pose(self, alpha=0.0) -> np.ndarray:
         """``(1 - alpha) mean_A + alpha mean_B``, shape (3N,)."""
         return self.normaliser.mean + alpha * (self.mean_b - self.normaliser.mean)

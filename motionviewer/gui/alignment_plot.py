@@ -62,7 +62,7 @@ SIGNAL_TEXT = {
     "height+velocity": "{joint} height and vertical speed (height shown)",
     "feet": "both ankle heights (left ankle shown)",
     "position": "{joint} position (x shown)",
-    "pose": "every joint (the first coordinate shown)",
+    "pose": "every joint ({joint} height shown)",
 }
 
 
@@ -158,7 +158,7 @@ class AlignmentPlot(QtWidgets.QWidget):
         self.setToolTip("click or drag with the left button to scrub to a frame; the right button zooms")
         self.set_alignment(None)
 
-    def set_alignment(self, alignment, message="", feature=None, joint="l_ankle") -> None:
+    def set_alignment(self, alignment, message="", feature=None, joint="l_ankle", shown=None) -> None:
         """Draw an :class:`~motionviewer.core.dtw.Alignment` (``None`` clears the plot).
 
         Parameters
@@ -170,6 +170,9 @@ class AlignmentPlot(QtWidgets.QWidget):
         feature, joint : str, optional
             The DTW feature and joint the signals are of (``Params.dtw_feature``, ``dtw_joint``),
             named in the title.
+        shown : tuple of three ndarray, optional
+            Curves to draw instead of the aligned signals (A, B, B warped), for a feature that is
+            not readable itself (``Prepared.joint_heights`` for ``pose``).
         """
         self._alignment = alignment
         if alignment is None:
@@ -181,8 +184,11 @@ class AlignmentPlot(QtWidgets.QWidget):
             self._match = np.zeros(0, dtype=int)
             return
         self.message.setText("")
-        sa, sb = _flat(alignment.signal_a), _flat(alignment.signal_b)
-        sbw = _flat(alignment.signal_b_warped)
+        if shown is not None:
+            sa, sb, sbw = (np.asarray(x, dtype=float) for x in shown)
+        else:
+            sa, sb = _flat(alignment.signal_a), _flat(alignment.signal_b)
+            sbw = _flat(alignment.signal_b_warped)
         span = float(max(np.ptp(sa), np.ptp(sb), 1e-6))
         off = 0.75 * span
         self._sa, self._sb, self._offset = sa, sb, off

@@ -281,7 +281,10 @@ class MainWindow(QtWidgets.QMainWindow):
 
     def _show_alignment(self, prepared):
         p = self.model.params
-        self.plot.set_alignment(prepared.alignment, feature=p.dtw_feature, joint=p.dtw_joint)
+        # the pose's principal axes are no curve to read: draw the joint's height under its path
+        shown = prepared.joint_heights(p.dtw_joint) if p.dtw_feature == "pose" and p.dtw_joint in prepared.joint_names \
+            else None
+        self.plot.set_alignment(prepared.alignment, feature=p.dtw_feature, joint=p.dtw_joint, shown=shown)
 
     def _on_result(self, e: vm.ResultReady):
         r = e.result

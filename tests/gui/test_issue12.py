@@ -65,7 +65,11 @@ def test_dtw_plot_has_a_legend_and_the_warped_plot_spans_as_frames(window):
     p = window.plot
     top, bottom = p.top.titleLabel.text, p.bottom.titleLabel.text
     assert "A (raised)" in top and "B, its own frames" in top and "matched frames" in top
-    assert "both ankle heights" in top  # the default DTW feature, named
+    assert "every joint (left ankle height shown)" in top  # the default DTW feature, named
+    # the pose's principal axes are not drawn: the left ankle's height is, under the same path
+    ha, hb, _ = window.prepared.joint_heights("l_ankle")
+    np.testing.assert_allclose(p.curve_a.yData - p._offset, ha)
+    np.testing.assert_allclose(p.curve_b.yData + p._offset, hb)
     assert "B warped onto A" in bottom and "A's frames" in bottom
     n_a, n_b = window.prepared.a.n_frames, window.prepared.b.n_frames
     assert n_b > n_a  # Bandai old is the longer clip: the bug showed here
