@@ -97,6 +97,41 @@ def canonical_clip(motion: Motion, user_mapping=None) -> Motion:
     return map_to_canonical(motion, user=user_mapping)
 
 
+def _working_clip(m: Motion, lengths, fps):
+    """A canonical clip retargeted to ``lengths`` and resampled to ``fps``, with its root split off.
+
+    The one preparation both :class:`Session` (per clip of a pair) and :func:`decompose_clip` run.
+
+    Returns
+    -------
+    (Motion, ndarray (F, N, 3), RootTrajectory)
+    """
+    _check_frames(m, "as read")
+    m = resample(retarget(m, lengths), fps)
+    _check_frames(m, f"at {fps:g} fps")
+    local, traj = split_root(m)
+    return m, local, traj
+
+
+def _basic_motions(X, params):
+    """:func:`decompose_levels` of ``X`` (F, 3N) with every decomposition option of ``params``."""
+    return decompose_levels(X, params.levels, params.k, params.f, thresholding=params.thresholding,
+                            weights=params.weights, solver=params.solver, step=params.step, init=params.init,
+                            max_iter=params.max_iter, tol=params.tol)
+
+
+def _reconstruction_metrics(X, bm, std, rank) -> dict:
+    """RMSE of ``bm`` against ``X`` (normalised, (F, 3N)) in mm, the rank-``rank`` SVD bound, their
+    ratio, and the sparsity of the components."""
+    F, D = X.shape
+    r = rmse_mm(X, bm.reconstruct(), std)
+    b = float(svd_bound(X, rank) * std * 1000.0 / np.sqrt(F * D))
+    C = np.vstack([d.C for d in bm.levels])
+    return {"rmse_mm": r, "svd_bound_mm": b, "ratio_to_svd_bound": _ratio(r, b),
+            "nnz_fraction": float(np.count_nonzero(C)) / C.size,
+            "joint_fraction": float(np.mean([d.joint_fraction for d in bm.levels]))}
+
+
 def _check_frames(m: Motion, stage: str):
     if m.n_frames < MIN_FRAMES:
         raise MotionViewerError(
@@ -252,12 +287,8 @@ class Session:
         _check_frames(a, "as read")
         _check_frames(b, "as read")
         lengths = reference_lengths(a)
-        a = resample(retarget(a, lengths), fps)
-        b = resample(retarget(b, lengths), fps)
-        _check_frames(a, f"at {fps:g} fps")
-        _check_frames(b, f"at {fps:g} fps")
-        local_a, traj_a = split_root(a)
-        local_b, traj_b = split_root(b)
+        a, local_a, traj_a = _working_clip(a, lengths, fps)
+        b, local_b, traj_b = _working_clip(b, lengths, fps)
         out = (common, absent, lengths, a, b, local_a, traj_a, local_b, traj_b, (time.perf_counter() - t0) * 1e3)
         with self._lock:
             self._canon[fps] = out
@@ -317,11 +348,8 @@ class Session:
                 return self._decomp[key]
         prep = self.prepared(params)
         t0 = time.perf_counter()
-        kw = dict(thresholding=params.thresholding, weights=params.weights, solver=params.solver,
-                  step=params.step, init=params.init,
-                  max_iter=params.max_iter, tol=params.tol)
-        bm1 = decompose_levels(prep.X1, params.levels, params.k, params.f, **kw)
-        bm2 = decompose_levels(prep.X2, params.levels, params.k, params.f, **kw)
+        bm1 = _basic_motions(prep.X1, params)
+        bm2 = _basic_motions(prep.X2, params)
         elapsed = (time.perf_counter() - t0) * 1e3
         with self._lock:
             if key not in self._decomp:
@@ -333,23 +361,16 @@ class Session:
     def _decomposition_metrics(prep, params, bm1, bm2, elapsed_ms):
         rank = params.k * params.levels
         std = prep.normaliser.std
-        F, D = prep.X1.shape
-        scale = std * 1000.0 / np.sqrt(F * D)
-        r1 = rmse_mm(prep.X1, bm1.reconstruct(), std)
-        r2 = rmse_mm(prep.X2, bm2.reconstruct(), std)
-        b1 = float(svd_bound(prep.X1, rank) * scale)
-        b2 = float(svd_bound(prep.X2, rank) * scale)
-        C = np.vstack([d.C for d in bm1.levels])
-        return {
-            "rmse_mm": r1, "svd_bound_mm": b1, "ratio_to_svd_bound": _ratio(r1, b1),
-            "rmse_b_mm": r2, "svd_bound_b_mm": b2,
-            "nnz_fraction": float(np.count_nonzero(C)) / C.size,
-            "joint_fraction": float(np.mean([d.joint_fraction for d in bm1.levels])),
+        out = _reconstruction_metrics(prep.X1, bm1, std, rank)
+        b = _reconstruction_metrics(prep.X2, bm2, std, rank)
+        out.update({
+            "rmse_b_mm": b["rmse_mm"], "svd_bound_b_mm": b["svd_bound_mm"],
             "n_iter": bm1.n_iter, "n_iter_b": bm2.n_iter,
             "converged": bool(all(d.converged for d in bm1.levels + bm2.levels)),
             "energy_share": [float(x) for x in bm1.energy_share],
             "decompose_ms": elapsed_ms,
-        }
+        })
+        return out
 
     def blender(self, params: Params) -> Blender:
         """The precomputed blend for ``params`` (everything but ``alpha``)."""
@@ -575,7 +596,12 @@ class ClipDecomposition:
 
 
 def decompose_clip(motion: Motion, params: Params | None = None, user_mapping=None) -> ClipDecomposition:
-    """Decompose one clip into ``levels`` basic motions and measure the reconstruction."""
+    """Decompose one clip into ``levels`` basic motions and measure the reconstruction.
+
+    The same preparation, decomposition and reconstruction measures as a :class:`Session`'s
+    (``_working_clip``, ``_basic_motions``, ``_reconstruction_metrics``), for one clip on its own
+    bone lengths and its own normalisation (no second clip to pool with, no DTW).
+    """
     limit_blas_threads()
     params = (params or Params()).validate()
     timings = {}
@@ -583,32 +609,20 @@ def decompose_clip(motion: Motion, params: Params | None = None, user_mapping=No
     m = canonical_clip(motion, user_mapping)
     _check_frames(m, "as read")
     lengths = reference_lengths(m)
-    m = resample(retarget(m, lengths), params.fps)
-    _check_frames(m, f"at {params.fps:g} fps")
-    local, traj = split_root(m)
+    m, local, traj = _working_clip(m, lengths, params.fps)
     X = flatten(local)
     norm = fit_normaliser(X)
     Xn = norm.normalise(X)
     timings["preprocess"] = (time.perf_counter() - t0) * 1e3
     t0 = time.perf_counter()
-    bm = decompose_levels(Xn, params.levels, params.k, params.f, thresholding=params.thresholding,
-                          weights=params.weights, solver=params.solver, step=params.step, init=params.init,
-                          max_iter=params.max_iter,
-                          tol=params.tol)
+    bm = _basic_motions(Xn, params)
     timings["decompose"] = (time.perf_counter() - t0) * 1e3
     t0 = time.perf_counter()
     rec = bm.reconstruct()
     before = join_root(unflatten(norm.denormalise(rec)), traj)
     after = restore_bone_lengths(before, m.parents, lengths)
-    F, D = Xn.shape
-    scale = norm.std * 1000.0 / np.sqrt(F * D)
-    r = rmse_mm(Xn, rec, norm.std)
-    b = float(svd_bound(Xn, params.k * params.levels) * scale)
-    C = np.vstack([d.C for d in bm.levels])
-    metrics = {
-        "rmse_mm": r, "svd_bound_mm": b, "ratio_to_svd_bound": _ratio(r, b),
-        "nnz_fraction": float(np.count_nonzero(C)) / C.size,
-        "joint_fraction": float(np.mean([d.joint_fraction for d in bm.levels])),
+    metrics = _reconstruction_metrics(Xn, bm, norm.std, params.k * params.levels)
+    metrics.update({
         "bone_error_before_mm": bone_error_mm(before, m.parents, lengths),
         "bone_error_after_mm": bone_error_mm(after, m.parents, lengths),
         "foot_skate_mm": foot_skate_mm(after, m.joint_names, params.fps),
@@ -617,7 +631,7 @@ def decompose_clip(motion: Motion, params: Params | None = None, user_mapping=No
         "energy_share": [float(x) for x in bm.energy_share],
         "joints": list(m.joint_names), "absent_joints": [n for n in CANONICAL_JOINTS if n not in m.joint_names],
         "n_frames": m.n_frames, "fps": params.fps,
-    }
+    })
     timings["postprocess"] = (time.perf_counter() - t0) * 1e3
     rec_m = Motion(after, params.fps, m.joint_names, m.parents, f"reconstruction of {m.name}", m.source,
                    {"format": "reconstruction", "params": params.as_dict()})
