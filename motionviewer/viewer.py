@@ -40,7 +40,7 @@ from motionviewer.core.pipeline import Prepared, Result, Session
 from motionviewer.params import Params, exchange_alpha, invalidated
 
 __all__ = ["ViewerModel", "ViewOptions", "InspectorState", "DemoScene", "PairOpened", "ParamsChanged",
-           "AlignmentChanged", "DecompositionStarted", "ResultReady", "CamerasReset", "OptionsChanged",
+           "AlignmentChanged", "DecompositionStarted", "ResultReady", "CamerasReset", "CameraPreset", "OptionsChanged",
            "InspectorChanged", "DemoApplied", "HistoryChanged", "Failed", "Event", "VIEW_NAMES", "caption", "push_recent",
            "matched_index", "prepare_pair", "scene_of"]
 
@@ -59,6 +59,9 @@ class ViewOptions:
     follow: bool = True
     link: bool = True
     trails: bool = True
+    #: translucent ghosts of clip A and of clip B (in A's timing) in the synthesised view
+    ghost_a: bool = False
+    ghost_b: bool = False
 
 
 @dataclass(frozen=True)
@@ -175,6 +178,14 @@ class CamerasReset:
 
 
 @dataclass(frozen=True)
+class CameraPreset:
+    """These viewports take a side, front or top view of the walk."""
+
+    kind: str
+    views: tuple
+
+
+@dataclass(frozen=True)
 class OptionsChanged:
     options: ViewOptions
 
@@ -205,7 +216,7 @@ class Failed:
     text: str
 
 
-Event = Union[PairOpened, ParamsChanged, AlignmentChanged, DecompositionStarted, ResultReady, CamerasReset,
+Event = Union[PairOpened, ParamsChanged, AlignmentChanged, DecompositionStarted, ResultReady, CamerasReset, CameraPreset,
               OptionsChanged, InspectorChanged, DemoApplied, HistoryChanged, Failed]
 
 
@@ -571,6 +582,12 @@ class ViewerModel:
 
     def reset_cameras(self) -> None:
         self._emit(CamerasReset(VIEW_NAMES))
+
+    def camera_preset(self, kind: str) -> None:
+        """A side, front or top view in every viewport (View menu; keys 3, 1 and 7 as in Blender)."""
+        if kind not in ("side", "front", "top"):
+            raise ValueError(f"camera preset must be side, front or top, got {kind!r}")
+        self._emit(CameraPreset(kind, VIEW_NAMES))
 
     def set_inspector(self, **changes: Any) -> None:
         new = dataclasses.replace(self.inspector, **changes)

@@ -254,3 +254,19 @@ def test_reset_parameters_is_one_undoable_step(model):
     model.update(k=6)
     assert model.reset_params() and model.params == Params()
     assert model.undo() and (model.params.alpha, model.params.k) == (0.9, 6)
+
+
+def test_ghosts_are_view_options_a_demo_resets(model):
+    model.set_options(ghost_a=True)
+    assert model.options.ghost_a and not model.options.ghost_b
+    model.specs = {"a": DEMOS[0].a, "b": DEMOS[0].b}
+    assert model.apply_scene(vm.scene_of(DEMOS[0]), measure=False)
+    assert not model.options.ghost_a
+
+
+def test_camera_presets_are_events_for_every_view(model):
+    rec = Recorder(model)
+    model.camera_preset("top")
+    assert rec.of(vm.CameraPreset) == [vm.CameraPreset("top", vm.VIEW_NAMES)]
+    with pytest.raises(ValueError):
+        model.camera_preset("diagonal")

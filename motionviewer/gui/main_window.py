@@ -31,6 +31,7 @@ from motionviewer.gui.inspector import ComponentInspector, colour_skeletons
 from motionviewer.gui.playback import PlaybackBar, PlaybackClock
 from motionviewer.gui.settings import MOTION_SUFFIXES, make_settings
 from motionviewer.gui.skeleton_view import ViewportGrid
+from motionviewer.gui.style_meter import StyleMeter
 from motionviewer.gui.workers import Worker, run_off_thread
 from motionviewer.params import solver_used
 from motionviewer.sources import open_motion
@@ -126,6 +127,10 @@ class MainWindow(QtWidgets.QMainWindow):
         right = QtCore.Qt.DockWidgetArea.RightDockWidgetArea
         self.controls_dock = self._dock("Controls", scroll, right)
         self.inspector_dock = self._dock("Component inspector", self.inspector, right)
+        self.style_meter = StyleMeter()
+        self.style_dock = self._dock("Style meter", self.style_meter, right)
+        self.tabifyDockWidget(self.inspector_dock, self.style_dock)  # a tab beside the inspector
+        self.inspector_dock.raise_()
         self.demo_text = DemoPanel(lambda key: highlight_targets(self, key))
         self.demo_dock = self._dock("Demo", self.demo_text, right)
         self.demo_dock.hide()
@@ -149,6 +154,7 @@ class MainWindow(QtWidgets.QMainWindow):
         m.subscribe(lambda e: self._show_alignment(e.prepared), vm.AlignmentChanged)
         m.subscribe(self._on_result, vm.ResultReady)
         m.subscribe(self._on_cameras_reset, vm.CamerasReset)
+        m.subscribe(self._on_camera_preset, vm.CameraPreset)
         m.subscribe(self._on_options, vm.OptionsChanged)
         m.subscribe(self._on_inspector_state, vm.InspectorChanged)
         m.subscribe(self._on_demo, vm.DemoApplied)
@@ -172,7 +178,6 @@ class MainWindow(QtWidgets.QMainWindow):
     session = property(lambda self: self.model.session)
     motions = property(lambda self: self.model.motions)
     specs = property(lambda self: self.model.specs)
-    current_demo = property(lambda self: None if self.model.scene is None else self.model.scene.demo)
 
     @property
     def user_mapping(self):
@@ -262,9 +267,6 @@ class MainWindow(QtWidgets.QMainWindow):
         the previous parameters stay."""
         return self.model.update(params, **changes)
 
-    def request_synthesis(self) -> None:
-        self.model.request_synthesis()
-
     def open_named_dialog(self) -> None:
         menus.open_named_dialog(self)
 
@@ -290,9 +292,11 @@ class MainWindow(QtWidgets.QMainWindow):
         r = e.result
         synth = self.views["synth"]
         synth.set_motion(r.motion, caption=e.caption, reset_camera=e.reset_camera)
+        synth.set_ghosts(r.prepared, self.model.options.ghost_a, self.model.options.ghost_b)
         if e.reset_camera and self.model.options.link:
             self._follow_camera("a")
         self.controls.set_metrics(r.metrics, r.timings_ms, solver_used(r.params))
+        self.style_meter.set_style(r.metrics.get("style"), r.metrics.get("energy_share"))
         if e.new_decomposition:
             self.inspector.set_matching(r.metrics.get("matching"))
             self.inspector.set_decomposition(r.basic_motions, r.prepared.joint_names)
@@ -312,15 +316,22 @@ class MainWindow(QtWidgets.QMainWindow):
             self.views[name].reset_camera()
         self.grid.render()
 
+    def _on_camera_preset(self, e: vm.CameraPreset):
+        for name in e.views:
+            self.views[name].set_camera_preset(e.kind)
+        self.grid.render()
+
     def _on_options(self, e: vm.OptionsChanged):
         o = e.options
-        for act, on in ((self.act_follow, o.follow), (self.act_link, o.link), (self.act_trails, o.trails)):
+        for act, on in ((self.act_follow, o.follow), (self.act_link, o.link), (self.act_trails, o.trails),
+                        (self.act_ghost_a, o.ghost_a), (self.act_ghost_b, o.ghost_b)):
             blocked = act.blockSignals(True)
             act.setChecked(on)
             act.blockSignals(blocked)
         for v in self.views.values():
             v.set_follow(o.follow)
             v.set_trails_visible(o.trails)
+        self.views["synth"].set_ghosts(self.model.prepared, o.ghost_a, o.ghost_b)
         if o.link:
             self._follow_camera("a")
         self.show_frame(self.clock.frame)
@@ -412,10 +423,6 @@ class MainWindow(QtWidgets.QMainWindow):
             return self.model.apply_scene(scene)
         finally:
             QtWidgets.QApplication.restoreOverrideCursor()
-
-    def highlight(self, key, options=None) -> list:
-        """Point at the widgets a demo names (a key of ``motionviewer.demos.HIGHLIGHTS``)."""
-        return self.demo_text.highlight(key)
 
     # -- exports (File menu; gui/exports.py) -------------------------------------------------
     save_screenshot = property(lambda self: self.exports.save_screenshot)

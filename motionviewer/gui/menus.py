@@ -23,15 +23,23 @@ def build(w) -> None:
     _edit_menu(w, w.menuBar().addMenu("&Edit"))
     view = w.menuBar().addMenu("&View")
     for attr, text, key in (("act_follow", "Cameras &follow the walk", "follow"), ("act_link", "&Link cameras", "link"),
-                            ("act_trails", "Foot &trails", "trails")):
+                            ("act_trails", "Foot &trails", "trails"),
+                            ("act_ghost_a", "&Ghost of A in the synthesised view", "ghost_a"),
+                            ("act_ghost_b", "Ghost of &B (in A's timing) in the synthesised view", "ghost_b")):
         act = view.addAction(text)
         act.setCheckable(True)
         act.setChecked(getattr(w.model.options, key))
         act.toggled.connect(lambda on, k=key: w.model.set_options(**{k: bool(on)}))
         setattr(w, attr, act)
     view.addAction("&Reset cameras", w.reset_cameras)
+    # Blender's numpad keys: 1 front, 3 side, 7 top (digits typed in a spin box stay the box's)
+    for kind, key in (("side", "3"), ("front", "1"), ("top", "7")):
+        act = view.addAction(f"{kind.capitalize()} view", lambda k=kind: w.model.camera_preset(k))
+        act.setShortcut(QtGui.QKeySequence(key))
+        act.setShortcutContext(QtCore.Qt.ShortcutContext.WindowShortcut)
+        setattr(w, f"act_{kind}_view", act)
     view.addSeparator()
-    for dock in (w.controls_dock, w.inspector_dock, w.demo_dock):
+    for dock in (w.controls_dock, w.inspector_dock, w.style_dock, w.demo_dock):
         view.addAction(dock.toggleViewAction())
     help_ = w.menuBar().addMenu("&Help")
     w.demos_menu = help_.addMenu("&Demos")

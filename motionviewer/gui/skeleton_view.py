@@ -28,6 +28,17 @@ __all__ = ["ViewportGrid", "Viewport"]
 log = logging.getLogger(__name__)
 
 
+def _on_path_of(motion, guide):
+    """``motion`` moved, frame by frame, so that its root's ground position (x, z) is ``guide``'s."""
+    import dataclasses
+
+    n = min(motion.n_frames, guide.n_frames)
+    pos = np.array(motion.positions[:n], dtype=float)
+    shift = guide.positions[:n, 0, :] - pos[:, 0, :]
+    shift[:, 1] = 0.0  # heights stay their own: a ghost's bob and floor are its own
+    return dataclasses.replace(motion, positions=pos + shift[:, None, :])
+
+
 class Viewport(QtCore.QObject):
     """One of the grid's renderers, showing one clip.
 
@@ -105,6 +116,27 @@ class Viewport(QtCore.QObject):
     def set_camera_offset(self, offset, view_up) -> None:
         if self.stage is not None:
             self.stage.camera.set_offset(offset, view_up)
+
+    #: ghost colours: A's blue-grey, B's orange, both translucent behind the result
+    GHOST_COLORS = {"a": (120, 190, 255), "b": (255, 170, 90)}
+
+    def set_ghosts(self, prepared, show_a: bool, show_b: bool) -> None:
+        """Ghosts of A and of B in A's timing (``prepared.a``, ``prepared.b_warped``), each shown or
+        hidden, walking on the shown result's root path (their own root's ground position replaced
+        by the result's, frame by frame) so that the poses are compared where they stand."""
+        if self.stage is None or prepared is None:
+            return
+        result = self.stage.motion
+        for key, motion, show in (("a", prepared.a, show_a), ("b", prepared.b_warped, show_b)):
+            if show:
+                self.stage.set_ghost(key, _on_path_of(motion, result), self.GHOST_COLORS[key])
+            self.stage.set_ghost_visible(key, show)
+
+    def set_camera_preset(self, kind: str) -> None:
+        """A side, front or top view of the walk (see :meth:`FollowCamera.preset`)."""
+        if self.stage is not None:
+            offset, up = self.stage.camera.preset(kind)
+            self.stage.camera.set_offset(offset, up)
 
     def set_trails_visible(self, visible: bool) -> None:
         if self.stage is not None:

@@ -152,6 +152,24 @@ class FollowCamera:
         e = np.radians(self.elevation)
         return self.distance * (np.cos(e) * horiz + np.sin(e) * UP)
 
+    def preset(self, kind: str):
+        """Offset and view-up of a ``"side"``, ``"front"`` or ``"top"`` view of the walk, at the
+        current distance (the walk's own direction, not the world's axes).
+
+        Returns
+        -------
+        (ndarray of shape (3,), tuple of 3 float)
+        """
+        d = float(np.linalg.norm(self.offset)) or self.distance
+        side = np.cross(UP, self._walk_dir)
+        if kind == "side":
+            return d * side, tuple(UP)
+        if kind == "front":
+            return d * self._walk_dir, tuple(UP)
+        if kind == "top":
+            return d * UP, tuple(self._walk_dir)
+        raise MotionViewerError(f"camera preset must be side, front or top; got {kind!r}")
+
     def reset(self, frame=0) -> None:
         """Back to the default view at ``frame``."""
         cam = self.renderer.camera
@@ -251,6 +269,8 @@ class Stage:
         self._caption_text = None
         self._floor_key = None
         self.frame = 0
+        #: translucent skeletons drawn with this one: key -> (SkeletonActor, Motion)
+        self.ghosts = {}
         self.set_motion(motion, caption=caption, follow=follow)
 
     def _activate(self):
@@ -351,11 +371,39 @@ class Stage:
         f = self.clamp(frame)
         pos = self.motion.positions
         self.skeleton.update(pos[f])
+        for actor, motion in self.ghosts.values():
+            actor.update(motion.positions[min(f, motion.n_frames - 1)])
         for t in self.trails:
             t.update(pos, f)
         self.camera.update(f)
         self.frame = f
         return f
+
+    def set_ghost(self, key: str, motion, color, opacity: float = 0.3, visible: bool = True) -> None:
+        """Draw ``motion`` as a translucent one-colour skeleton beside this one, on the same frames
+        (e.g. clip A and clip B in A's timing behind the synthesised walk). A ghost of the same
+        skeleton keeps its actors; only its motion changes."""
+        self._activate()
+        old = self.ghosts.get(key)
+        if old is not None and old[0].joint_names == tuple(motion.joint_names) and old[0].parents == tuple(motion.parents):
+            actor = old[0]
+        else:
+            if old is not None:
+                old[0].remove()
+            actor = SkeletonActor(self.plotter, motion.joint_names, motion.parents, joint_size=7.0, bone_width=4.0,
+                                  name=f"{self._name}-ghost-{key}")
+            actor._base_rgb = np.tile(np.asarray(color, dtype=np.uint8), (actor.n_joints, 1))
+            actor.reset_colors()
+            for a in (actor.joint_actor, actor.bone_actor):
+                a.GetProperty().SetOpacity(float(opacity))
+        self.ghosts[key] = (actor, motion)
+        self.set_ghost_visible(key, visible)
+        actor.update(motion.positions[min(max(self.frame, 0), motion.n_frames - 1)])
+
+    def set_ghost_visible(self, key: str, visible: bool) -> None:
+        if key in self.ghosts:
+            for a in (self.ghosts[key][0].joint_actor, self.ghosts[key][0].bone_actor):
+                a.SetVisibility(bool(visible))
 
     def set_trails_visible(self, visible: bool) -> None:
         for t in self.trails:

@@ -202,3 +202,79 @@ def test_alpha_and_f_take_typed_values(window, wait_result):
     c.f.spin.setValue(0.15)
     r = wait_result(window, f=0.15)
     assert r.params.f == pytest.approx(0.15) and c.f.slider.value() == 15
+
+
+def test_style_meter_follows_alpha(window, qtbot):
+    from motionviewer.core.style import FEATURES
+
+    w = window
+    meter = w.style_meter
+    style = w.result.metrics["style"]
+    assert set(meter.rows) == set(FEATURES)
+    shown = {k: bar.value() for k, (_, bar) in meter.rows.items() if style["gap_share"][k] is not None}
+    assert shown  # the Bandai pair differs clearly in some features
+    key = next(iter(shown))
+    cells, bar = meter.rows[key]
+    assert bar.format().endswith("%") and cells[0].text() != "-"
+    w.set_params(alpha=1.0)
+    at_one = meter.rows[key][1].value()
+    w.set_params(alpha=0.0)
+    at_zero = meter.rows[key][1].value()
+    assert at_zero == pytest.approx(0, abs=5)  # alpha = 0 is A: no share of the gap
+    assert at_one > at_zero
+    assert "basic motion" in meter.energy.text() and "1:" in meter.energy.text()
+    hidden = [k for k in FEATURES if style["gap_share"][k] is None]
+    for k in hidden:
+        assert meter.rows[k][1].format() == "A ≈ B"
+    # a tab beside the inspector, shown from the View menu
+    w.style_dock.raise_()
+    assert w.style_dock.toggleViewAction().isChecked()
+
+
+def test_ghosts_of_a_and_b_in_the_synthesised_view(window, qtbot):
+    w = window
+    synth = w.views["synth"]
+    assert not synth.stage.ghosts  # off by default
+    w.act_ghost_a.trigger()
+    assert w.model.options.ghost_a and "a" in synth.stage.ghosts
+    actor, motion = synth.stage.ghosts["a"]
+    assert actor.joint_actor.GetVisibility() and actor.joint_actor.GetProperty().GetOpacity() < 1
+    w.clock.seek(30)
+
+    def check(points, source):  # source's pose at frame 30, on the result's root path
+        res = w.result.motion.positions[30]
+        src = source.positions[30]
+        assert np.allclose(points[:, [0, 2]] - points[0, [0, 2]], src[:, [0, 2]] - src[0, [0, 2]])
+        assert np.allclose(points[0, [0, 2]], res[0, [0, 2]]) and np.allclose(points[:, 1], src[:, 1])
+
+    check(actor._points, w.prepared.a)
+    w.act_ghost_b.trigger()
+    b_actor, _ = synth.stage.ghosts["b"]
+    check(b_actor._points, w.prepared.b_warped)
+    before = synth.screenshot()
+    w.act_ghost_a.trigger()
+    w.act_ghost_b.trigger()
+    assert not actor.joint_actor.GetVisibility() and not b_actor.joint_actor.GetVisibility()
+    w.render_all()
+    assert np.abs(before.astype(int) - synth.screenshot().astype(int)).sum() > 0  # they were drawn
+    w.set_params(alpha=0.9)  # a new result keeps the ghosts' state
+    assert not synth.stage.ghosts["a"][0].joint_actor.GetVisibility()
+
+
+def test_side_front_and_top_views(window, qtbot):
+    w = window
+    w.activateWindow()
+    qtbot.waitUntil(w.isActiveWindow, timeout=5000)
+    cam = w.views["a"].stage.camera
+    walk = cam._walk_dir
+    qtbot.keyClick(w, QtCore.Qt.Key.Key_7)  # top
+    for name in ("a", "b", "synth"):
+        off, up = w.views[name].camera_offset()
+        assert off[1] / np.linalg.norm(off) > 0.99  # from above
+    qtbot.keyClick(w, QtCore.Qt.Key.Key_1)  # front: along the walk
+    off, _ = w.views["a"].camera_offset()
+    assert abs(np.dot(off / np.linalg.norm(off), walk)) > 0.99
+    w.act_side_view.trigger()
+    off, _ = w.views["synth"].camera_offset()
+    walk_s = w.views["synth"].stage.camera._walk_dir  # each view faces its own clip's walk
+    assert abs(np.dot(off / np.linalg.norm(off), walk_s)) < 1e-6 and abs(off[1]) < 1e-6
