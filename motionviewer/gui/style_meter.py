@@ -22,7 +22,7 @@ BAR_MIN, BAR_MAX = 0, 100
 
 #: feature name -> how the meter says it
 LABELS = {"trunk_lean": "trunk lean", "head_pitch": "head pitch", "knee_range_l": "left knee range",
-          "knee_range_r": "right knee range", "knee_asymmetry": "knee asymmetry (L - R)", "arm_swing": "arm swing",
+          "knee_range_r": "right knee range", "knee_asymmetry": "knee L - R", "arm_swing": "arm swing",
           "step_width": "step width", "pelvis_bob": "pelvis bob", "elbow_flexion": "elbow flexion"}
 
 
@@ -46,8 +46,9 @@ class StyleMeter(QtWidgets.QWidget):
         lay = QtWidgets.QVBoxLayout(self)
         grid = QtWidgets.QGridLayout()
         grid.setHorizontalSpacing(8)
-        for col, head in enumerate(("feature", "A", "B", "result", "share of the A -> B gap")):
+        for col, head in enumerate(("feature", "A", "B", "result", "A -> B")):
             w = QtWidgets.QLabel(f"<b>{head}</b>")
+            w.setToolTip("the share of the A -> B gap the result covers" if col == 4 else "")
             grid.addWidget(w, 0, col)
         self.rows = {}
         for i, (key, info) in enumerate(FEATURES.items(), start=1):
@@ -59,6 +60,8 @@ class StyleMeter(QtWidgets.QWidget):
             bar.setRange(BAR_MIN, BAR_MAX)
             bar.setTextVisible(True)
             bar.setMaximumHeight(16)
+            bar.setMinimumWidth(50)  # the dock shares the right column: it must fit 1280 pixels
+            bar.setSizePolicy(QtWidgets.QSizePolicy.Policy.Ignored, QtWidgets.QSizePolicy.Policy.Fixed)
             bar.setToolTip("0% is A's value, 100% B's: how far the result has moved toward B")
             grid.addWidget(name, i, 0)
             for col, c in enumerate(cells, start=1):
@@ -70,6 +73,7 @@ class StyleMeter(QtWidgets.QWidget):
         lay.addLayout(grid)
         self.energy = QtWidgets.QLabel("")
         self.energy.setWordWrap(True)
+        self.energy.setSizePolicy(QtWidgets.QSizePolicy.Policy.Ignored, QtWidgets.QSizePolicy.Policy.Preferred)
         self.energy.setToolTip("share of A's movement each basic motion carries: exchanging a level that "
                                "carries little changes little")
         lay.addWidget(self.energy)

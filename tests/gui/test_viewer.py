@@ -358,7 +358,9 @@ def test_letter_keys_in_a_viewport_do_not_change_the_view(bandai_window, qtbot):
     gl.setFocus()
     rep = w.views["a"].stage.skeleton.bone_actor.prop.GetRepresentation()
     cam = np.array(w.views["a"].renderer.camera.position)
-    for key in "3wspfreq":  # VTK: stereo, wireframe, surface, pick, fly-to, reset, exit; pyvista: q closes
+    # VTK: wireframe, surface, pick, fly-to, reset, exit; pyvista: q closes ("3", VTK's stereo, is
+    # the window's side view now: tests/gui/test_issue12.py)
+    for key in "wspfreq":
         qtbot.keyClick(gl, key)
     assert not w.grid.plotter._closed and w.isVisible()
     assert not w.grid.plotter.ren_win.GetStereoRender()
