@@ -1,7 +1,7 @@
 """Speed of an alpha change, 600 frames: the default synthesis and the paper's, target under 2 ms.
 
 The default (issue 10): turn A's bones toward warped B's (a slerp per bone), rebuild the body one
-tree level at a time, put it on the stride-blended root path and plant the feet (contacts, IK).
+tree level at a time, put it on the stride-blended root path and keep the feet above the floor (IK).
 The paper's form (issue 2): blend + denormalise + bone-length restoration. Baseline for both,
 measured in the same run: the straightforward paper implementation, which redoes the core
 components, the component matching and the basis products for every alpha (no precomputed
@@ -73,7 +73,7 @@ def main():
             per[k].append(t.get(k, 0.0))
     tot = sorted(sum(v) for v in zip(*per.values()))
     default_ms = tot[len(tot) // 2]
-    row("default: bones turned + root + feet planted", default_ms, "ms",
+    row("default: bones turned + root + feet kept above the floor", default_ms, "ms",
         f"target < 2 ms; ratio to the baseline {default_ms / naive_ms:.3f}")
     for k in ("blend", "feet"):
         row(f"  of which {k}", sorted(per[k])[len(per[k]) // 2], "ms")

@@ -6,8 +6,8 @@ within ``height_tol`` of the clip's floor for that joint *and* moves horizontall
 
 :func:`lock_feet` works on world positions. Every frame, ankles and toes are kept at or above
 the floor (the reference clip's lowest height of each kind of joint, see
-:func:`motionviewer.core.metrics.floor_heights`), and a planted foot hovering above its planted
-height is pulled down. With ``plant=True`` each contact interval also holds the ankle and the
+:func:`motionviewer.core.metrics.floor_heights`). With ``plant=True`` a planted foot hovering above
+its planted height is also pulled down, and each contact interval holds the ankle and the
 toe at one ground-plane point (plus the reference clip's own drift, so a result that already is
 the reference does not move). Corrections are carried through the swings between contacts (a
 smoothstep from one contact's last correction to the next one's first), so the foot makes up the
@@ -239,8 +239,9 @@ def lock_feet(positions, joint_names, lengths, contacts, floor, references, plan
         :func:`plant_references` of A (and B in A's timing): where A's own foot is planted the
         result's follows its small drift, so at ``alpha = 0`` the result is A exactly.
     plant : bool
-        False: no ground-plane planting; feet are only kept out of the floor (and pulled down
-        where they hover in a contact, up to the same limit).
+        False: no planting at all, feet are only kept out of the floor. Measured, pulling a
+        hovering contact foot down, or pinning it, made it slide more at the stance ends than
+        the stride-matched root leaves it (benchmarks/style_transfer.py).
 
     Returns
     -------
@@ -254,10 +255,9 @@ def lock_feet(positions, joint_names, lengths, contacts, floor, references, plan
         if hip is None or knee is None or ankle is None or side not in references:
             continue
         js, ref, ref_c = references[side]
-        corr = contact_correction(pos[:, js], ref, ref_c, np.asarray(contacts[:, c], bool))
-        if not plant:
-            corr[..., [0, 2]] = 0.0
-        targets = pos[:, js] + corr
+        targets = pos[:, js].copy()
+        if plant:
+            targets += contact_correction(pos[:, js], ref, ref_c, np.asarray(contacts[:, c], bool))
         for i, j in enumerate(js):
             kind = "toe" if j == toe else "ankle"
             targets[:, i, 1] = np.maximum(targets[:, i, 1], floor.get(kind, -np.inf))

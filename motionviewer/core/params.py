@@ -149,8 +149,8 @@ TABLE: tuple[Spec, ...] = (
          "delta: the components' style change added to A's own motion", "blend", choices=_SYNTHESES,
          labels=("components' change on A (delta)", "reconstruction (the paper's)", "bones toward B (interpolate)"),
          flags=("--synthesis",), label="synthesis", widget="combo"),
-    Spec("feet", str, "floor", "floor: keep feet out of the floor (pulled down where they hover in a contact; the "
-         "default); lock: also plant ground contacts with two-bone IK; off: as the blend leaves them", "blend",
+    Spec("feet", str, "floor", "floor: keep feet out of the floor with IK (the default); lock: also plant ground "
+         "contacts (pinned, pulled down where they hover); off: as the blend leaves them", "blend",
          choices=_FEET, labels=("planted (IK)", "kept out of the floor", "as blended"), flags=("--feet",),
          label="feet", widget="combo"),
     Spec("thresholding", str, "joint", "threshold whole joint groups or single entries", "decompose",
