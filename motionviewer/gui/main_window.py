@@ -154,7 +154,7 @@ class MainWindow(QtWidgets.QMainWindow):
         m.subscribe(lambda e: self._show_alignment(e.prepared), vm.AlignmentChanged)
         m.subscribe(self._on_result, vm.ResultReady)
         m.subscribe(self._on_cameras_reset, vm.CamerasReset)
-        m.subscribe(self._on_camera_preset, vm.CameraPreset)
+        m.subscribe(lambda e: self.grid.camera_preset(e.kind, e.views), vm.CameraPreset)
         m.subscribe(self._on_options, vm.OptionsChanged)
         m.subscribe(self._on_inspector_state, vm.InspectorChanged)
         m.subscribe(self._on_demo, vm.DemoApplied)
@@ -314,11 +314,6 @@ class MainWindow(QtWidgets.QMainWindow):
     def _on_cameras_reset(self, e: vm.CamerasReset):
         for name in e.views:
             self.views[name].reset_camera()
-        self.grid.render()
-
-    def _on_camera_preset(self, e: vm.CameraPreset):
-        for name in e.views:
-            self.views[name].set_camera_preset(e.kind)
         self.grid.render()
 
     def _on_options(self, e: vm.OptionsChanged):

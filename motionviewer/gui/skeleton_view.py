@@ -199,6 +199,12 @@ class ViewportGrid(QtWidgets.QFrame):
             for event in ("CharEvent", "KeyPressEvent", "KeyReleaseEvent"):
                 style.AddObserver(event, lambda *args: None)
 
+    def camera_preset(self, kind: str, names) -> None:
+        """A side, front or top view in the viewports ``names``, rendered once."""
+        for name in names:
+            self.viewports[name].set_camera_preset(kind)
+        self.render()
+
     def render(self) -> None:
         """Render all viewports now, on the GUI thread."""
         if not self._closed:
