@@ -199,6 +199,9 @@ def run_viewer(a=None, b=None, params=None, screenshot=None, frame=None, viewpor
         raise ParameterError(f"--frame must be >= 0, got {frame}")
     headless = screenshot is not None
     if headless:
+        suffix = os.path.splitext(os.fspath(screenshot))[1].lower()
+        if suffix != ".png":  # refused before any work: a PNG under a .jpg name would mislead
+            raise ParameterError(f"--screenshot writes PNG images: name the file .png, got {suffix or 'no suffix'!r}")
         folder = os.path.dirname(os.path.abspath(os.fspath(screenshot)))
         if not os.path.isdir(folder):
             raise MotionViewerError(f"folder does not exist: {folder}")

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import html
 
-from qtpy import QtWidgets
+from qtpy import QtCore, QtWidgets
 
 from motionviewer.demos import HIGHLIGHTS
 
@@ -63,5 +63,13 @@ class DemoPanel(QtWidgets.QTextBrowser):
         widgets = list(self._targets(key)) if key else []
         for w in widgets:
             w.setStyleSheet(PLOT_HIGHLIGHT_STYLE if hasattr(w, "matched_frame") else HIGHLIGHT_STYLE)
+        # a highlighted widget in the scrolled controls panel is scrolled into view
+        for w in widgets[:1]:
+            scroll = w.parent()
+            while scroll is not None and not isinstance(scroll, QtWidgets.QScrollArea):
+                scroll = scroll.parent()
+            if scroll is not None:
+                # once the docks have settled (the demo dock showing shrinks the controls')
+                QtCore.QTimer.singleShot(0, lambda s=scroll, x=w: s.ensureWidgetVisible(x, 10, 10))
         self.highlighted = widgets
         return widgets

@@ -88,6 +88,9 @@ class Exports:
         w = self.window
         if what not in ("window", "plot") + VIEW_NAMES:
             raise ParameterError(f"viewport must be one of window, a, b, synth, plot; got {what!r}")
+        suffix = os.path.splitext(os.fspath(path))[1].lower()
+        if suffix != ".png":  # a PNG under another name would mislead whatever opens it
+            raise ParameterError(f"screenshots are PNG images: name the file .png, got {suffix or 'no suffix'!r}")
         folder = os.path.dirname(os.path.abspath(os.fspath(path)))
         if not os.path.isdir(folder):
             raise MotionViewerError(f"folder does not exist: {folder}")

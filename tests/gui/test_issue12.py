@@ -278,3 +278,30 @@ def test_side_front_and_top_views(window, qtbot):
     off, _ = w.views["synth"].camera_offset()
     walk_s = w.views["synth"].stage.camera._walk_dir  # each view faces its own clip's walk
     assert abs(np.dot(off / np.linalg.norm(off), walk_s)) < 1e-6 and abs(off[1]) < 1e-6
+
+
+def test_screenshots_refuse_a_suffix_they_would_not_honour(window, tmp_path, capsys):
+    from motionviewer.cli import main
+    from motionviewer.core.errors import ParameterError
+
+    with pytest.raises(ParameterError, match="name the file .png"):
+        window.save_screenshot(tmp_path / "x.jpg")
+    assert not (tmp_path / "x.jpg").exists()
+    assert main(["view", "demo:neutral", "demo:old", "--screenshot", str(tmp_path / "y.jpg")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "name the file .png" in err and not (tmp_path / "y.jpg").exists()
+
+
+def test_a_demo_scrolls_its_highlighted_widget_into_view(make_window, wait_result, qtbot):
+    from motionviewer.demos import DEMOS
+
+    w = make_window(size=(1280, 720))
+    demo = next(d for d in DEMOS if d.highlight == "bones")  # metrics at the bottom of the panel
+    assert w.apply_demo(demo)
+    wait_result(w)
+    for _ in range(3):
+        QtWidgets.QApplication.processEvents()
+    target = w.controls.metric_labels["bone_error_before_mm"]
+    scroll = w.controls_dock.widget()
+    top_left = target.mapTo(scroll.viewport(), QtCore.QPoint(0, 0))
+    assert 0 <= top_left.y() <= scroll.viewport().height() - target.height()
