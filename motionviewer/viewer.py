@@ -62,6 +62,8 @@ class ViewOptions:
     #: translucent ghosts of clip A and of clip B (in A's timing) in the synthesised view
     ghost_a: bool = False
     ghost_b: bool = False
+    #: colour the result's joints by their distance from clip "a" or "b" (None: the usual colours)
+    distance_from: str | None = None
 
 
 @dataclass(frozen=True)
@@ -575,6 +577,20 @@ class ViewerModel:
         if new != self.options:
             self.options = new
             self._emit(OptionsChanged(new))
+
+    def joint_distances_mm(self, which: str) -> np.ndarray | None:
+        """Distance of each of the result's joints from clip ``which``'s (``"a"``, or ``"b"`` in A's
+        timing) at every frame, shape (F1, N), in millimetres; the root's ground position is
+        taken off both, as for ``distance_to_a_mm``, so that the poses are compared. None without
+        a result."""
+        if self.result is None or which not in ("a", "b"):
+            return None
+        prep = self.result.prepared
+        other = prep.a.positions if which == "a" else prep.b_warped.positions
+        out = self.result.motion.positions
+        n = min(len(out), len(other))
+        ground = lambda p: p[:n] - np.concatenate([p[:n, :1, :1], np.zeros((n, 1, 1)), p[:n, :1, 2:]], axis=2)  # noqa: E731
+        return np.linalg.norm(ground(out) - ground(other), axis=-1) * 1000.0
 
     def camera_followers(self, moved: str) -> tuple:
         """The viewports that take the camera of ``moved`` (all the others when linked)."""

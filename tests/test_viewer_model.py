@@ -270,3 +270,13 @@ def test_camera_presets_are_events_for_every_view(model):
     assert rec.of(vm.CameraPreset) == [vm.CameraPreset("top", vm.VIEW_NAMES)]
     with pytest.raises(ValueError):
         model.camera_preset("diagonal")
+
+
+def test_joint_distances_from_a_and_b(model):
+    d_a = model.joint_distances_mm("a")
+    assert d_a.shape == (model.n_frames, len(model.result.prepared.joint_names))
+    assert np.isclose(d_a.mean(), model.result.metrics["distance_to_a_mm"], rtol=0.05)
+    model.update(alpha=0.0)
+    assert model.joint_distances_mm("a").max() < 1.0  # alpha = 0 is A
+    assert model.joint_distances_mm("b").mean() > 5.0
+    assert model.joint_distances_mm(None) is None

@@ -156,7 +156,7 @@ class MainWindow(QtWidgets.QMainWindow):
         m.subscribe(self._on_cameras_reset, vm.CamerasReset)
         m.subscribe(lambda e: self.grid.camera_preset(e.kind, e.views), vm.CameraPreset)
         m.subscribe(self._on_options, vm.OptionsChanged)
-        m.subscribe(self._on_inspector_state, vm.InspectorChanged)
+        m.subscribe(lambda e: self._sync_inspector_widget(), vm.InspectorChanged)
         m.subscribe(self._on_demo, vm.DemoApplied)
         m.subscribe(lambda e: menus.history_changed(self, e), vm.HistoryChanged)
         m.subscribe(lambda e: self.show_error(e.title, e.text), vm.Failed)
@@ -293,6 +293,7 @@ class MainWindow(QtWidgets.QMainWindow):
         synth = self.views["synth"]
         synth.set_motion(r.motion, caption=e.caption, reset_camera=e.reset_camera)
         synth.set_ghosts(r.prepared, self.model.options.ghost_a, self.model.options.ghost_b)
+        self._colour_by_distance()
         if e.reset_camera and self.model.options.link:
             self._follow_camera("a")
         self.controls.set_metrics(r.metrics, r.timings_ms, solver_used(r.params))
@@ -316,10 +317,15 @@ class MainWindow(QtWidgets.QMainWindow):
             self.views[name].reset_camera()
         self.grid.render()
 
+    def _colour_by_distance(self):
+        which = self.model.options.distance_from
+        self.views["synth"].show_distances(which, self.model.joint_distances_mm(which), vm.caption(self.model.params))
+
     def _on_options(self, e: vm.OptionsChanged):
         o = e.options
         for act, on in ((self.act_follow, o.follow), (self.act_link, o.link), (self.act_trails, o.trails),
-                        (self.act_ghost_a, o.ghost_a), (self.act_ghost_b, o.ghost_b)):
+                        (self.act_ghost_a, o.ghost_a), (self.act_ghost_b, o.ghost_b),
+                        (self.act_dist_a, o.distance_from == "a"), (self.act_dist_b, o.distance_from == "b")):
             blocked = act.blockSignals(True)
             act.setChecked(on)
             act.blockSignals(blocked)
@@ -327,6 +333,7 @@ class MainWindow(QtWidgets.QMainWindow):
             v.set_follow(o.follow)
             v.set_trails_visible(o.trails)
         self.views["synth"].set_ghosts(self.model.prepared, o.ghost_a, o.ghost_b)
+        self._colour_by_distance()
         if o.link:
             self._follow_camera("a")
         self.show_frame(self.clock.frame)
@@ -379,17 +386,11 @@ class MainWindow(QtWidgets.QMainWindow):
             self._follow_camera(name)
             self.grid.render()
 
-    def reset_cameras(self):
-        self.model.reset_cameras()
-
     # -- inspector (the model holds its state; gui/inspector.py draws it) ---------------------
     def _on_inspector_widget(self):
         """The user changed the inspector: tell the model, then colour the skeletons."""
         self.model.set_inspector(**self.inspector.state())
         self._colour_skeletons()
-
-    def _on_inspector_state(self, e: vm.InspectorChanged):
-        self._sync_inspector_widget()
 
     def _sync_inspector_widget(self):
         self.inspector.show_state(self.model.inspector, self.model.weight_frames())

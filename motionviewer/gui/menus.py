@@ -25,13 +25,19 @@ def build(w) -> None:
     for attr, text, key in (("act_follow", "Cameras &follow the walk", "follow"), ("act_link", "&Link cameras", "link"),
                             ("act_trails", "Foot &trails", "trails"),
                             ("act_ghost_a", "&Ghost of A in the synthesised view", "ghost_a"),
-                            ("act_ghost_b", "Ghost of &B (in A's timing) in the synthesised view", "ghost_b")):
+                            ("act_ghost_b", "Ghost of &B (in A's timing) in the synthesised view", "ghost_b"),
+                            ("act_dist_a", "Colour the result by &distance from A", "dist_a"),
+                            ("act_dist_b", "Colour the result by distance from B", "dist_b")):
         act = view.addAction(text)
         act.setCheckable(True)
-        act.setChecked(getattr(w.model.options, key))
-        act.toggled.connect(lambda on, k=key: w.model.set_options(**{k: bool(on)}))
+        if key.startswith("dist_"):  # one of the two, or neither
+            act.toggled.connect(lambda on, k=key[-1]: w.model.set_options(
+                distance_from=k if on else (None if w.model.options.distance_from == k else w.model.options.distance_from)))
+        else:
+            act.setChecked(getattr(w.model.options, key))
+            act.toggled.connect(lambda on, k=key: w.model.set_options(**{k: bool(on)}))
         setattr(w, attr, act)
-    view.addAction("&Reset cameras", w.reset_cameras)
+    view.addAction("&Reset cameras", w.model.reset_cameras)
     # Blender's numpad keys: 1 front, 3 side, 7 top (digits typed in a spin box stay the box's)
     for kind, key in (("side", "3"), ("front", "1"), ("top", "7")):
         act = view.addAction(f"{kind.capitalize()} view", lambda k=kind: w.model.camera_preset(k))

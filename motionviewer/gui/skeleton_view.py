@@ -93,7 +93,10 @@ class Viewport(QtCore.QObject):
     def show_frame(self, frame: int) -> None:
         """Pose at ``frame`` (no render: the window renders the grid once per frame)."""
         if self.stage is not None:
-            self.stage.show_frame(frame)
+            f = self.stage.show_frame(frame)
+            d = getattr(self, "_distances", None)
+            if d is not None:
+                self.stage.set_joint_colors(d[min(f, len(d) - 1)], clim=self._clim)
 
     def render(self) -> None:
         """Render the grid (all three viewports: one pass is as cheap as one viewport)."""
@@ -131,6 +134,30 @@ class Viewport(QtCore.QObject):
             if show:
                 self.stage.set_ghost(key, _on_path_of(motion, result), self.GHOST_COLORS[key])
             self.stage.set_ghost_visible(key, show)
+
+    def set_distance_colours(self, distances_mm, clim=None) -> None:
+        """Colour the joints by ``distances_mm[frame]`` (shape (F, N), mm) from now on, over
+        ``clim`` (default 0 to the 95th percentile, so that frames compare); None: usual colours."""
+        self._distances = distances_mm
+        self._clim = None if distances_mm is None else (clim or (0.0, max(float(np.percentile(distances_mm, 95)), 1e-6)))
+        if self.stage is not None:
+            if distances_mm is None:
+                self.stage.reset_colors()
+            self.show_frame(self.stage.frame)
+
+    def show_distances(self, which, distances_mm, caption: str) -> None:
+        """Joints coloured by distance from clip ``which`` (None: usual colours), the colour range
+        in mm said in the caption (the colour bar of this view)."""
+        self.set_distance_colours(distances_mm if which else None)
+        if self.stage is not None and caption:
+            clim = self.distance_clim
+            self.stage.set_caption(caption + ("" if clim is None else
+                                   f"\njoints: distance from {which.upper()}, dark 0 to bright {clim[1]:.0f} mm"))
+
+    @property
+    def distance_clim(self):
+        """The colour range of :meth:`set_distance_colours` in mm, or None."""
+        return getattr(self, "_clim", None)
 
     def set_camera_preset(self, kind: str) -> None:
         """A side, front or top view of the walk (see :meth:`FollowCamera.preset`)."""

@@ -305,3 +305,22 @@ def test_a_demo_scrolls_its_highlighted_widget_into_view(make_window, wait_resul
     scroll = w.controls_dock.widget()
     top_left = target.mapTo(scroll.viewport(), QtCore.QPoint(0, 0))
     assert 0 <= top_left.y() <= scroll.viewport().height() - target.height()
+
+
+def test_result_coloured_by_distance_from_a_with_its_range(window):
+    w = window
+    synth = w.views["synth"]
+    base = np.array(synth.stage.skeleton._joints.point_data["rgb"]).copy()
+    w.act_dist_a.trigger()
+    assert w.model.options.distance_from == "a"
+    w.clock.seek(20)
+    rgb = np.array(synth.stage.skeleton._joints.point_data["rgb"])
+    assert not np.array_equal(rgb, base)
+    assert "distance from A, dark 0 to bright" in synth.stage._caption_text and "mm" in synth.stage._caption_text
+    w.act_dist_b.trigger()  # one or the other
+    assert w.model.options.distance_from == "b" and not w.act_dist_a.isChecked()
+    assert "distance from B" in synth.stage._caption_text
+    w.act_dist_b.trigger()
+    assert w.model.options.distance_from is None
+    assert np.array_equal(np.array(synth.stage.skeleton._joints.point_data["rgb"]), base)
+    assert "distance from" not in synth.stage._caption_text
