@@ -1,11 +1,19 @@
-"""BVH reading and forward kinematics (issue 2): a 3,000-frame, 96-channel file.
+"""BVH reading and forward kinematics (issues 2, 14 and 15): a 3,000-frame, 96-channel CMU take.
 
 Baseline, measured in the same run: numpy's own text parser (np.loadtxt) on the motion section
 alone, with no hierarchy and no kinematics - the floor for getting the numbers off the disk.
-Run: python benchmarks/load_bvh.py   Target: well under a second.
+Issue 14's target: load_motion (read + FK + units) within 3x of it. Issue 15's: peak memory of
+``info`` on a 100,000-frame file within about 3x the float64 size of its frame data (measured in
+a fresh process, as its peak RSS minus the RSS of the same process before reading).
+Run: python benchmarks/load_bvh.py   (the machine is shared: figures are noisy, ratios less so)
 """
 
 from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import tempfile
 
 import numpy as np
 
@@ -13,21 +21,59 @@ from _common import median_ms, row, shared
 from motionviewer.core.io import load_motion
 from motionviewer.core.io.bvh import forward_kinematics, read_bvh
 
+_PEAK = """
+import resource, sys
+from motionviewer.core.io import load_motion
+import numpy, scipy.linalg  # everything the reader imports, before the baseline
+before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+m = load_motion(sys.argv[1])
+after = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+print(before * 1024, after * 1024, m.n_frames)
+"""
+
+
+def big_file(src, n_frames, folder):
+    """``src`` with its frame block repeated to ``n_frames`` frames."""
+    text = src.read_text()
+    head, _, body = text.partition("MOTION")
+    lines = body.splitlines()
+    start = next(i for i, ln in enumerate(lines) if ln.strip().lower().startswith("frame time"))
+    rows = [ln for ln in lines[start + 1:] if ln.strip()]
+    out = os.path.join(folder, "big.bvh")
+    with open(out, "w") as fh:
+        fh.write(head + "MOTION\n" + f"Frames: {n_frames}\n" + lines[start] + "\n")
+        for k in range(n_frames):
+            fh.write(rows[k % len(rows)] + "\n")
+    return out, len(rows[0].split())
+
+
+def peak_memory(path):
+    out = subprocess.run([sys.executable, "-c", _PEAK, path], capture_output=True, text=True, check=True)
+    before, after, n = (int(x) for x in out.stdout.split())
+    return after - before, n
+
 
 def main():
     path = shared("cmu-142/142_08.bvh")
     bvh = read_bvh(path)
     print(f"{path.name}: {bvh.n_frames} frames, {bvh.motion.shape[1]} channels, {len(bvh.names)} joints")
-    read_ms, _ = median_ms(lambda: read_bvh(path), repeat=5, warmup=1)
-    fk_ms, _ = median_ms(lambda: forward_kinematics(bvh), repeat=5, warmup=1)
-    total_ms, m = median_ms(lambda: load_motion(path), repeat=5, warmup=1)
+    read_ms, _ = median_ms(lambda: read_bvh(path), repeat=7, warmup=1)
+    fk_ms, _ = median_ms(lambda: forward_kinematics(bvh), repeat=7, warmup=1)
+    total_ms, m = median_ms(lambda: load_motion(path), repeat=7, warmup=1)
     lines = path.read_text().splitlines()
     start = next(i for i, l in enumerate(lines) if l.strip().lower().startswith("frame time")) + 1
-    base_ms, _ = median_ms(lambda: np.loadtxt(lines[start:]), repeat=5, warmup=1)
-    row("read_bvh (parse hierarchy + motion)", read_ms, "ms")
-    row("forward_kinematics", fk_ms, "ms")
-    row("load_motion (read + FK + units)", total_ms, "ms", "target well under 1000 ms")
-    row("baseline: np.loadtxt of the motion section only", base_ms, "ms", f"ratio {total_ms / base_ms:.2f}")
+    base_ms, _ = median_ms(lambda: np.loadtxt(lines[start:]), repeat=7, warmup=1)
+    row("read_bvh (parse hierarchy + motion)", read_ms, "ms", f"ratio {read_ms / base_ms:.2f}")
+    row("forward_kinematics (positions + rotations)", fk_ms, "ms")
+    row("load_motion (read + FK + units)", total_ms, "ms", f"ratio {total_ms / base_ms:.2f} (target <= 3)")
+    row("baseline: np.loadtxt of the motion section only", base_ms, "ms")
+    with tempfile.TemporaryDirectory() as tmp:
+        big, n_channels = big_file(path, 100_000, tmp)
+        size = os.path.getsize(big)
+        grown, n = peak_memory(big)
+        data = n * n_channels * 8
+        print(f"100,000-frame copy: {size / 2**20:.0f} MiB of text, frame data {data / 2**20:.0f} MiB as float64")
+        row("load_motion peak memory growth", grown / 2**20, "MiB", f"{grown / data:.2f}x the frame data (target about 3)")
 
 
 if __name__ == "__main__":

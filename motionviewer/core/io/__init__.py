@@ -212,12 +212,11 @@ def motion_from_bvh(bvh, name="motion", source=None, scale=None) -> Motion:
     End Sites with a non-zero offset become joints named ``<parent>_End`` (listed in
     ``meta["end_sites"]``); zero-offset End Sites coincide with their joint and are dropped.
     """
-    from motionviewer.core.io.bvh import forward_kinematics
+    from motionviewer.core.io.bvh import joint_positions
 
-    pos, _ = forward_kinematics(bvh)
     names = list(bvh.names)
     parents = list(bvh.parents)
-    keep = list(range(len(names)))
+    keep = []  # End Sites kept
     end_names = []
     taken = set(names)
     for e, (p, off) in enumerate(bvh.end_sites):
@@ -232,15 +231,17 @@ def motion_from_bvh(bvh, name="motion", source=None, scale=None) -> Motion:
         names.append(nm)
         parents.append(p)
         end_names.append(nm)
-        keep.append(len(bvh.names) + e)
-    pos = pos[:, keep]
+        keep.append(e)
+    # only the kept End Sites, and scaled in place: no second copy of the positions (issue 15)
+    pos = joint_positions(bvh, keep)
     if scale is None:
         scale = guess_scale(pos, parents)
     elif not (np.isfinite(scale) and scale > 0):
         raise MotionFormatError(f"scale must be a positive number of metres per file unit, got {scale!r}", source)
+    pos *= scale
     meta = {"format": "bvh", "end_sites": tuple(end_names), "scale": scale,
             "n_channels": int(bvh.motion.shape[1]), "source_fps": bvh.fps}
-    return Motion(pos * scale, tidy_fps(bvh.fps), tuple(names), tuple(parents), name, source, meta)
+    return Motion(pos, tidy_fps(bvh.fps), tuple(names), tuple(parents), name, source, meta)
 
 
 def _read_bvh(path, *, scale=None) -> Motion:

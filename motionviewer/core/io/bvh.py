@@ -15,6 +15,7 @@ carry position channels equal to the offsets on every joint.
 
 from __future__ import annotations
 
+import io
 import os
 import re
 from dataclasses import dataclass, field
@@ -25,9 +26,9 @@ from motionviewer.core.errors import MotionFormatError
 # numpy Euler matrices: scipy.spatial.transform costs about 0.2 s of a fresh process (benchmarks/startup_cli.py)
 from motionviewer.core.lite import euler_matrices
 # the text helpers live in files.py (asfamc.py uses them too); re-exported for old imports
-from motionviewer.core.io.files import decode_text, read_file_bytes, split_lines
+from motionviewer.core.io.files import check_regular_file, decode_text, memory_budget, read_file_bytes, split_lines
 
-__all__ = ["BvhData", "read_bvh", "parse_bvh", "forward_kinematics", "write_bvh", "format_bvh",
+__all__ = ["BvhData", "read_bvh", "parse_bvh", "forward_kinematics", "joint_positions", "write_bvh", "format_bvh",
            "read_file_bytes", "decode_text", "split_lines"]
 
 _CHANNELS = {
@@ -88,6 +89,10 @@ class BvhData:
 def read_bvh(path) -> BvhData:
     """Read a BVH file.
 
+    The frame block is streamed: it is parsed in chunks of about 4 MiB straight into the
+    (n_frames, n_channels) array, so peak memory is that array plus one chunk, whatever the file's
+    size; a file whose frame data would not fit in the memory available is refused up front.
+
     Parameters
     ----------
     path : str or os.PathLike
@@ -99,37 +104,107 @@ def read_bvh(path) -> BvhData:
     Raises
     ------
     MotionFormatError
-        If the file cannot be opened or is not valid BVH.
+        If the file cannot be opened, is not valid BVH, or its frame data would not fit in memory.
     """
     path = os.fspath(path)
-    raw = read_file_bytes(path, "BVH")
-    return parse_bvh(raw, path)
+    check_regular_file(path, "BVH")
+    try:
+        with open(path, "rb") as fh:
+            return _read_stream(fh, path)
+    except PermissionError:
+        raise MotionFormatError("permission denied", path) from None
+    except OSError as exc:
+        raise MotionFormatError(f"cannot be read: {exc.strerror or exc}", path) from None
 
 
 def parse_bvh(data, path=None) -> BvhData:
     """Parse BVH text (``str`` or ``bytes``); ``path`` only names the source in errors."""
-    text = decode_text(bytes(data), path) if isinstance(data, (bytes, bytearray, memoryview)) else str(data)
+    raw = bytes(data) if isinstance(data, (bytes, bytearray, memoryview)) else str(data).encode("utf-8", "surrogatepass")
+    return _read_stream(io.BytesIO(raw), path)
+
+
+#: bytes read at a time from the frame block (small enough that its temporaries are reused, not
+#: freshly mapped: 256 KiB read a 3,000-frame CMU take 1.5x faster than 4 MiB)
+_CHUNK = 256 * 2**10
+_MOTION_LINE = re.compile(rb"(?:\A|[\r\n])[ \t\f\v]*MOTION(?=\s|\Z)", re.IGNORECASE)
+_LINE_END_B = re.compile(rb"\r\n|\r|\n")
+
+
+def _read_head(fh):
+    """Bytes up to the end of the Frame Time line (or the whole file if it ends first), and the
+    bytes already read beyond it."""
+    buf = bytearray()
+    searched = 0  # the MOTION line is looked for in new bytes only: a 150 MB hierarchy stays linear
+    m = None
+    while True:
+        more = fh.read(max(_CHUNK, len(buf)))
+        buf += more
+        if m is None:
+            m = _MOTION_LINE.search(buf, max(0, buf.rfind(b"\n", 0, searched), buf.rfind(b"\r", 0, searched)))
+            searched = len(buf)
+        if m:
+            # the MOTION line, then two non-blank lines (Frames, Frame Time), each complete
+            pos, found = m.end(), 0
+            for e in _LINE_END_B.finditer(buf, pos):
+                if buf[pos:e.start()].strip():
+                    found += 1
+                    if found == 2:
+                        return bytes(buf[:e.end()]), bytes(buf[e.end():])
+                pos = e.end()
+        if not more:
+            return bytes(buf), b""
+
+
+def _read_stream(fh, path) -> BvhData:
+    head, rest = _read_head(fh)
+    text = decode_text(head, path)
     lines = split_lines(text)
-    if not any(line.strip() for line in lines):
+    if not any(line.strip() for line in lines) and not rest.strip() and not fh.read(1):
         raise MotionFormatError("is empty", path, 1, "the word HIERARCHY")
     parser = _HierarchyParser(lines, path)
     bvh, motion_line = parser.parse()
-    bvh.frame_time, bvh.motion = _parse_motion(lines, motion_line, sum(len(c) for c in bvh.channels), path)
+    n_channels = sum(len(c) for c in bvh.channels)
+    n_frames, bvh.frame_time, first = _motion_header(lines, motion_line, path)
+    need = n_frames * (n_channels + 3 * (len(bvh.names) + len(bvh.end_sites))) * 8
+    if need > memory_budget():
+        raise MotionFormatError(
+            f"{n_frames} frames of {n_channels} channels need {need / 2**30:.1f} GiB with their positions", path, first,
+            f"at most {memory_budget() / 2**30:.1f} GiB (half the memory available)")
+    bvh.motion = _FrameBlock(path, n_frames, n_channels, len(lines) + 1).read(fh, rest, len(head))
     return bvh
+
+
+class _Tokens:
+    """``tokens[i]`` is ``(word, line)``, stored as two lists."""
+
+    __slots__ = ("words", "lines")
+
+    def __init__(self, words, lines):
+        self.words, self.lines = words, lines
+
+    def __len__(self):
+        return len(self.words)
+
+    def __getitem__(self, i):
+        return self.words[i], self.lines[i]
 
 
 class _HierarchyParser:
     def __init__(self, lines, path):
         self.path = path
         self.lines = lines
-        self.tokens = []  # (token, 1-based line)
         self.motion_line = None
+        words, where = [], []  # tokens and their 1-based lines, flat: 100,000 joints parse in seconds
         for i, line in enumerate(lines):
             parts = line.split()
-            if parts and parts[0].upper() == "MOTION":
+            if not parts:
+                continue
+            if parts[0].upper() == "MOTION":
                 self.motion_line = i
                 break
-            self.tokens.extend((t, i + 1) for t in parts)
+            words.extend(parts)
+            where.extend([i + 1] * len(parts))
+        self.tokens = _Tokens(words, where)
         self.pos = 0
 
     def error(self, message, expected=None, line=None):
@@ -251,7 +326,8 @@ class _HierarchyParser:
         channels.append(tuple(chans))
 
 
-def _parse_motion(lines, motion_line, n_channels, path):
+def _motion_header(lines, motion_line, path):
+    """``(n_frames, frame_time, line of the first frame)`` from the lines after MOTION."""
     i = motion_line + 1
 
     def header(label, idx):
@@ -281,48 +357,118 @@ def _parse_motion(lines, motion_line, n_channels, path):
         raise MotionFormatError(f"frame time {ft_tok!r} is not a number", path, i, "'Frame Time: <seconds>'") from None
     if not np.isfinite(frame_time) or frame_time <= 0:
         raise MotionFormatError(f"frame time is {ft_tok}", path, i, "a positive number of seconds")
-    rows = []
-    row_lines = []
-    for k in range(i, len(lines)):
-        s = lines[k]
-        if s.strip():
-            rows.append(s)
-            row_lines.append(k + 1)
-    if len(rows) < n_frames:
-        where = row_lines[-1] if row_lines else i
-        raise MotionFormatError(
-            f"declares {n_frames} frames but has {len(rows)} (truncated?)", path, where, f"{n_frames} lines of {n_channels} values")
-    if len(rows) > n_frames:
-        raise MotionFormatError(
-            f"declares {n_frames} frames but has {len(rows)} lines of motion", path, row_lines[n_frames], f"{n_frames} lines")
-    if n_channels == 0:
-        return frame_time, np.zeros((n_frames, 0))
-    split = [s.split() for s in rows]
-    # checked per row, not only in total: a short row followed by a long one would otherwise
-    # reshape silently into shifted channels
-    for parts, ln in zip(split, row_lines):
-        if len(parts) != n_channels:
-            raise MotionFormatError(f"a frame has {len(parts)} values", path, ln, f"{n_channels} values, one per channel")
-    try:
-        values = np.array(split, dtype=np.float64)
-    except ValueError:
-        values = np.empty((n_frames, n_channels))
-        for r, (parts, ln) in enumerate(zip(split, row_lines)):
+    return n_frames, frame_time, i
+
+
+class _FrameBlock:
+    """Parses the frame block chunk by chunk into a preallocated (n_frames, n_channels) array.
+
+    Each chunk goes through ``np.loadtxt`` (numpy's C parser); a chunk it rejects, or whose
+    values are out of range, is parsed again line by line to report the exact line and reason.
+    """
+
+    def __init__(self, path, n_frames, n_channels, first_line):
+        self.path, self.n_frames, self.n_channels = path, n_frames, n_channels
+        self.values = np.empty((n_frames, n_channels))
+        self.rows = 0  # frames filled
+        self.line = first_line  # 1-based line number of the chunk's first line
+        self.last_row_line = first_line - 1
+        self.extra, self.extra_line = 0, None  # rows beyond n_frames, and where they start
+
+    def read(self, fh, rest, offset):
+        carry = rest
+        while True:
+            more = fh.read(_CHUNK)
+            data = carry + more
+            if more:
+                cut = max(data.rfind(b"\n"), data.rfind(b"\r") if b"\n" not in data else -1) + 1
+                if cut <= 0:
+                    carry = data
+                    continue
+                chunk, carry = data[:cut], data[cut:]
+            else:
+                chunk, carry = data, b""
+            self._chunk(chunk, offset)
+            offset += len(chunk)
+            if not more:
+                break
+        if self.extra_line is not None:
+            raise MotionFormatError(f"declares {self.n_frames} frames but has {self.n_frames + self.extra} lines of motion",
+                                    self.path, self.extra_line, f"{self.n_frames} lines")
+        if self.rows < self.n_frames:
+            raise MotionFormatError(f"declares {self.n_frames} frames but has {self.rows} (truncated?)", self.path,
+                                    self.last_row_line, f"{self.n_frames} lines of {self.n_channels} values")
+        return self.values
+
+    def _chunk(self, chunk, offset):
+        try:
+            text = chunk.decode("utf-8")
+        except UnicodeDecodeError as exc:
+            line = self.line + len(split_lines(chunk[: exc.start].decode("utf-8", "replace"))) - (
+                0 if chunk[: exc.start].endswith((b"\n", b"\r")) or exc.start == 0 else 1)
+            raise MotionFormatError(f"is not UTF-8 text (byte 0x{chunk[exc.start]:02x} at offset {offset + exc.start})",
+                                    self.path, line, "UTF-8 BVH text") from None
+        # np.loadtxt takes CRLF as it is; only lone CRs (old Mac files) need rewriting
+        if "\r" in text and text.count("\r") != text.count("\r\n"):
+            text = text.replace("\r\n", "\n").replace("\r", "\n")
+        n_lines = text.count("\n") + (0 if text.endswith("\n") or not text else 1)
+        if self.extra_line is not None:
+            self.extra += sum(1 for t in text.split("\n") if t.strip())
+        elif text.strip():
+            if not self._fast(text):
+                self._slow(text.split("\n"))
+        self.line += n_lines
+
+    def _fast(self, text) -> bool:
+        if self.n_channels == 0:
+            return False
+        try:
+            arr = np.loadtxt(io.StringIO(text), dtype=np.float64, comments=None, ndmin=2)
+        except ValueError:
+            return False
+        n = arr.shape[0]
+        if arr.shape[1] != self.n_channels or self.rows + n > self.n_frames:
+            return False
+        if not np.isfinite(arr).all() or (np.abs(arr) > MAX_ABS).any():
+            return False
+        self.values[self.rows:self.rows + n] = arr
+        self.rows += n
+        self.last_row_line = self.line + text.rstrip().count("\n")
+        return True
+
+    def _slow(self, lines):
+        """Line by line, with the old reader's messages (the chunk holds an error, or all is well
+        and the fast path could not take it, e.g. zero channels)."""
+        for k, s in enumerate(lines):
+            if not s.strip():
+                continue
+            ln = self.line + k
+            if self.rows >= self.n_frames:  # one row too many: count the rest for the message
+                self.extra_line = self.extra_line or ln
+                self.extra += 1
+                continue
+            parts = s.split()
+            if self.n_channels == 0:  # a frame of no values (the line's content is not read)
+                self.rows += 1
+                self.last_row_line = ln
+                continue
+            if len(parts) != self.n_channels:
+                raise MotionFormatError(f"a frame has {len(parts)} values", self.path, ln,
+                                        f"{self.n_channels} values, one per channel")
+            row = self.values[self.rows]
             for c, t in enumerate(parts):
                 try:
-                    values[r, c] = float(t)
+                    row[c] = float(t)
                 except ValueError:
-                    raise MotionFormatError(f"value {t[:30]!r} is not a number", path, ln, "numbers") from None
-    bad = ~np.isfinite(values)
-    if bad.any():
-        r = int(np.argwhere(bad)[0, 0])
-        raise MotionFormatError("a frame holds NaN or infinite values", path, row_lines[r], "finite numbers")
-    big = np.abs(values) > MAX_ABS
-    if big.any():
-        r, c = (int(x) for x in np.argwhere(big)[0])
-        raise MotionFormatError(f"a frame holds the value {values[r, c]:g}", path, row_lines[r],
-                                f"a magnitude of at most {MAX_ABS:g}")
-    return frame_time, values
+                    raise MotionFormatError(f"value {t[:30]!r} is not a number", self.path, ln, "numbers") from None
+            if not np.isfinite(row).all():
+                raise MotionFormatError("a frame holds NaN or infinite values", self.path, ln, "finite numbers")
+            big = np.abs(row) > MAX_ABS
+            if big.any():
+                raise MotionFormatError(f"a frame holds the value {row[np.argmax(big)]:g}", self.path, ln,
+                                        f"a magnitude of at most {MAX_ABS:g}")
+            self.rows += 1
+            self.last_row_line = ln
 
 
 def forward_kinematics(bvh: BvhData, frames=None):
@@ -342,35 +488,137 @@ def forward_kinematics(bvh: BvhData, frames=None):
         World rotation matrix of each joint.
     """
     motion = bvh.motion if frames is None else bvh.motion[frames]
-    n_frames = motion.shape[0]
-    n_joints = len(bvh.names)
-    starts = bvh.channel_slices()
-    pos = np.empty((n_frames, n_joints + len(bvh.end_sites), 3))
-    rot = np.empty((n_frames, n_joints, 3, 3))
-    eye = np.broadcast_to(np.eye(3), (n_frames, 3, 3))
-    for j in range(n_joints):
-        chans = bvh.channels[j]
-        s = starts[j]
-        local_t = np.broadcast_to(bvh.offsets[j], (n_frames, 3)).copy()
-        axes, cols = "", []
-        for c, name in enumerate(chans):
-            kind, which = _CHANNELS[name.lower()]
-            if kind == "pos":
-                local_t[:, which] = motion[:, s + c]
-            else:
-                axes += which
-                cols.append(s + c)
-        local_r = euler_matrices(axes, motion[:, cols], degrees=True) if axes else eye
-        p = bvh.parents[j]
-        if p < 0:
-            rot[:, j] = local_r
-            pos[:, j] = local_t
-        else:
-            rot[:, j] = rot[:, p] @ local_r
-            pos[:, j] = pos[:, p] + np.einsum("fij,fj->fi", rot[:, p], local_t)
-    for e, (p, off) in enumerate(bvh.end_sites):
-        pos[:, n_joints + e] = pos[:, p] + rot[:, p] @ off
+    plan = _FkPlan(bvh)
+    n = motion.shape[0]
+    pos = np.empty((n, plan.n_joints + len(bvh.end_sites), 3))
+    rot = np.empty((n, plan.n_joints, 3, 3))
+    for lo in range(0, n, plan.block):
+        sl = slice(lo, min(n, lo + plan.block))
+        p, rot[sl] = plan.run(motion[sl])
+        pos[sl, :plan.n_joints] = p
+        pos[sl, plan.n_joints:] = plan.end_sites(p, rot[sl], range(len(bvh.end_sites)))
     return pos, rot
+
+
+def joint_positions(bvh: BvhData, end_sites=()):
+    """World positions of the joints and the chosen End Sites, computed a block of frames at a
+    time so no (n_frames, n_joints, 3, 3) rotation array is ever held.
+
+    Parameters
+    ----------
+    bvh : BvhData
+    end_sites : sequence of int
+        Indices into ``bvh.end_sites`` to include, after the joints.
+
+    Returns
+    -------
+    ndarray, shape (n_frames, n_joints + len(end_sites), 3)
+        File units.
+    """
+    plan = _FkPlan(bvh)
+    n = bvh.n_frames
+    out = np.empty((n, plan.n_joints + len(end_sites), 3))
+    for lo in range(0, n, plan.block):
+        sl = slice(lo, min(n, lo + plan.block))
+        p, r = plan.run(bvh.motion[sl])
+        out[sl, :plan.n_joints] = p
+        out[sl, plan.n_joints:] = plan.end_sites(p, r, end_sites)
+    return out
+
+
+class _FkPlan:
+    """Forward kinematics vectorised over frames and over the joints of each tree depth.
+
+    Local rotations are built for all joints sharing a rotation order in one call; world
+    transforms are then composed depth by depth (every joint of a depth at once), so a wide
+    skeleton costs a few numpy calls and a deep chain one small step per level.
+    """
+
+    def __init__(self, bvh):
+        self.bvh = bvh
+        self.n_joints = nj = len(bvh.names)
+        starts = bvh.channel_slices() if nj else []
+        groups, pj, pc, pcol = {}, [], [], []
+        for j, chans in enumerate(bvh.channels):
+            axes, cols = "", []
+            for c, name in enumerate(chans):
+                kind, which = _CHANNELS[name.lower()]
+                if kind == "pos":
+                    pj.append(j), pc.append(which), pcol.append(starts[j] + c)
+                else:
+                    axes += which
+                    cols.append(starts[j] + c)
+            if axes:
+                groups.setdefault(axes, ([], []))
+                groups[axes][0].append(j)
+                groups[axes][1].append(cols)
+        self.groups = [(axes, np.array(js), np.array(cs)) for axes, (js, cs) in groups.items()]
+        self.pos_chan = (np.array(pj, dtype=int), np.array(pc, dtype=int), np.array(pcol, dtype=int))
+        depth = np.zeros(nj, dtype=int)
+        for j, p in enumerate(bvh.parents):
+            depth[j] = 0 if p < 0 else depth[p] + 1
+        order = np.argsort(depth, kind="stable")
+        bounds = np.flatnonzero(np.diff(depth[order])) + 1
+        parents = np.asarray(bvh.parents, dtype=int)
+        self.levels = [(idx, parents[idx]) for idx in np.split(order, bounds)] if nj else []
+        # about 8,000 joint-frames per block: the temporaries stay in cache and are reused rather
+        # than freshly mapped (page faults made whole-clip blocks 3x slower)
+        self.block = max(1, 2**13 // max(1, nj))
+        self._work = None
+
+    def run(self, motion):
+        """Positions (F, J, 3) and world rotations (F, J, 3, 3) of one block of frames."""
+        f, nj = motion.shape[0], self.n_joints
+        if self._work is None or self._work[0].shape[0] < f:
+            # kept between blocks: fresh arrays of this size cost page faults on every block
+            self._work = (np.empty((f, nj, 3, 3)), np.empty((f, nj, 3)))
+        local_r, local_t = self._work[0][:f], self._work[1][:f]
+        local_r[:] = np.eye(3)
+        for axes, js, cols in self.groups:
+            ang = motion[:, cols.ravel()].reshape(f * len(js), len(axes))
+            local_r[:, js] = _euler_degrees(axes, ang).reshape(f, len(js), 3, 3)
+        local_t[:] = self.bvh.offsets
+        pj, pc, pcol = self.pos_chan
+        if len(pj):
+            local_t[:, pj, pc] = motion[:, pcol]
+        rot = np.empty_like(local_r)
+        pos = np.empty_like(local_t)
+        for idx, par in self.levels:
+            if par[0] < 0:
+                rot[:, idx], pos[:, idx] = local_r[:, idx], local_t[:, idx]
+                continue
+            rp = rot[:, par]
+            rot[:, idx] = rp @ local_r[:, idx]
+            pos[:, idx] = pos[:, par] + (rp @ local_t[:, idx, :, None])[..., 0]
+        return pos, rot
+
+    def end_sites(self, pos, rot, which):
+        """Positions (F, len(which), 3) of End Sites ``which`` from a block's joints."""
+        which = list(which)
+        if not which:
+            return np.empty((pos.shape[0], 0, 3))
+        par = np.array([self.bvh.end_sites[e][0] for e in which])
+        off = np.array([self.bvh.end_sites[e][1] for e in which], dtype=float)
+        return pos[:, par] + (rot[:, par] @ off[None, :, :, None])[..., 0]
+
+
+def _euler_degrees(axes, degrees):
+    """Intrinsic rotation matrices ``R(axes[0]) @ R(axes[1]) @ ...`` of angles in degrees,
+    shape (n, len(axes)) -> (n, 3, 3); the same as ``euler_matrices(axes, ..., degrees=True)``.
+
+    Each elementary rotation only mixes two columns of the product so far, so it is applied to
+    those in place: two array expressions per axis instead of a 3x3 product over every frame.
+    """
+    rad = np.deg2rad(degrees)
+    out = np.zeros((rad.shape[0], 3, 3))
+    out[:, 0, 0] = out[:, 1, 1] = out[:, 2, 2] = 1.0
+    for k, ax in enumerate(axes):
+        c, s = np.cos(rad[:, k])[:, None], np.sin(rad[:, k])[:, None]
+        i, j = {"X": (1, 2), "Y": (2, 0), "Z": (0, 1)}[ax]
+        ci = out[:, :, i].copy()
+        out[:, :, i] = ci * c + out[:, :, j] * s
+        out[:, :, j] = out[:, :, j] * c - ci * s
+    return out
 
 
 def format_bvh(bvh: BvhData, precision: int = 6) -> str:
