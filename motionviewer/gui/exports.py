@@ -40,6 +40,9 @@ class Exports:
         self.dialog = None
 
     # -- helpers -----------------------------------------------------------------------------
+        #: the export dialog's last choices (unit, axes, stretch), offered again next time
+        self.options = dict(EXPORT_DEFAULTS)
+
     def _start_dir(self) -> str:
         return self.window.settings.value("last_dir", "", type=str) or os.getcwd()
 
@@ -113,18 +116,24 @@ class Exports:
             return
         if not os.path.splitext(path)[1]:
             path += "." + ("npz" if "npz" in chosen else "csv" if "csv" in chosen else "glb" if "glb" in chosen else "bvh")
+        dialog = ExportOptions(self.window, os.path.splitext(path)[1].lower(), self.options)
+        if dialog.exec() != QtWidgets.QDialog.DialogCode.Accepted:
+            return
+        self.options = dialog.values()
         try:
-            self.export_motion(path)
+            self.export_motion(path, **self.options)
         except (MotionViewerError, OSError) as exc:
             self.window.show_error("Cannot export the motion", str(exc))
         else:
             self._status(f"saved {path} (+ {os.path.basename(path)}.json)")
 
-    def export_motion(self, path) -> str:
-        """Write the current synthesised motion (.bvh, .npz or .csv) and its JSON sidecar, atomically.
+    def export_motion(self, path, unit="m", up="y", forward="+z", stretch=False) -> str:
+        """Write the current synthesised motion (.bvh, .glb, .npz or .csv) and its JSON sidecar, atomically.
 
-        The sidecar holds every parameter and metric and both inputs, so
-        ``motionviewer synth --params <path>.json`` reproduces the file.
+        ``unit``, ``up``, ``forward`` and ``stretch`` are those of ``synth --out`` (metres, Y up,
+        facing +Z and rotations only by default, the same everywhere; see
+        :mod:`motionviewer.core.io.axes`). The sidecar holds every parameter and metric and both
+        inputs, so ``motionviewer synth --params <path>.json`` reproduces the file.
         """
         from motionviewer.core.io.export import result_record, save_motion
 
@@ -132,7 +141,8 @@ class Exports:
         if model.result is None:
             raise MotionViewerError("there is no synthesised motion yet")
         rec = result_record(model.result, {"a": model.specs.get("a"), "b": model.specs.get("b")})
-        return save_motion(model.result.motion, path, sidecar=rec)
+        return save_motion(model.result.motion, path, sidecar=rec, unit=unit, up=up, forward=forward,
+                           stretch=stretch)
 
     # -- video -------------------------------------------------------------------------------
     def export_video_dialog(self) -> None:
@@ -187,3 +197,68 @@ class Exports:
             w.render_all()
         self._status(f"saved {path} ({info['n_frames']} frames)")
         return True
+
+
+#: what the export options default to: the command line's defaults (motionviewer.core.io.axes)
+EXPORT_DEFAULTS = {"unit": "m", "up": "y", "forward": "+z", "stretch": False}
+_FORWARDS = ("+z", "-z", "+x", "-x", "+y", "-y")
+
+
+class ExportOptions(QtWidgets.QDialog):
+    """Unit, up axis, forward axis and (BVH) stretch channels for a motion export.
+
+    Parameters
+    ----------
+    parent : QWidget
+    suffix : str
+        The file's suffix (``.bvh``, ``.glb``, ``.npz``, ``.csv``): glTF is metres, Y up, facing +Z
+        by its specification, so those are fixed there; stretch channels are BVH's only.
+    values : dict
+        The choices to start from (``unit``, ``up``, ``forward``, ``stretch``).
+    """
+
+    def __init__(self, parent, suffix: str, values: dict) -> None:
+        super().__init__(parent)
+        self.setWindowTitle("Export options")
+        form = QtWidgets.QFormLayout(self)
+        self.unit = self._combo(("m", "cm", "mm"), values.get("unit", "m"),
+                                "file unit: metres suit Blender, glTF, Unity and three.js")
+        self.up = self._combo(("y", "z"), values.get("up", "y"), "the file's up axis (Blender and Unreal use Z)")
+        self.forward = self._combo(_FORWARDS, values.get("forward", "+z"), "the axis the figure faces in the file")
+        self.stretch = QtWidgets.QCheckBox("per-joint position channels (exact positions; many readers refuse them)")
+        self.stretch.setChecked(bool(values.get("stretch", False)))
+        # the forward axis must be across the up axis: Z up (Blender, Unreal) faces -Y by default
+        self.up.currentTextChanged.connect(self._on_up)
+        glb, bvh = suffix == ".glb", suffix == ".bvh"
+        for w in (self.unit, self.up, self.forward):
+            w.setEnabled(not glb)
+        self.stretch.setEnabled(bvh)
+        form.addRow("unit", self.unit)
+        form.addRow("up axis", self.up)
+        form.addRow("facing", self.forward)
+        form.addRow("", self.stretch)
+        buttons = QtWidgets.QDialogButtonBox(QtWidgets.QDialogButtonBox.StandardButton.Ok
+                                             | QtWidgets.QDialogButtonBox.StandardButton.Cancel)
+        buttons.accepted.connect(self.accept)
+        buttons.rejected.connect(self.reject)
+        form.addRow(buttons)
+
+    def _on_up(self, up: str) -> None:
+        if self.forward.currentText().lstrip("+-") == up:
+            self.forward.setCurrentText("-y" if up == "z" else "+z")
+
+    @staticmethod
+    def _combo(choices, current, tip):
+        box = QtWidgets.QComboBox()
+        box.addItems(list(choices))
+        box.setCurrentText(current if current in choices else choices[0])
+        box.setToolTip(tip)
+        return box
+
+    def values(self) -> dict:
+        """The choices, as ``export_motion``'s keyword arguments."""
+        out = {"unit": self.unit.currentText(), "up": self.up.currentText(), "forward": self.forward.currentText(),
+               "stretch": self.stretch.isChecked() and self.stretch.isEnabled()}
+        if not self.unit.isEnabled():  # glTF: metres, Y up, facing +Z by its specification
+            out.update(unit="m", up="y", forward="+z")
+        return out

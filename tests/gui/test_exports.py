@@ -69,3 +69,29 @@ def test_export_errors_are_dialogs(demo_window, tmp_path, dialogs):
     with pytest.raises(MotionViewerError):
         w.export_motion(tmp_path / "x.txt")
     assert w.result is not None
+
+
+def test_export_options_dialog_and_units(demo_window, tmp_path):
+    """The viewer's export takes synth's unit, axes and stretch options; its dialog offers them
+    (glTF's frame fixed by its specification) and remembers the last choice."""
+    from motionviewer.core.io import load_motion
+    from motionviewer.gui.exports import EXPORT_DEFAULTS, ExportOptions
+
+    w = demo_window
+    out = tmp_path / "walk_cm.npz"
+    w.export_motion(out, unit="cm", up="z", forward="-y")
+    back = load_motion(out)  # npz records unit and axes: it reads back in metres, Y up
+    np.testing.assert_allclose(back.positions, w.result.motion.positions, atol=1e-9)
+    raw = np.load(out)
+    assert float(np.abs(raw["positions"]).max()) > 10.0  # centimetres in the file
+    d = ExportOptions(w, ".bvh", EXPORT_DEFAULTS)
+    assert d.values() == EXPORT_DEFAULTS  # metres, Y up, facing +Z, rotations only
+    d.unit.setCurrentText("cm")
+    d.stretch.setChecked(True)
+    d.up.setCurrentText("z")  # Blender's frame: the forward axis follows to -y
+    assert d.values() == {"unit": "cm", "up": "z", "forward": "-y", "stretch": True}
+    g = ExportOptions(w, ".glb", {"unit": "cm", "up": "z", "forward": "-x", "stretch": True})
+    assert g.values() == {"unit": "m", "up": "y", "forward": "+z", "stretch": False}
+    assert not g.unit.isEnabled() and not g.stretch.isEnabled()
+    d.close()
+    g.close()
