@@ -122,3 +122,11 @@ def test_oversized_gif_points_to_mp4(result, tmp_path):
     with pytest.raises(ParameterError, match="write an .mp4"):
         synthesis_video(tmp_path / "huge.gif", result, size=(4000, 2000), fps=120)
     assert os.listdir(tmp_path) == []
+
+
+def test_caption_names_the_synthesis_and_feet():
+    from motionviewer.core.pipeline import Params
+    from motionviewer.export.video import params_caption
+
+    assert params_caption(Params()).endswith(" interpolate")
+    assert params_caption(Params(synthesis="paper", feet="off")).endswith(" paper feet=off")

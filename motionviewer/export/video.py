@@ -74,7 +74,8 @@ def parse_size(text) -> tuple:
 
 
 def params_caption(params) -> str:
-    """One line naming the parameters that shaped a result, e.g. ``blend alpha=0.5 k=10 f=0.1``."""
+    """One line naming the parameters that shaped a result, e.g. ``blend alpha=0.5 k=10 f=0.1 interpolate``
+    (the feet named where they are not the default, kept above the floor)."""
     p = params
     head = f"{p.mode} alpha={p.alpha:g}"
     if p.mode == "exchange":
@@ -82,6 +83,8 @@ def params_caption(params) -> str:
     tail = f" k={p.k} f={p.f:g}" + (f" m={p.levels}" if p.levels != 1 else "")
     if p.reading != "consistent":
         tail += f" {p.reading}"
+    # every output names the form of the result and what was done to the feet
+    tail += f" {getattr(p, 'synthesis', 'paper')}" + ("" if getattr(p, "feet", "off") == "floor" else f" feet={p.feet}")
     return head + tail
 
 
