@@ -15,6 +15,7 @@ import os
 import shutil
 import subprocess
 import sys
+import time
 
 from motionviewer.core.errors import MotionViewerError, ParameterError
 
@@ -137,6 +138,76 @@ def _wait_idle(window, timeout_s=120.0):
         time.sleep(0.005)
 
 
+class _FirstPaint:
+    """Calls ``then()`` once, on the first paint event of a widget (an event filter)."""
+
+    def __init__(self, widget, then):
+        from qtpy import QtCore
+
+        class Filter(QtCore.QObject):
+            def eventFilter(inner, obj, event):  # noqa: N802,N805 (Qt's name; inner is the filter)
+                if event.type() == QtCore.QEvent.Type.Paint and not self.done:
+                    self.done = True
+                    then()
+                return False
+
+        self.done = False
+        self.filter = Filter(widget)
+        widget.installEventFilter(self.filter)
+
+
+def boot_window(app, size=None, user_mapping=None, restore=True):
+    """The interactive start: a splash painted first, then the 3D imports and the main window.
+
+    The splash needs only qtpy, so it is on screen well within a second of the process start;
+    pyvista/VTK are imported (the ~2 s floor) and the viewports built while it says so, and the
+    main window replaces it as soon as it is painted. The clips are not opened here: the caller
+    opens them once the window is live.
+
+    Returns
+    -------
+    (MainWindow, Splash)
+        The window, shown and painted; the splash, closed. ``splash.painted_before_window`` is
+        True when the splash had painted before the window was built (tests read it).
+    """
+    from qtpy import QtCore, QtWidgets
+
+    from motionviewer.gui.splash import Splash, log_event
+
+    splash = Splash(n_steps=3)
+    splash.show_now()
+    splash.step("loading the 3D engine (pyvista, VTK)...")
+    from motionviewer.gui.main_window import MainWindow  # the heavy import, with the splash up
+
+    splash.step("building the viewports...")
+    splash.painted_before_window = splash.painted
+    window = MainWindow(restore=restore)
+    window.user_mapping = user_mapping
+    if size is not None:
+        window.resize(int(size[0]), int(size[1]))
+    splash.step("opening the clips...")
+    painted = _FirstPaint(window, lambda: log_event("live"))
+    window.show()
+    t0 = time.perf_counter()
+    while not painted.done and time.perf_counter() - t0 < 5.0:
+        QtWidgets.QApplication.processEvents(QtCore.QEventLoop.ProcessEventsFlag.AllEvents, 20)
+    window.grid.render()
+    splash.close()
+    if os.environ.get("MOTIONVIEWER_STARTUP_QUIT"):  # benchmarks/startup.py: stop once the clips are shown
+        window.result_shown.connect(lambda _r: (log_event("clips"), QtCore.QTimer.singleShot(0, app.quit)))
+    return window, splash
+
+
+def _open_first(window, a, b, params, demo):
+    """Open the first pair in the live window (saved parameters unless given), then the demo."""
+    saved = window.saved_params() if params is None else None
+    ok = window.open_pair(a, b, params if params is not None else saved)
+    if ok and demo is not None:
+        window.apply_demo(demo)
+    if not ok:
+        log.warning("starting without clips")
+
+
 def teardown(window) -> None:
     """Close the window and its plotters in the order that does not crash (see DESIGN.md)."""
     import pyvista as pv
@@ -209,22 +280,18 @@ def run_viewer(a=None, b=None, params=None, screenshot=None, frame=None, viewpor
     app = make_app()
     from qtpy import QtCore
 
+    if not headless:
+        with _SlotErrors(interactive=True):
+            window, _splash = boot_window(app, size=size, user_mapping=user_mapping)
+            # the clips are read with the window live (open_pair keeps painting while it waits)
+            QtCore.QTimer.singleShot(0, lambda: _open_first(window, a, b, params, demo))
+            return int(app.exec())
     from motionviewer.gui.main_window import MainWindow
 
-    window = MainWindow(restore=not headless)
+    window = MainWindow(restore=False)
     window.user_mapping = user_mapping
     if size is not None:
         window.resize(int(size[0]), int(size[1]))
-    if not headless:
-        with _SlotErrors(interactive=True):
-            saved = window.saved_params() if params is None else None
-            ok = window.open_pair(a, b, params if params is not None else saved)
-            window.show()
-            if ok and demo is not None:
-                window.apply_demo(demo)
-            if not ok:
-                log.warning("starting without clips")
-            return int(app.exec())
     errors = _SlotErrors(interactive=False)
     try:
         errors.__enter__()
