@@ -1,6 +1,6 @@
 """Named public motion datasets, fetched on demand into a per-user cache.
 
-``motionviewer data fetch bandai`` downloads the files of a dataset with :mod:`pooch`, each
+``motionviewer data fetch bandai`` downloads the files of a dataset with :mod:`requests`, each
 checked against the SHA-256 in :data:`DATASETS` (computed from the upstream bytes); afterwards the
 clips open by name anywhere a file is taken: ``bandai:walk_old_001``, ``cmu142:142_08``.
 
@@ -13,11 +13,15 @@ Design choices
 - **Where files come from.** The pinned upstream commit (raw GitHub URLs), overridable per
   dataset by the ``base_url`` argument or ``MOTIONVIEWER_DATA_URL_<NAME>`` (e.g.
   ``MOTIONVIEWER_DATA_URL_BANDAI``): a mirror, or a local server in the tests.
-- **Atomic, verified, resumable by file.** pooch streams each download to a temporary file in the
-  dataset folder, checks its hash and only then renames it into place; a wrong hash deletes the
+- **Atomic, verified, resumable by file.** Each download streams to a temporary file in the
+  dataset folder, hashed on the way, and only then is renamed into place; a wrong hash deletes the
   temporary file, so a corrupted download is never cached. A file already present with the right
   hash is not downloaded again, so an interrupted fetch resumes with the files still missing (the
-  files are small, 0.2-3 MB; pooch does not resume a partial file).
+  files are small, 0.2-3 MB; a partial file is not resumed).
+- **Bounded.** The registry knows every file's size, so a download stops at the first byte
+  beyond it (a lying Content-Length, an endless body, a gzip bomb), when the server stalls
+  (:data:`STALL_SECONDS`) and at an overall deadline from the size; a FIFO or a link to a device
+  in a cached file's place is replaced, never read. (pooch did none of this, hence our own loop.)
 - **Licences travel with the data.** Each fetch writes ``LICENSE.txt`` and ``CITATION.txt`` into
   the dataset folder and logs them; ``motionviewer data fetch`` prints them.
 - Opening a clip never downloads: a missing dataset is an error that says which command fetches
@@ -211,9 +215,18 @@ def base_url_for(name, base_url=None) -> str:
     return url if url.endswith("/") else url + "/"
 
 
-def _file_sha256(path) -> str:
+def _file_sha256(path, size=None):
+    """SHA-256 of a cached file, or ``None`` when it is not a regular file (of ``size`` bytes):
+    a FIFO or a link to ``/dev/zero`` in its place must not block or spin the check."""
     import hashlib
+    import stat
 
+    try:
+        st = os.stat(path)
+    except OSError:
+        return None
+    if not stat.S_ISREG(st.st_mode) or (size is not None and st.st_size != size):
+        return None
     h = hashlib.sha256()
     with open(path, "rb") as fh:
         for chunk in iter(lambda: fh.read(1 << 20), b""):
@@ -242,7 +255,7 @@ def status(name, data_dir=None, verify=False) -> dict:
         path = folder / fname
         if not path.is_file():
             missing.append(fname)
-        elif path.stat().st_size != size or (verify and _file_sha256(path) != sha):
+        elif path.stat().st_size != size or (verify and _file_sha256(path, size) != sha):
             bad.append(fname)
         else:
             present.append(fname)
@@ -262,8 +275,24 @@ def _write_notices(ds: Dataset, folder: Path):
     atomic_write_text(folder / "CITATION.txt", f"{ds.title}\n\nPlease cite:\n{ds.citation}")
 
 
-def fetch(name, *, data_dir=None, base_url=None, progress=True, timeout=60) -> Path:
+#: no byte for this long from the server ends a download
+STALL_SECONDS = 30.0
+#: a file's download must end within this, plus a second per 20 kB of its size (a server that
+#: trickles one byte a second never stalls)
+DEADLINE_SECONDS = 60.0
+DEADLINE_BYTES_PER_SECOND = 20_000
+
+
+def fetch(name, *, data_dir=None, base_url=None, progress=True, timeout=STALL_SECONDS, deadline=None) -> Path:
     """Download every file of dataset ``name`` that is not yet in the cache, verifying each.
+
+    Each file is streamed into a temporary file beside its target while its SHA-256 is computed;
+    the download stops (and nothing is kept) when the server sends no byte for ``timeout``
+    seconds, when ``deadline`` passes, or as soon as it sends more bytes than the registry's
+    size for the file (a wrong Content-Length, an endless body or a compression bomb cannot fill
+    the disk). Only a complete file with the right hash replaces the target, so an interrupted
+    fetch (SIGTERM, Ctrl-C) leaves nothing behind, and a folder this fetch created is removed
+    again when nothing could be downloaded.
 
     Parameters
     ----------
@@ -276,7 +305,10 @@ def fetch(name, *, data_dir=None, base_url=None, progress=True, timeout=60) -> P
     progress : bool
         Show a tqdm progress bar per file on stderr.
     timeout : float
-        Seconds to wait for the server on each request.
+        Stall timeout: seconds without a byte from the server (connecting included).
+    deadline : float, optional
+        Seconds each file may take in all; by default :data:`DEADLINE_SECONDS` plus a second per
+        :data:`DEADLINE_BYTES_PER_SECOND` bytes of it.
 
     Returns
     -------
@@ -287,74 +319,130 @@ def fetch(name, *, data_dir=None, base_url=None, progress=True, timeout=60) -> P
     ------
     DatasetError
         One line: the machine is offline or the server unreachable, the server answered with an
-        error, a download's hash did not match (the file is not kept), or the folder cannot be
-        written.
+        error, stalled, was too slow or sent too much, a download's hash did not match (the file
+        is not kept), or the folder cannot be written.
     """
-    import pooch
-
     ds = _dataset(name)
     folder = dataset_dir(name, data_dir)
     url = base_url_for(name, base_url)
+    created = not folder.exists()
     try:
         folder.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise DatasetError(f"cannot create the data folder {folder}: {exc.strerror or exc}") from None
-    registry = {f: f"sha256:{sha}" for f, (sha, _) in ds.files.items()}
-    store = pooch.create(path=folder, base_url=url, registry=registry, retry_if_failed=0)
     log.info("%s: %s, licence %s", ds.name, ds.title, ds.licence)
-    # pooch announces every download on its own stderr handler; our caller reports instead
-    pooch_log = pooch.get_logger()
-    level = pooch_log.level
-    pooch_log.setLevel(logging.WARNING)
     try:
-        _fetch_files(ds, folder, url, store, progress, timeout)
-    finally:
-        pooch_log.setLevel(level)
+        for fname, (sha, size) in ds.files.items():
+            if _file_sha256(folder / fname, size) != sha:
+                _download(ds, fname, url, folder, progress, timeout, deadline)
+    except BaseException:
+        if created:
+            _remove_if_empty(folder)
+        raise
     _write_notices(ds, folder)
     log.info("%s: %d files in %s", ds.name, len(ds.files), folder)
     return folder
 
 
-def _fetch_files(ds, folder, url, store, progress, timeout):
-    import pooch
+def _remove_if_empty(folder):
+    import contextlib
+
+    with contextlib.suppress(OSError):
+        folder.rmdir()  # fails (and is left) when anything is in it
+    with contextlib.suppress(OSError):
+        folder.parent.rmdir()
+
+
+def _download(ds, fname, url, folder, progress, timeout, deadline):
+    """Stream one file into place (see :func:`fetch`)."""
+    import hashlib
+
+    import requests
+    import urllib3
+
+    from motionviewer.core.io.atomic import atomic_path
+
+    sha, size = ds.files[fname]
+    if deadline is None:
+        deadline = DEADLINE_SECONDS + size / DEADLINE_BYTES_PER_SECOND
+    log.info("%s: downloading %s", ds.name, fname)
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(desc=fname, total=size, unit="B", unit_scale=True, ncols=100, leave=True)
+    ok = False
+    try:
+        with atomic_path(folder / fname) as tmp:
+            h = hashlib.sha256()
+            with open(tmp, "wb") as out:
+                for block in _stream(ds, fname, url + fname, size, timeout, deadline):
+                    h.update(block)
+                    out.write(block)
+                    if bar is not None:
+                        bar.update(len(block))
+            if h.hexdigest() != sha:
+                raise DatasetError(f"{fname} of {ds.name} from {url} does not match its SHA-256 "
+                                   "(corrupted download or a changed upstream file); it was not kept")
+        ok = True
+    except requests.exceptions.HTTPError as exc:
+        code = getattr(exc.response, "status_code", "?")
+        raise DatasetError(f"cannot download {fname} of {ds.name}: the server answered HTTP {code} "
+                           f"for {url}{fname}") from None
+    except requests.exceptions.ConnectionError as exc:
+        stalled = "timed out" in str(exc).lower() or "timeout" in type(exc).__name__.lower()
+        raise DatasetError((f"{fname} of {ds.name}: the server sent nothing for {timeout:g} s; nothing was kept"
+                            if stalled else f"cannot reach {url} to download {ds.name} (offline, or the server is "
+                            f"down?): {type(exc).__name__}")) from None
+    except (requests.exceptions.Timeout, urllib3.exceptions.ReadTimeoutError):  # urllib3: from r.raw.read
+        raise DatasetError(f"{fname} of {ds.name}: the server sent nothing for {timeout:g} s; nothing was kept") from None
+    except (requests.exceptions.RequestException, urllib3.exceptions.HTTPError) as exc:
+        raise DatasetError(f"cannot download {fname} of {ds.name}: {type(exc).__name__}: "
+                           f"{(str(exc).splitlines() or [''])[0][:160]}") from None
+    except OSError as exc:
+        raise DatasetError(f"cannot write {folder / fname}: {exc.strerror or exc}") from None
+    finally:
+        if bar is not None:
+            bar.leave = ok  # a failed file's bar goes; the error line says what happened
+            bar.close()
+
+
+def _stream(ds, fname, url, size, timeout, deadline):
+    """Blocks of the (decoded) body of ``url``, refusing more than ``size`` bytes, a stall of
+    ``timeout`` seconds and a download longer than ``deadline`` seconds."""
+    import time
+    import zlib
+
     import requests
 
-    for fname, (sha, size) in ds.files.items():
-        path = folder / fname
-        if path.is_file() and _file_sha256(path) == sha:
-            continue  # pooch would skip it too; no empty progress bar for it
-        log.info("%s: downloading %s", ds.name, fname)
-        bar = None
-        if progress:
-            from tqdm.auto import tqdm
-
-            bar = tqdm(desc=fname, total=size, unit="B", unit_scale=True, ncols=100, leave=True)
-        downloader = pooch.HTTPDownloader(progressbar=bar if bar is not None else False, timeout=timeout)
-        ok = False
-        try:
-            store.fetch(fname, downloader=downloader)
-            ok = True
-        except requests.exceptions.HTTPError as exc:
-            code = getattr(exc.response, "status_code", "?")
-            raise DatasetError(f"cannot download {fname} of {ds.name}: the server answered HTTP {code} "
-                               f"for {url}{fname}") from None
-        except (requests.exceptions.ConnectionError, requests.exceptions.Timeout) as exc:
-            raise DatasetError(f"cannot reach {url} to download {ds.name} (offline, or the server is down?): "
-                               f"{type(exc).__name__}") from None
-        except requests.exceptions.RequestException as exc:
-            raise DatasetError(f"cannot download {fname} of {ds.name}: {exc}") from None
-        except ValueError as exc:
-            # pooch's hash check: the temporary file is already deleted, nothing was cached
-            if "hash" in str(exc).lower():
-                raise DatasetError(f"{fname} of {ds.name} from {url} does not match its SHA-256 "
-                                   "(corrupted download or a changed upstream file); it was not kept") from None
-            raise
-        except OSError as exc:
-            raise DatasetError(f"cannot write {folder / fname}: {exc.strerror or exc}") from None
-        finally:
-            if bar is not None:
-                bar.leave = ok  # a failed file's bar goes; the error line says what happened
-                bar.close()
+    start = time.monotonic()
+    # identity: the registry's size is the file's, and a compressed body could inflate without bound
+    with requests.get(url, stream=True, timeout=(timeout, timeout), headers={"Accept-Encoding": "identity"}) as r:
+        r.raise_for_status()
+        declared = r.headers.get("Content-Length")
+        encoding = r.headers.get("Content-Encoding", "identity").lower()
+        if declared is not None and encoding == "identity" and declared.isdigit() and int(declared) != size:
+            raise DatasetError(f"{fname} of {ds.name}: the server announces {int(declared):,} bytes, the registry "
+                               f"{size:,}; nothing was downloaded")
+        if encoding not in ("identity", "gzip", "deflate"):
+            raise DatasetError(f"{fname} of {ds.name}: the server sent it {encoding}-encoded; nothing was kept")
+        inflate = None if encoding == "identity" else zlib.decompressobj(31 if encoding == "gzip" else 15)
+        got = 0
+        while True:
+            # read1: what has arrived (read(n) waits for all n bytes, so a trickle never reaches
+            # the deadline check)
+            raw = r.raw.read1(1 << 16, decode_content=False)
+            if not raw:
+                break
+            block = raw if inflate is None else inflate.decompress(raw, size + 1 - got)
+            got += len(block)
+            if got > size or (inflate is not None and inflate.unconsumed_tail):
+                raise DatasetError(f"{fname} of {ds.name}: the server sent more than the {size:,} bytes the registry "
+                                   "gives for it; nothing was kept")
+            if time.monotonic() - start > deadline:
+                raise DatasetError(f"{fname} of {ds.name}: {got:,} of {size:,} bytes after {deadline:g} s "
+                                   "(the server is too slow); nothing was kept")
+            yield block
 
 
 def parse_name(spec: str):

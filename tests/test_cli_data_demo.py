@@ -84,8 +84,11 @@ def test_data_list_fetch_path_and_open_by_name(capsys, server, cache, monkeypatc
     code, out, err = run(capsys, "data", "list", "--dir", str(cache))
     assert "fetched: " + str(cache / "bandai") in out and out.count("not fetched") == 1
 
+    code, out, err = run(capsys, "data", "path", "bandai", "--dir", str(cache))
+    assert code == 0 and out.strip() == str(cache / "bandai")
+    # a dataset that is not fetched says so, with a non-zero exit (issue 13)
     code, out, err = run(capsys, "data", "path", "cmu142", "--dir", str(cache))
-    assert code == 0 and out.strip() == str(cache / "cmu142")
+    assert code == 2 and not out and "not fetched" in err and "data fetch cmu142" in err
 
     # clips open by name in the other commands once the data folder is known
     monkeypatch.setenv("MOTIONVIEWER_DATA_DIR", str(cache))

@@ -71,7 +71,11 @@ def run_fetch(args):
 
 
 def run_path(args):
-    from motionviewer.datasets import dataset_dir
+    from motionviewer.datasets import DatasetError, dataset_dir, status
 
+    st = status(args.name, args.dir)
+    if not st["fetched"]:  # a path to nothing would only fail later, further from the cause
+        raise DatasetError(f"{args.name} is not fetched (its folder would be {st['path']}); "
+                           f"run `motionviewer data fetch {args.name}`")
     print(dataset_dir(args.name, args.dir))
     return 0
