@@ -1,7 +1,10 @@
 """Shared fixtures.
 
-``shared_data`` is the one way tests reach the real motion capture in ``../shared/data``: where
-it is absent (a fresh clone) the test is skipped with the reason; in CI (``CI=true``) it fails.
+``shared_data`` is the one way tests reach the real motion capture in ``../shared/data``; where
+that is absent (a fresh clone) it falls back on the datasets fetched with ``motionviewer data
+fetch bandai`` / ``cmu142`` (laid out under the same folder names), and a test needing a file
+neither has (the CMU ASF/AMC clips) is skipped with the reason. With nothing found the test is
+skipped, and in CI (``CI=true``) it fails.
 """
 
 from __future__ import annotations
@@ -18,15 +21,48 @@ ROOT = Path(__file__).resolve().parents[1]
 SHARED_DATA = Path(os.environ.get("MOTIONVIEWER_SHARED_DATA", ROOT.parent / "shared" / "data"))
 
 
+class _FetchedData(type(Path())):
+    """The fetched datasets as a shared-data folder: a path below it that does not exist skips
+    the test (the fetchable datasets hold the BVH clips, not the CMU ASF/AMC ones)."""
+
+    def __truediv__(self, key):
+        p = super().__truediv__(key)
+        if not p.exists():
+            pytest.skip(f"{p.relative_to(self)} is not among the datasets fetched with `motionviewer data fetch` "
+                        f"(only {SHARED_DATA} has it)")
+        return p
+
+
+def _fetched_data(tmp_path_factory):
+    """A folder laid out like ../shared/data over the fetched datasets, or None."""
+    from motionviewer import datasets
+
+    try:
+        found = {sub: datasets.dataset_dir(name) for name, sub in (("bandai", "bandai-walks"), ("cmu142", "cmu-142"))
+                 if datasets.is_fetched(name)}
+    except Exception:  # noqa: BLE001 - an unusable data folder is the same as none
+        return None
+    if not found:
+        return None
+    root = tmp_path_factory.mktemp("fetched-data")
+    for sub, folder in found.items():
+        (root / sub).symlink_to(folder, target_is_directory=True)
+    return _FetchedData(root)
+
+
 @pytest.fixture(scope="session")
-def shared_data() -> Path:
+def shared_data(tmp_path_factory) -> Path:
     """Folder of the real clips (``bandai-walks/``, ``cmu-142/``, ``cmu-asf-amc/``)."""
-    if not (SHARED_DATA / "SHA256SUMS").is_file():
-        msg = f"real motion capture not found at {SHARED_DATA} (set MOTIONVIEWER_SHARED_DATA)"
-        if os.environ.get("CI", "").lower() == "true":
-            pytest.fail(msg + " - CI must have ../shared/data")
-        pytest.skip(msg)
-    return SHARED_DATA
+    if (SHARED_DATA / "SHA256SUMS").is_file():
+        return SHARED_DATA
+    fetched = _fetched_data(tmp_path_factory)
+    if fetched is not None:
+        return fetched
+    msg = (f"real motion capture not found at {SHARED_DATA} (set MOTIONVIEWER_SHARED_DATA) and no dataset fetched "
+           "(motionviewer data fetch all)")
+    if os.environ.get("CI", "").lower() == "true":
+        pytest.fail(msg + " - CI must have ../shared/data")
+    pytest.skip(msg)
 
 
 @pytest.fixture(scope="session")
