@@ -76,6 +76,9 @@ def main():
             continue
         m = median(xs)
         print(f"  {label:<52} {m:7.2f} s  ratio to floor {m / f:.2f}  (min {min(xs):.2f}, max {max(xs):.2f})  {target}")
+    stages = ["first_paint", "imported", "built", "live", "clips"]
+    steps = [f"{b} +{median([r[b] - r[a] for r in runs if a in r and b in r]):.2f}" for a, b in zip(stages, stages[1:])]
+    print("  stages (median s after the previous): " + ", ".join(steps))
 
 
 if __name__ == "__main__":

@@ -100,15 +100,29 @@ class AlignmentPlot(QtWidgets.QWidget):
 
     frame_clicked = QtCore.Signal(int)
 
-    def __init__(self, parent=None):
-        import pyqtgraph as pg
-
+    def __init__(self, parent=None, defer=False):
         super().__init__(parent)
-        pg.setConfigOptions(antialias=False, background="#1e2028", foreground="#d0d0d8")
-        self.widget = pg.GraphicsLayoutWidget()
         lay = QtWidgets.QVBoxLayout(self)
         lay.setContentsMargins(0, 0, 0, 0)
-        lay.addWidget(self.widget)
+        self.widget = None
+        # the start-up builds the viewports first: pyqtgraph's import (~0.2 s) waits for build()
+        self._placeholder = QtWidgets.QLabel("DTW alignment plot: loading...")
+        self._placeholder.setAlignment(QtCore.Qt.AlignmentFlag.AlignCenter)
+        lay.addWidget(self._placeholder)
+        if not defer:
+            self.build()
+
+    def build(self) -> None:
+        """Create the plots (once; ``defer=True`` left them to this call)."""
+        if self.widget is not None:
+            return
+        import pyqtgraph as pg
+
+        pg.setConfigOptions(antialias=False, background="#1e2028", foreground="#d0d0d8")
+        self.widget = pg.GraphicsLayoutWidget()
+        self.layout().replaceWidget(self._placeholder, self.widget)
+        self.widget.show()
+        self._placeholder.deleteLater()
         self.top = self.widget.addPlot(row=0, col=0)
         self.top.setTitle("DTW alignment: left-foot signal of A (top) and B (bottom), lines join matched frames",
                           size="9pt")

@@ -15,6 +15,7 @@ import os
 import shutil
 import subprocess
 import sys
+import threading
 import time
 
 from motionviewer.core.errors import MotionViewerError, ParameterError
@@ -174,17 +175,22 @@ def boot_window(app, size=None, user_mapping=None, restore=True):
 
     from motionviewer.gui.splash import Splash, log_event
 
+    # the viewer model's numpy/scipy imports need no Qt: on a second core they load while this
+    # thread imports VTK (the window imports them next and waits for the rest, if any)
+    threading.Thread(target=_preimport, name="preimport", daemon=True).start()
     splash = Splash(n_steps=3)
     splash.show_now()
     splash.step("loading the 3D engine (pyvista, VTK)...")
     from motionviewer.gui.main_window import MainWindow  # the heavy import, with the splash up
 
+    log_event("imported")
     splash.step("building the viewports...")
     splash.painted_before_window = splash.painted
-    window = MainWindow(restore=restore)
+    window = MainWindow(restore=restore, defer_plots=True)
     window.user_mapping = user_mapping
     if size is not None:
         window.resize(int(size[0]), int(size[1]))
+    log_event("built")
     splash.step("opening the clips...")
     painted = _FirstPaint(window, lambda: log_event("live"))
     window.show()
@@ -193,9 +199,19 @@ def boot_window(app, size=None, user_mapping=None, restore=True):
         QtWidgets.QApplication.processEvents(QtCore.QEventLoop.ProcessEventsFlag.AllEvents, 20)
     window.grid.render()
     splash.close()
+    window.plot.build()  # the 2D plots (pyqtgraph), before the clips need them
+    window.inspector.build()
+    log_event("plots")
     if os.environ.get("MOTIONVIEWER_STARTUP_QUIT"):  # benchmarks/startup.py: stop once the clips are shown
         window.result_shown.connect(lambda _r: (log_event("clips"), QtCore.QTimer.singleShot(0, app.quit)))
     return window, splash
+
+
+def _preimport():
+    try:
+        import motionviewer.viewer  # noqa: F401
+    except Exception:  # noqa: BLE001 (the main thread's import reports any error)
+        pass
 
 
 def _open_first(window, a, b, params, demo):

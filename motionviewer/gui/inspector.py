@@ -63,9 +63,7 @@ class ComponentInspector(QtWidgets.QWidget):
 
     selection_changed = QtCore.Signal()
 
-    def __init__(self, parent=None):
-        import pyqtgraph as pg
-
+    def __init__(self, parent=None, defer=False):
         super().__init__(parent)
         lay = QtWidgets.QVBoxLayout(self)
         row = QtWidgets.QHBoxLayout()
@@ -94,17 +92,10 @@ class ComponentInspector(QtWidgets.QWidget):
         row2.addWidget(self.component)
         row2.addStretch(1)
         lay.addLayout(row2)
-        self.plot = pg.PlotWidget()
-        self.plot.setMinimumHeight(90)
-        self.plot.setLabel("bottom", "frame")
-        self.plot.setLabel("left", "weight")
-        self.plot.showGrid(x=True, y=True, alpha=0.15)
-        for side in ("left", "bottom"):
-            self.plot.getAxis(side).enableAutoSIPrefix(False)
-        self.curve = self.plot.plot([], [], pen=pg.mkPen((250, 200, 80), width=2))
-        self.cursor = pg.InfiniteLine(0, angle=90, pen=pg.mkPen((255, 255, 255)), movable=False)
-        self.plot.addItem(self.cursor, ignoreBounds=True)
-        lay.addWidget(self.plot, 1)
+        self.plot = None
+        # the start-up builds the viewports first: pyqtgraph's import (~0.2 s) waits for build()
+        self._placeholder = QtWidgets.QLabel("weights plot: loading...")
+        lay.addWidget(self._placeholder, 1)
         self.joints = QtWidgets.QLabel("")
         self.joints.setWordWrap(True)
         lay.addWidget(self.joints)
@@ -127,6 +118,28 @@ class ComponentInspector(QtWidgets.QWidget):
         self.level.valueChanged.connect(lambda _: self._refresh())
         self.component.currentIndexChanged.connect(lambda _: self._refresh(components=False))
         self.goto_match.clicked.connect(self._goto_match)
+        if not defer:
+            self.build()
+
+    def build(self) -> None:
+        """Create the weights plot (once; ``defer=True`` left it to this call)."""
+        if self.plot is not None:
+            return
+        import pyqtgraph as pg
+
+        self.plot = pg.PlotWidget()
+        self.plot.setMinimumHeight(90)
+        self.plot.setLabel("bottom", "frame")
+        self.plot.setLabel("left", "weight")
+        self.plot.showGrid(x=True, y=True, alpha=0.15)
+        for side in ("left", "bottom"):
+            self.plot.getAxis(side).enableAutoSIPrefix(False)
+        self.curve = self.plot.plot([], [], pen=pg.mkPen((250, 200, 80), width=2))
+        self.cursor = pg.InfiniteLine(0, angle=90, pen=pg.mkPen((255, 255, 255)), movable=False)
+        self.plot.addItem(self.cursor, ignoreBounds=True)
+        self.layout().replaceWidget(self._placeholder, self.plot)
+        self.plot.show()
+        self._placeholder.deleteLater()
 
     @property
     def view_name(self) -> str:

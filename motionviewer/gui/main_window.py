@@ -78,8 +78,9 @@ class MainWindow(QtWidgets.QMainWindow):
     PLOT_INTERVAL_S = 0.1
     PLOT_EVERY = 3
 
-    def __init__(self, settings=None, restore=True, parent=None):
+    def __init__(self, settings=None, restore=True, parent=None, defer_plots=False):
         super().__init__(parent)
+        self.defer_plots = defer_plots  # the start-up's: pyqtgraph's plots built after the viewports
         self.setWindowTitle("motionviewer")
         self.settings = make_settings() if settings is None else settings
         self._closing = False
@@ -102,11 +103,11 @@ class MainWindow(QtWidgets.QMainWindow):
     def _build_widgets(self):
         self.grid = ViewportGrid([("a", "A", None), ("b", "B", None), ("synth", "synthesised", (255, 225, 120))])
         self.views = self.grid.viewports
-        self.plot = AlignmentPlot()
+        self.plot = AlignmentPlot(defer=self.defer_plots)
         self.controls = ControlsPanel()
         self.clock = PlaybackClock()
         self.bar = PlaybackBar(self.clock)
-        self.inspector = ComponentInspector()
+        self.inspector = ComponentInspector(defer=self.defer_plots)
         self.exports = Exports(self)
         self.main_splitter = QtWidgets.QSplitter(QtCore.Qt.Orientation.Vertical)
         self.main_splitter.addWidget(self.grid)

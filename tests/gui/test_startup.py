@@ -29,7 +29,9 @@ def test_splash_is_painted_before_the_viewports_exist_and_gives_way_to_them(qapp
         assert set(window.views) == {"a", "b", "synth"}
         assert window.grid.plotter is not None
         # the log a benchmark reads: the splash's paint first, then the window's
-        assert _events(startup_log) == ["first_paint", "live"]
+        assert _events(startup_log) == ["first_paint", "imported", "built", "live", "plots"]
+        # the 2D plots, left as placeholders while the viewports came up, are built before the clips
+        assert window.plot.widget is not None and window.inspector.plot is not None
     finally:
         teardown(window)
 
@@ -46,3 +48,14 @@ def test_the_first_pair_opens_in_the_live_window(qapp, settings_path, startup_lo
         assert r.motion.n_frames == window.clock.n_frames
     finally:
         teardown(window)
+
+
+def test_deferred_plots_are_placeholders_until_built(make_window):
+    w = make_window(defer_plots=True, size=(1280, 720))
+    assert w.plot.widget is None and w.inspector.plot is None
+    assert w.plot._placeholder.isVisible()
+    w.plot.build()
+    w.inspector.build()
+    w.plot.build()  # once only
+    assert w.plot.widget is not None and w.plot.widget.isVisible()
+    assert w.inspector.plot is not None
