@@ -242,3 +242,40 @@ def test_settings_file_that_is_not_a_file(tmp_path, kind):
     r = subprocess.run([sys.executable, "-m", "motionviewer", "demo", "paper", "--screenshot", str(tmp_path / "x.png")],
                        env=env, capture_output=True, text=True, timeout=120)
     assert r.returncode == 2 and "not a regular file" in r.stderr and "Traceback" not in r.stderr, r.stderr
+
+
+_VIEWER = """
+import sys
+from types import SimpleNamespace
+from motionviewer.gui import menus, settings
+menus.refresh_recent = lambda w: None  # no window: only the settings logic
+w = SimpleNamespace(settings=settings.make_settings())
+settings.recent(w.settings)  # the viewer has read its settings at start-up
+print("ready", flush=True)
+sys.stdin.readline()
+settings.add_recent(w, sys.argv[1])
+"""
+
+
+def test_two_viewers_sharing_one_settings_file_keep_each_others_recent_files(tmp_path):
+    """Viewer 1 starts, viewer 2 opens b.bvh and quits, then viewer 1 opens a.bvh: both stay in
+    the recent files (the second writer used to overwrite the list from its stale cache)."""
+    import subprocess
+    import sys
+
+    pytest.importorskip("qtpy")
+    ini = tmp_path / "settings.ini"
+    env = dict(os.environ, MOTIONVIEWER_SETTINGS=str(ini), QT_QPA_PLATFORM="offscreen")
+    first = subprocess.Popen([sys.executable, "-c", _VIEWER, "a.bvh"], env=env, stdin=subprocess.PIPE,
+                             stdout=subprocess.PIPE, text=True)
+    assert first.stdout.readline().strip() == "ready"
+    subprocess.run([sys.executable, "-c", _VIEWER, "b.bvh"], env=env, input="\n", text=True, check=True,
+                   capture_output=True, timeout=120)
+    first.communicate("\n", timeout=120)
+    assert first.returncode == 0
+    from qtpy import QtCore
+
+    s = QtCore.QSettings(str(ini), QtCore.QSettings.Format.IniFormat)
+    import json
+
+    assert json.loads(s.value("recent", "[]", type=str))[:2] == ["a.bvh", "b.bvh"]

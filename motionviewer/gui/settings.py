@@ -55,7 +55,11 @@ def add_recent(w, spec) -> None:
     if spec:
         from motionviewer.gui import menus
 
+        # re-read first and write at once: another viewer on the same file may have added its own
+        # since this one started, and a list from the stale cache would drop them (issue 15)
+        w.settings.sync()
         w.settings.setValue("recent", json.dumps(push_recent(recent(w.settings), spec, MAX_RECENT)))
+        w.settings.sync()
         menus.refresh_recent(w)
 
 
