@@ -279,3 +279,28 @@ def test_two_viewers_sharing_one_settings_file_keep_each_others_recent_files(tmp
     import json
 
     assert json.loads(s.value("recent", "[]", type=str))[:2] == ["a.bvh", "b.bvh"]
+
+
+def test_a_mapping_that_uses_a_joint_twice_is_refused(tmp_path, capsys):
+    f = tmp_path / "m.toml"
+    f.write_text('[joints]\nl_knee = "l_ankle"\nl_ankle = "l_ankle"\n')
+    rc, out, err = run_cli(capsys, "synth", *PAIR, "--mapping", f)
+    assert_one_line_error(rc, err, "puts joint 'l_ankle' in l_knee and l_ankle")
+
+
+def test_a_mapping_that_swaps_hip_and_knee_is_warned(caplog):
+    import logging
+
+    from motionviewer.core.skeleton import find_mapping
+    from motionviewer.sources import open_motion
+
+    m = open_motion("demo:neutral")
+    with caplog.at_level(logging.WARNING):
+        mapping = find_mapping(m, user={"l_hip": "l_knee", "l_knee": "l_hip"})
+    assert mapping.slots["l_hip"] == "l_knee"
+    text = caplog.text
+    assert "l_knee ('l_hip') is not below l_hip ('l_knee')" in text and "swapped" in text
+    caplog.clear()
+    with caplog.at_level(logging.WARNING):
+        find_mapping(m, user={"l_hip": "l_hip"})  # a right mapping says nothing
+    assert "mapping:" not in caplog.text

@@ -29,7 +29,7 @@ from motionviewer.core.motion import Motion
 
 __all__ = [
     "CANONICAL_JOINTS", "CANONICAL_PARENTS", "OPTIONAL_SLOTS", "Mapping",
-    "map_to_canonical", "find_mapping", "load_mapping_file", "side_of", "normalise_name",
+    "map_to_canonical", "find_mapping", "check_user_mapping", "load_mapping_file", "side_of", "normalise_name",
 ]
 
 CANONICAL_JOINTS = (
@@ -232,7 +232,60 @@ def find_mapping(motion: Motion, user=None, scheme="built-in") -> Mapping:
             f"{motion.name}: cannot place the canonical joints {', '.join(missing)} on this skeleton "
             f"(its joints: {', '.join(n for n in names if n not in end_sites)}); give a mapping file "
             f"with a [joints] table for them", missing)
+    if user:
+        check_user_mapping(motion, slots)
     return Mapping(slots, scheme)
+
+
+def check_user_mapping(motion: Motion, slots: dict) -> list:
+    """What looks wrong in a mapping that a user's file shaped.
+
+    One source joint in two slots is refused; a leg whose hip, knee and ankle are not one above
+    the other (median heights over the clip, Y up) is logged as a warning, since a clip may lie
+    down or stand on its hands.
+
+    Parameters
+    ----------
+    motion : Motion
+    slots : dict of str to str or None
+        Canonical slot -> source joint.
+
+    Returns
+    -------
+    list of str
+        The warnings logged.
+
+    Raises
+    ------
+    MappingError
+        When one source joint fills two slots.
+    """
+    import logging
+
+    by_source = {}
+    for slot, src in slots.items():
+        if src:
+            by_source.setdefault(src, []).append(slot)
+    twice = {src: ss for src, ss in by_source.items() if len(ss) > 1}
+    if twice:
+        src, ss = next(iter(twice.items()))
+        raise MappingError(f"{motion.name}: the mapping puts joint {src!r} in {' and '.join(ss)}; "
+                           "each joint can fill one slot", ss)
+    idx = {n: j for j, n in enumerate(motion.joint_names)}
+    height = np.median(motion.positions[:, :, 1], axis=0)
+    warnings = []
+    for side in ("l", "r"):
+        chain = [f"{side}_hip", f"{side}_knee", f"{side}_ankle"]
+        if not all(slots.get(c) in idx for c in chain):
+            continue
+        h = [height[idx[slots[c]]] for c in chain]
+        for upper, lower, hu, hl in zip(chain, chain[1:], h, h[1:]):
+            if hl >= hu:
+                warnings.append(f"{lower} ({slots[lower]!r}) is not below {upper} ({slots[upper]!r}) in the clip "
+                                f"({hl:.3f} m against {hu:.3f} m): are they swapped?")
+    for w in warnings:
+        logging.getLogger(__name__).warning("%s: mapping: %s", motion.name, w)
+    return warnings
 
 
 def _coincide(positions, i, j, tol=0.01) -> bool:
