@@ -109,6 +109,9 @@ class AlignmentPlot(QtWidgets.QWidget):
         self._placeholder = QtWidgets.QLabel("DTW alignment plot: loading...")
         self._placeholder.setAlignment(QtCore.Qt.AlignmentFlag.AlignCenter)
         lay.addWidget(self._placeholder)
+        # two plots with axes and titles: below this their curves flatten into lines (a demo's
+        # paragraph under the views takes the room from the 3D views instead)
+        self.setMinimumHeight(170)
         if not defer:
             self.build()
 
@@ -122,6 +125,7 @@ class AlignmentPlot(QtWidgets.QWidget):
         self.widget = pg.GraphicsLayoutWidget()
         self.layout().replaceWidget(self._placeholder, self.widget)
         self.widget.show()
+        self._placeholder.hide()  # deleteLater waits for the event loop (a screenshot never returns to it)
         self._placeholder.deleteLater()
         self.top = self.widget.addPlot(row=0, col=0)
         self.top.setTitle("DTW alignment: left-foot signal of A (top) and B (bottom), lines join matched frames",

@@ -13,7 +13,7 @@ import logging
 from qtpy import QtCore, QtWidgets
 
 __all__ = ["FloatSlider", "ControlsPanel", "format_metric", "METRIC_LABELS", "METRIC_HELP", "metric_tooltip",
-           "metrics_help_html"]
+           "metrics_help_html", "in_scroll_area"]
 
 log = logging.getLogger(__name__)
 
@@ -222,6 +222,17 @@ def _widget(spec):
     return w
 
 
+def in_scroll_area(widget, min_width=320):
+    """``widget`` in a frameless, resizable QScrollArea (a tall panel scrolls rather than setting
+    the window's minimum height)."""
+    scroll = QtWidgets.QScrollArea()
+    scroll.setWidget(widget)
+    scroll.setWidgetResizable(True)
+    scroll.setFrameShape(QtWidgets.QFrame.Shape.NoFrame)
+    scroll.setMinimumWidth(min_width)
+    return scroll
+
+
 class ControlsPanel(QtWidgets.QWidget):
     """Every parameter with a panel widget in :data:`motionviewer.params.TABLE`, a busy indicator
     and the metrics.
@@ -251,7 +262,9 @@ class ControlsPanel(QtWidgets.QWidget):
         self.status.setWordWrap(True)
         outer.addWidget(self.busy)
         outer.addWidget(self.status)
-        outer.addWidget(self._build_metrics())
+        # the metrics are docked by the window on their own (in the panel, at 1280 x 720 they
+        # were scrolled away below the parameters)
+        self.metrics_box = self._build_metrics()
         outer.addStretch(1)
         self._update_enabled()
 
@@ -283,8 +296,11 @@ class ControlsPanel(QtWidgets.QWidget):
             w.toggled.connect(lambda on: self._emit(**{name: bool(on)}))
 
     def _build_metrics(self):
-        mbox = QtWidgets.QGroupBox("Metrics")
+        mbox = QtWidgets.QWidget()  # the dock's title names it; rows packed so the dock stays short
+        mbox.setObjectName("metrics")
         mform = QtWidgets.QFormLayout(mbox)
+        mform.setContentsMargins(8, 2, 8, 2)
+        mform.setVerticalSpacing(1)
         self.metric_labels = {}
         for key, label, _ in METRIC_LABELS + [("solver", "solver (ran)", "")]:
             w = QtWidgets.QLabel("-")

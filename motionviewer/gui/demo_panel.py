@@ -56,6 +56,14 @@ class DemoPanel(QtWidgets.QTextBrowser):
         self.setHtml(text)
         self.highlight(scene.highlight)
 
+    def fitting_height(self, width: int) -> int:
+        """Pixels a dock needs to show the whole paragraph at ``width`` pixels wide (its title bar included)."""
+        doc = self.document().clone()
+        bar = self.style().pixelMetric(QtWidgets.QStyle.PixelMetric.PM_ScrollBarExtent)
+        doc.setTextWidth(max(100, width - 2 * self.frameWidth() - bar - 8))  # room for a scroll bar, margins
+        title_bar = self.fontMetrics().height() + 12
+        return int(doc.size().height()) + 2 * self.frameWidth() + 8 + title_bar
+
     def highlight(self, key) -> list:
         """Point at the widgets ``key`` names (earlier highlights are cleared first); returns them."""
         for w in self.highlighted:
@@ -65,6 +73,11 @@ class DemoPanel(QtWidgets.QTextBrowser):
             w.setStyleSheet(PLOT_HIGHLIGHT_STYLE if hasattr(w, "matched_frame") else HIGHLIGHT_STYLE)
         # a highlighted widget in the scrolled controls panel is scrolled into view
         for w in widgets[:1]:
+            dock = w.parent()  # a tabbed dock (metrics, inspector) comes to the front
+            while dock is not None and not isinstance(dock, QtWidgets.QDockWidget):
+                dock = dock.parent()
+            if dock is not None:
+                dock.raise_()
             scroll = w.parent()
             while scroll is not None and not isinstance(scroll, QtWidgets.QScrollArea):
                 scroll = scroll.parent()

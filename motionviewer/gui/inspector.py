@@ -139,6 +139,7 @@ class ComponentInspector(QtWidgets.QWidget):
         self.plot.addItem(self.cursor, ignoreBounds=True)
         self.layout().replaceWidget(self._placeholder, self.plot)
         self.plot.show()
+        self._placeholder.hide()  # deleteLater waits for the event loop (a screenshot never returns to it)
         self._placeholder.deleteLater()
 
     @property

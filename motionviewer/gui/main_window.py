@@ -24,7 +24,7 @@ from motionviewer.core.motion import Motion
 from motionviewer.demos import DEMOS
 from motionviewer.gui import menus, settings
 from motionviewer.gui.alignment_plot import AlignmentPlot
-from motionviewer.gui.controls import ControlsPanel
+from motionviewer.gui.controls import ControlsPanel, in_scroll_area
 from motionviewer.gui.demo_panel import DemoPanel, highlight_targets
 from motionviewer.gui.exports import Exports, qimage_to_rgb
 from motionviewer.gui.inspector import ComponentInspector, colour_skeletons
@@ -120,24 +120,23 @@ class MainWindow(QtWidgets.QMainWindow):
         lay.addWidget(self.main_splitter, 1)
         lay.addWidget(self.bar)
         self.setCentralWidget(central)
-        scroll = QtWidgets.QScrollArea()  # the panel is tall: let it scroll rather than set the window's minimum height
-        scroll.setWidget(self.controls)
-        scroll.setWidgetResizable(True)
-        scroll.setFrameShape(QtWidgets.QFrame.Shape.NoFrame)
-        scroll.setMinimumWidth(320)
         right = QtCore.Qt.DockWidgetArea.RightDockWidgetArea
-        self.controls_dock = self._dock("Controls", scroll, right)
+        self.controls_dock = self._dock("Controls", in_scroll_area(self.controls), right)
+        self.metrics_dock = self._dock("Metrics", self.controls.metrics_box, right)  # in view at 1280 x 720
         self.inspector_dock = self._dock("Component inspector", self.inspector, right)
         self.style_meter = StyleMeter()
         self.style_dock = self._dock("Style meter", self.style_meter, right)
-        self.tabifyDockWidget(self.inspector_dock, self.style_dock)  # a tab beside the inspector
-        self.inspector_dock.raise_()
+        for dock in (self.inspector_dock, self.style_dock):  # tabs beside the metrics
+            self.tabifyDockWidget(self.metrics_dock, dock)
+        self.metrics_dock.raise_()
         self.demo_text = DemoPanel(lambda key: highlight_targets(self, key))
-        self.demo_dock = self._dock("Demo", self.demo_text, right)
+        # under the views, beside the right column: its paragraph fits at 1280 x 720 there
+        self.setCorner(QtCore.Qt.Corner.BottomRightCorner, right)
+        self.demo_dock = self._dock("Demo", self.demo_text, QtCore.Qt.DockWidgetArea.BottomDockWidgetArea)
         self.demo_dock.hide()
         # the docks share the right column; the 3D views get the rest of the width
         self.resizeDocks([self.controls_dock], [340], QtCore.Qt.Orientation.Horizontal)
-        self.resizeDocks([self.controls_dock, self.inspector_dock], [560, 300], QtCore.Qt.Orientation.Vertical)
+        self.resizeDocks([self.controls_dock, self.metrics_dock], [560, 300], QtCore.Qt.Orientation.Vertical)
         self.statusBar().showMessage("ready")
         self.setAcceptDrops(True)
 
@@ -342,7 +341,8 @@ class MainWindow(QtWidgets.QMainWindow):
     def _on_demo(self, e: vm.DemoApplied):
         self.demo_text.show_scene(e.scene)
         self.demo_dock.show()
-        self.demo_dock.raise_()
+        height = self.demo_text.fitting_height(self.centralWidget().width())
+        self.resizeDocks([self.demo_dock], [min(height, self.height() * 2 // 5)], QtCore.Qt.Orientation.Vertical)
         if e.scene.inspector.enabled:
             self.inspector_dock.show()
             self.inspector_dock.raise_()

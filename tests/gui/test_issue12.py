@@ -301,10 +301,22 @@ def test_a_demo_scrolls_its_highlighted_widget_into_view(make_window, wait_resul
     wait_result(w)
     for _ in range(3):
         QtWidgets.QApplication.processEvents()
-    target = w.controls.metric_labels["bone_error_before_mm"]
+    # the metrics have their own dock (a tab): the demo brings it to the front
+    w.inspector_dock.raise_()
+    demo = next(d for d in DEMOS if d.highlight == "alpha")
+    assert w.apply_demo(demo)
+    for _ in range(3):
+        QtWidgets.QApplication.processEvents()
+    target = w.controls.alpha  # in the scrolled parameters
     scroll = w.controls_dock.widget()
     top_left = target.mapTo(scroll.viewport(), QtCore.QPoint(0, 0))
     assert 0 <= top_left.y() <= scroll.viewport().height() - target.height()
+    demo = next(d for d in DEMOS if d.highlight == "bones")
+    assert w.apply_demo(demo)
+    for _ in range(3):
+        QtWidgets.QApplication.processEvents()
+    label = w.controls.metric_labels["bone_error_before_mm"]
+    assert label.isVisible() and not label.visibleRegion().isEmpty()
 
 
 def test_result_coloured_by_distance_from_a_with_its_range(window):
