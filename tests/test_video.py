@@ -130,3 +130,27 @@ def test_caption_names_the_synthesis_and_feet():
 
     assert params_caption(Params()).endswith(" interpolate")
     assert params_caption(Params(synthesis="paper", feet="off")).endswith(" paper feet=off")
+
+
+def test_the_exchange_caption_fits_its_panel():
+    """Issue 12, item 6: the exchange video's caption line ran past the panel's right edge."""
+    from motionviewer.core.pipeline import Session
+    from motionviewer.export.video import caption_font_size, synthesis_panels
+    from motionviewer.params import Params
+    from motionviewer.render.offscreen import Scene
+    from motionviewer.sources import open_motion
+
+    a, b = open_motion("demo:neutral"), open_motion("demo:limp-left")
+    r = Session(a, b).synthesize(Params(mode="exchange", alpha=0.5))
+    motions, captions = synthesis_panels(r)
+    assert "exchange" in captions[2]
+    size = (1280, 480)
+    fs = caption_font_size(size, [(motions, captions)])
+    assert 8 <= fs < 20  # the old rule's 20 ran past the edge
+    with Scene(motions, captions, size=size, font_size=fs) as scene:
+        img = scene.render(0)
+    text = img[:70].min(axis=2) > 170  # caption text is light on the dark background
+    panel = size[0] // 3
+    for i in range(3):  # no caption pixel in the last 8 columns of any panel, text in the first ones
+        assert not text[:, (i + 1) * panel - 8:(i + 1) * panel].any()
+        assert text[:, i * panel:i * panel + 60].any()

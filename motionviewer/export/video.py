@@ -36,7 +36,7 @@ import numpy as np
 from motionviewer.core.errors import MotionViewerError, ParameterError
 
 __all__ = ["write_video", "check_output", "synthesis_video", "sweep_video", "ExportCancelled", "VIDEO_SUFFIXES",
-           "parse_size", "params_caption", "video_frame_indices"]
+           "parse_size", "params_caption", "video_frame_indices", "caption_font_size"]
 
 log = logging.getLogger(__name__)
 
@@ -86,6 +86,31 @@ def params_caption(params) -> str:
     # every output names the form of the result and what was done to the feet
     tail += f" {getattr(p, 'synthesis', 'paper')}" + ("" if getattr(p, "feet", "off") == "floor" else f" feet={p.feet}")
     return head + tail
+
+
+def caption_font_size(size, segments) -> int:
+    """Caption size that fits the longest caption line in one panel's width.
+
+    Parameters
+    ----------
+    size : (int, int)
+        The video's width and height in pixels.
+    segments : sequence of (motions, captions)
+        The scenes (captions None: the motions' names).
+
+    Returns
+    -------
+    int
+        From 8 to 20: the panel width over 18 (the old rule), smaller where the longest line at
+        about 0.5 font units per character (pyvista's text) would run past the panel (an
+        exchange caption, ``exchange alpha=0.5 level=1 k=10 ...``, was cut off at 1280 pixels).
+    """
+    per_panel = size[0] / max(len(ms) for ms, _ in segments)
+    lines = [line for ms, cs in segments for c in (cs if cs is not None else [m.name for m in ms])
+             for line in str(c).splitlines()]
+    longest = max((len(line) for line in lines), default=1)
+    fit = 0.92 * per_panel / (0.52 * max(longest, 1))  # measured 0.49 per character; a margin
+    return int(np.clip(min(per_panel / 18, fit), 8, 20))
 
 
 def video_frame_indices(motion, fps=None, n_frames=None) -> np.ndarray:
@@ -212,8 +237,8 @@ def write_video(path, motions, captions=None, *, size=(1280, 480), fps=None, fra
     trails : bool
         Draw the ankles' trails.
     font_size : int, optional
-        Caption size (default: scaled to the width of one panel, 10 to 20; pyvista draws
-        about 0.6 font units of width per character).
+        Caption size (default :func:`caption_font_size`: scaled to one panel's width and to the
+        longest caption line).
 
     Returns
     -------
@@ -240,7 +265,7 @@ def write_video(path, motions, captions=None, *, size=(1280, 480), fps=None, fra
         raise ParameterError("nothing to render: give at least one motion")
     out_fps = float(fps) if fps is not None else float(segments[0][0][0].fps)
     if font_size is None:
-        font_size = int(np.clip(size[0] / max(len(ms) for ms, _ in segments) / 18, 10, 20))
+        font_size = caption_font_size(size, segments)
     plans = [video_frame_indices(ms[0], out_fps, frames) for ms, _ in segments]
     total = int(sum(len(p) for p in plans))
     if total > MAX_FRAMES:
