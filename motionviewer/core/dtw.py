@@ -29,6 +29,10 @@ FEATURES = ("height", "height+velocity", "feet", "position", "pose")
 #: 13 benchmark pairs 12 axes gave the same style and timing as all 60 coordinates, 8 lost two pairs
 POSE_DIMS = 12
 
+#: the largest DTW without a window (cells): 15,800 x 15,800 frames (almost 9 minutes at 30 fps),
+#: about a second with the kernel; beyond it a window is asked for rather than minutes of work
+MAX_FULL_CELLS = 2.5e8
+
 
 @dataclass(frozen=True)
 class Alignment:
@@ -276,6 +280,12 @@ def align(signal_a, signal_b, window=None, method="auto", open_end=False) -> Ali
     a = np.asarray(signal_a, dtype=float)
     b = np.asarray(signal_b, dtype=float)
     _check(a, b, window)
+    cells = float(len(a)) * float(len(b))
+    if window is None and cells > MAX_FULL_CELLS:
+        # a full DTW of two long takes fits in memory (1 byte a cell) but takes minutes: say so at once
+        raise ParameterError(
+            f"DTW of {len(a):,} x {len(b):,} frames ({cells:.2g} cells) would take minutes; give a Sakoe-Chiba "
+            f"window (--dtw-window N frames, e.g. {max(30, int(abs(len(a) - len(b))) + 300)}) or shorter clips")
     if method == "auto":
         method = "kernel" if dtw_kernel.available() else "numpy"
     if method == "kernel":

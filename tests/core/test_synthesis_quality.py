@@ -247,3 +247,12 @@ def test_no_empty_components_on_real_clips(shared_data):
         assert np.sum((X - d.reconstruct()) ** 2) <= np.sum((X - raw.reconstruct()) ** 2) * (1 + 1e-9)
         repaired += bool(find_degenerate(raw.W, raw.C)[0])
     assert repaired >= 1  # the case is real, not hypothetical
+
+
+def test_a_huge_unwindowed_dtw_is_refused_at_once():
+    from motionviewer.core.dtw import align
+    from motionviewer.core.errors import ParameterError
+
+    a = np.zeros((20000, 2))
+    with pytest.raises(ParameterError, match="--dtw-window"):
+        align(a, a)
