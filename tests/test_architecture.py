@@ -43,9 +43,8 @@ def _long_functions(path: Path, limit: int = 80):
                 yield node.name, node.end_lineno - start + 1
 
 
-@pytest.mark.parametrize("name", ["core/gait.py", "core/params.py", "viewer.py", "sources.py", "params.py",
-                                  "demos/__init__.py", "demos/presets.py", "commands/_params.py",
-                                  "commands/view.py", "gui"])
+@pytest.mark.parametrize("name", ["core", "commands", "demos", "export", "render", "gui", "viewer.py", "sources.py",
+                                  "params.py", "cli.py", "batch.py", "datasets.py"])
 def test_no_function_over_80_lines(name):
     target = ROOT / "motionviewer" / name
     files = sorted(target.rglob("*.py")) if target.is_dir() else [target]

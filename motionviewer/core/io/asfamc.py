@@ -530,6 +530,40 @@ def read_amc(path, skeleton: AsfSkeleton) -> AmcData:
     return parse_amc(read_file_bytes(path, "AMC"), skeleton, path)
 
 
+def _amc_values(rows, where, counts, n_frames, path) -> dict:
+    """Each bone's values as a (n_frames, dofs) float array, checked: numbers, finite, bounded.
+
+    ``rows[b]`` holds bone ``b``'s tokens per frame and ``where[b]`` their line numbers (for the
+    error that names the first bad value).
+    """
+    values = {}
+    for b in counts:
+        if counts[b] == 0:
+            values[b] = np.zeros((n_frames, 0))
+            continue
+        try:
+            arr = np.array(rows[b], dtype=np.float64)
+        except ValueError:
+            arr = np.empty((n_frames, counts[b]))
+            for r, (toks, n) in enumerate(zip(rows[b], where[b])):
+                for c, t in enumerate(toks):
+                    try:
+                        arr[r, c] = float(t)
+                    except ValueError:
+                        raise MotionFormatError(f"value {t[:30]!r} of {b} is not a number", path, n, "numbers") from None
+        bad = ~np.isfinite(arr)
+        if bad.any():
+            r = int(np.argwhere(bad)[0, 0])
+            raise MotionFormatError(f"{b} holds NaN or infinite values", path, where[b][r], "finite numbers")
+        big = np.abs(arr) > MAX_ABS
+        if big.any():
+            r, c = (int(x) for x in np.argwhere(big)[0])
+            raise MotionFormatError(f"{b} holds the value {arr[r, c]:g}", path, where[b][r],
+                                    f"a magnitude of at most {MAX_ABS:g}")
+        values[b] = arr
+    return values
+
+
 def parse_amc(data, skeleton: AsfSkeleton, path=None) -> AmcData:
     """Parse AMC text (``str`` or ``bytes``) against ``skeleton``; ``path`` only names the source."""
     if isinstance(data, (bytes, bytearray, memoryview)):
@@ -608,32 +642,7 @@ def parse_amc(data, skeleton: AsfSkeleton, path=None) -> AmcData:
         raise MotionFormatError("has no frames", path, max(last_line, 1),
                                 "a frame number followed by one line per bone")
     close_frame(last_line + 1)
-    values = {}
-    n_frames = len(frame_numbers)
-    for b in counts:
-        if counts[b] == 0:
-            values[b] = np.zeros((n_frames, 0))
-            continue
-        try:
-            arr = np.array(rows[b], dtype=np.float64)
-        except ValueError:
-            arr = np.empty((n_frames, counts[b]))
-            for r, (toks, n) in enumerate(zip(rows[b], where[b])):
-                for c, t in enumerate(toks):
-                    try:
-                        arr[r, c] = float(t)
-                    except ValueError:
-                        raise MotionFormatError(f"value {t[:30]!r} of {b} is not a number", path, n, "numbers") from None
-        bad = ~np.isfinite(arr)
-        if bad.any():
-            r = int(np.argwhere(bad)[0, 0])
-            raise MotionFormatError(f"{b} holds NaN or infinite values", path, where[b][r], "finite numbers")
-        big = np.abs(arr) > MAX_ABS
-        if big.any():
-            r, c = (int(x) for x in np.argwhere(big)[0])
-            raise MotionFormatError(f"{b} holds the value {arr[r, c]:g}", path, where[b][r],
-                                    f"a magnitude of at most {MAX_ABS:g}")
-        values[b] = arr
+    values = _amc_values(rows, where, counts, len(frame_numbers), path)
     return AmcData(np.array(frame_numbers, dtype=np.int64), values, degrees, path)
 
 
