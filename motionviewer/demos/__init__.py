@@ -82,14 +82,15 @@ DEMOS = [
     Demo(
         "dtw", "Lining up two walks in time (dynamic time warping)",
         "Two people never step at the same moments, so before their motions can be compared frame "
-        "by frame, one has to be stretched in time to match the other. Dynamic time warping looks at "
-        "one signal of each clip, here the height of the left ankle, which rises at every step, and "
-        "finds the cheapest way to pair every frame of A with a frame of B, never going back in "
-        "time. The plot shows both signals, B bent onto A's timeline, and a line for every matched "
-        "pair. Clip A has {n_a} frames and B {n_b}; the path pairs them in {path_len} steps, and B's "
-        "steps moved by up to {max_shift} frames ({max_shift_s:.2f} s) to line up. What is left, the "
-        "cost of {cost:.3g}, is how different the two ankle curves still are after warping: the limp "
-        "is a difference of shape, not only of timing.",
+        "by frame, one has to be stretched in time to match the other. Dynamic time warping compares "
+        "the two clips' poses frame by frame (the paper used the left ankle's height alone; the whole "
+        "pose keeps arms and both legs in step) and finds the cheapest way to pair every frame of A "
+        "with a frame of B, never going back in time. The plot shows the left ankle's height of "
+        "both, B bent onto A's timeline, and a line for every matched pair. Clip A has {n_a} frames "
+        "and B {n_b}; the path pairs them in {path_len} steps, and B's steps moved by up to "
+        "{max_shift} frames ({max_shift_s:.2f} s) to line up. What is left, the cost of {cost:.3g}, "
+        "is how different the two poses still are after warping: the limp is a difference of shape, "
+        "not only of timing.",
         {}, highlight="alignment"),
     Demo(
         "component", "What a sparse component is",
@@ -114,15 +115,14 @@ DEMOS = [
         "blend", "Core components and the alpha blend",
         "Each clip's components are boiled down to a small core (a K by K matrix, through one more "
         "singular value decomposition) that holds the style, while A's weight curves hold A's "
-        "timing. Blending mixes the two cores: alpha = 0 gives back A's own reconstruction, "
-        "alpha = 1 gives B's core driven by A's timing, which is B's style walked to A's rhythm. "
-        "Here the synthesised walk moves on average {move_half:.0f} mm away from A's own "
-        "reconstruction at alpha = 0.5 "
-        "and {move_full:.0f} mm at alpha = 1, and at alpha = 1 it is {to_b_full:.0f} mm from B "
-        "itself (in A's timing), against {a_to_b:.0f} mm for A: it has come {closer:.0%} of the way "
-        "to B's poses while keeping A's timing. (It does not reach B: the core swaps B's "
-        "components in, but A's weight curves still drive them.) Drag alpha and watch the "
-        "synthesised skeleton.",
+        "timing; the paper blends the two cores (synthesis 'paper'). Measured on real walks that "
+        "form loses A at alpha = 0 and bends knees the wrong way, so by default the viewer turns "
+        "each of A's bones toward B's (B in A's timing) by alpha: alpha = 0 is A itself and alpha "
+        "= 1 is B's style walked to A's rhythm. Here the synthesised walk's poses move on average "
+        "{move_half:.0f} mm away from A's at alpha = 0.5 and {move_full:.0f} mm at alpha = 1, and "
+        "at alpha = 1 they are {to_b_full:.0f} mm from B's (in A's timing), against {a_to_b:.0f} mm "
+        "for A: {closer:.0%} of the way to B's poses, in A's timing. The style meter tab shows each "
+        "gait feature moving from A's value to B's. Drag alpha and watch the synthesised skeleton.",
         {"mode": "blend", "alpha": 0.5}, highlight="alpha", options={"compare": [0.0, 0.5, 1.0]}),
     Demo(
         "exchange", "Exchanging one basic motion",
@@ -136,16 +136,17 @@ DEMOS = [
         {"mode": "exchange", "alpha": 1.0, "levels": 3, "level": 1}, highlight="level"),
     Demo(
         "bones", "Why bone lengths drift, and how restoration fixes them",
-        "The method mixes joint positions, not rotations, and nothing in a blend of positions knows "
-        "that a thigh has one length. So the synthesised bones stretch and shrink a little: "
+        "The paper's synthesis mixes joint positions, not rotations, and nothing in a blend of "
+        "positions knows that a thigh has one length. So its bones stretch and shrink a little: "
         "{bone_before:.1f} mm of bone-length error on average before post-processing. "
         "Restoration walks the skeleton from the hips outward, keeps every bone's direction and "
         "sets its length back to A's, which brings the error to {bone_after_text}. It moves the "
         "joints by {restore_mean:.1f} mm on average and {restore_max:.0f} mm at most (at the "
         "{max_joint}: corrections add up along a limb, from the hips out), and changes foot "
         "skating, a foot sliding while it should stand, from {skate_before:.1f} to "
-        "{skate_after:.1f} mm a frame (walk A itself: {skate_a:.1f}).",
-        {"mode": "blend", "alpha": 0.5}, highlight="bones"),
+        "{skate_after:.1f} mm a frame (walk A itself: {skate_a:.1f}). The default synthesis turns "
+        "bones instead, so it never needs this.",
+        {"mode": "blend", "alpha": 0.5, "synthesis": "paper", "feet": "off"}, highlight="bones"),
 ]
 
 
@@ -180,8 +181,11 @@ def _listed(words) -> str:
 
 
 def _mean_mm(a, b) -> float:
-    """Mean distance between joints of two (F, N, 3) position arrays, in millimetres."""
-    return float(np.linalg.norm(np.asarray(a) - np.asarray(b), axis=-1).mean() * 1000)
+    """Mean distance between the poses of two (F, N, 3) position arrays, in millimetres (each
+    clip's root ground position removed: how the poses differ, not where the walkers are)."""
+    from motionviewer.core.metrics import pose_distance_mm
+
+    return pose_distance_mm(a, b)
 
 
 def _session_for(demo, session):

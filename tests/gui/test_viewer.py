@@ -524,7 +524,7 @@ def test_opening_runs_off_the_gui_thread_and_the_window_keeps_painting(bandai_wi
 
     def slow():
         seen["thread"] = threading.current_thread().name
-        time.sleep(0.4)
+        time.sleep(1.0)  # long enough for 5 ticks of a 20 ms timer on a loaded machine
         return 42
 
     ticks = []
