@@ -142,7 +142,7 @@ def exchange_table(pair_list, levels=3):
         s = Session(open_motion(a), open_motion(b))
         cells = []
         for level in range(levels):
-            r = s.synthesize(Params(mode="exchange", levels=levels, level=level, alpha=1.0))
+            r = s.synthesize(Params(mode="exchange", levels=levels, level=level + 1, alpha=1.0))  # levels count from 1
             shares = [v for v in r.metrics["style"]["gap_share"].values() if v is not None]
             energy = r.metrics["energy_share"][level]
             med = float(np.median(shares)) if shares else float("nan")
