@@ -61,9 +61,9 @@ __all__ = ["Params", "Session", "Prepared", "Result", "ClipDecomposition", "deco
 log = logging.getLogger(__name__)
 
 #: Gaussian width (frames) of the warp-index smoothing: the DTW path's stair steps make warped B
-#: stop and start. Measured on the 13 benchmark pairs (benchmarks/style_transfer.py): 2 frames keeps
-#: the most style (9 pairs with every feature monotone and >= 0.8 of the gap; 4 frames: 7, 6
-#: frames: 4) while taking warped B's jitter from 2-3x B's own down by a third
+#: stop and start. Measured on the 13 benchmark pairs (benchmarks/style_transfer.py, with the
+#: both-feet alignment then the default): 2 frames kept the most style (9 pairs with every feature
+#: monotone and >= 0.8 of the gap; 4 frames: 7, 6 frames: 4)
 WARP_SMOOTH_FRAMES = 2
 
 _blas_limited = False

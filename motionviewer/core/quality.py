@@ -19,12 +19,15 @@ interpolation of A's and warped B's world joint positions, on A's trajectory.
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 
 from motionviewer.core.metrics import (
-    floor_heights, floor_penetration_mm, foot_skate_mm, jitter_mm, peak_offsets, pose_distance_mm, swing_peaks,
+    displacement_mm, floor_heights, floor_penetration_mm, foot_skate_mm, jitter_mm, peak_offsets, pose_distance_mm, swing_peaks,
 )
 from motionviewer.core.style import features_of_positions, gap_share
+from motionviewer.core.synthesis import restore_bone_lengths
 
 __all__ = ["measure", "naive_interpolation", "monotone", "ALPHAS"]
 
@@ -79,8 +82,6 @@ def measure(session, params, alphas=ALPHAS, naive=False) -> dict:
         ``{"a": features of A, "b": features of B, "reference": {skate, jitter of A and of warped
         B}, "rows": [per-alpha dict (see the module docstring) with "alpha"]}``.
     """
-    import time
-
     params = params.validate()
     prep = session.prepared(params)
     names, fps = prep.joint_names, params.fps
@@ -95,9 +96,6 @@ def measure(session, params, alphas=ALPHAS, naive=False) -> dict:
     for alpha in alphas:
         t0 = time.perf_counter()
         if naive:
-            from motionviewer.core.metrics import displacement_mm
-            from motionviewer.core.synthesis import restore_bone_lengths
-
             pos = naive_interpolation(prep, alpha)
             restore = displacement_mm(pos, restore_bone_lengths(pos, prep.parents, prep.lengths))[1]
         else:
