@@ -22,11 +22,12 @@ def describe(motion, mapping_file=None) -> dict:
     user = load_mapping_file(mapping_file) if mapping_file else None
     end_sites = set(motion.meta.get("end_sites", ()))
     joints = [n for n in motion.joint_names if n not in end_sites]
+    is_joint = set(joints)  # a set: membership in the list made 100,000 joints side by side take minutes
     out = {
         "name": motion.name, "source": motion.source, "format": motion.meta.get("format"),
         "n_frames": motion.n_frames, "fps": motion.fps, "duration_s": round(motion.duration, 6),
         "n_joints": len(joints), "joints": joints, "end_sites": sorted(end_sites),
-        "parents": {n: (motion.joint_names[p] if p >= 0 else None) for n, p in zip(motion.joint_names, motion.parents) if n in joints},
+        "parents": {n: (motion.joint_names[p] if p >= 0 else None) for n, p in zip(motion.joint_names, motion.parents) if n in is_joint},
         "scale_m_per_unit": motion.meta.get("scale"),
     }
     try:

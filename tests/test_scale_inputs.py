@@ -1,0 +1,62 @@
+"""Huge skeletons end to end (issue 15): ``info`` on 100,000 joints side by side and on a
+100,000-deep chain answers in seconds.
+
+Before the fix, ``info`` built its parents table with a list membership test per joint, which is
+quadratic: 1.5 s at 10,000 joints, past 150 s at 100,000. These tests run the 100,000-joint cases
+themselves, so a quadratic step anywhere on the path (reading, forward kinematics, mapping, the
+table) would make them take minutes rather than seconds (figures in docs/reliability.md).
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+from pathlib import Path
+
+from motionviewer.cli import main
+
+DATA = Path(__file__).resolve().parent / "data"
+
+
+def _deep_bvh(depth):
+    spec = importlib.util.spec_from_file_location("make_bad_inputs", DATA / "make_bad_inputs.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod.deep_bvh(depth)
+
+
+def wide_bvh(n):
+    """One root with ``n`` children, each with an End Site (about 11 MB at 100,000)."""
+    out = ["HIERARCHY", "ROOT root", "{", "OFFSET 0 0 0", "CHANNELS 3 Zrotation Xrotation Yrotation"]
+    for i in range(n):
+        out += [f"JOINT j{i}", "{", f"OFFSET {i % 7} 1 0", "CHANNELS 3 Zrotation Xrotation Yrotation",
+                "End Site", "{", "OFFSET 0 1 0", "}", "}"]
+    out += ["}", "MOTION", "Frames: 2", "Frame Time: 0.033333"]
+    out += [" ".join(["10"] * (3 * n + 3))] * 2
+    return "\n".join(out) + "\n"
+
+
+def _info(capsys, path):
+    rc = main(["info", "--json", str(path)])
+    out, err = capsys.readouterr()
+    assert rc == 0, err
+    return json.loads(out)
+
+
+def test_info_on_100000_joints_side_by_side(tmp_path, capsys):
+    path = tmp_path / "wide.bvh"
+    path.write_text(wide_bvh(100_000))
+    info = _info(capsys, path)
+    assert info["n_joints"] == 100_001 and len(info["end_sites"]) == 100_000
+    assert info["parents"]["root"] is None and info["parents"]["j99999"] == "root"
+    # no canonical joint can be placed on j0..j99999: said in the result, not an exception
+    assert info["mapping"]["ok"] is False and "spine" in info["mapping"]["missing"]
+
+
+def test_info_on_a_100000_deep_chain(tmp_path, capsys):
+    path = tmp_path / "deep.bvh"
+    path.write_text(_deep_bvh(100_000))
+    info = _info(capsys, path)
+    assert info["n_joints"] == 100_001
+    assert info["parents"]["j0"] == "root" and info["parents"]["j99999"] == "j99998"
+    assert info["mapping"]["ok"] is False
