@@ -102,27 +102,53 @@ def history_changed(w, e) -> None:
 
 
 class _StepKeys(QtCore.QObject):
-    """Left/Right step frames even when a spin box has the focus (its text cursor gives them up:
-    a number's digits are typed or changed with Up/Down). A focused slider keeps them, since
-    moving is what a slider's arrows do."""
+    """Keys a focused spin box would keep for its text, given to the window instead.
 
-    def __init__(self, window):
+    - Left/Right step frames (the text cursor gives them up: a number's digits are typed or
+      changed with Up/Down). A focused slider keeps them, since moving is what a slider's
+      arrows do.
+    - Ctrl+Z / Ctrl+Shift+Z (Ctrl+Y) are Edit > Undo/Redo of the parameters. A spin box's line
+      edit claims the Undo sequence in its ShortcutOverride, so the window's shortcut never fired
+      and Ctrl+Z undid the box's text. An application event filter (not a shortcut context:
+      ApplicationShortcut loses to ShortcutOverride the same way) ignores that override, so the
+      window's action triggers, and eats the key press, so the box's own text undo never runs.
+    """
+
+    def __init__(self, window: QtWidgets.QMainWindow) -> None:
         super().__init__(window)
         self.window = window
 
-    def eventFilter(self, obj, event):  # noqa: N802 - Qt API
-        if event.type() != QtCore.QEvent.Type.KeyPress or event.modifiers() not in (
+    def _spin_focused(self) -> bool:
+        focus = QtWidgets.QApplication.focusWidget()
+        if focus is None or focus.window() is not self.window:
+            return False
+        spin = focus if isinstance(focus, QtWidgets.QAbstractSpinBox) else focus.parent()
+        return isinstance(spin, QtWidgets.QAbstractSpinBox)
+
+    def eventFilter(self, obj: QtCore.QObject, event: QtCore.QEvent) -> bool:  # noqa: N802 - Qt API
+        kind = event.type()
+        if kind not in (QtCore.QEvent.Type.KeyPress, QtCore.QEvent.Type.ShortcutOverride):
+            return False
+        if _is_history_key(event):
+            if not self._spin_focused():
+                return False
+            if kind == QtCore.QEvent.Type.ShortcutOverride:
+                event.ignore()  # not the box's: the window's Undo/Redo shortcut takes it
+            return True
+        if kind != QtCore.QEvent.Type.KeyPress or event.modifiers() not in (
                 QtCore.Qt.KeyboardModifier.NoModifier, QtCore.Qt.KeyboardModifier.KeypadModifier):
             return False
         step = {QtCore.Qt.Key.Key_Left: -1, QtCore.Qt.Key.Key_Right: 1}.get(event.key())
-        focus = QtWidgets.QApplication.focusWidget()
-        if step is None or focus is None or focus.window() is not self.window:
-            return False
-        spin = focus if isinstance(focus, QtWidgets.QAbstractSpinBox) else focus.parent()
-        if not isinstance(spin, QtWidgets.QAbstractSpinBox):
+        if step is None or not self._spin_focused():
             return False
         self.window.clock.step(step)
         return True
+
+
+def _is_history_key(event: QtCore.QEvent) -> bool:
+    """True for the Undo and Redo key sequences (Ctrl+Z, Ctrl+Shift+Z, Ctrl+Y)."""
+    return any(event.matches(k) for k in (QtGui.QKeySequence.StandardKey.Undo, QtGui.QKeySequence.StandardKey.Redo)) \
+        or (event.key() == QtCore.Qt.Key.Key_Y and event.modifiers() == QtCore.Qt.KeyboardModifier.ControlModifier)
 
 
 def shortcuts(w) -> None:
