@@ -7,4 +7,6 @@ the numpy oracle (same paths, slower; :func:`motionviewer.core.dtw_kernel.availa
 from setuptools import Extension, setup
 
 setup(ext_modules=[Extension("motionviewer.core._dtw", ["motionviewer/core/_dtw.c"], optional=True,
+                             extra_compile_args=["-O3"]),
+                   Extension("motionviewer.core._sparse", ["motionviewer/core/_sparse.c"], optional=True,
                              extra_compile_args=["-O3"])])

@@ -2,8 +2,11 @@
 SparsePCA at the same non-zero fraction, and METHOD.md's accuracy targets on the Bandai walks.
 
 Run: python benchmarks/decomposition.py [--quick]
-Targets: under 50 ms; more accurate than SparsePCA; SVD bound at f = 1; <= 1.9x the bound at f = 0.3.
-Baselines measured in the same run: the paper's IHT component step (``solver="iht"``) and SparsePCA.
+Targets: under 50 ms; more accurate than SparsePCA; SVD bound at f = 1; <= 1.9x the bound at f = 0.3;
+at f = 0.3 no slower than SPLOCS (issue 14) at the same or better accuracy.
+Baselines measured in the same run: the paper's IHT component step (``solver="iht"``), SparsePCA,
+a SPLOCS reference (``_splocs.py``, its penalty bisected to the same joint fraction) and the
+exact step's numpy path (what runs where the compiled ``_sparse`` step is not built).
 ``--quick`` compares with SparsePCA on three clips instead of eleven (about 40 s instead of 2-3 min).
 """
 
@@ -15,6 +18,8 @@ import warnings
 import numpy as np
 
 from _common import median_ms, row, shared
+from _splocs import fit_at_sparsity, splocs
+from motionviewer.core import decomposition as dm
 from motionviewer.core.decomposition import decompose, svd_bound
 from motionviewer.core.io import load_motion
 from motionviewer.core.pipeline import limit_blas_threads
@@ -133,5 +138,41 @@ def main(quick=False):
               f"   {'':>23} {times}")
 
 
+def against_splocs(quick=False):
+    """f = 0.3, joint groups: SPLOCS's time and error against ours, with and without the compiled step."""
+    print("\nf = 0.3 against SPLOCS (K = 10, joint fraction 0.3; SPLOCS: 10 iterations x 10 ADMM steps, its "
+          "penalty bisected to the fraction;\n ours: the default exact solver, compiled step "
+          f"{'built' if dm._sparse is not None else 'NOT built'}; times are medians of 5 runs)")
+    print(f"  {'clip':<20} {'SPLOCS ms':>9} {'err':>6} {'ours ms':>8} {'err':>6} {'ours/SPLOCS':>11}   "
+          f"{'numpy step ms':>13} {'speed-up':>8}")
+    names = [f"Bandai {s}" for s in BANDAI] + [f"CMU 142_{c}" for c in ("08", "02", "09")]
+    paths = [f"bandai-walks/dataset-1_walk_{s}_001.bvh" for s in BANDAI] + [f"cmu-142/142_{c}.bvh"
+                                                                           for c in ("08", "02", "09")]
+    if quick:
+        names, paths = names[:2] + names[-1:], paths[:2] + paths[-1:]
+    ratios, wins = [], 0
+    kernel = dm._sparse
+    for label, rel in zip(names, paths):
+        X = normalised(shared(rel))[0]
+        b = svd_bound(X, 10)
+        lam, frac, W, C = fit_at_sparsity(X, 0.3)
+        sp_ms, (W, C) = median_ms(lambda X=X, lam=lam: splocs(X, 10, lam), repeat=5, warmup=1)
+        sp_err = np.linalg.norm(X - W @ C) / b
+        ms, d = median_ms(lambda X=X: decompose(X, 10, 0.3), repeat=5, warmup=1)
+        dm._sparse = None
+        try:
+            np_ms, _ = median_ms(lambda X=X: decompose(X, 10, 0.3), repeat=3, warmup=0)
+        finally:
+            dm._sparse = kernel
+        err = ratio(X, d, b)
+        ratios.append(ms / sp_ms)
+        wins += ms <= sp_ms
+        print(f"  {label:<20} {sp_ms:>9.1f} {sp_err:>5.2f}x {ms:>8.1f} {err:>5.2f}x {ms / sp_ms:>11.2f}   "
+              f"{np_ms:>13.1f} {np_ms / ms:>7.1f}x")
+    print(f"  no slower than SPLOCS on {wins} of {len(ratios)} clips; time ratio {min(ratios):.2f}-{max(ratios):.2f} "
+          f"(median {float(np.median(ratios)):.2f}); errors as multiples of the rank-10 SVD bound")
+
+
 if __name__ == "__main__":
     main(quick="--quick" in sys.argv[1:])
+    against_splocs(quick="--quick" in sys.argv[1:])

@@ -41,6 +41,11 @@ from scipy.linalg.lapack import dposv as _dposv, dsyevd as _dsyevd
 
 from motionviewer.core.errors import ParameterError, check_range
 
+try:  # the compiled component step (motionviewer/core/_sparse.c, built by setup.py)
+    from motionviewer.core import _sparse
+except ImportError:  # not built: the numpy path below gives the same components, slower
+    _sparse = None
+
 __all__ = ["STEPS", "INITS", "SOLVERS", "EXACT_MAX_K", "Decomposition", "BasicMotions", "decompose",
            "decompose_levels", "exact_components", "hard_threshold", "joint_energy", "svd_bound",
            "THRESHOLDINGS", "WEIGHTS"]
@@ -500,6 +505,55 @@ def _allocate_dp(gain, budget):
     return r
 
 
+@functools.lru_cache(maxsize=None)
+def _flat_plan(K):
+    """Every non-empty subset of ``range(K)`` in :func:`_subset_plan`'s order, for the compiled step.
+
+    Returns ``(size, last, chain, ends)``: per subset its size, its last element and the flat
+    indices of its prefixes (``chain[i, t]`` is the prefix of size ``t + 1``; ``chain[i, size - 1]
+    = i``), and ``ends[r]`` the number of subsets of size at most ``r``. Prefixes come first, so the
+    subsets up to a size are a prefix of these arrays.
+    """
+    levels, n = _subset_plan(K)
+    size = np.empty(n, np.int64)
+    last = np.empty(n, np.int64)
+    chain = np.zeros((n, K), np.int64)
+    ends = np.zeros(K + 1, np.int64)
+    index = {}
+    for r, (S, *_rest) in enumerate(levels, start=1):
+        off = _rest[1]
+        for i, row in enumerate(map(tuple, S.tolist()), start=off):
+            index[row] = i
+            size[i], last[i] = r, row[-1]
+            chain[i, :r] = [index[row[:t + 1]] for t in range(r)]
+        ends[r] = off + len(S)
+    for a in (size, last, chain, ends):
+        a.flags.writeable = False
+    return size, last, chain, ends
+
+
+#: largest K and DP table (groups x budget) the compiled step takes; beyond, the numpy path runs
+_KERNEL_MAX_K, _KERNEL_MAX_TABLE = 16, 4_000_000
+
+
+def _kernel_components(G, B, n_keep, group, r_max):
+    """:func:`exact_components` by the compiled kernel (``_sparse.step``); same arguments."""
+    K, D = B.shape
+    ng = D // group
+    size, last, chain, ends = _flat_plan(K)
+    n = int(ends[r_max])
+    budget = min(int(n_keep), ng * r_max)
+    G = np.ascontiguousarray(G, dtype=np.float64)
+    B = np.ascontiguousarray(B, dtype=np.float64)
+    C = np.empty((K, D))
+    ridge = _TINY * max(float(np.trace(G)) / K, 1.0)
+    _sparse.step(G, B, K, D, group, budget, r_max, n, size, last, chain, np.empty(n * D), np.empty(n * K),
+                 np.empty(n), np.empty(n * ng), np.empty(ng * (r_max + 1)), np.empty(ng * (r_max + 1), np.int64),
+                 np.empty(budget + 1), np.empty(budget + 1), np.empty(ng * (budget + 1), np.int64),
+                 np.empty(ng, np.int64), C, ridge)
+    return C
+
+
 def exact_components(G, B, n_keep, group=1, r_max=None):
     """The best sparse ``C`` for fixed weights: ``argmin ||X - W C||^2`` with ``n_keep`` non-zero groups.
 
@@ -523,9 +577,19 @@ def exact_components(G, B, n_keep, group=1, r_max=None):
     K, D = B.shape
     ng = D // group
     r_max = K if r_max is None else max(1, min(int(r_max), K))
-    C = np.zeros((K, ng, group))
     if n_keep <= 0:
-        return C.reshape(K, D)
+        return np.zeros((K, D))
+    if (_sparse is not None and K <= _KERNEL_MAX_K and ng * (min(int(n_keep), ng * r_max) + 1) <= _KERNEL_MAX_TABLE
+            and np.isfinite(G).all() and np.isfinite(B).all()):
+        return _kernel_components(G, B, n_keep, group, r_max)
+    return _numpy_components(G, B, n_keep, group, r_max)
+
+
+def _numpy_components(G, B, n_keep, group, r_max):
+    """:func:`exact_components` in numpy (the fallback where the kernel is not built, and its oracle)."""
+    K, D = B.shape
+    ng = D // group
+    C = np.zeros((K, ng, group))
     levels, _ = _subset_plan(K)
     # groups along rows, subsets along columns: the per-level maxima then reduce contiguous rows
     Z = B.T @ _whitening_rows(G, r_max).T
@@ -559,6 +623,9 @@ def _ls_weights(C):
     CCt = C @ C.T
     d = np.diag(CCt)
     live = d > _TINY * max(float(d.max(initial=0.0)), _TINY)  # relative: C carries the data's scale
+    if live.all():  # the common case, without the fancy indexing (this runs once per exact step)
+        _, sol, info = _dposv(CCt, C)
+        return (sol if info == 0 else np.linalg.pinv(CCt) @ C).T
     P = np.zeros((D, K))
     if live.any():
         sub = CCt[np.ix_(live, live)]

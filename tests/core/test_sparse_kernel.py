@@ -1,0 +1,84 @@
+"""The compiled exact component step (motionviewer/core/_sparse.c) against its numpy oracle.
+
+The kernel computes the same whitened gains by a prefix recurrence instead of explicit inverse
+rows, so it must choose the same supports and the same values on every well-conditioned input,
+and the whole decomposition of a real clip must take the same path (same iterations, same W, C).
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pytest
+
+from motionviewer.core import decomposition as dm
+from motionviewer.core.io import load_motion
+from motionviewer.core.preprocess import fit_normaliser, flatten, reference_lengths, resample, retarget, split_root
+from motionviewer.core.skeleton import map_to_canonical
+
+if os.environ.get("CI", "").lower() == "true":
+    assert dm._sparse is not None, "CI builds the compiled component step (pip install -e .)"
+pytestmark = pytest.mark.skipif(dm._sparse is None, reason="compiled component step not built (pip install -e .)")
+
+
+def _problems(rng, count):
+    for t in range(count):
+        K = int(rng.integers(1, dm.EXACT_MAX_K + 1))
+        group = 3 if t % 2 else 1
+        D = group * int(rng.integers(1, 25 if group == 3 else 60))
+        F = K + int(rng.integers(5, 60))  # more frames than components: G well conditioned
+        W = rng.standard_normal((F, K))
+        if t % 7 == 0 and K > 1:
+            W[:, int(rng.integers(K))] = 0.0  # a dead component, as an emptied row of C leaves
+        X = rng.standard_normal((F, D)) + W @ rng.standard_normal((K, D))
+        ng = D // group
+        yield W.T @ W, W.T @ X, int(rng.integers(1, K * ng + 3)), group, int(rng.integers(1, K + 1))
+
+
+def test_kernel_matches_the_numpy_step_on_random_problems():
+    rng = np.random.default_rng(11)
+    for G, B, n_keep, group, r_max in _problems(rng, 400):
+        a = dm._kernel_components(G, B, n_keep, group, r_max)
+        b = dm._numpy_components(G, B, n_keep, group, r_max)
+        np.testing.assert_array_equal(a != 0, b != 0)
+        np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-9 * np.abs(b).max(initial=1.0))
+
+
+def test_exact_components_dispatches_to_the_kernel(monkeypatch):
+    rng = np.random.default_rng(2)
+    G, B, n_keep, group, r_max = next(_problems(rng, 1))
+    calls = []
+    real = dm._kernel_components
+    monkeypatch.setattr(dm, "_kernel_components", lambda *a: calls.append(1) or real(*a))
+    dm.exact_components(G, B, n_keep, group, r_max)
+    assert calls
+    # a non-finite input takes the numpy path, whose errors and warnings are the documented ones
+    calls.clear()
+    with np.errstate(invalid="ignore"):
+        dm.exact_components(G, np.full_like(B, np.nan), n_keep, group, r_max)
+    assert not calls
+
+
+def test_without_the_kernel_the_numpy_step_runs(monkeypatch):
+    rng = np.random.default_rng(5)
+    G, B, n_keep, group, r_max = next(_problems(rng, 1))
+    expected = dm.exact_components(G, B, n_keep, group, r_max)
+    monkeypatch.setattr(dm, "_sparse", None)
+    np.testing.assert_allclose(dm.exact_components(G, B, n_keep, group, r_max), expected, rtol=1e-9, atol=1e-12)
+
+
+@pytest.mark.parametrize("clip", ["bandai-walks/dataset-1_walk_normal_001.bvh", "cmu-142/142_08.bvh"])
+def test_real_decomposition_takes_the_same_path(shared_data, clip, monkeypatch):
+    m = map_to_canonical(load_motion(shared_data / clip))
+    m = resample(retarget(m, reference_lengths(m)), 30)
+    X = flatten(split_root(m)[0])[:400]
+    X = fit_normaliser(X).normalise(X)
+    for f, th in ((0.3, "joint"), (0.1, "entry")):
+        fast = dm.decompose(X, 10, f, thresholding=th)
+        with monkeypatch.context() as mp:
+            mp.setattr(dm, "_sparse", None)
+            slow = dm.decompose(X, 10, f, thresholding=th)
+        assert fast.n_iter == slow.n_iter
+        np.testing.assert_allclose(fast.energy, slow.energy, rtol=1e-9)
+        np.testing.assert_allclose(fast.reconstruct(), slow.reconstruct(), rtol=1e-7, atol=1e-9)
