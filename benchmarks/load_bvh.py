@@ -1,8 +1,11 @@
-"""BVH reading and forward kinematics (issues 2, 14 and 15): a 3,000-frame, 96-channel CMU take.
+"""BVH reading and forward kinematics (issues 2, 14 and 15): a 3,000-frame, 96-channel CMU take
+(120 fps) and a 195-frame, 132-channel Bandai-Namco walk (30 fps).
 
 Baseline, measured in the same run: numpy's own text parser (np.loadtxt) on the motion section
 alone, with no hierarchy and no kinematics - the floor for getting the numbers off the disk.
-Issue 14's target: load_motion (read + FK + units) within 3x of it. Issue 15's: peak memory of
+Issue 14's target: load_motion (read + FK + units) within 3x of it. The timings are interleaved
+(one run of each step per round), so a burst of load from the other processes on the shared
+machine falls on all of them alike; the ratio is the median of the rounds' ratios, with its range. Issue 15's: peak memory of
 ``info`` on a 100,000-frame file within about 3x the float64 size of its frame data (measured in
 a fresh process, as its peak RSS minus the RSS of the same process before reading).
 Run: python benchmarks/load_bvh.py   (the machine is shared: figures are noisy, ratios less so)
@@ -14,10 +17,11 @@ import os
 import subprocess
 import sys
 import tempfile
+import time
 
 import numpy as np
 
-from _common import median_ms, row, shared
+from _common import row, shared
 from motionviewer.core.io import load_motion
 from motionviewer.core.io.bvh import forward_kinematics, read_bvh
 
@@ -53,20 +57,40 @@ def peak_memory(path):
     return after - before, n
 
 
-def main():
-    path = shared("cmu-142/142_08.bvh")
+def _time(fn):
+    t = time.perf_counter()
+    fn()
+    return (time.perf_counter() - t) * 1e3
+
+
+def clip_figures(path, rounds=15):
+    """Median ms of each step and the median (min, max) ratio of load_motion to the baseline."""
     bvh = read_bvh(path)
     print(f"{path.name}: {bvh.n_frames} frames, {bvh.motion.shape[1]} channels, {len(bvh.names)} joints")
-    read_ms, _ = median_ms(lambda: read_bvh(path), repeat=7, warmup=1)
-    fk_ms, _ = median_ms(lambda: forward_kinematics(bvh), repeat=7, warmup=1)
-    total_ms, m = median_ms(lambda: load_motion(path), repeat=7, warmup=1)
     lines = path.read_text().splitlines()
     start = next(i for i, l in enumerate(lines) if l.strip().lower().startswith("frame time")) + 1
-    base_ms, _ = median_ms(lambda: np.loadtxt(lines[start:]), repeat=7, warmup=1)
-    row("read_bvh (parse hierarchy + motion)", read_ms, "ms", f"ratio {read_ms / base_ms:.2f}")
-    row("forward_kinematics (positions + rotations)", fk_ms, "ms")
-    row("load_motion (read + FK + units)", total_ms, "ms", f"ratio {total_ms / base_ms:.2f} (target <= 3)")
-    row("baseline: np.loadtxt of the motion section only", base_ms, "ms")
+    steps = {"read": lambda: read_bvh(path), "fk": lambda: forward_kinematics(bvh),
+             "load": lambda: load_motion(path), "base": lambda: np.loadtxt(lines[start:])}
+    times = {k: [] for k in steps}
+    for r in range(rounds + 1):
+        for k, fn in steps.items():
+            ms = _time(fn)
+            if r:  # the first round warms the caches
+                times[k].append(ms)
+    med = {k: float(np.median(v)) for k, v in times.items()}
+    ratio = np.array(times["load"]) / np.array(times["base"])
+    read_ratio = np.array(times["read"]) / np.array(times["base"])
+    row("read_bvh (parse hierarchy + motion)", med["read"], "ms", f"ratio {np.median(read_ratio):.2f}")
+    row("forward_kinematics (positions + rotations)", med["fk"], "ms")
+    row("load_motion (read + FK + units)", med["load"], "ms",
+        f"ratio {np.median(ratio):.2f} (rounds {ratio.min():.2f}-{ratio.max():.2f}; target <= 3)")
+    row("baseline: np.loadtxt of the motion section only", med["base"], "ms")
+
+
+def main():
+    clip_figures(shared("cmu-142/142_08.bvh"))
+    clip_figures(shared("bandai-walks/dataset-1_walk_normal_001.bvh"), rounds=41)
+    path = shared("cmu-142/142_08.bvh")
     with tempfile.TemporaryDirectory() as tmp:
         big, n_channels = big_file(path, 100_000, tmp)
         size = os.path.getsize(big)

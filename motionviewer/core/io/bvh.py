@@ -18,6 +18,7 @@ from __future__ import annotations
 import io
 import os
 import re
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -401,6 +402,14 @@ class _FrameBlock:
         return self.values
 
     def _chunk(self, chunk, offset):
+        if chunk.isascii():
+            # the common case, kept in bytes: np.loadtxt reads a bytes buffer about 20% faster than
+            # the same text as str (benchmarks/load_bvh.py), and nothing is decoded or copied
+            chunk = _lone_cr_to_lf(chunk, b"\r", b"\n")
+            n_lines = chunk.count(b"\n") + (0 if chunk.endswith(b"\n") or not chunk else 1)
+            if self.extra_line is None and chunk and not chunk.isspace() and self._fast(chunk):
+                self.line += n_lines
+                return
         try:
             text = chunk.decode("utf-8")
         except UnicodeDecodeError as exc:
@@ -408,32 +417,33 @@ class _FrameBlock:
                 0 if chunk[: exc.start].endswith((b"\n", b"\r")) or exc.start == 0 else 1)
             raise MotionFormatError(f"is not UTF-8 text (byte 0x{chunk[exc.start]:02x} at offset {offset + exc.start})",
                                     self.path, line, "UTF-8 BVH text") from None
-        # np.loadtxt takes CRLF as it is; only lone CRs (old Mac files) need rewriting
-        if "\r" in text and text.count("\r") != text.count("\r\n"):
-            text = text.replace("\r\n", "\n").replace("\r", "\n")
+        text = _lone_cr_to_lf(text, "\r", "\n")
         n_lines = text.count("\n") + (0 if text.endswith("\n") or not text else 1)
         if self.extra_line is not None:
             self.extra += sum(1 for t in text.split("\n") if t.strip())
-        elif text.strip():
-            if not self._fast(text):
-                self._slow(text.split("\n"))
+        elif text.strip() and (text.isascii() or not self._fast(text)):  # ASCII was tried above
+            self._slow(text.split("\n"))
         self.line += n_lines
 
     def _fast(self, text) -> bool:
+        """Parse a chunk (``bytes`` or ``str``) with ``np.loadtxt``; False if it is not all well
+        formed frames (then the line-by-line parser finds the error)."""
         if self.n_channels == 0:
             return False
+        stream = io.BytesIO(text) if isinstance(text, bytes) else io.StringIO(text)
         try:
-            arr = np.loadtxt(io.StringIO(text), dtype=np.float64, comments=None, ndmin=2)
+            arr = np.loadtxt(stream, dtype=np.float64, comments=None, ndmin=2)
         except ValueError:
             return False
         n = arr.shape[0]
-        if arr.shape[1] != self.n_channels or self.rows + n > self.n_frames:
+        if n == 0 or arr.shape[1] != self.n_channels or self.rows + n > self.n_frames:
             return False
-        if not np.isfinite(arr).all() or (np.abs(arr) > MAX_ABS).any():
+        # NaN fails both comparisons and inf the first: two reductions, no temporaries
+        if not (arr.max() <= MAX_ABS and arr.min() >= -MAX_ABS):
             return False
         self.values[self.rows:self.rows + n] = arr
         self.rows += n
-        self.last_row_line = self.line + text.rstrip().count("\n")
+        self.last_row_line = self.line + text.rstrip().count(b"\n" if isinstance(text, bytes) else "\n")
         return True
 
     def _slow(self, lines):
@@ -471,7 +481,14 @@ class _FrameBlock:
             self.last_row_line = ln
 
 
-def forward_kinematics(bvh: BvhData, frames=None):
+def _lone_cr_to_lf(text, cr, lf):
+    """``text`` with lone CRs (old Mac files) made LF; np.loadtxt takes CRLF as it is."""
+    if cr in text and text.count(cr) != text.count(cr + lf):
+        return text.replace(cr + lf, lf).replace(cr, lf)
+    return text
+
+
+def forward_kinematics(bvh: BvhData, frames: slice | np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """World positions of every joint and End Site.
 
     Parameters
@@ -494,13 +511,13 @@ def forward_kinematics(bvh: BvhData, frames=None):
     rot = np.empty((n, plan.n_joints, 3, 3))
     for lo in range(0, n, plan.block):
         sl = slice(lo, min(n, lo + plan.block))
-        p, rot[sl] = plan.run(motion[sl])
-        pos[sl, :plan.n_joints] = p
-        pos[sl, plan.n_joints:] = plan.end_sites(p, rot[sl], range(len(bvh.end_sites)))
+        p, r = plan.run(motion[sl])
+        plan.store(pos[sl], p, r, range(len(bvh.end_sites)))
+        rot[sl][:, plan.order] = r.transpose(3, 0, 1, 2)
     return pos, rot
 
 
-def joint_positions(bvh: BvhData, end_sites=()):
+def joint_positions(bvh: BvhData, end_sites: Sequence[int] = ()) -> np.ndarray:
     """World positions of the joints and the chosen End Sites, computed a block of frames at a
     time so no (n_frames, n_joints, 3, 3) rotation array is ever held.
 
@@ -521,100 +538,139 @@ def joint_positions(bvh: BvhData, end_sites=()):
     for lo in range(0, n, plan.block):
         sl = slice(lo, min(n, lo + plan.block))
         p, r = plan.run(bvh.motion[sl])
-        out[sl, :plan.n_joints] = p
-        out[sl, plan.n_joints:] = plan.end_sites(p, r, end_sites)
+        plan.store(out[sl], p, r, end_sites)
     return out
 
 
 class _FkPlan:
     """Forward kinematics vectorised over frames and over the joints of each tree depth.
 
-    Local rotations are built for all joints sharing a rotation order in one call; world
-    transforms are then composed depth by depth (every joint of a depth at once), so a wide
-    skeleton costs a few numpy calls and a deep chain one small step per level.
+    The work arrays are joint-major with frames last, ``(J, 3, 3, F)`` and ``(J, 3, F)``, and the
+    joints are renumbered by depth, so each depth is one contiguous slice: every product is a
+    handful of numpy expressions over contiguous runs of frames, with a gather only for the
+    parents (the frame-major (F, J, 3, 3) layout spent most of its time in strided copies and
+    small batched matmuls: 2.3x faster on a CMU take, benchmarks/load_bvh.py). Local rotations
+    are built for all joints sharing a rotation order at once; a wide skeleton costs a few numpy
+    calls per depth, a deep chain one small step per level.
     """
 
     def __init__(self, bvh):
         self.bvh = bvh
         self.n_joints = nj = len(bvh.names)
-        starts = bvh.channel_slices() if nj else []
-        groups, pj, pc, pcol = {}, [], [], []
+        depth = np.zeros(nj, dtype=int)
+        for j, p in enumerate(bvh.parents):
+            depth[j] = 0 if p < 0 else depth[p] + 1
+        #: file index of each work row (rows sorted by depth) and the row of each file index
+        self.order = np.argsort(depth, kind="stable")
+        self.row = np.empty(nj, dtype=int)
+        self.row[self.order] = np.arange(nj)
+        parents = np.asarray(bvh.parents, dtype=int).reshape(-1)
+        bounds = np.concatenate([[0], np.flatnonzero(np.diff(depth[self.order])) + 1, [nj]]) if nj else [0]
+        self.levels = [(slice(a, b), np.where(parents[self.order[a:b]] < 0, -1, self.row[parents[self.order[a:b]]]))
+                       for a, b in zip(bounds[:-1], bounds[1:])]
+        self._channels(bvh)
+        self.offsets = np.asarray(bvh.offsets, dtype=float).reshape(-1, 3)[self.order]
+        # about 8,000 joint-frames per block, the fastest of 2,000 to 1,000,000 on a CMU take: the
+        # temporaries stay in cache; at least 4 frames so a deep chain (one Python step per level)
+        # is walked few times
+        self.block = max(4, 2**13 // max(1, nj))
+
+    def _channels(self, bvh):
+        starts = bvh.channel_slices() if self.n_joints else []
+        groups, pr, pc, pcol = {}, [], [], []
         for j, chans in enumerate(bvh.channels):
             axes, cols = "", []
             for c, name in enumerate(chans):
                 kind, which = _CHANNELS[name.lower()]
                 if kind == "pos":
-                    pj.append(j), pc.append(which), pcol.append(starts[j] + c)
+                    pr.append(self.row[j]), pc.append(which), pcol.append(starts[j] + c)
                 else:
                     axes += which
                     cols.append(starts[j] + c)
             if axes:
                 groups.setdefault(axes, ([], []))
-                groups[axes][0].append(j)
+                groups[axes][0].append(self.row[j])
                 groups[axes][1].append(cols)
-        self.groups = [(axes, np.array(js), np.array(cs)) for axes, (js, cs) in groups.items()]
-        self.pos_chan = (np.array(pj, dtype=int), np.array(pc, dtype=int), np.array(pcol, dtype=int))
-        depth = np.zeros(nj, dtype=int)
-        for j, p in enumerate(bvh.parents):
-            depth[j] = 0 if p < 0 else depth[p] + 1
-        order = np.argsort(depth, kind="stable")
-        bounds = np.flatnonzero(np.diff(depth[order])) + 1
-        parents = np.asarray(bvh.parents, dtype=int)
-        self.levels = [(idx, parents[idx]) for idx in np.split(order, bounds)] if nj else []
-        # about 8,000 joint-frames per block: the temporaries stay in cache and are reused rather
-        # than freshly mapped (page faults made whole-clip blocks 3x slower)
-        self.block = max(1, 2**13 // max(1, nj))
-        self._work = None
+        self.groups = [(axes, np.array(rs), np.array(cs)) for axes, (rs, cs) in groups.items()]
+        rotated = np.zeros(self.n_joints, dtype=bool)
+        for _, rs, _ in self.groups:
+            rotated[rs] = True
+        self.unrotated = np.flatnonzero(~rotated)
+        self.pos_chan = (np.array(pr, dtype=int), np.array(pc, dtype=int), np.array(pcol, dtype=int))
 
     def run(self, motion):
-        """Positions (F, J, 3) and world rotations (F, J, 3, 3) of one block of frames."""
+        """Positions (J, 3, F) and world rotations (J, 3, 3, F) of one block of frames, rows in
+        depth order (``self.order`` gives their file indices)."""
         f, nj = motion.shape[0], self.n_joints
-        if self._work is None or self._work[0].shape[0] < f:
-            # kept between blocks: fresh arrays of this size cost page faults on every block
-            self._work = (np.empty((f, nj, 3, 3)), np.empty((f, nj, 3)))
-        local_r, local_t = self._work[0][:f], self._work[1][:f]
-        local_r[:] = np.eye(3)
-        for axes, js, cols in self.groups:
-            ang = motion[:, cols.ravel()].reshape(f * len(js), len(axes))
-            local_r[:, js] = _euler_degrees(axes, ang).reshape(f, len(js), 3, 3)
-        local_t[:] = self.bvh.offsets
-        pj, pc, pcol = self.pos_chan
-        if len(pj):
-            local_t[:, pj, pc] = motion[:, pcol]
+        mt = np.ascontiguousarray(motion.T)  # (channels, F): each channel's frames contiguous
+        local_r = np.empty((nj, 3, 3, f))
+        if len(self.unrotated):
+            local_r[self.unrotated] = np.eye(3)[:, :, None]
+        for axes, rs, cols in self.groups:
+            local_r[rs] = _euler_degrees_jm(axes, mt[cols])
+        local_t = np.empty((nj, 3, f))
+        local_t[:] = self.offsets[:, :, None]
+        pr, pc, pcol = self.pos_chan
+        if len(pr):
+            local_t[pr, pc] = mt[pcol]
         rot = np.empty_like(local_r)
         pos = np.empty_like(local_t)
-        for idx, par in self.levels:
+        for sl, par in self.levels:
             if par[0] < 0:
-                rot[:, idx], pos[:, idx] = local_r[:, idx], local_t[:, idx]
+                rot[sl], pos[sl] = local_r[sl], local_t[sl]
                 continue
-            rp = rot[:, par]
-            rot[:, idx] = rp @ local_r[:, idx]
-            pos[:, idx] = pos[:, par] + (rp @ local_t[:, idx, :, None])[..., 0]
+            rp, lr, lt = rot[par], local_r[sl], local_t[sl]
+            out = rot[sl]
+            np.multiply(rp[:, :, 0:1], lr[:, 0:1], out=out)
+            out += rp[:, :, 1:2] * lr[:, 1:2]
+            out += rp[:, :, 2:3] * lr[:, 2:3]
+            p = pos[sl]
+            np.multiply(rp[:, :, 0], lt[:, 0:1], out=p)
+            p += rp[:, :, 1] * lt[:, 1:2]
+            p += rp[:, :, 2] * lt[:, 2:3]
+            p += pos[par]
         return pos, rot
 
-    def end_sites(self, pos, rot, which):
-        """Positions (F, len(which), 3) of End Sites ``which`` from a block's joints."""
+    def store(self, out, pos, rot, which):
+        """Write one block's joints (file order) and End Sites ``which`` into ``out``, shape
+        (F, n_joints + len(which), 3)."""
+        nj = self.n_joints
+        out[:, :nj][:, self.order] = pos.transpose(2, 0, 1)
         which = list(which)
         if not which:
-            return np.empty((pos.shape[0], 0, 3))
-        par = np.array([self.bvh.end_sites[e][0] for e in which])
+            return
+        rows = self.row[np.array([self.bvh.end_sites[e][0] for e in which], dtype=int)]
         off = np.array([self.bvh.end_sites[e][1] for e in which], dtype=float)
-        return pos[:, par] + (rot[:, par] @ off[None, :, :, None])[..., 0]
+        rp = rot[rows]
+        ends = rp[:, :, 0] * off[:, 0, None, None]
+        ends += rp[:, :, 1] * off[:, 1, None, None]
+        ends += rp[:, :, 2] * off[:, 2, None, None]
+        ends += pos[rows]
+        out[:, nj:] = ends.transpose(2, 0, 1)
 
 
-def _euler_degrees(axes, degrees):
-    """Intrinsic rotation matrices ``R(axes[0]) @ R(axes[1]) @ ...`` of angles in degrees,
-    shape (n, len(axes)) -> (n, 3, 3); the same as ``euler_matrices(axes, ..., degrees=True)``.
+def _euler_degrees_jm(axes, degrees):
+    """Intrinsic rotation matrices ``R(axes[0]) @ R(axes[1]) @ ...`` of angles in degrees, joint
+    major: shape (n, len(axes), F) -> (n, 3, 3, F); the same as ``euler_matrices(axes, ...,
+    degrees=True)`` with the frames moved last.
 
-    Each elementary rotation only mixes two columns of the product so far, so it is applied to
-    those in place: two array expressions per axis instead of a 3x3 product over every frame.
+    The first rotation is written directly; each later one only mixes two columns of the product
+    so far, so it is applied to those in place: two array expressions per axis instead of a 3x3
+    product over every frame.
     """
     rad = np.deg2rad(degrees)
-    out = np.zeros((rad.shape[0], 3, 3))
-    out[:, 0, 0] = out[:, 1, 1] = out[:, 2, 2] = 1.0
+    cos, sin = np.cos(rad), np.sin(rad)
+    out = np.zeros((rad.shape[0], 3, 3, rad.shape[2]))
     for k, ax in enumerate(axes):
-        c, s = np.cos(rad[:, k])[:, None], np.sin(rad[:, k])[:, None]
+        c, s = cos[:, k][:, None], sin[:, k][:, None]  # (n, 1, F): the same angle for the 3 rows
         i, j = {"X": (1, 2), "Y": (2, 0), "Z": (0, 1)}[ax]
+        if k == 0:
+            a = 3 - i - j
+            out[:, a, a] = 1.0
+            out[:, i, i] = out[:, j, j] = c[:, 0]
+            out[:, j, i] = s[:, 0]
+            out[:, i, j] = -s[:, 0]
+            continue
         ci = out[:, :, i].copy()
         out[:, :, i] = ci * c + out[:, :, j] * s
         out[:, :, j] = out[:, :, j] * c - ci * s
