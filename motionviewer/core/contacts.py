@@ -20,7 +20,10 @@ so it is not shared).
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
+
 import numpy as np
+import numpy.typing as npt
 
 from motionviewer.core.lite import binary_closing, binary_opening  # scipy.ndimage costs 0.1-0.25 s of start-up
 
@@ -34,7 +37,9 @@ def _idx(names, n):
     return names.index(n) if n in names else None
 
 
-def detect_contacts(positions, joint_names, fps, floor=None, height_tol=0.04, max_speed=0.6, min_frames=3):
+def detect_contacts(positions: npt.ArrayLike, joint_names: Sequence[str], fps: float,
+                    floor: Mapping[str, float] | None = None, height_tol: float = 0.04, max_speed: float = 0.6,
+                    min_frames: int = 3) -> npt.NDArray[np.bool_]:
     """Ground contacts of both feet.
 
     Parameters
@@ -92,7 +97,7 @@ def _edges(c, n):
     return e
 
 
-def blend_contacts(contacts_a, contacts_b, alpha) -> np.ndarray:
+def blend_contacts(contacts_a: npt.NDArray[np.bool_], contacts_b: npt.NDArray[np.bool_], alpha: float) -> np.ndarray:
     """Contacts of a result at ``alpha``: a foot is planted where ``(1 - alpha) a + alpha b > 0.5``
     (A's contact decides a tie, at ``alpha = 0.5``).
 
@@ -138,7 +143,9 @@ def _carry(c, corr):
     return corr
 
 
-def contact_correction(res, ref, ref_contact, contact, hover=0.01, max_shift=0.06):
+def contact_correction(res: npt.NDArray[np.float64], ref: npt.NDArray[np.float64], ref_contact: npt.NDArray[np.bool_],
+                       contact: npt.NDArray[np.bool_], hover: float = 0.01,
+                       max_shift: float = 0.06) -> npt.NDArray[np.float64]:
     """How far foot joints must move to be planted, per frame, shape of ``res``.
 
     Inside each contact interval the joint is held at one ground-plane point plus the small drift
@@ -198,7 +205,9 @@ def contact_correction(res, ref, ref_contact, contact, hover=0.01, max_shift=0.0
     return corr[:, 0] if one else corr
 
 
-def plant_references(reference, reference_contacts, joint_names, floor, alternative=None) -> dict:
+def plant_references(reference: npt.NDArray[np.float64], reference_contacts: npt.NDArray[np.bool_],
+                     joint_names: Sequence[str], floor: Mapping[str, float],
+                     alternative: npt.NDArray[np.float64] | None = None) -> dict[str, tuple[list[int], npt.NDArray[np.float64], npt.NDArray[np.bool_]]]:
     """How each foot joint should move while planted, per side: ``{side: (joints, ref (F, J, 3), A's contacts)}``.
 
     A's joint where A is planted; elsewhere its ground position is A's but its height is B's (in
@@ -221,7 +230,10 @@ def plant_references(reference, reference_contacts, joint_names, floor, alternat
     return out
 
 
-def lock_feet(positions, joint_names, lengths, contacts, floor, references, plant=True):
+def lock_feet(positions: npt.NDArray[np.float64], joint_names: Sequence[str], lengths: npt.NDArray[np.float64],
+              contacts: npt.NDArray[np.bool_], floor: Mapping[str, float],
+              references: Mapping[str, tuple[list[int], npt.NDArray[np.float64], npt.NDArray[np.bool_]]],
+              plant: bool = True) -> npt.NDArray[np.float64]:
     """Plant contact feet, keep feet above the floor, re-solve the knees.
 
     Parameters
@@ -305,7 +317,8 @@ def _place_toe(ankle, target, old_offset, length, floor_toe):
     return ankle + d
 
 
-def two_bone_ik(hip, knee, target, l1, l2):
+def two_bone_ik(hip: npt.NDArray[np.float64], knee: npt.NDArray[np.float64], target: npt.NDArray[np.float64],
+                l1: float, l2: float) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
     """Knee position that puts the ankle at ``target`` with thigh ``l1`` and shank ``l2``.
 
     Parameters

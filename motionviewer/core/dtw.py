@@ -14,9 +14,11 @@ the test oracle. :func:`dtw_c` (dtaidistance) is kept for comparison.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 
 from motionviewer.core import dtw_kernel
 from motionviewer.core.errors import MotionViewerError, ParameterError
@@ -79,7 +81,7 @@ def _check(a, b, window):
             raise ParameterError(f"dtw window must be a whole number of frames >= 1, got {window!r}")
 
 
-def dtw_c(a, b, window=None):
+def dtw_c(a: npt.ArrayLike, b: npt.ArrayLike, window: int | None = None) -> tuple[float, npt.NDArray[np.intp]]:
     """DTW cost and path with dtaidistance's compiled kernel.
 
     Parameters
@@ -103,7 +105,7 @@ def dtw_c(a, b, window=None):
         from dtaidistance import dtw_cc  # noqa: F401
     except ImportError:
         raise MotionViewerError("dtaidistance's compiled C module is missing; reinstall dtaidistance") from None
-    kw = {"use_c": True, "include_distance": True}
+    kw: dict[str, bool | int] = {"use_c": True, "include_distance": True}
     if window is not None:
         kw["window"] = int(window)
     a = np.ascontiguousarray(a, dtype=np.float64)
@@ -115,7 +117,8 @@ def dtw_c(a, b, window=None):
     return float(dist) ** 2, np.asarray(path, dtype=np.int64)
 
 
-def dtw_numpy(a, b, window=None, open_end=False):
+def dtw_numpy(a: npt.ArrayLike, b: npt.ArrayLike, window: int | None = None,
+              open_end: bool = False) -> tuple[float, npt.NDArray[np.intp]]:
     """The same DTW in plain numpy (test oracle; ~30x slower than :func:`dtw_c`).
 
     Same parameters and returns as :func:`dtw_c`; ``open_end`` frees B's first and last matched
@@ -163,13 +166,13 @@ def dtw_numpy(a, b, window=None, open_end=False):
     return total, np.array(path[::-1], dtype=np.int64)
 
 
-def warp_index(path, n_a) -> np.ndarray:
+def warp_index(path: npt.NDArray[np.intp], n_a: int) -> np.ndarray:
     """Fractional frame of B for each frame of A: the mean ``j`` of the path's pairs ``(i, j)``, shape (n_a,)."""
     counts = np.bincount(path[:, 0], minlength=n_a)
     return np.bincount(path[:, 0], weights=path[:, 1], minlength=n_a) / np.maximum(counts, 1)
 
 
-def smooth_index(index, sigma=2.0) -> np.ndarray:
+def smooth_index(index: npt.NDArray[np.float64], sigma: float = 2.0) -> np.ndarray:
     """A warp index without stair steps, shape like ``index`` (n_a,).
 
     A DTW path holds B's frame for several of A's frames where B is faster (a plateau), then
@@ -190,7 +193,7 @@ def smooth_index(index, sigma=2.0) -> np.ndarray:
     return np.maximum.accumulate(out)
 
 
-def warp(x, index) -> np.ndarray:
+def warp(x: npt.ArrayLike, index: npt.NDArray[np.float64]) -> np.ndarray:
     """``x`` (shape (F2, ...)) at fractional frames ``index`` (shape (F1,)), linearly interpolated."""
     x = np.asarray(x, dtype=float)
     lo = np.clip(np.floor(index).astype(int), 0, len(x) - 1)
@@ -199,7 +202,8 @@ def warp(x, index) -> np.ndarray:
     return x[lo] * (1 - w) + x[hi] * w
 
 
-def foot_signal(local, joint_names, joint="l_ankle", feature="height", fps=30.0) -> np.ndarray:
+def foot_signal(local: npt.NDArray[np.float64], joint_names: Sequence[str], joint: str = "l_ankle",
+                feature: str = "height", fps: float = 30.0) -> np.ndarray:
     """The signal DTW aligns on.
 
     Parameters
@@ -237,7 +241,8 @@ def foot_signal(local, joint_names, joint="l_ankle", feature="height", fps=30.0)
     return np.column_stack([p[:, 1], vel])
 
 
-def reduce_pair(signal_a, signal_b, n_dims=POSE_DIMS):
+def reduce_pair(signal_a: npt.NDArray[np.float64], signal_b: npt.NDArray[np.float64],
+                n_dims: int = POSE_DIMS) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
     """Both signals projected on the ``n_dims`` principal axes of the two pooled, shape (F, n_dims).
 
     Squared distances between frames are what DTW adds up; projecting on the leading principal
@@ -256,7 +261,8 @@ def reduce_pair(signal_a, signal_b, n_dims=POSE_DIMS):
     return (a - mean) @ basis, (b - mean) @ basis
 
 
-def align(signal_a, signal_b, window=None, method="auto", open_end=False) -> Alignment:
+def align(signal_a: npt.ArrayLike, signal_b: npt.ArrayLike, window: int | None = None, method: str = "auto",
+          open_end: bool = False) -> Alignment:
     """Align clip B onto clip A by DTW of their signals.
 
     Parameters

@@ -28,6 +28,7 @@ import os
 import threading
 
 import numpy as np
+import numpy.typing as npt
 
 from motionviewer.core.errors import MotionViewerError, ParameterError
 
@@ -36,7 +37,7 @@ __all__ = ["dtw_path", "dtw_cost", "available", "memory_needed", "band", "releas
 try:
     from motionviewer.core import _dtw
 except ImportError:  # not built: see the module docstring
-    _dtw = None
+    _dtw = None  # type: ignore[assignment]  # callers check available() / _dtw is None first
 
 #: refuse problems whose buffers would need more than this share of the available memory
 MEMORY_SHARE = 0.8
@@ -69,7 +70,7 @@ def available() -> bool:
     return _dtw is not None
 
 
-def band(n, m, window=None):
+def band(n: int, m: int, window: int | None = None) -> tuple[int, int]:
     """The window as a band of ``j - i``: ``(lo, hi)`` inclusive.
 
     The Sakoe-Chiba half-width ``window`` is measured from the diagonal extended by the length
@@ -92,7 +93,7 @@ def _diagonals(n, m, lo_d, hi_d):
     return ilo, ihi, off, int(count.sum())
 
 
-def memory_needed(n, m, d=1, window=None, path=True) -> int:
+def memory_needed(n: int, m: int, d: int = 1, window: int | None = None, path: bool = True) -> int:
     """Bytes the kernel allocates for ``n x m`` frames of ``d`` dimensions (directions, diagonals,
     the transposed signals and the path)."""
     lo_d, hi_d = band(n, m, window)
@@ -138,7 +139,8 @@ def _prepare(a, b, window, path):
     return n, m, a2.shape[1], bufs
 
 
-def dtw_path(a, b, window=None, open_end=False):
+def dtw_path(a: npt.ArrayLike, b: npt.ArrayLike, window: int | None = None,
+             open_end: bool = False) -> tuple[float, npt.NDArray[np.int64]]:
     """Exact DTW cost and path.
 
     Parameters
@@ -172,7 +174,7 @@ def dtw_path(a, b, window=None, open_end=False):
     return float(cost), bufs[8][:steps].copy()
 
 
-def dtw_cost(a, b, window=None, open_end=False) -> float:
+def dtw_cost(a: npt.ArrayLike, b: npt.ArrayLike, window: int | None = None, open_end: bool = False) -> float:
     """The cost of :func:`dtw_path` without the path: ``O(F1 + F2)`` memory, for search.
 
     Same parameters and errors as :func:`dtw_path`; returns the cost (float).

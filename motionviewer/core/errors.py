@@ -6,6 +6,10 @@ raises one of these, so that the command line can print one line and the viewer 
 
 from __future__ import annotations
 
+import os
+from collections.abc import Iterable
+from typing import Any
+
 __all__ = ["MotionViewerError", "MotionFormatError", "MappingError", "ParameterError"]
 
 
@@ -28,7 +32,8 @@ class MotionFormatError(MotionViewerError):
         What the reader expected to find there.
     """
 
-    def __init__(self, message, path=None, line=None, expected=None):
+    def __init__(self, message: str, path: str | os.PathLike[str] | None = None, line: int | None = None,
+                 expected: str | None = None) -> None:
         self.message = message
         self.path = None if path is None else str(path)
         self.line = line
@@ -61,7 +66,7 @@ class MappingError(MotionViewerError):
         Canonical joints that could not be placed.
     """
 
-    def __init__(self, message, missing=()):
+    def __init__(self, message: str, missing: Iterable[str] = ()) -> None:
         self.missing = tuple(missing)
         super().__init__(message)
 
@@ -70,7 +75,8 @@ class ParameterError(MotionViewerError, ValueError):
     """A parameter is outside its allowed range; the message states the range."""
 
 
-def check_range(name, value, low=None, high=None, *, integer=False, low_open=False):
+def check_range(name: str, value: Any, low: float | None = None, high: float | None = None, *,
+                integer: bool = False, low_open: bool = False) -> float:
     """Validate a scalar parameter and return it as float or int.
 
     Raises

@@ -527,8 +527,8 @@ def _style(style):
     return STYLES[style]
 
 
-def generate(style="neutral", *, seed=0, speed=1.0, step_length=1.0, noise=None, duration=8.0,
-             fps=30) -> BvhData:
+def generate(style: str | GaitStyle = "neutral", *, seed: int = 0, speed: float = 1.0, step_length: float = 1.0,
+             noise: float | None = None, duration: float = 8.0, fps: float = 30) -> BvhData:
     """A procedural walk in a named style, as BVH data on the canonical skeleton.
 
     Parameters
@@ -860,7 +860,7 @@ def _channels(local, root, pad, n_out, fps) -> BvhData:
     root = root[pad:pad + n_out] - np.array([root[pad, 0], 0.0, root[pad, 2]])
     n = n_out
     names = list(CANONICAL_JOINTS)
-    channels = [("Xposition", "Yposition", "Zposition", "Zrotation", "Xrotation", "Yrotation")]
+    channels: list[tuple[str, ...]] = [("Xposition", "Yposition", "Zposition", "Zrotation", "Xrotation", "Yrotation")]
     channels += [("Zrotation", "Xrotation", "Yrotation")] * (len(names) - 1)
     euler = Rotation.from_matrix(local.reshape(-1, 3, 3)).as_euler("ZXY", degrees=True).reshape(n, -1, 3)
     motion = np.concatenate([root, euler.reshape(n, -1)], axis=1)

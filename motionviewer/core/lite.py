@@ -12,12 +12,16 @@ scipy on random inputs, ties included for the assignment).
 
 from __future__ import annotations
 
+from typing import Literal
+
 import numpy as np
+import numpy.typing as npt
 
 __all__ = ["gaussian_filter1d", "binary_opening", "binary_closing", "linear_sum_assignment", "euler_matrices"]
 
 
-def gaussian_filter1d(x, sigma, axis=-1, mode="nearest", truncate=4.0):
+def gaussian_filter1d(x: npt.ArrayLike, sigma: float, axis: int = -1, mode: str = "nearest",
+                      truncate: float = 4.0) -> npt.NDArray[np.float64]:
     """scipy.ndimage's ``gaussian_filter1d`` (order 0) for ``mode`` ``"nearest"`` or ``"wrap"``.
 
     Parameters
@@ -42,8 +46,8 @@ def gaussian_filter1d(x, sigma, axis=-1, mode="nearest", truncate=4.0):
     w /= w.sum()
     xm = np.moveaxis(x, axis, 0)
     n = xm.shape[0]
-    pad = {"nearest": "edge", "wrap": "wrap"}[mode]
-    p = np.pad(xm, [(radius, radius)] + [(0, 0)] * (xm.ndim - 1), mode=pad)
+    pads: dict[str, Literal["edge", "wrap"]] = {"nearest": "edge", "wrap": "wrap"}
+    p = np.pad(xm, [(radius, radius)] + [(0, 0)] * (xm.ndim - 1), mode=pads[mode])
     # symmetric kernel, summed as ndimage does: the centre, then each pair of mirrored taps
     out = p[radius:radius + n] * w[radius]
     for k in range(1, radius + 1):
@@ -62,13 +66,13 @@ def _window(x, length, origin, reduce):
     return out
 
 
-def binary_closing(x, structure, border_value=0):
+def binary_closing(x: npt.ArrayLike, structure: npt.ArrayLike, border_value: int = 0) -> npt.NDArray[np.bool_]:
     """scipy.ndimage's ``binary_closing`` of a 1-D bool array by a run of ``len(structure)`` ones
     (``border_value=0``): a dilation, then an erosion."""
     return _erode(_dilate(x, structure), structure)
 
 
-def binary_opening(x, structure, border_value=0):
+def binary_opening(x: npt.ArrayLike, structure: npt.ArrayLike, border_value: int = 0) -> npt.NDArray[np.bool_]:
     """scipy.ndimage's ``binary_opening`` (1-D, a run of ones, ``border_value=0``): an erosion, then a dilation."""
     return _dilate(_erode(x, structure), structure)
 
@@ -126,7 +130,7 @@ def _augment(cost, u, v, row4col, i):
         i = int(row4col[jj])
 
 
-def linear_sum_assignment(cost):
+def linear_sum_assignment(cost: npt.ArrayLike) -> tuple[npt.NDArray[np.intp], npt.NDArray[np.intp]]:
     """scipy.optimize's ``linear_sum_assignment`` (minimisation) for a small dense matrix.
 
     Parameters
@@ -183,7 +187,7 @@ def _axis_rotation(axis, theta):
     return np.stack([np.stack(r, axis=-1) for r in rows], axis=-2)
 
 
-def euler_matrices(seq, angles, degrees=False):
+def euler_matrices(seq: str, angles: npt.ArrayLike, degrees: bool = False) -> npt.NDArray[np.float64]:
     """scipy's ``Rotation.from_euler(seq, angles, degrees).as_matrix()`` (to rounding), in numpy.
 
     Parameters

@@ -15,20 +15,23 @@ Units and definitions:
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
+
 import numpy as np
+import numpy.typing as npt
 
 from motionviewer.core.motion import bone_lengths
 
 __all__ = ["rmse_mm", "bone_error_mm", "foot_skate_mm", "displacement_mm"]
 
 
-def rmse_mm(X, Y, std=1.0) -> float:
+def rmse_mm(X: npt.ArrayLike, Y: npt.ArrayLike, std: float = 1.0) -> float:
     """RMSE between two (n_frames, 3N) arrays in normalised units times ``std`` metres, in mm."""
     d = np.asarray(X) - np.asarray(Y)
     return float(np.sqrt(np.mean(d * d)) * std * 1000.0)
 
 
-def bone_error_mm(positions, parents, lengths) -> float:
+def bone_error_mm(positions: npt.NDArray[np.float64], parents: Sequence[int], lengths: npt.ArrayLike) -> float:
     """Mean absolute bone-length error (mm) of ``positions`` (n_frames, n_joints, 3) against ``lengths`` (n_joints,)."""
     bl = bone_lengths(positions, parents)[:, 1:]
     return float(np.mean(np.abs(bl - np.asarray(lengths)[1:])) * 1000.0)
@@ -41,7 +44,8 @@ def _foot_index(joint_names, side):
     return None
 
 
-def foot_skate_mm(positions, joint_names, fps, height_tol=0.025, max_speed=1.0) -> float:
+def foot_skate_mm(positions: npt.ArrayLike, joint_names: Sequence[str], fps: float, height_tol: float = 0.025,
+                  max_speed: float = 1.0) -> float:
     """Mean horizontal slide per frame (mm) of the feet while in contact with the ground.
 
     Parameters
@@ -76,7 +80,7 @@ def foot_skate_mm(positions, joint_names, fps, height_tol=0.025, max_speed=1.0) 
     return float(np.mean(np.concatenate(slides)) * 1000.0)
 
 
-def displacement_mm(a, b):
+def displacement_mm(a: npt.ArrayLike, b: npt.ArrayLike) -> tuple[float, float]:
     """Mean and max per-joint distance (mm) between two (n_frames, n_joints, 3) arrays."""
     d = np.linalg.norm(np.asarray(a) - np.asarray(b), axis=-1)
     return float(d.mean() * 1000.0), float(d.max() * 1000.0)
@@ -89,7 +93,7 @@ def _foot_joints(joint_names):
             for kind in ("ankle", "toe")}
 
 
-def floor_heights(positions, joint_names) -> dict:
+def floor_heights(positions: npt.ArrayLike, joint_names: Sequence[str]) -> dict[str, float]:
     """The floor a clip stands on, per foot-joint kind: the lowest height of its ankles and of its toes (m).
 
     Parameters
@@ -106,7 +110,7 @@ def floor_heights(positions, joint_names) -> dict:
     return {kind: float(pos[:, js, 1].min()) for kind, js in _foot_joints(joint_names).items() if js}
 
 
-def floor_penetration_mm(positions, joint_names, floor) -> float:
+def floor_penetration_mm(positions: npt.ArrayLike, joint_names: Sequence[str], floor: Mapping[str, float]) -> float:
     """How far the feet go below a floor (mm): the largest ``floor - height`` of any ankle or toe, 0 if none.
 
     Parameters
@@ -124,7 +128,7 @@ def floor_penetration_mm(positions, joint_names, floor) -> float:
     return worst * 1000.0
 
 
-def jitter_mm(positions) -> float:
+def jitter_mm(positions: npt.ArrayLike) -> float:
     """Mean absolute third difference of the positions (mm per frame cubed): high-frequency shake.
 
     Parameters
@@ -137,7 +141,8 @@ def jitter_mm(positions) -> float:
     return float(np.mean(np.abs(np.diff(pos, n=3, axis=0))) * 1000.0)
 
 
-def swing_peaks(positions, joint_names, side, fps=30.0, min_height=0.03):
+def swing_peaks(positions: npt.ArrayLike, joint_names: Sequence[str], side: str, fps: float = 30.0,
+                min_height: float = 0.03) -> npt.NDArray[np.intp]:
     """Frames at which one foot is highest in each swing, shape (n_peaks,), int.
 
     A peak is a local maximum of the ankle's height that rises at least ``min_height`` metres
@@ -152,7 +157,7 @@ def swing_peaks(positions, joint_names, side, fps=30.0, min_height=0.03):
     return peaks
 
 
-def peak_offsets(reference, other) -> np.ndarray:
+def peak_offsets(reference: npt.ArrayLike, other: npt.ArrayLike) -> np.ndarray:
     """For each peak frame of ``reference``, the distance (frames) to the nearest peak of ``other``.
 
     Parameters
@@ -175,7 +180,7 @@ def peak_offsets(reference, other) -> np.ndarray:
 __all__ += ["floor_heights", "floor_penetration_mm", "jitter_mm", "swing_peaks", "peak_offsets"]
 
 
-def pose_distance_mm(p, q) -> float:
+def pose_distance_mm(p: npt.NDArray[np.float64], q: npt.NDArray[np.float64]) -> float:
     """Mean joint distance (mm) of two (n_frames, n_joints, 3) motions, each clip's root ground
     position removed per frame: how far the poses differ, not where the walkers are (a walker whose
     stride grows toward B's walks further than A)."""

@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Sequence
+from typing import Any
 from dataclasses import dataclass, field, replace
 
 import numpy as np
+import numpy.typing as npt
 
 from motionviewer.core.errors import MotionViewerError
 
@@ -88,11 +91,11 @@ class Motion:
         """Per-frame bone lengths, shape (n_frames, n_joints); 0 for the root."""
         return bone_lengths(self.positions, self.parents)
 
-    def with_positions(self, positions, **changes) -> "Motion":
+    def with_positions(self, positions: npt.NDArray[np.float64], **changes: Any) -> "Motion":
         """A copy with new positions (and any other fields changed)."""
         return replace(self, positions=positions, **changes)
 
-    def subset(self, names) -> "Motion":
+    def subset(self, names: Iterable[str]) -> "Motion":
         """The motion restricted to ``names`` (each joint's parent must be kept too)."""
         idx = [self.index(n) for n in names]
         where = {j: k for k, j in enumerate(idx)}
@@ -105,7 +108,7 @@ class Motion:
         return replace(self, positions=self.positions[:, idx], joint_names=tuple(names), parents=tuple(parents))
 
 
-def bone_lengths(positions, parents) -> np.ndarray:
+def bone_lengths(positions: npt.NDArray[np.float64], parents: Sequence[int]) -> np.ndarray:
     """Bone lengths per frame.
 
     Parameters
@@ -118,6 +121,6 @@ def bone_lengths(positions, parents) -> np.ndarray:
     ndarray, shape (n_frames, n_joints)
         Distance of each joint to its parent; 0 for the root.
     """
-    parents = np.asarray(parents)
-    par = np.where(parents < 0, np.arange(len(parents)), parents)
+    par = np.asarray(parents)
+    par = np.where(par < 0, np.arange(len(par)), par)
     return np.linalg.norm(positions - positions[:, par], axis=-1)
