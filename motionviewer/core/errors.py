@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Iterable
-from typing import Any
+from typing import Any, Literal, overload
 
 __all__ = ["MotionViewerError", "MotionFormatError", "MappingError", "ParameterError"]
 
@@ -73,6 +73,17 @@ class MappingError(MotionViewerError):
 
 class ParameterError(MotionViewerError, ValueError):
     """A parameter is outside its allowed range; the message states the range."""
+
+
+# with integer=True the value comes back an int (callers use it as a count), so say so to type checkers
+@overload
+def check_range(name: str, value: Any, low: float | None = ..., high: float | None = ..., *,
+                integer: Literal[True], low_open: bool = ...) -> int: ...
+
+
+@overload
+def check_range(name: str, value: Any, low: float | None = ..., high: float | None = ..., *,
+                integer: bool = ..., low_open: bool = ...) -> float: ...
 
 
 def check_range(name: str, value: Any, low: float | None = None, high: float | None = None, *,

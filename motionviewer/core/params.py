@@ -90,7 +90,7 @@ class Spec:
             return ""
         return f"{self.low:g}-{self.high:g}" if self.high is not None else f">= {self.low:g}"
 
-    def check(self, value, high=None):
+    def check(self, value: Any, high: float | None = None) -> Any:
         """``value`` coerced to this parameter's type, or :class:`ParameterError` naming the range."""
         if value is None and self.optional:
             return None
@@ -186,7 +186,7 @@ SPECS: dict[str, Spec] = {s.name: s for s in TABLE}
 PARAM_RANGES = {s.name: (s.low, s.high) for s in TABLE if s.low is not None and s.name not in ("dtw_window", "level")}
 
 
-def solver_used(params) -> str:
+def solver_used(params: Params) -> str:
     """The component update that actually runs for ``params``: ``"exact"`` or ``"iht"``
     (``auto`` takes exact where k <= EXACT_MAX_K, as :func:`motionviewer.core.decomposition.decompose`)."""
     if params.solver == "exact" or (params.solver == "auto" and params.k <= EXACT_MAX_K):
@@ -302,7 +302,7 @@ class Params:
         object.__setattr__(out, "_valid", True)
         return out
 
-    def replace(self, **changes) -> "Params":
+    def replace(self, **changes: Any) -> "Params":
         """A copy with some fields changed (not validated; call :meth:`validate`)."""
         return dataclasses.replace(self, **changes)
 

@@ -31,6 +31,7 @@ import logging
 import threading
 import time
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -90,7 +91,7 @@ def _ratio(rmse, bound) -> float:
     return 1.0 if rmse < 1e-6 else float("inf")
 
 
-def canonical_clip(motion: Motion, user_mapping=None) -> Motion:
+def canonical_clip(motion: Motion, user_mapping: dict[str, str] | None = None) -> Motion:
     """``motion`` mapped onto the canonical joints (a clip already on them passes through)."""
     if set(motion.joint_names) <= set(CANONICAL_JOINTS) and "mapping" in motion.meta:
         return motion
@@ -192,7 +193,7 @@ class Prepared:
     def n_frames(self) -> int:
         return self.X1.shape[0]
 
-    def joint_heights(self, joint="l_ankle"):
+    def joint_heights(self, joint: str = "l_ankle") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """One joint's height in A, in B and in B warped to A's timing, shapes (F1,), (F2,), (F1,).
 
         A readable curve to draw under the DTW path when the aligned signal itself is not (the
@@ -201,11 +202,11 @@ class Prepared:
         j = self.joint_names.index(joint)
         return self.local_a[:, j, 1], self.local_b[:, j, 1], self.b_warped.positions[:, j, 1]
 
-    def mean_pose(self, alpha=0.0) -> np.ndarray:
+    def mean_pose(self, alpha: float = 0.0) -> np.ndarray:
         """``(1 - alpha) mean_A + alpha mean_B``, shape (3N,)."""
         return self.normaliser.mean + alpha * (self.mean_b - self.normaliser.mean)
 
-    def to_world(self, Xn, alpha=0.0) -> np.ndarray:
+    def to_world(self, Xn: np.ndarray, alpha: float = 0.0) -> np.ndarray:
         """Normalised motion (F1, 3N) -> world positions (F1, N, 3) on A's trajectory (no restoration).
 
         The mean pose added back is :meth:`mean_pose` of ``alpha``.
@@ -257,21 +258,23 @@ class Session:
         Limit BLAS to one thread (see the module docstring).
     """
 
-    def __init__(self, motion_a: Motion, motion_b: Motion, user_mapping=None, limit_blas=True):
+    def __init__(self, motion_a: Motion, motion_b: Motion, user_mapping: dict[str, str] | None = None,
+                 limit_blas: bool = True) -> None:
         if limit_blas:
             limit_blas_threads()
         self.motion_a = motion_a
         self.motion_b = motion_b
         self.user_mapping = user_mapping
         self._lock = threading.RLock()
-        self._canon = {}
-        self._prepared = {}
-        self._decomp = {}
-        self._blend = {}
-        self._decomp_metrics = {}
-        self._feet = {}
-        self._residual = {}
-        self._styles = {}
+        # caches, keyed by fps or by the Params key of the stage (see Params._prep_key etc.)
+        self._canon: dict[float, tuple[Any, ...]] = {}
+        self._prepared: dict[tuple[Any, ...], Prepared] = {}
+        self._decomp: dict[tuple[Any, ...], tuple[BasicMotions, BasicMotions]] = {}
+        self._blend: dict[tuple[Any, ...], Any] = {}  # Blender, and the directions form's tuple
+        self._decomp_metrics: dict[tuple[Any, ...], dict[str, Any]] = {}
+        self._feet: dict[tuple[Any, ...], Any] = {}
+        self._residual: dict[tuple[Any, ...], Any] = {}
+        self._styles: dict[tuple[Any, ...], Any] = {}
 
     # -- stages ---------------------------------------------------------------------------
     def _canonical(self, fps):
@@ -334,7 +337,7 @@ class Session:
         with self._lock:
             return params.validate()._decomp_key() in self._decomp
 
-    def decompose(self, params: Params | None = None):
+    def decompose(self, params: Params | None = None) -> tuple[BasicMotions, BasicMotions]:
         """Basic motions of A and of warped B (cached on k, f, levels and the options).
 
         Returns
@@ -595,7 +598,8 @@ class ClipDecomposition:
     timings_ms: dict
 
 
-def decompose_clip(motion: Motion, params: Params | None = None, user_mapping=None) -> ClipDecomposition:
+def decompose_clip(motion: Motion, params: Params | None = None,
+                   user_mapping: dict[str, str] | None = None) -> ClipDecomposition:
     """Decompose one clip into ``levels`` basic motions and measure the reconstruction.
 
     The same preparation, decomposition and reconstruction measures as a :class:`Session`'s

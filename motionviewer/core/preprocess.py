@@ -21,9 +21,11 @@ Choices (see ``docs/method.md``):
 from __future__ import annotations
 
 import functools
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
+import numpy.typing as npt
 from motionviewer.core.errors import MotionViewerError, check_range
 from motionviewer.core.io.files import memory_budget
 from motionviewer.core.lite import gaussian_filter1d
@@ -43,7 +45,8 @@ def reference_lengths(motion: Motion) -> np.ndarray:
     return np.median(motion.bone_lengths(), axis=0)
 
 
-def set_bone_lengths(positions, parents, lengths, fallback=None) -> np.ndarray:
+def set_bone_lengths(positions: npt.NDArray[np.float64], parents: Sequence[int], lengths: npt.NDArray[np.float64],
+                     fallback: npt.NDArray[np.float64] | None = None) -> np.ndarray:
     """Give every bone its length while keeping its per-frame direction.
 
     The one implementation of this step: retargeting, the synthesis's bone restoration and the
@@ -102,7 +105,7 @@ def _tree_levels(parents):
     return tuple(levels)
 
 
-def retarget(motion: Motion, lengths) -> Motion:
+def retarget(motion: Motion, lengths: npt.NDArray[np.float64]) -> Motion:
     """The clip with bone lengths ``lengths`` (shape (n_joints,)); see :func:`set_bone_lengths`."""
     return motion.with_positions(set_bone_lengths(motion.positions, motion.parents, np.asarray(lengths)))
 
@@ -192,7 +195,7 @@ class RootTrajectory:
     def n_frames(self) -> int:
         return self.xz.shape[0]
 
-    def resampled(self, index) -> "RootTrajectory":
+    def resampled(self, index: npt.NDArray[np.float64]) -> "RootTrajectory":
         """The trajectory at fractional frame indices ``index`` (shape (n,)), linearly."""
         idx = np.arange(self.n_frames)
         return RootTrajectory(
@@ -211,7 +214,8 @@ def _rotate_yaw(points, cos, sin):
     return out
 
 
-def heading_of(positions, joint_names, smooth_s: float = 1.0, fps: float = 30.0) -> np.ndarray:
+def heading_of(positions: npt.NDArray[np.float64], joint_names: Sequence[str], smooth_s: float = 1.0,
+               fps: float = 30.0) -> np.ndarray:
     """Walking direction per frame from the hip line (radians, unwrapped), shape (n_frames,).
 
     The hip line ``l_hip - r_hip`` on the ground plane is the character's left; its forward is
@@ -227,7 +231,7 @@ def heading_of(positions, joint_names, smooth_s: float = 1.0, fps: float = 30.0)
     return ang
 
 
-def split_root(motion: Motion, smooth_s: float = 1.0):
+def split_root(motion: Motion, smooth_s: float = 1.0) -> tuple[npt.NDArray[np.float64], RootTrajectory]:
     """Remove the root's ground-plane translation and heading.
 
     Parameters
@@ -253,7 +257,7 @@ def split_root(motion: Motion, smooth_s: float = 1.0):
     return local, RootTrajectory(xz, heading)
 
 
-def join_root(local, trajectory: RootTrajectory) -> np.ndarray:
+def join_root(local: npt.NDArray[np.float64], trajectory: RootTrajectory) -> np.ndarray:
     """Inverse of :func:`split_root`: put root-relative positions (n_frames, n_joints, 3) back on the trajectory."""
     out = _rotate_yaw(np.asarray(local, dtype=float), trajectory.cos, trajectory.sin)
     out[..., 0] += trajectory.xz[:, None, 0]
@@ -274,16 +278,16 @@ class Normaliser:
     mean: np.ndarray
     std: float
 
-    def normalise(self, X) -> np.ndarray:
+    def normalise(self, X: npt.NDArray[np.float64]) -> np.ndarray:
         """``(X - mean) / std`` for ``X`` of shape (n_frames, 3 * n_joints)."""
         return (np.asarray(X) - self.mean) / self.std
 
-    def denormalise(self, Xn) -> np.ndarray:
+    def denormalise(self, Xn: npt.NDArray[np.float64]) -> np.ndarray:
         """``Xn * std + mean``: the exact inverse of :meth:`normalise`."""
         return np.asarray(Xn) * self.std + self.mean
 
 
-def fit_normaliser(*Xs) -> Normaliser:
+def fit_normaliser(*Xs: npt.NDArray[np.float64]) -> Normaliser:
     """Statistics pooled over one or more clips, each of shape (n_frames_i, 3 * n_joints).
 
     Raises
@@ -299,12 +303,12 @@ def fit_normaliser(*Xs) -> Normaliser:
     return Normaliser(mean, std)
 
 
-def flatten(local) -> np.ndarray:
+def flatten(local: npt.NDArray[np.float64]) -> np.ndarray:
     """(n_frames, n_joints, 3) -> (n_frames, 3 * n_joints), columns ``x1 y1 z1 x2 ...``."""
     return np.ascontiguousarray(local).reshape(local.shape[0], -1)
 
 
-def unflatten(X) -> np.ndarray:
+def unflatten(X: npt.NDArray[np.float64]) -> np.ndarray:
     """(n_frames, 3 * n_joints) -> (n_frames, n_joints, 3)."""
     return np.asarray(X).reshape(X.shape[0], -1, 3)
 

@@ -20,6 +20,8 @@ interpolation of A's and warped B's world joint positions, on A's trajectory.
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -29,12 +31,16 @@ from motionviewer.core.metrics import (
 from motionviewer.core.style import features_of_positions, gap_share
 from motionviewer.core.synthesis import restore_bone_lengths
 
+if TYPE_CHECKING:  # the pipeline imports this module
+    from motionviewer.core.params import Params
+    from motionviewer.core.pipeline import Prepared, Session
+
 __all__ = ["measure", "naive_interpolation", "monotone", "ALPHAS"]
 
 ALPHAS = (0.0, 0.25, 0.5, 0.75, 1.0)
 
 
-def naive_interpolation(prepared, alpha) -> np.ndarray:
+def naive_interpolation(prepared: Prepared, alpha: float) -> np.ndarray:
     """``(1 - alpha) A + alpha B_warped`` of world positions, shape (F1, N, 3) (no restoration)."""
     a = prepared.a.positions
     return a + alpha * (prepared.b_warped.positions - a)
@@ -64,7 +70,8 @@ def _interior_peaks(positions, names, side, fps, margin=3):
     return p[(p >= margin) & (p < len(positions) - margin)]
 
 
-def measure(session, params, alphas=ALPHAS, naive=False) -> dict:
+def measure(session: Session, params: Params, alphas: Sequence[float] = ALPHAS,
+            naive: bool = False) -> dict[str, Any]:
     """Quality of one pair's synthesis at each ``alpha``.
 
     Parameters
@@ -114,7 +121,7 @@ def measure(session, params, alphas=ALPHAS, naive=False) -> dict:
     return {"a": f_a, "b": f_b, "reference": ref, "rows": rows}
 
 
-def monotone(shares, tol=0.1) -> bool:
+def monotone(shares: Sequence[float], tol: float = 0.1) -> bool:
     """True when a feature's gap shares (one per increasing alpha) never fall back by more than ``tol``.
 
     The default allows a tenth of the gap: the features are percentiles and means over a few

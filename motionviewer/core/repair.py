@@ -22,8 +22,10 @@ kept only where the error grows by at most ``max_loss`` (default 2 %); every ste
 from __future__ import annotations
 
 import logging
+from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 __all__ = ["find_degenerate", "repair"]
 
@@ -43,7 +45,8 @@ def _contribution(W, C):
     return np.linalg.norm(W, axis=0) * np.linalg.norm(C, axis=1)
 
 
-def find_degenerate(W, C, cos_max=0.95, scale=2.0):
+def find_degenerate(W: npt.NDArray[np.float64], C: npt.NDArray[np.float64], cos_max: float = 0.95,
+                    scale: float = 2.0) -> tuple[list[int], list[tuple[int, int]]]:
     """Empty components and cancelling pairs of one decomposition.
 
     Parameters
@@ -67,7 +70,8 @@ def find_degenerate(W, C, cos_max=0.95, scale=2.0):
     np.fill_diagonal(cos, 0.0)
     live = contrib[contrib > 0]
     big = contrib > scale * (np.median(live) if len(live) else 0.0)
-    pairs, used = [], set()
+    pairs: list[tuple[int, int]] = []
+    used: set[int] = set()
     for i, j in zip(*np.nonzero(np.triu(np.abs(cos) > cos_max))):
         if big[i] and big[j] and i not in used and j not in used and i not in empty and j not in empty:
             pairs.append((int(i), int(j)))
@@ -128,7 +132,9 @@ def _seed(X, W, C, k, thresholding):
     return True
 
 
-def repair(X, W, C, thresholding="joint", weights="signed", max_loss=0.02):
+def repair(X: npt.NDArray[np.float64], W: npt.NDArray[np.float64], C: npt.NDArray[np.float64],
+           thresholding: str = "joint", weights: str = "signed",
+           max_loss: float = 0.02) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], dict[str, Any]]:
     """Merge cancelling pairs and re-seed empty components (see the module docstring).
 
     Parameters
@@ -153,7 +159,7 @@ def repair(X, W, C, thresholding="joint", weights="signed", max_loss=0.02):
     X = np.asarray(X, dtype=float)
     empty, pairs = find_degenerate(W, C)
     e0 = float(np.sum((X - W @ C) ** 2))
-    report = {"empty": empty, "pairs": pairs, "seeded": [], "energy_before": e0, "energy_after": e0, "kept": False}
+    report: dict[str, Any] = {"empty": empty, "pairs": pairs, "seeded": [], "energy_before": e0, "energy_after": e0, "kept": False}
     if not empty and not pairs:
         return W, C, report
     W2, C2 = np.array(W, dtype=float), np.array(C, dtype=float)

@@ -29,9 +29,11 @@ where B is slow more). It is only defined where A and B clearly differ: by at le
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 
 from motionviewer.core.errors import MotionViewerError
 from motionviewer.core.lite import gaussian_filter1d  # scipy.ndimage costs 0.1-0.25 s of start-up
@@ -88,7 +90,7 @@ def _range(x):
     return float(hi - lo)
 
 
-def gait_features(local, joint_names, fps=30.0) -> dict:
+def gait_features(local: npt.NDArray[np.float64], joint_names: Sequence[str], fps: float = 30.0) -> dict[str, float]:
     """Gait features of one clip (see the module docstring).
 
     Parameters
@@ -136,7 +138,8 @@ def gait_features(local, joint_names, fps=30.0) -> dict:
     return {k: out[k] for k in FEATURES}
 
 
-def features_of_positions(positions, joint_names, fps=30.0) -> dict:
+def features_of_positions(positions: npt.NDArray[np.float64], joint_names: Sequence[str],
+                          fps: float = 30.0) -> dict[str, float]:
     """:func:`gait_features` of world positions (n_frames, n_joints, 3): the root is split off first."""
     from motionviewer.core.motion import Motion
     from motionviewer.core.skeleton import CANONICAL_JOINTS, CANONICAL_PARENTS

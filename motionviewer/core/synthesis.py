@@ -36,13 +36,20 @@ How the result is formed (``Params.synthesis``; the pipeline does it, measured i
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
+import numpy.typing as npt
 
 from motionviewer.core.errors import ParameterError, check_range
 from motionviewer.core.lite import linear_sum_assignment  # scipy.optimize costs 0.3-0.45 s of start-up
 from motionviewer.core.preprocess import set_bone_lengths
+
+if TYPE_CHECKING:
+    from motionviewer.core.decomposition import BasicMotions
+    from motionviewer.core.preprocess import RootTrajectory
 
 __all__ = ["core_components", "match_components", "Blender", "READINGS", "MODES", "SYNTHESES", "FEET",
            "restore_bone_lengths", "bone_directions", "slerp_directions", "build_from_directions",
@@ -54,7 +61,7 @@ FEET = ("lock", "floor", "off")
 MODES = ("blend", "exchange")
 
 
-def core_components(C):
+def core_components(C: npt.NDArray[np.float64]) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
     """Thin SVD of the components.
 
     Parameters
@@ -72,7 +79,8 @@ def core_components(C):
     return U * S, Vt
 
 
-def match_components(C1, C2):
+def match_components(C1: npt.NDArray[np.float64],
+                     C2: npt.NDArray[np.float64]) -> tuple[npt.NDArray[np.intp], npt.NDArray[np.float64], npt.NDArray[np.float64]]:
     """Pair each component of clip 1 with one of clip 2 (Hungarian matching on |cosine|).
 
     Parameters
@@ -123,7 +131,8 @@ class Blender:
     matching: list
 
     @classmethod
-    def build(cls, bm1, bm2, mode="blend", reading="consistent", level=0) -> "Blender":
+    def build(cls, bm1: BasicMotions, bm2: BasicMotions, mode: str = "blend", reading: str = "consistent",
+              level: int = 0) -> "Blender":
         """Precompute the blend (or exchange) of two :class:`~motionviewer.core.decomposition.BasicMotions`.
 
         Parameters
@@ -171,7 +180,7 @@ class Blender:
         alpha = check_range("alpha", alpha, 0, 1)
         return self.W @ (self.P + alpha * (self.Q - self.P))
 
-    def change(self, alpha) -> np.ndarray:
+    def change(self, alpha: float) -> np.ndarray:
         """What ``alpha`` changes in the reconstruction, ``alpha W (Q - P)``, shape (n_frames, 3N).
 
         The delta synthesis adds this to A's own motion, so ``alpha = 0`` is A exactly.
@@ -185,7 +194,7 @@ def _unit(v):
     return np.divide(v, n, out=np.zeros_like(v), where=n > 1e-12)
 
 
-def bone_directions(positions, parents) -> np.ndarray:
+def bone_directions(positions: npt.NDArray[np.float64], parents: Sequence[int]) -> np.ndarray:
     """Unit vector of each bone, parent to joint, shape (n_frames, n_joints, 3) (zero for the root)."""
     pos = np.asarray(positions, dtype=float)
     par = np.asarray(parents)
@@ -204,7 +213,7 @@ class DirectionSlerp:
         parallel or opposite the normalised linear blend is used.
     """
 
-    def __init__(self, u0, u1):
+    def __init__(self, u0: npt.ArrayLike, u1: npt.ArrayLike) -> None:
         self.u0 = np.asarray(u0, dtype=float)
         self.u1 = np.asarray(u1, dtype=float)
         dot = np.clip(np.einsum("...c,...c->...", self.u0, self.u1), -1.0, 1.0)
@@ -224,7 +233,7 @@ class DirectionSlerp:
         return out
 
 
-def slerp_directions(u0, u1, alpha) -> np.ndarray:
+def slerp_directions(u0: npt.ArrayLike, u1: npt.ArrayLike, alpha: float) -> np.ndarray:
     """Spherical interpolation of unit vectors, shape (..., 3); ``alpha`` 0 gives ``u0``, 1 ``u1``.
 
     Where the two are (nearly) parallel or opposite, the normalised linear blend is used. See
@@ -233,7 +242,8 @@ def slerp_directions(u0, u1, alpha) -> np.ndarray:
     return DirectionSlerp(u0, u1)(alpha)
 
 
-def build_from_directions(root, directions, parents, lengths) -> np.ndarray:
+def build_from_directions(root: npt.NDArray[np.float64], directions: npt.NDArray[np.float64], parents: Sequence[int],
+                          lengths: npt.NDArray[np.float64]) -> np.ndarray:
     """Joint positions from the root path and bone directions, shape (n_frames, n_joints, 3).
 
     Parameters
@@ -258,7 +268,8 @@ def build_from_directions(root, directions, parents, lengths) -> np.ndarray:
     return out.transpose(1, 0, 2)
 
 
-def blend_in_directions(pos_a, pos_target, alpha, parents, lengths) -> np.ndarray:
+def blend_in_directions(pos_a: npt.NDArray[np.float64], pos_target: npt.NDArray[np.float64], alpha: float,
+                        parents: Sequence[int], lengths: npt.NDArray[np.float64]) -> np.ndarray:
     """Move from A toward a target pose by turning bones, never stretching them.
 
     Each bone turns from its direction in A toward its direction in the target along the great
@@ -291,7 +302,7 @@ def _yaw2(d, cos, sin):
     return np.column_stack([cos * d[:, 0] + sin * d[:, 1], cos * d[:, 1] - sin * d[:, 0]])
 
 
-def trajectory_steps(trajectory) -> np.ndarray:
+def trajectory_steps(trajectory: RootTrajectory) -> np.ndarray:
     """Per-frame ground-plane steps of a root trajectory in its own heading frame, shape (n_frames, 2).
 
     Row 0 is zero; row ``i`` is the move from frame ``i - 1`` to ``i`` as (left, forward) metres.
@@ -300,7 +311,8 @@ def trajectory_steps(trajectory) -> np.ndarray:
     return _yaw2(d, trajectory.cos, -trajectory.sin)
 
 
-def blend_trajectory(trajectory_a, steps_a, steps_b, alpha):
+def blend_trajectory(trajectory_a: RootTrajectory, steps_a: npt.NDArray[np.float64], steps_b: npt.NDArray[np.float64],
+                     alpha: float) -> RootTrajectory:
     """A's path, walked with steps blended between A's and B's (in A's timing).
 
     B's legs carry B's stride: put on A's root speed they slide over the floor. Blending the step
@@ -325,7 +337,8 @@ def blend_trajectory(trajectory_a, steps_a, steps_b, alpha):
     return RootTrajectory(trajectory_a.xz[0] + np.cumsum(world, axis=0), trajectory_a.heading)
 
 
-def restore_bone_lengths(positions, parents, lengths) -> np.ndarray:
+def restore_bone_lengths(positions: npt.NDArray[np.float64], parents: Sequence[int],
+                         lengths: npt.NDArray[np.float64]) -> np.ndarray:
     """Post-processing: walk the tree from the root, keep each bone's direction, set its length.
 
     Parameters
