@@ -27,13 +27,18 @@ from __future__ import annotations
 import inspect
 import logging
 import os
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Callable
+from typing import TYPE_CHECKING, Callable
 
 import numpy as np
+import numpy.typing as npt
 
 from motionviewer.core.errors import MotionFormatError, MotionViewerError
 from motionviewer.core.motion import Motion
+
+if TYPE_CHECKING:  # for annotations only: imported where used, to keep start-up short
+    from motionviewer.core.io.bvh import BvhData
 
 __all__ = ["load_motion", "motion_from_bvh", "guess_scale", "SUFFIXES", "Reader", "register_reader",
            "readers", "find_reader", "ENTRY_POINT_GROUP", "read_suffixes"]
@@ -141,13 +146,13 @@ def readers() -> tuple:
 
 def read_suffixes() -> tuple:
     """Every suffix some reader claims, e.g. for a file dialog's filter."""
-    out = []
+    out: list[str] = []
     for r in readers():
         out.extend(s for s in r.suffixes if s not in out)
     return tuple(out)
 
 
-def find_reader(path) -> Reader:
+def find_reader(path: str | os.PathLike[str]) -> Reader:
     """The reader for ``path``: by suffix, else by sniffing the file's first bytes.
 
     Raises
@@ -178,7 +183,7 @@ def find_reader(path) -> Reader:
                             "one of " + ", ".join(read_suffixes()))
 
 
-def guess_scale(positions, parents) -> float:
+def guess_scale(positions: npt.NDArray[np.float64], parents: Sequence[int]) -> float:
     """Metres per file unit for a clip whose height in file units is in ``positions``.
 
     Parameters
@@ -206,7 +211,8 @@ def tidy_fps(fps: float) -> float:
     return float(r) if r > 0 and abs(fps - r) <= 1e-3 * fps else float(fps)
 
 
-def motion_from_bvh(bvh, name="motion", source=None, scale=None) -> Motion:
+def motion_from_bvh(bvh: BvhData, name: str = "motion", source: str | None = None,
+                    scale: float | None = None) -> Motion:
     """Forward kinematics of a :class:`~motionviewer.core.io.bvh.BvhData` into a :class:`Motion`.
 
     End Sites with a non-zero offset become joints named ``<parent>_End`` (listed in
@@ -306,7 +312,8 @@ def _check_options(reader: Reader, path, options: dict) -> dict:
     return given
 
 
-def load_motion(path, *, scale=None, asf=None, joints=None) -> Motion:
+def load_motion(path: str | os.PathLike[str], *, scale: float | None = None,
+                asf: str | os.PathLike[str] | None = None, joints: str | None = None) -> Motion:
     """Read a motion file into a :class:`Motion` (joint positions in metres, Y up).
 
     Parameters

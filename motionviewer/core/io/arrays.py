@@ -25,11 +25,16 @@ Keys given beside ``layout`` override the built-in layout's. Built-in layouts:
 from __future__ import annotations
 
 import os
+import sys
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from motionviewer.core.errors import MotionFormatError
+from motionviewer.core.errors import MotionFormatError, ParameterError
 from motionviewer.core.io.positions import MAX_VALUES, _make_motion, check_motion_arrays
+
+if TYPE_CHECKING:  # for annotations only: imported where used, to keep start-up short
+    from motionviewer.core.motion import Motion
 
 __all__ = ["read_npy", "LAYOUTS", "load_layout"]
 
@@ -57,7 +62,7 @@ def _layout_file(path):
     return None
 
 
-def load_layout(spec, array_path=None) -> dict:
+def load_layout(spec: str | None, array_path: str | os.PathLike[str] | None = None) -> dict[str, Any]:
     """A joint layout as a dict with ``joints``, ``parents``, ``fps``, ``unit``, ``up``, ``forward``.
 
     Parameters
@@ -73,9 +78,14 @@ def load_layout(spec, array_path=None) -> dict:
     MotionFormatError
         When there is no layout, or it is malformed.
     """
-    import tomllib
+    if sys.version_info >= (3, 11):
+        import tomllib
+    else:  # Python 3.10, which pyproject.toml supports: the same parser, from PyPI
+        import tomli as tomllib
 
     if spec is None:
+        if array_path is None:
+            raise ParameterError("a joint layout needs a layout name or file, or the array's path to look beside")
         spec = _layout_file(array_path)
         if spec is None:
             raise MotionFormatError(
@@ -141,7 +151,8 @@ def _npy_header(path):
     return shape, dtype
 
 
-def read_npy(path, *, joints=None, scale=None, name=None):
+def read_npy(path: str | os.PathLike[str], *, joints: str | None = None, scale: float | None = None,
+             name: str | None = None) -> Motion:
     """Read a ``.npy`` of joint positions, shape (n_frames, n_joints, 3), with its layout.
 
     Parameters

@@ -40,6 +40,7 @@ import re
 from dataclasses import dataclass, field
 
 import numpy as np
+import numpy.typing as npt
 from scipy.spatial.transform import Rotation
 
 from motionviewer.core.errors import MotionFormatError
@@ -201,7 +202,7 @@ def _numbers(tokens, n, what, path, line):
     return np.array(out)
 
 
-def read_asf(path) -> AsfSkeleton:
+def read_asf(path: str | os.PathLike[str]) -> AsfSkeleton:
     """Read an ASF skeleton file.
 
     Parameters
@@ -221,7 +222,7 @@ def read_asf(path) -> AsfSkeleton:
     return parse_asf(read_file_bytes(path, "ASF"), path)
 
 
-def parse_asf(data, path=None) -> AsfSkeleton:
+def parse_asf(data: str | bytes, path: str | os.PathLike[str] | None = None) -> AsfSkeleton:
     """Parse ASF text (``str`` or ``bytes``); ``path`` only names the source in errors."""
     if isinstance(data, (bytes, bytearray, memoryview)):
         text = decode_text(bytes(data), path, "ASF", "':version', ':units', ':root', ':bonedata', ':hierarchy'")
@@ -231,8 +232,8 @@ def parse_asf(data, path=None) -> AsfSkeleton:
     lines = [(n, t) for n, t in lines if t]
     if not lines:
         raise MotionFormatError("is empty", path, 1, "ASF keywords (':units', ':root', ':bonedata', ':hierarchy')")
-    sk = AsfSkeleton(path=path)
-    sections = {}
+    sk = AsfSkeleton(path=None if path is None else os.fspath(path))
+    sections: dict[str, tuple[int, list[str], list[tuple[int, list[str]]]]] = {}  # key: (line, words, lines)
     k = 0
     while k < len(lines):
         n, toks = lines[k]
@@ -479,7 +480,7 @@ def _parse_hierarchy(sk, section, path):
     sk.order = order
 
 
-def find_asf(amc_path) -> str:
+def find_asf(amc_path: str | os.PathLike[str]) -> str:
     """The skeleton file of an AMC: ``<subject>.asf`` beside it (``01.asf`` for ``01_01.amc``),
     else ``<stem>.asf``, else the only ``.asf`` in its folder.
 
@@ -508,7 +509,7 @@ def find_asf(amc_path) -> str:
                             "the subject's .asf next to the .amc, or asf=<path>")
 
 
-def read_amc(path, skeleton: AsfSkeleton) -> AmcData:
+def read_amc(path: str | os.PathLike[str], skeleton: AsfSkeleton) -> AmcData:
     """Read an AMC motion file against its skeleton.
 
     Parameters
@@ -564,7 +565,7 @@ def _amc_values(rows, where, counts, n_frames, path) -> dict:
     return values
 
 
-def parse_amc(data, skeleton: AsfSkeleton, path=None) -> AmcData:
+def parse_amc(data: str | bytes, skeleton: AsfSkeleton, path: str | os.PathLike[str] | None = None) -> AmcData:
     """Parse AMC text (``str`` or ``bytes``) against ``skeleton``; ``path`` only names the source."""
     if isinstance(data, (bytes, bytearray, memoryview)):
         text = decode_text(bytes(data), path, "AMC", "':FULLY-SPECIFIED', ':DEGREES' and frames")
@@ -575,11 +576,11 @@ def parse_amc(data, skeleton: AsfSkeleton, path=None) -> AmcData:
     for b in skeleton.order:
         counts[b] = len(skeleton.bones[b].dofs)
     expected_bones = [b for b in counts if counts[b] > 0]
-    rows = {b: [] for b in counts}
-    where = {b: [] for b in counts}
-    frame_numbers = []
-    frame_lines = []
-    current = None  # bones given in the current frame
+    rows: dict[str, list[list[str]]] = {b: [] for b in counts}
+    where: dict[str, list[int]] = {b: [] for b in counts}
+    frame_numbers: list[int] = []
+    frame_lines: list[int] = []
+    current: set[str] | None = None  # bones given in the current frame
     last_line = 0
 
     def close_frame(n):
@@ -643,7 +644,7 @@ def parse_amc(data, skeleton: AsfSkeleton, path=None) -> AmcData:
                                 "a frame number followed by one line per bone")
     close_frame(last_line + 1)
     values = _amc_values(rows, where, counts, len(frame_numbers), path)
-    return AmcData(np.array(frame_numbers, dtype=np.int64), values, degrees, path)
+    return AmcData(np.array(frame_numbers, dtype=np.int64), values, degrees, None if path is None else os.fspath(path))
 
 
 def _rotations(order, angles, degrees, n_frames):
@@ -653,7 +654,8 @@ def _rotations(order, angles, degrees, n_frames):
     return Rotation.from_euler(order.lower(), angles, degrees=degrees).as_matrix().reshape(n_frames, 3, 3)
 
 
-def forward_kinematics(skeleton: AsfSkeleton, amc: AmcData | None = None):
+def forward_kinematics(skeleton: AsfSkeleton,
+                       amc: AmcData | None = None) -> tuple[npt.NDArray[np.float64], list[str], list[int]]:
     """World positions of every bone's start and of the leaf bones' tips.
 
     Parameters
@@ -734,7 +736,8 @@ def forward_kinematics(skeleton: AsfSkeleton, amc: AmcData | None = None):
     return pos, names, parents
 
 
-def load_asf_amc(path, asf=None, scale=None, fps=DEFAULT_FPS) -> Motion:
+def load_asf_amc(path: str | os.PathLike[str], asf: str | os.PathLike[str] | None = None, scale: float | None = None,
+                 fps: float = DEFAULT_FPS) -> Motion:
     """Read a CMU ASF/AMC take (or an ASF alone) into a :class:`Motion`.
 
     Parameters
@@ -785,7 +788,7 @@ def load_asf_amc(path, asf=None, scale=None, fps=DEFAULT_FPS) -> Motion:
         raw_amc = read_file_bytes(path, "AMC")  # a missing or unreadable AMC is reported as itself, first
         asf_path = os.fspath(asf) if asf is not None else find_asf(path)
     skeleton = read_asf(asf_path)
-    amc = None if is_asf else parse_amc(raw_amc, skeleton, path)
+    amc = None if raw_amc is None else parse_amc(raw_amc, skeleton, path)  # None: an ASF alone
     pos, names, parents = forward_kinematics(skeleton, amc)
     if scale is None:
         scale = skeleton.metres_per_unit

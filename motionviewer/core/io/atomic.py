@@ -23,6 +23,7 @@ import re
 import shutil
 import tempfile
 import time
+from collections.abc import Iterable, Iterator, Sequence
 
 from motionviewer.core.errors import MotionViewerError
 
@@ -34,7 +35,7 @@ _STALE_SECONDS = 3600
 _PID = re.compile(r"^(\d+)-")
 
 
-def same_file(a, b) -> bool:
+def same_file(a: str | os.PathLike[str], b: str | os.PathLike[str]) -> bool:
     """True when paths ``a`` and ``b`` name the same file: equal once symbolic links are resolved,
     or the same device and inode (a hard link). A path that does not exist matches only by name."""
     a, b = os.fspath(a), os.fspath(b)
@@ -46,7 +47,8 @@ def same_file(a, b) -> bool:
         return False
 
 
-def check_outputs(outputs, inputs) -> None:
+def check_outputs(outputs: Iterable[str | os.PathLike[str] | None],
+                  inputs: Iterable[str | os.PathLike[str] | None]) -> None:
     """Refuse to write any of ``outputs`` over one of ``inputs`` (or over a directory).
 
     Parameters
@@ -77,7 +79,7 @@ def _temp_prefix(path) -> str:
     return "." + os.path.basename(path) + "."
 
 
-def remove_stale_temporaries(path) -> list:
+def remove_stale_temporaries(path: str | os.PathLike[str]) -> list[str]:
     """Remove the temporaries a killed write to ``path`` left beside it; returns their paths.
 
     Only files named like this module's temporaries for exactly this target are considered, and
@@ -85,7 +87,7 @@ def remove_stale_temporaries(path) -> list:
     """
     folder = os.path.dirname(os.path.abspath(path))
     prefix = _temp_prefix(path)
-    removed = []
+    removed: list[str] = []
     try:
         names = os.listdir(folder)
     except OSError:
@@ -148,7 +150,7 @@ def _publish_mode(tmp, path):
 
 
 @contextlib.contextmanager
-def atomic_path(path, suffix=None):
+def atomic_path(path: str | os.PathLike[str], suffix: str | None = None) -> Iterator[str]:
     """Yield a temporary path beside ``path``; on success it replaces ``path``, on error it is removed.
 
     ``suffix`` defaults to the target's own suffix, so that writers that pick a format from the
@@ -159,7 +161,8 @@ def atomic_path(path, suffix=None):
 
 
 @contextlib.contextmanager
-def atomic_paths(paths, suffixes=None):
+def atomic_paths(paths: Sequence[str | os.PathLike[str]],
+                 suffixes: Sequence[str | None] | None = None) -> Iterator[list[str]]:
     """Yield temporaries for several targets; on success all replace their targets, or none does.
 
     Parameters
@@ -247,7 +250,7 @@ def _umask() -> int:
     return 0o022
 
 
-def atomic_write_bytes(path, data: bytes) -> None:
+def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> None:
     """Write ``data`` to ``path`` atomically."""
     with atomic_path(path) as tmp:
         with open(tmp, "wb") as fh:
@@ -256,6 +259,6 @@ def atomic_write_bytes(path, data: bytes) -> None:
             os.fsync(fh.fileno())
 
 
-def atomic_write_text(path, text: str) -> None:
+def atomic_write_text(path: str | os.PathLike[str], text: str) -> None:
     """Write ``text`` (UTF-8) to ``path`` atomically."""
     atomic_write_bytes(path, text.encode("utf-8"))

@@ -13,6 +13,7 @@ Y up, facing +Z.
 from __future__ import annotations
 
 import numpy as np
+import numpy.typing as npt
 
 from motionviewer.core.errors import ParameterError
 
@@ -73,7 +74,8 @@ def axes_matrix(up: str = DEFAULT_UP, forward: str = DEFAULT_FORWARD) -> np.ndar
     return np.stack([left, u, f], axis=1)
 
 
-def to_file_frame(positions, unit: str = DEFAULT_UNIT, up: str = DEFAULT_UP, forward: str = DEFAULT_FORWARD):
+def to_file_frame(positions: npt.ArrayLike, unit: str = DEFAULT_UNIT, up: str = DEFAULT_UP,
+                  forward: str = DEFAULT_FORWARD) -> npt.NDArray[np.float64]:
     """Positions in metres, Y up -> the file's unit and axes.
 
     Parameters
@@ -88,7 +90,8 @@ def to_file_frame(positions, unit: str = DEFAULT_UNIT, up: str = DEFAULT_UP, for
     return np.asarray(positions, dtype=float) @ r.T
 
 
-def from_file_frame(positions, unit: str = DEFAULT_UNIT, up: str = DEFAULT_UP, forward: str = DEFAULT_FORWARD):
+def from_file_frame(positions: npt.ArrayLike, unit: str = DEFAULT_UNIT, up: str = DEFAULT_UP,
+                    forward: str = DEFAULT_FORWARD) -> npt.NDArray[np.float64]:
     """The inverse of :func:`to_file_frame`: file unit and axes -> metres, Y up, shape kept."""
     r = axes_matrix(up, forward) / check_unit(unit)
     return np.asarray(positions, dtype=float) @ r  # R is orthogonal: its inverse is its transpose

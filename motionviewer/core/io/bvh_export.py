@@ -57,8 +57,11 @@ where the roll passes from the knee's plane to the foot's), against ~180 for a f
 from __future__ import annotations
 
 import logging
+from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 from scipy.spatial.transform import Rotation
 
 from motionviewer.core.errors import MotionViewerError, ParameterError
@@ -271,9 +274,9 @@ def _euler_continuous(local, order: str) -> np.ndarray:
     return np.unwrap(out, period=360.0, axis=0)
 
 
-def motion_to_bvh(motion: Motion, *, reference_lengths=None, order: str = "ZXY", unit: str = DEFAULT_UNIT,
-                  stretch: bool = False, stretch_tolerance: float = 1e-4, up: str = DEFAULT_UP,
-                  forward: str = DEFAULT_FORWARD) -> BvhData:
+def motion_to_bvh(motion: Motion, *, reference_lengths: Mapping[str, float] | npt.ArrayLike | None = None,
+                  order: str = "ZXY", unit: str = DEFAULT_UNIT, stretch: bool = False,
+                  stretch_tolerance: float = 1e-4, up: str = DEFAULT_UP, forward: str = DEFAULT_FORWARD) -> BvhData:
     """A BVH hierarchy on the canonical skeleton that reproduces ``motion``'s joint positions.
 
     Parameters
@@ -383,7 +386,7 @@ def world_rotations(motion: Motion, ref: dict) -> dict:
     def vec(a, b):  # world vector from joint a to joint b, (F, 3)
         return pos[:, idx[b]] - pos[:, idx[a]]
 
-    world = {}
+    world: dict[str, np.ndarray] = {}  # joint: rotation to world, (F, 3, 3)
     # hips: carry the spine, roll with the hip line
     hip_line = vec("r_hip", "l_hip")
     shoulder_line = vec("r_shoulder", "l_shoulder")
@@ -448,7 +451,7 @@ def _hierarchy(motion: Motion, ref: dict):
     canonical joints, each side bone's helper just before it."""
     names = motion.joint_names
     bvh_names, bvh_parents, offsets = [], [], []
-    children = {n: [] for n in names}
+    children: dict[str, list[str]] = {n: [] for n in names}
     for j, n in enumerate(names):
         if motion.parents[j] >= 0:
             children[names[motion.parents[j]]].append(n)
@@ -521,7 +524,7 @@ def _end_sites(bvh_names, bvh_parents, offsets) -> list:
     return out
 
 
-def lengths_array(motion: Motion, reference_lengths=None) -> np.ndarray:
+def lengths_array(motion: Motion, reference_lengths: Mapping[str, float] | npt.ArrayLike | None = None) -> np.ndarray:
     """Reference bone lengths as an array in ``motion``'s joint order, shape (n_joints,) (0 for the root)."""
     ref = reference_bone_lengths(motion) if reference_lengths is None else reference_lengths
     if isinstance(ref, dict):
@@ -529,7 +532,7 @@ def lengths_array(motion: Motion, reference_lengths=None) -> np.ndarray:
     return np.asarray(ref, dtype=float)
 
 
-def fixed_length(motion: Motion, reference_lengths=None) -> np.ndarray:
+def fixed_length(motion: Motion, reference_lengths: Mapping[str, float] | npt.ArrayLike | None = None) -> np.ndarray:
     """What a rotations-only export stores: ``motion``'s bone directions at the reference lengths.
 
     Returns
@@ -542,7 +545,8 @@ def fixed_length(motion: Motion, reference_lengths=None) -> np.ndarray:
     return set_bone_lengths(motion.positions, motion.parents, lengths_array(motion, reference_lengths), rest)
 
 
-def fixed_length_error(motion: Motion, reference_lengths=None) -> dict:
+def fixed_length_error(motion: Motion,
+                       reference_lengths: Mapping[str, float] | npt.ArrayLike | None = None) -> dict[str, Any]:
     """The position error a rotations-only BVH costs, in millimetres.
 
     Returns
@@ -585,7 +589,7 @@ def export_error(motion: Motion, reimported: Motion) -> dict:
             "max_fixed_mm": float(d_fixed.max()), "bone_drift_mm": float(drift.max())}
 
 
-def transform_bvh(bvh: BvhData, factor: float = 1.0, axes=None) -> BvhData:
+def transform_bvh(bvh: BvhData, factor: float = 1.0, axes: npt.ArrayLike | None = None) -> BvhData:
     """A BVH file's hierarchy scaled by ``factor`` and turned by ``axes``, joints and channels kept.
 
     Parameters

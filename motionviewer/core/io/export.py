@@ -16,8 +16,11 @@ from __future__ import annotations
 import json
 import logging
 import os
+from collections.abc import Mapping
+from typing import Any, Protocol
 
 import numpy as np
+import numpy.typing as npt
 
 from motionviewer.core.errors import MotionFormatError, ParameterError
 from motionviewer.core.io.atomic import atomic_write_text
@@ -34,13 +37,13 @@ WRITE_SUFFIXES = (".bvh", ".npz", ".csv", ".glb")
 BVH_PRECISION = {"m": 8, "cm": 6, "mm": 5}
 
 
-def sidecar_path(path) -> str:
+def sidecar_path(path: str | os.PathLike[str]) -> str:
     """``<path>.json``: the sidecar beside an output file (the full name is kept, so ``walk.bvh``
     and ``walk.npz`` get different sidecars)."""
     return os.fspath(path) + ".json"
 
 
-def to_jsonable(value):
+def to_jsonable(value: Any) -> Any:
     """``value`` with numpy scalars/arrays, tuples and paths turned into plain JSON types."""
     if isinstance(value, dict):
         return {str(k): to_jsonable(v) for k, v in value.items()}
@@ -63,7 +66,25 @@ def to_jsonable(value):
     return str(value)
 
 
-def result_record(result, inputs) -> dict:
+class _Recordable(Protocol):
+    def as_record(self) -> dict: ...
+
+
+class _Synthesis(Protocol):
+    """What :func:`result_record` reads of a :class:`~motionviewer.core.pipeline.Result`: named by
+    its shape, because the readers and writers may not import the method (.importlinter)."""
+
+    @property
+    def metrics(self) -> Mapping[str, Any]: ...
+
+    @property
+    def timings_ms(self) -> Mapping[str, Any]: ...
+
+    @property
+    def params(self) -> _Recordable: ...
+
+
+def result_record(result: _Synthesis, inputs: Mapping[str, Any]) -> dict[str, Any]:
     """The JSON record of a synthesis (what ``synth --json`` prints and the sidecar holds).
 
     Parameters
@@ -84,7 +105,7 @@ def result_record(result, inputs) -> dict:
     return to_jsonable(rec)
 
 
-def write_sidecar(path, data: dict) -> str:
+def write_sidecar(path: str | os.PathLike[str], data: Mapping[str, Any]) -> str:
     """Write ``data`` as JSON to :func:`sidecar_path` of ``path`` (atomically); returns its path."""
     out = sidecar_path(path)
     atomic_write_text(out, json.dumps(to_jsonable(data), indent=2, sort_keys=False) + "\n")
@@ -116,8 +137,9 @@ def _write_motion(motion, path, ext, *, unit, up, forward, **bvh_options):
         write_csv(motion, path, unit=unit, up=up, forward=forward)
 
 
-def save_motion(motion: Motion, path, *, sidecar: dict | None = None, order: str = "ZXY",
-                reference_lengths=None, stretch: bool = False, unit: str = DEFAULT_UNIT, up: str = DEFAULT_UP,
+def save_motion(motion: Motion, path: str | os.PathLike[str], *, sidecar: Mapping[str, Any] | None = None,
+                order: str = "ZXY", reference_lengths: Mapping[str, float] | npt.ArrayLike | None = None,
+                stretch: bool = False, unit: str = DEFAULT_UNIT, up: str = DEFAULT_UP,
                 forward: str = DEFAULT_FORWARD) -> str:
     """Write ``motion`` to ``path``, the format chosen by its suffix.
 

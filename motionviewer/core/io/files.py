@@ -12,8 +12,10 @@ from __future__ import annotations
 
 import math
 import os
+import sys
 import re
 import stat
+from typing import Any
 
 from motionviewer.core.errors import MotionFormatError
 
@@ -30,7 +32,8 @@ MAX_INT_DIGITS = 30
 _LINE_END = re.compile(r"\r\n|\r|\n")
 
 
-def check_regular_file(path, kind="motion", limit=None) -> os.stat_result:
+def check_regular_file(path: str | os.PathLike[str], kind: str = "motion",
+                       limit: int | None = None) -> os.stat_result:
     """``stat`` of ``path`` if it is a regular file of at most ``limit`` bytes.
 
     Raises
@@ -65,7 +68,7 @@ def _size(n) -> str:
     return str(n)
 
 
-def read_file_bytes(path, kind="motion", limit=None) -> bytes:
+def read_file_bytes(path: str | os.PathLike[str], kind: str = "motion", limit: int | None = None) -> bytes:
     """The bytes of a file, with every way of failing turned into a MotionFormatError.
 
     Parameters
@@ -102,7 +105,8 @@ def split_lines(text: str) -> list:
     return lines
 
 
-def decode_text(raw: bytes, path, kind="BVH", expected="the word HIERARCHY") -> str:
+def decode_text(raw: bytes, path: str | os.PathLike[str] | None, kind: str = "BVH",
+                expected: str = "the word HIERARCHY") -> str:
     """UTF-8 text of ``raw`` (a BOM is dropped).
 
     Raises
@@ -123,7 +127,8 @@ def decode_text(raw: bytes, path, kind="BVH", expected="the word HIERARCHY") -> 
         ) from None
 
 
-def read_text_file(path, kind, limit=MAX_CONFIG_BYTES, expected=None) -> str:
+def read_text_file(path: str | os.PathLike[str], kind: str, limit: int = MAX_CONFIG_BYTES,
+                   expected: str | None = None) -> str:
     """UTF-8 text of a small file (see :func:`read_file_bytes` and :func:`decode_text`)."""
     return decode_text(read_file_bytes(path, kind, limit), path, kind, expected or f"UTF-8 {kind} text")
 
@@ -147,7 +152,7 @@ def _too_deep(path, kind):
     return MotionFormatError(f"is nested more than {MAX_DEPTH} levels deep", path, None, f"a flat {kind} file")
 
 
-def loads_json(text, path=None, kind="JSON"):
+def loads_json(text: str | bytes, path: str | os.PathLike[str] | None = None, kind: str = "JSON") -> Any:
     """Parse JSON text; numbers must be finite and integers short, nesting at most :data:`MAX_DEPTH`.
 
     Raises
@@ -183,12 +188,12 @@ def loads_json(text, path=None, kind="JSON"):
     return data
 
 
-def load_json_file(path, kind="JSON", limit=MAX_CONFIG_BYTES):
+def load_json_file(path: str | os.PathLike[str], kind: str = "JSON", limit: int = MAX_CONFIG_BYTES) -> Any:
     """:func:`loads_json` of a file read with :func:`read_text_file`."""
     return loads_json(read_text_file(path, kind, limit), path, kind)
 
 
-def loads_toml(text, path=None, kind="TOML"):
+def loads_toml(text: str, path: str | os.PathLike[str] | None = None, kind: str = "TOML") -> dict[str, Any]:
     """Parse TOML text, nesting at most :data:`MAX_DEPTH` (``inf``/``nan`` are left to the
     validators, which name the key).
 
@@ -196,7 +201,10 @@ def loads_toml(text, path=None, kind="TOML"):
     ------
     MotionFormatError
     """
-    import tomllib
+    if sys.version_info >= (3, 11):
+        import tomllib
+    else:  # Python 3.10, which pyproject.toml supports: the same parser, from PyPI
+        import tomli as tomllib
 
     try:
         data = tomllib.loads(text)
@@ -211,7 +219,7 @@ def loads_toml(text, path=None, kind="TOML"):
     return data
 
 
-def load_toml_file(path, kind="TOML", limit=MAX_CONFIG_BYTES):
+def load_toml_file(path: str | os.PathLike[str], kind: str = "TOML", limit: int = MAX_CONFIG_BYTES) -> dict[str, Any]:
     """:func:`loads_toml` of a file read with :func:`read_text_file`."""
     return loads_toml(read_text_file(path, kind, limit), path, kind)
 

@@ -29,12 +29,17 @@ from __future__ import annotations
 import json
 import os
 import struct
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
 from motionviewer.core.errors import MotionFormatError, MotionViewerError
 from motionviewer.core.io.atomic import atomic_path
+
+if TYPE_CHECKING:  # for annotations only: imported where used, to keep start-up short
+    from motionviewer.core.io.bvh import BvhData
+    from motionviewer.core.motion import Motion
 
 __all__ = ["write_gltf", "read_gltf", "gltf_document", "parse_glb"]
 
@@ -135,7 +140,7 @@ def _rest_world(offsets, parents) -> np.ndarray:
     return rest
 
 
-def gltf_document(bvh, *, scale: float = 1.0, name: str = "motion"):
+def gltf_document(bvh: BvhData, *, scale: float = 1.0, name: str = "motion") -> tuple[dict[str, Any], bytes]:
     """The glTF JSON (a dict) and its binary chunk (bytes) for ``bvh``.
 
     Parameters
@@ -155,7 +160,7 @@ def gltf_document(bvh, *, scale: float = 1.0, name: str = "motion"):
         raise MotionViewerError(f"{n_joints} joints: glTF's skin indices here take at most 65535")
     offsets = np.asarray(bvh.offsets, dtype=float) * scale
     buf = _Buffer()
-    nodes = []
+    nodes: list[dict[str, Any]] = []
     for j, n in enumerate(bvh.names):
         kids = [c for c, p in enumerate(bvh.parents) if p == j]
         node = {"name": str(n), "translation": [float(v) for v in offsets[j]]}
@@ -181,7 +186,7 @@ def gltf_document(bvh, *, scale: float = 1.0, name: str = "motion"):
     verts, vjoint, tris = _bone_mesh(rest, bvh.parents)
     roots = [j for j, p in enumerate(bvh.parents) if p < 0]
     scene_nodes = list(roots)
-    meshes = []
+    meshes: list[dict[str, Any]] = []
     if len(verts):
         jw = np.zeros((len(verts), 4), dtype=np.uint16)
         jw[:, 0] = vjoint
@@ -194,7 +199,7 @@ def gltf_document(bvh, *, scale: float = 1.0, name: str = "motion"):
         meshes.append({"name": f"{name}_bones", "primitives": [{"attributes": attrs, "indices": idx, "mode": 4}]})
         nodes.append({"name": f"{name}_bones", "mesh": 0, "skin": 0})
         scene_nodes.append(len(nodes) - 1)
-    doc = {
+    doc: dict[str, Any] = {
         "asset": {"version": "2.0", "generator": "motionviewer"},
         "scene": 0, "scenes": [{"name": name, "nodes": scene_nodes}], "nodes": nodes,
         "skins": [{"name": f"{name}_skeleton", "joints": list(range(n_joints)), "skeleton": roots[0],
@@ -209,7 +214,7 @@ def gltf_document(bvh, *, scale: float = 1.0, name: str = "motion"):
     return doc, b"".join(buf.parts)
 
 
-def write_gltf(bvh, path, *, scale: float = 1.0, name: str | None = None) -> None:
+def write_gltf(bvh: BvhData, path: str | os.PathLike[str], *, scale: float = 1.0, name: str | None = None) -> None:
     """Write ``bvh`` as a GLB file (atomically); see :func:`gltf_document` and the module notes.
 
     Parameters
@@ -234,7 +239,7 @@ def write_gltf(bvh, path, *, scale: float = 1.0, name: str | None = None) -> Non
             fh.write(struct.pack("<I4s", len(binary), b"BIN\0") + binary)
 
 
-def parse_glb(data: bytes, path=None):
+def parse_glb(data: bytes, path: str | os.PathLike[str] | None = None) -> tuple[dict[str, Any], bytes]:
     """The JSON (dict) and binary chunk (bytes) of a GLB, its container checked.
 
     Raises
@@ -365,7 +370,7 @@ def _sampled(doc, binary, path, order):
     return times, rot, tra
 
 
-def read_gltf(path, name=None):
+def read_gltf(path: str | os.PathLike[str], name: str | None = None) -> Motion:
     """Read a GLB's first skin and first animation as joint positions (metres, Y up).
 
     Returns

@@ -19,8 +19,11 @@ import os
 import re
 import zipfile
 import zlib
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from motionviewer.core.errors import MotionFormatError, MotionViewerError
 from motionviewer.core.io.atomic import atomic_path, atomic_write_text
@@ -46,7 +49,8 @@ MAX_CSV_BYTES = 2_000_000_000
 _FRAME_KEYS = {"unit": DEFAULT_UNIT, "up": DEFAULT_UP, "forward": DEFAULT_FORWARD}
 
 
-def write_npz(motion: Motion, path, *, unit=DEFAULT_UNIT, up=DEFAULT_UP, forward=DEFAULT_FORWARD, **extra) -> None:
+def write_npz(motion: Motion, path: str | os.PathLike[str], *, unit: str = DEFAULT_UNIT, up: str = DEFAULT_UP,
+              forward: str = DEFAULT_FORWARD, **extra: npt.ArrayLike) -> None:
     """Write ``motion`` as npz (atomically).
 
     Parameters
@@ -65,10 +69,12 @@ def write_npz(motion: Motion, path, *, unit=DEFAULT_UNIT, up=DEFAULT_UP, forward
                 fh, positions=pos, fps=np.float64(motion.fps),
                 joint_names=np.array(motion.joint_names), parents=np.array(motion.parents, dtype=np.int64),
                 end_sites=np.array(list(motion.meta.get("end_sites", ())), dtype=str),
-                unit=np.array(unit), up=np.array(up), forward=np.array(forward), **extra)
+                unit=np.array(unit), up=np.array(up), forward=np.array(forward),
+                **extra)  # type: ignore[arg-type]  # mypy matches **extra against allow_pickle: bool
 
 
-def check_motion_arrays(path, positions, fps, names, parents) -> None:
+def check_motion_arrays(path: str | os.PathLike[str], positions: npt.NDArray[np.float64], fps: float,
+                        names: Sequence[str], parents: Sequence[int]) -> None:
     """Raise :class:`MotionFormatError` naming ``path`` unless the arrays make a sane motion.
 
     Parameters
@@ -135,7 +141,7 @@ def _scalar_str(data, key, path, default):
     return str(a)
 
 
-def read_npz(path, name=None) -> Motion:
+def read_npz(path: str | os.PathLike[str], name: str | None = None) -> Motion:
     """Read an npz written by :func:`write_npz` (joint positions in metres, Y up).
 
     Parameters
@@ -202,7 +208,7 @@ def _make_motion(path, pos, fps, names, parents, name, fmt, frame, end_sites=())
         raise MotionFormatError(str(exc), path) from None
 
 
-def read_sidecar(path):
+def read_sidecar(path: str | os.PathLike[str]) -> dict[str, Any] | None:
     """The JSON sidecar ``<path>.json`` as a dict, or ``None`` when there is none (or it is not a
     readable JSON object: the motion file stands on its own, so that is logged, not raised)."""
     side = os.fspath(path) + ".json"
@@ -217,7 +223,8 @@ def read_sidecar(path):
     return data if isinstance(data, dict) else None
 
 
-def format_csv(motion: Motion, *, unit=DEFAULT_UNIT, up=DEFAULT_UP, forward=DEFAULT_FORWARD) -> str:
+def format_csv(motion: Motion, *, unit: str = DEFAULT_UNIT, up: str = DEFAULT_UP,
+               forward: str = DEFAULT_FORWARD) -> str:
     """CSV text of ``motion``'s joint positions in ``unit`` and axes ``up``/``forward``."""
     bad = [n for n in motion.joint_names if re.search(r"[,\s]", n)]
     if bad:
@@ -236,7 +243,8 @@ def format_csv(motion: Motion, *, unit=DEFAULT_UNIT, up=DEFAULT_UP, forward=DEFA
     return buf.getvalue()
 
 
-def write_csv(motion: Motion, path, *, unit=DEFAULT_UNIT, up=DEFAULT_UP, forward=DEFAULT_FORWARD) -> None:
+def write_csv(motion: Motion, path: str | os.PathLike[str], *, unit: str = DEFAULT_UNIT, up: str = DEFAULT_UP,
+              forward: str = DEFAULT_FORWARD) -> None:
     """Write ``motion`` as CSV (atomically); see :func:`format_csv`."""
     atomic_write_text(path, format_csv(motion, unit=unit, up=up, forward=forward))
 
@@ -276,7 +284,7 @@ def _csv_names(path, header: str, n_joints: int) -> list:
     return names
 
 
-def read_csv(path, name=None) -> Motion:
+def read_csv(path: str | os.PathLike[str], name: str | None = None) -> Motion:
     """Read a CSV written by :func:`write_csv` (joint positions in metres, Y up).
 
     A file from before the ``parents=`` field was written is accepted when its joints are the
