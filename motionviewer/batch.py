@@ -36,8 +36,11 @@ import logging
 import os
 import re
 import time
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+from typing import TYPE_CHECKING, Any, TextIO
 
 import numpy as np
+import numpy.typing as npt
 from tqdm import tqdm
 
 from motionviewer.core import dtw as dtw_mod, dtw_kernel
@@ -50,6 +53,9 @@ from motionviewer.core.preprocess import flatten, reference_lengths, resample, r
 from motionviewer.core.skeleton import CANONICAL_JOINTS
 from motionviewer.datasets import DATASETS
 from motionviewer.sources import is_named, open_motion
+
+if TYPE_CHECKING:  # for annotations only (imported where used, to keep start-up short)
+    from motionviewer.core.motion import Motion
 
 __all__ = ["expand_clips", "make_pairs", "read_pairs_csv", "flatten_record", "run_pair", "run_pairs",
            "execute", "chunked", "ResultStore", "run_batch", "open_cached", "FIRST_COLUMNS", "pose_signal",
@@ -84,7 +90,7 @@ def _named_collection(spec):
     return None
 
 
-def expand_clips(specs) -> list:
+def expand_clips(specs: Iterable[str]) -> list[str]:
     """Clip specs from files, folders, globs and names.
 
     Parameters
@@ -106,7 +112,7 @@ def expand_clips(specs) -> list:
     MotionViewerError
         For a spec that names nothing (a missing file, an empty folder or glob).
     """
-    out = []
+    out: list[str] = []
     for spec in specs:
         spec = os.fspath(spec)
         if os.path.isdir(spec):
@@ -134,7 +140,7 @@ def expand_clips(specs) -> list:
     return list(dict.fromkeys(out))
 
 
-def read_pairs_csv(path) -> list:
+def read_pairs_csv(path: str | os.PathLike[str]) -> list[tuple[str, str]]:
     """Pairs ``(a, b)`` from a CSV file of two columns (a header ``a,b`` is optional).
 
     Relative file paths are taken from the current folder. Raises :class:`MotionViewerError` for an
@@ -151,13 +157,13 @@ def read_pairs_csv(path) -> list:
     for n, row in enumerate(rows, 1):
         if len(row) < 2 or not row[0].strip() or not row[1].strip():
             raise MotionViewerError(f"{path}: row {n} needs two clips a,b, got {','.join(row)!r}")
-        pairs.append(tuple(expand_clips([row[0].strip()])[:1] + expand_clips([row[1].strip()])[:1]))
+        pairs.append((expand_clips([row[0].strip()])[0], expand_clips([row[1].strip()])[0]))
     if not pairs:
         raise MotionViewerError(f"{path}: the pairs file lists no pair")
     return pairs
 
 
-def make_pairs(clips, reference=None) -> list:
+def make_pairs(clips: Sequence[str], reference: str | None = None) -> list[tuple[str, str]]:
     """All ordered pairs of ``clips`` (``a != b``), or ``(reference, c)`` for every other clip.
 
     The reference is clip A of each pair (its timing and trajectory); each clip is B, the style.
@@ -174,7 +180,7 @@ def make_pairs(clips, reference=None) -> list:
 
 
 # -- one pair ----------------------------------------------------------------------------------
-def flatten_record(rec, prefix="") -> dict:
+def flatten_record(rec: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
     """A ``synth --json`` record as one flat row.
 
     Nested dicts become dotted columns (``params.k``, ``timings_ms.decompose``, ``style.<key>``
@@ -200,7 +206,7 @@ def _open(spec, stamp):  # stamp (mtime, size) invalidates a changed file
     return open_motion(spec)
 
 
-def open_cached(spec):
+def open_cached(spec: str) -> Motion:
     """:func:`~motionviewer.sources.open_motion` with a per-process cache (64 clips)."""
     try:
         st = os.stat(spec)
@@ -224,7 +230,8 @@ def _result_file(save_dir, a, b, fmt):
     return os.path.join(save_dir, f"{stem(a)}__{stem(b)}_{tag}.{fmt}")
 
 
-def run_pair(a, b, params=None, user_mapping=None, save_dir=None, save_format="npz") -> dict:
+def run_pair(a: str, b: str, params: Mapping[str, Any] | None = None, user_mapping: dict[str, str] | None = None,
+             save_dir: str | os.PathLike[str] | None = None, save_format: str = "npz") -> dict[str, Any]:
     """Run the whole method on clips ``a`` and ``b``; one flat row, never an exception.
 
     Parameters
@@ -262,13 +269,15 @@ def run_pair(a, b, params=None, user_mapping=None, save_dir=None, save_format="n
     return {"a": a, "b": b, "status": "ok", "error": None, **flatten_record(rec)}
 
 
-def run_pairs(chunk, params=None, user_mapping=None, save_dir=None, save_format="npz") -> list:
+def run_pairs(chunk: Sequence[tuple[str, str]], params: Mapping[str, Any] | None = None,
+              user_mapping: dict[str, str] | None = None, save_dir: str | os.PathLike[str] | None = None,
+              save_format: str = "npz") -> list[dict[str, Any]]:
     """:func:`run_pair` over a chunk of ``(a, b)`` pairs (the unit of work sent to a worker)."""
     return [run_pair(a, b, params, user_mapping, save_dir, save_format) for a, b in chunk]
 
 
 # -- where it runs -----------------------------------------------------------------------------
-def chunked(items, n_workers, max_size=16) -> list:
+def chunked(items: Iterable[Any], n_workers: int, max_size: int = 16) -> list[list[Any]]:
     """``items`` in consecutive chunks: about 8 per worker for load balance, at most ``max_size``
     each so that the progress bar moves and an interrupt loses little."""
     items = list(items)
@@ -329,7 +338,8 @@ def _dask_map(client, func, chunks, kwargs):
             ac.add(nxt)
 
 
-def execute(func, chunks, *, jobs=1, scheduler=None, **kwargs):
+def execute(func: Callable[..., Any], chunks: Sequence[Any], *, jobs: int = 1, scheduler: str | None = None,
+            **kwargs: Any) -> Iterator[tuple[Any, Any]]:
     """``func(chunk, **kwargs)`` for every chunk, yielding ``(chunk, result)`` as each completes.
 
     Parameters
@@ -392,7 +402,8 @@ class ResultStore:
         table must hold one experiment).
     """
 
-    def __init__(self, out, params=None, resume=True):
+    def __init__(self, out: str | os.PathLike[str], params: Mapping[str, Any] | None = None,
+                 resume: bool = True) -> None:
         self.out = os.fspath(out)
         self.format = os.path.splitext(self.out)[1].lower().lstrip(".")
         if self.format not in ("csv", "parquet"):
@@ -412,7 +423,7 @@ class ResultStore:
             os.unlink(self.journal)
         if params:
             self._check_params(params)
-        self._fh = None
+        self._fh: TextIO | None = None  # the journal, opened at the first row
 
     def _read_table(self):
         if not os.path.exists(self.out):
@@ -502,8 +513,10 @@ def _write_parquet(path, rows, cols):
 
 
 # -- the whole run -----------------------------------------------------------------------------
-def run_batch(pairs, out, *, params=None, user_mapping=None, jobs=1, scheduler=None, save_dir=None,
-              save_format="npz", resume=True, progress=True) -> dict:
+def run_batch(pairs: Sequence[tuple[str, str]], out: str | os.PathLike[str], *,
+              params: Mapping[str, Any] | None = None, user_mapping: dict[str, str] | None = None, jobs: int = 1,
+              scheduler: str | None = None, save_dir: str | os.PathLike[str] | None = None, save_format: str = "npz",
+              resume: bool = True, progress: bool = True) -> dict[str, Any]:
     """Run every pair, writing one row each to ``out``; resumable.
 
     Parameters
@@ -564,7 +577,8 @@ def _canonical_cached(spec, user_key):
     return canonical_clip(open_cached(spec), dict(user_key) if user_key else None)
 
 
-def pose_signal(motion, joints, lengths, fps=30.0):
+def pose_signal(motion: Motion, joints: Sequence[str], lengths: npt.NDArray[np.float64],
+                fps: float = 30.0) -> npt.NDArray[np.float64]:
     """The signal ``similar`` compares: root-relative, heading-free joint positions.
 
     Parameters
@@ -585,7 +599,8 @@ def pose_signal(motion, joints, lengths, fps=30.0):
     return flatten(local)
 
 
-def style_distance(query, clip, user_mapping=None, window=None) -> dict:
+def style_distance(query: str, clip: str, user_mapping: dict[str, str] | None = None,
+                   window: int | None = None) -> dict[str, Any]:
     """DTW style distance of ``clip`` to ``query`` (both specs); never raises.
 
     Both clips are mapped to the canonical skeleton, kept to their common joints, retargeted to
@@ -618,13 +633,16 @@ def style_distance(query, clip, user_mapping=None, window=None) -> dict:
             "n_frames": len(sc), "n_joints": len(joints)}
 
 
-def style_distances(chunk, query=None, user_mapping=None, window=None) -> list:
+def style_distances(chunk: Sequence[str], query: str, user_mapping: dict[str, str] | None = None,
+                    window: int | None = None) -> list[dict[str, Any]]:
     """:func:`style_distance` of each clip of ``chunk`` to ``query`` (the unit of work sent to a worker)."""
     return [style_distance(query, c, user_mapping, window) for c in chunk]
 
 
-def rank_similar(query, clips, *, top=None, user_mapping=None, window=None, jobs=1, scheduler=None,
-                 progress=True):
+def rank_similar(query: str, clips: Sequence[str], *, top: int | None = None,
+                 user_mapping: dict[str, str] | None = None, window: int | None = None, jobs: int = 1,
+                 scheduler: str | None = None,
+                 progress: bool = True) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
     """Rank ``clips`` by :func:`style_distance` to ``query``, nearest first.
 
     Returns

@@ -23,6 +23,7 @@ import logging
 import pkgutil
 import re
 import sys
+from collections.abc import Sequence
 
 from motionviewer import __version__
 
@@ -63,7 +64,7 @@ def _modules_needed(args) -> tuple:
     return None, ()
 
 
-def missing_module(args):
+def missing_module(args: argparse.Namespace) -> tuple[str, str] | None:
     """``(extra, module)`` for the first module the command needs that is not installed, or ``None``."""
     import importlib.util
 
@@ -86,12 +87,12 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message}{suggestion(self, message)}\n")
 
 
-def option_strings(parser) -> list:
+def option_strings(parser: argparse.ArgumentParser) -> list[str]:
     """Every option string ``parser`` takes (``--alpha``, ``-k`` ...)."""
     return [s for a in parser._actions for s in a.option_strings]  # noqa: SLF001 - argparse has no public API
 
 
-def suggestion(parser, message: str) -> str:
+def suggestion(parser: argparse.ArgumentParser, message: str) -> str:
     """`` (did you mean X?)`` for an argparse error about a mistyped choice or option, else ``""``."""
     close = []
     m = re.search(r"invalid choice: '?([^'\s]+)'? \(choose from (.*)\)", message)
@@ -147,7 +148,7 @@ def _exit_on_sigterm():
     signal.signal(signal.SIGTERM, stop)
 
 
-def main(argv=None) -> int:
+def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit status."""
     from motionviewer.core.errors import MotionViewerError
 

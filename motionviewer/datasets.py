@@ -35,8 +35,12 @@ import os
 import re
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 from motionviewer.core.errors import MotionViewerError
+
+if TYPE_CHECKING:  # for annotations only (imported where used, to keep start-up short)
+    from motionviewer.core.motion import Motion
 
 __all__ = [
     "Dataset", "DatasetError", "DATASETS", "data_root", "dataset_dir", "base_url_for", "fetch",
@@ -177,7 +181,7 @@ def _dataset(name) -> Dataset:
     return DATASETS[key]
 
 
-def data_root(data_dir=None) -> Path:
+def data_root(data_dir: str | os.PathLike[str] | None = None) -> Path:
     """Folder holding one sub-folder per dataset.
 
     Parameters
@@ -202,12 +206,12 @@ def _expand(path, what) -> Path:
         raise MotionViewerError(f"{what}={path}: no such user's home folder") from None
 
 
-def dataset_dir(name, data_dir=None) -> Path:
+def dataset_dir(name: str, data_dir: str | os.PathLike[str] | None = None) -> Path:
     """Folder of dataset ``name`` (it may not exist yet)."""
     return data_root(data_dir) / _dataset(name).name
 
 
-def base_url_for(name, base_url=None) -> str:
+def base_url_for(name: str, base_url: str | None = None) -> str:
     """Where the files of ``name`` are downloaded from: ``base_url``, else the dataset's
     ``MOTIONVIEWER_DATA_URL_<NAME>`` variable, else the pinned upstream folder."""
     ds = _dataset(name)
@@ -234,7 +238,7 @@ def _file_sha256(path, size=None):
     return h.hexdigest()
 
 
-def status(name, data_dir=None, verify=False) -> dict:
+def status(name: str, data_dir: str | os.PathLike[str] | None = None, verify: bool = False) -> dict[str, Any]:
     """What of dataset ``name`` is on this machine.
 
     Parameters
@@ -263,7 +267,7 @@ def status(name, data_dir=None, verify=False) -> dict:
             "fetched": not missing and not bad}
 
 
-def is_fetched(name, data_dir=None) -> bool:
+def is_fetched(name: str, data_dir: str | os.PathLike[str] | None = None) -> bool:
     """True when every file of ``name`` is in its folder with the right size."""
     return status(name, data_dir)["fetched"]
 
@@ -283,7 +287,8 @@ DEADLINE_SECONDS = 60.0
 DEADLINE_BYTES_PER_SECOND = 20_000
 
 
-def fetch(name, *, data_dir=None, base_url=None, progress=True, timeout=STALL_SECONDS, deadline=None) -> Path:
+def fetch(name: str, *, data_dir: str | os.PathLike[str] | None = None, base_url: str | None = None,
+          progress: bool = True, timeout: float = STALL_SECONDS, deadline: float | None = None) -> Path:
     """Download every file of dataset ``name`` that is not yet in the cache, verifying each.
 
     Each file is streamed into a temporary file beside its target while its SHA-256 is computed;
@@ -445,7 +450,7 @@ def _stream(ds, fname, url, size, timeout, deadline):
             yield block
 
 
-def parse_name(spec: str):
+def parse_name(spec: str) -> tuple[Dataset, str]:
     """Split ``"<dataset>:<clip>"`` into the :class:`Dataset` and the clip name.
 
     Raises
@@ -472,7 +477,7 @@ def parse_name(spec: str):
     return ds, clip
 
 
-def clip_path(spec: str, data_dir=None, verify=True) -> Path:
+def clip_path(spec: str, data_dir: str | os.PathLike[str] | None = None, verify: bool = True) -> Path:
     """Path of a fetched clip.
 
     Parameters
@@ -502,7 +507,7 @@ def clip_path(spec: str, data_dir=None, verify=True) -> Path:
     return path
 
 
-def open_named(spec: str, data_dir=None):
+def open_named(spec: str, data_dir: str | os.PathLike[str] | None = None) -> Motion:
     """Open a fetched dataset clip by name.
 
     Parameters

@@ -11,6 +11,7 @@ import functools
 import os
 import re
 from dataclasses import replace
+from typing import Any
 from urllib.parse import parse_qsl
 
 from motionviewer.core.errors import MotionFormatError, ParameterError, check_range
@@ -27,10 +28,10 @@ _NAME = re.compile(r"^([a-z][a-z0-9_-]*):(?!//)(.+)$", re.IGNORECASE)
 def is_named(spec: str) -> bool:
     """True for ``demo:...`` or ``dataset:clip`` (not a Windows drive letter nor a URL)."""
     m = _NAME.match(str(spec))
-    return bool(m) and len(m.group(1)) > 1 and not os.path.exists(spec)
+    return m is not None and len(m.group(1)) > 1 and not os.path.exists(spec)
 
 
-def open_motion(spec, **kwargs):
+def open_motion(spec: str | os.PathLike[str], **kwargs: Any) -> Motion:
     """A :class:`~motionviewer.core.motion.Motion` from a path or a name.
 
     Parameters
@@ -60,7 +61,7 @@ def open_motion(spec, **kwargs):
     return load_motion(spec_s, **kwargs)
 
 
-def parse_demo_spec(spec: str):
+def parse_demo_spec(spec: str) -> tuple[str, dict[str, Any]]:
     """Split ``demo:<style>[?key=value&...]`` into the style and the options of :func:`~motionviewer.core.gait.generate`.
 
     Parameters

@@ -6,14 +6,20 @@ only (see :mod:`motionviewer.core.io.axes`).
 
 from __future__ import annotations
 
+import os
 import sys
+from typing import TYPE_CHECKING, Any, TextIO
 
 from motionviewer.core.io.axes import DEFAULT_FORWARD, DEFAULT_UNIT, DEFAULT_UP
+
+if TYPE_CHECKING:  # for annotations only (imported where used, to keep start-up short)
+    import argparse
+    from motionviewer.core.motion import Motion
 
 __all__ = ["add_output_options", "output_kwargs", "report_fixed_length", "frame_given"]
 
 
-def add_output_options(p, *, bvh=True) -> None:
+def add_output_options(p: argparse.ArgumentParser, *, bvh: bool = True) -> None:
     """Add ``--unit``, ``--up``, ``--forward`` (and the BVH options ``--stretch``, ``--order``) to ``p``."""
     g = p.add_argument_group("output file (defaults: metres, Y up, facing +Z, as Blender, glTF and engines expect)")
     g.add_argument("--unit", choices=["m", "cm", "mm"], default=None,
@@ -30,13 +36,13 @@ def add_output_options(p, *, bvh=True) -> None:
         g.add_argument("--order", default="ZXY", choices=["ZXY", "ZYX"], help="BVH rotation channel order (default ZXY)")
 
 
-def frame_given(args) -> bool:
+def frame_given(args: argparse.Namespace) -> bool:
     """Whether any of ``--unit``, ``--up``, ``--forward`` was given (a BVH copied as it is keeps its
     own unit and axes unless one is)."""
     return any(getattr(args, k, None) is not None for k in ("unit", "up", "forward"))
 
 
-def output_kwargs(args) -> dict:
+def output_kwargs(args: argparse.Namespace) -> dict[str, Any]:
     """The keyword arguments of :func:`~motionviewer.core.io.export.save_motion` from parsed options."""
     up = getattr(args, "up", None) or DEFAULT_UP
     forward = getattr(args, "forward", None) or ("-y" if up == "z" else DEFAULT_FORWARD)
@@ -46,7 +52,8 @@ def output_kwargs(args) -> dict:
     return out
 
 
-def report_fixed_length(motion, path, stretch: bool, out=None) -> dict | None:
+def report_fixed_length(motion: Motion, path: str | os.PathLike[str], stretch: bool,
+                        out: TextIO | None = None) -> dict[str, Any] | None:
     """For a rotations-only BVH or glTF, the position error fixing the bone lengths costs (and say it on
     stderr when it is over 0.01 mm, with how to avoid it); ``None`` for other files."""
     import os

@@ -4,8 +4,14 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
+from typing import TYPE_CHECKING
 
 from motionviewer.core.errors import MotionViewerError
+
+if TYPE_CHECKING:  # for annotations only (imported where used, to keep start-up short)
+    from motionviewer.core.motion import Motion
+    from motionviewer.params import Params
 
 
 def _option(g, spec) -> None:
@@ -23,7 +29,7 @@ def _option(g, spec) -> None:
         g.add_argument(*spec.flags, type=spec.type, metavar=spec.name.upper(), **kw)
 
 
-def add_method_options(p, *, synthesis=True) -> None:
+def add_method_options(p: argparse.ArgumentParser, *, synthesis: bool = True) -> None:
     """Add the method's parameters to parser ``p``, one option per row of
     :data:`motionviewer.params.TABLE` that has flags (defaults come from the table).
 
@@ -39,14 +45,14 @@ def add_method_options(p, *, synthesis=True) -> None:
     p.add_argument("--mapping", metavar="TOML", help="user joint mapping file for both clips")
 
 
-def explicit_params(args) -> bool:
+def explicit_params(args: argparse.Namespace) -> bool:
     """True when the command line sets any method parameter."""
     from motionviewer.params import TABLE
 
     return any(getattr(args, s.name, None) is not None for s in TABLE)
 
 
-def params_from_args(args, base=None):
+def params_from_args(args: argparse.Namespace, base: Params | None = None) -> Params:
     """:class:`Params` from parsed options (over ``base``, e.g. a ``--params`` file); validated once."""
     from motionviewer.params import TABLE, Params, exchange_alpha
 
@@ -55,7 +61,7 @@ def params_from_args(args, base=None):
     return params.replace(**exchange_alpha(params.mode, changes)).validate()
 
 
-def load_params_file(path):
+def load_params_file(path: str | os.PathLike[str]) -> tuple[dict[str, str], Params]:
     """Inputs and :class:`Params` from a JSON sidecar written by ``synth --out``.
 
     Returns
@@ -84,18 +90,19 @@ def load_params_file(path):
     return inputs, Params.from_record(data.get("params", {}), str(path))
 
 
-def load_user_mapping(args):
+def load_user_mapping(args: argparse.Namespace) -> dict[str, str] | None:
     from motionviewer.core.skeleton import load_mapping_file
 
     return load_mapping_file(args.mapping) if getattr(args, "mapping", None) else None
 
 
-def open_pair(args):
+def open_pair(args: argparse.Namespace) -> tuple[Motion, Motion, Params, dict[str, str], dict[str, str] | None]:
     """Clips, parameters, inputs and user mapping from the command's arguments."""
     from motionviewer.core.errors import MotionViewerError
     from motionviewer.sources import open_motion
 
-    inputs, base = ({}, None)
+    inputs: dict[str, str] = {}
+    base: Params | None = None
     if getattr(args, "params", None):
         inputs, base = load_params_file(args.params)
     a = args.a or inputs.get("a")

@@ -3,11 +3,15 @@
 from __future__ import annotations
 
 import json
+from typing import TYPE_CHECKING
 
 from motionviewer.commands._params import add_method_options
 
+if TYPE_CHECKING:  # for annotations only (imported where used, to keep start-up short)
+    import argparse
 
-def add_execution_options(p):
+
+def add_execution_options(p: argparse.ArgumentParser) -> None:
     """``--jobs`` and ``--scheduler`` (shared with ``similar``)."""
     g = p.add_argument_group("where it runs")
     g.add_argument("--jobs", "-j", type=int, default=1, metavar="N",
@@ -18,7 +22,7 @@ def add_execution_options(p):
     g.add_argument("--no-progress", dest="progress", action="store_false", help="no progress bar")
 
 
-def register(sub):
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser(
         "batch", help="run the method over many pairs into a CSV or Parquet table",
         description="Run the whole pipeline (as synth) on every ordered pair of CLIPS, or every clip against "
@@ -41,7 +45,7 @@ def register(sub):
     p.set_defaults(func=run)
 
 
-def check_execution(args):
+def check_execution(args: argparse.Namespace) -> None:
     from motionviewer.core.errors import MotionViewerError
 
     if args.jobs < 1:
@@ -51,7 +55,7 @@ def check_execution(args):
         raise MotionViewerError(f"{out}: the results file must end in .csv or .parquet")
 
 
-def run(args):
+def run(args: argparse.Namespace) -> int:
     from motionviewer import batch
     from motionviewer.commands._params import load_user_mapping, params_from_args
     from motionviewer.core.errors import MotionViewerError

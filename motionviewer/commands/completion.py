@@ -9,12 +9,13 @@ or ``eval "$(motionviewer completion bash)"`` in ``~/.bashrc`` (zsh: ``completio
 
 from __future__ import annotations
 
+import argparse
 import shlex
 
 __all__ = ["completion_script"]
 
 
-def register(sub):
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser("completion", help="print a shell completion script (bash or zsh)",
                        description="Print a completion script: eval \"$(motionviewer completion bash)\" in ~/.bashrc, "
                                    "or save it as ~/.local/share/bash-completion/completions/motionviewer.")
@@ -32,7 +33,8 @@ def completion_script(shell: str = "bash") -> str:
     from motionviewer.cli import build_parser, option_strings
 
     parser = build_parser()
-    commands = parser._subparsers._group_actions[0].choices  # noqa: SLF001 - argparse has no public API
+    # argparse has no public API for the sub-commands; its one sub-parsers action holds them
+    commands = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction)).choices  # noqa: SLF001
     cases, choice_cases = [], []
     for name, sp in commands.items():
         cases.append(f"        {name}) opts={_words(option_strings(sp) + ['--help'])} ;;")
@@ -68,6 +70,6 @@ complete -o filenames -o bashdefault -F _motionviewer motionviewer
     return "# motionviewer shell completion (motionviewer completion " + shell + ")\n" + body
 
 
-def run(args):
+def run(args: argparse.Namespace) -> int:
     print(completion_script(args.shell), end="")
     return 0

@@ -28,13 +28,18 @@ from __future__ import annotations
 import logging
 import os
 import sys
+from typing import TYPE_CHECKING, Any
 
 from motionviewer.commands._output import add_output_options, frame_given, output_kwargs, report_fixed_length
+
+if TYPE_CHECKING:  # for annotations only (imported where used, to keep start-up short)
+    import argparse
+    from motionviewer.core.motion import Motion
 
 log = logging.getLogger(__name__)
 
 
-def register(sub):
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser(
         "convert", help="convert a motion between BVH, npz, CSV and glTF (reads ASF/AMC and .npy too)",
         description="Convert a motion: IN is any readable file (.bvh, .amc, .npz, .csv, .glb, .npy), demo:<style> "
@@ -52,7 +57,7 @@ def register(sub):
     p.set_defaults(func=run)
 
 
-def dropped_joints(motion, mapped) -> list:
+def dropped_joints(motion: Motion, mapped: Motion) -> list[str]:
     """Source joints (End Sites aside) that no canonical slot took."""
     used = {v for v in mapped.meta.get("mapping", {}).get("slots", {}).values() if v}
     ends = set(motion.meta.get("end_sites", ()))
@@ -68,8 +73,10 @@ def _open(input_spec, scale, joints):
     return open_motion(input_spec, **kwargs)
 
 
-def convert(input_spec, output, *, canonical=False, mapping=None, order="ZXY", stretch=False, scale=None,
-            joints=None, unit="m", up="y", forward="+z", keep_frame=False) -> dict:
+def convert(input_spec: str, output: str | os.PathLike[str], *, canonical: bool = False,
+            mapping: str | os.PathLike[str] | None = None, order: str = "ZXY", stretch: bool = False,
+            scale: float | None = None, joints: str | None = None, unit: str = "m", up: str = "y",
+            forward: str = "+z", keep_frame: bool = False) -> dict[str, Any]:
     """Convert ``input_spec`` to ``output``; returns a summary dict (JSON-ready).
 
     ``keep_frame``: a BVH copied to BVH as it is keeps its own unit and axes (no ``--unit``,
@@ -144,7 +151,7 @@ def _source_hierarchy(input_spec, output, ext, scale, summary, frame) -> dict:
     return summary
 
 
-def run(args):
+def run(args: argparse.Namespace) -> int:
     import json
 
     kw = output_kwargs(args)

@@ -2,8 +2,13 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
 
-def register(sub):
+if TYPE_CHECKING:  # for annotations only (imported where used, to keep start-up short)
+    import argparse
+
+
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser("data", help="list, fetch and locate the public motion datasets",
                        description="Public motion-capture datasets fetched on demand into a per-user cache "
                        "(override with --dir or MOTIONVIEWER_DATA_DIR), each file checked against its SHA-256. "
@@ -26,7 +31,7 @@ def register(sub):
     pp.set_defaults(func=run_path)
 
 
-def run_list(args):
+def run_list(args: argparse.Namespace) -> int:
     from motionviewer.datasets import DATASETS, data_root, status
 
     print(f"data folder: {data_root(args.dir)}")
@@ -46,7 +51,7 @@ def run_list(args):
     return 0
 
 
-def run_fetch(args):
+def run_fetch(args: argparse.Namespace) -> int:
     from motionviewer.datasets import DATASETS, DatasetError, fetch, status
 
     names = list(DATASETS) if args.name.strip().lower() == "all" else [args.name]
@@ -70,7 +75,7 @@ def run_fetch(args):
     return 0
 
 
-def run_path(args):
+def run_path(args: argparse.Namespace) -> int:
     from motionviewer.datasets import DatasetError, dataset_dir, status
 
     st = status(args.name, args.dir)

@@ -3,12 +3,16 @@
 from __future__ import annotations
 
 import json
+from typing import TYPE_CHECKING
 
 from motionviewer.commands._output import add_output_options, output_kwargs, report_fixed_length
 from motionviewer.commands._params import add_method_options, load_user_mapping, params_from_args
 
+if TYPE_CHECKING:  # for annotations only (imported where used, to keep start-up short)
+    import argparse
 
-def register(sub):
+
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser("decompose", help="decompose one clip into sparse components and basic motions",
                        description="Decompose one clip X = sum_i W_i C_i and report the reconstruction error "
                                    "against the rank-K SVD bound, sparsity, bone and foot-skating errors.")
@@ -20,7 +24,7 @@ def register(sub):
     p.set_defaults(func=run)
 
 
-def run(args):
+def run(args: argparse.Namespace) -> int:
     from motionviewer.core.decomposition import joint_energy
     from motionviewer.core.io.export import to_jsonable
     from motionviewer.core.pipeline import decompose_clip

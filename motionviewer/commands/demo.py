@@ -11,9 +11,13 @@ a fit to positions).
 from __future__ import annotations
 
 import sys
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # for annotations only (imported where used, to keep start-up short)
+    import argparse
 
 
-def register(sub):
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser("demo", help="list or open the built-in demos",
                        description="Built-in styled walks (demo:<style>[?seed=..&speed=..]) and demo presets "
                        "(two clips and the method's parameters).")
@@ -85,7 +89,7 @@ def _preset(name):
     return presets[name]
 
 
-def run(args):
+def run(args: argparse.Namespace) -> int:
     from motionviewer.core.errors import ParameterError
 
     if args.list:

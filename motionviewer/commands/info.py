@@ -3,9 +3,15 @@
 from __future__ import annotations
 
 import json
+import os
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:  # for annotations only (imported where used, to keep start-up short)
+    import argparse
+    from motionviewer.core.motion import Motion
 
 
-def register(sub):
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser("info", help="describe a motion file or named clip",
                        description="Describe a motion: skeleton, joints, frames, fps, duration and how it maps onto the canonical 20 joints.")
     p.add_argument("file", help="a .bvh/.amc file, demo:<style> or <dataset>:<clip>")
@@ -14,7 +20,7 @@ def register(sub):
     p.set_defaults(func=run)
 
 
-def describe(motion, mapping_file=None) -> dict:
+def describe(motion: Motion, mapping_file: str | os.PathLike[str] | None = None) -> dict[str, Any]:
     """The facts ``info`` prints, as a dict (JSON-ready)."""
     from motionviewer.core.errors import MappingError
     from motionviewer.core.skeleton import find_mapping, load_mapping_file
@@ -38,7 +44,7 @@ def describe(motion, mapping_file=None) -> dict:
     return out
 
 
-def run(args):
+def run(args: argparse.Namespace) -> int:
     from motionviewer.sources import open_motion
 
     info = describe(open_motion(args.file), args.mapping)

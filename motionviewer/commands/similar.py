@@ -13,11 +13,15 @@ from __future__ import annotations
 
 import json
 import shlex
+from typing import TYPE_CHECKING
 
 from motionviewer.commands.batch import add_execution_options, check_execution
 
+if TYPE_CHECKING:  # for annotations only (imported where used, to keep start-up short)
+    import argparse
 
-def register(sub):
+
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser(
         "similar", help="rank clips by style distance to a query",
         description="Rank CLIPS (files, folders, globs, names or collections such as demo:*, bandai) by their "
@@ -34,7 +38,7 @@ def register(sub):
     p.set_defaults(func=run)
 
 
-def run(args):
+def run(args: argparse.Namespace) -> int:
     from motionviewer import batch
     from motionviewer.commands._params import load_user_mapping
     from motionviewer.core.errors import MotionViewerError
@@ -44,10 +48,10 @@ def run(args):
         raise MotionViewerError(f"--top must be >= 0, got {args.top}")
     if args.dtw_window is not None and args.dtw_window < 1:
         raise MotionViewerError(f"--dtw-window must be >= 1 frame, got {args.dtw_window}")
-    query = batch.expand_clips([args.query])
-    if len(query) != 1:
-        raise MotionViewerError(f"the query must be one clip; {args.query} names {len(query)}")
-    query = query[0]
+    queries = batch.expand_clips([args.query])
+    if len(queries) != 1:
+        raise MotionViewerError(f"the query must be one clip; {args.query} names {len(queries)}")
+    query = queries[0]
     hits, errors = batch.rank_similar(query, batch.expand_clips(args.clips), top=args.top or None,
                                       user_mapping=load_user_mapping(args), window=args.dtw_window,
                                       jobs=args.jobs, scheduler=args.scheduler, progress=args.progress)

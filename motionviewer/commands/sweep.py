@@ -11,10 +11,18 @@ from __future__ import annotations
 import json
 import logging
 import math
+import os
+from collections.abc import Callable, Mapping, Sequence
+from typing import TYPE_CHECKING, Any
 
 from motionviewer.commands._params import add_method_options
 from motionviewer.commands._params import open_pair
 from motionviewer.commands.video import add_video_options, progress_bar
+
+if TYPE_CHECKING:  # for annotations only (imported where used, to keep start-up short)
+    import argparse
+    from motionviewer.core.pipeline import Result, Session
+    from motionviewer.params import Params
 
 log = logging.getLogger(__name__)
 
@@ -24,7 +32,7 @@ SWEEPABLE = {"f": False, "alpha": False, "k": True, "levels": True, "level": Tru
 MAX_VALUES = 200
 
 
-def register(sub):
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser(
         "sweep", help="run the method for a range of one parameter; video and error plot",
         description="Synthesise once per value of one parameter (e.g. --param f --values 0,0.1,...,1). "
@@ -44,7 +52,7 @@ def register(sub):
     p.set_defaults(func=run)
 
 
-def parse_values(text, integer=False) -> list:
+def parse_values(text: str, integer: bool = False) -> list[float]:
     """Values of ``--values``: ``"0,0.5,1"`` or ``"0,0.1,...,1"`` (arithmetic, both ends included).
 
     Raises
@@ -97,7 +105,8 @@ def parse_values(text, integer=False) -> list:
     return values
 
 
-def run_sweep(session, base, param, values, progress=None) -> list:
+def run_sweep(session: Session, base: Params, param: str, values: Sequence[float],
+              progress: Callable[[int, int], object] | None = None) -> list[Result]:
     """Synthesise once per value; every value is validated before the first (slow) run.
 
     Returns
@@ -124,7 +133,7 @@ def run_sweep(session, base, param, values, progress=None) -> list:
     return results
 
 
-def sweep_records(results, param) -> list:
+def sweep_records(results: Sequence[Result], param: str) -> list[dict[str, Any]]:
     """One JSON-ready record per value: the value, then every metric."""
     from motionviewer.core.io.export import to_jsonable
 
@@ -136,7 +145,8 @@ def sweep_records(results, param) -> list:
     return out
 
 
-def plot_errors(path, records, param, title=""):
+def plot_errors(path: str | os.PathLike[str], records: Sequence[Mapping[str, Any]], param: str,
+                title: str = "") -> None:
     """Reconstruction error of A and B against the swept parameter, each with its SVD bound.
 
     Written with matplotlib's Agg canvas (no display, no pyplot state) through a temporary file.
@@ -180,7 +190,7 @@ def plot_errors(path, records, param, title=""):
         fig.savefig(tmp, format="png")
 
 
-def run(args):
+def run(args: argparse.Namespace) -> int:
     from motionviewer.core.errors import ParameterError
     from motionviewer.core.pipeline import Session
     from motionviewer.export.video import check_output, params_caption, parse_size, sweep_video
@@ -200,7 +210,7 @@ def run(args):
     session = Session(ma, mb, user_mapping=user)
     results = run_sweep(session, base, args.param, values)
     records = sweep_records(results, args.param)
-    written = {}
+    written: dict[str, Any] = {}
     if args.plot:
         plot_errors(args.plot, records, args.param, title=sweep_title(inputs, base, args.param))
         written["plot"] = str(args.plot)
@@ -232,7 +242,7 @@ def run(args):
     return 0
 
 
-def sweep_title(inputs, base, param) -> str:
+def sweep_title(inputs: Mapping[str, str], base: Params, param: str) -> str:
     """``normal_001 + old_001: f varies (blend alpha=0.5 k=10)``: the clips and the fixed parameters."""
     import os
 

@@ -5,12 +5,17 @@ from __future__ import annotations
 import json
 import sys
 import time
+from collections.abc import Mapping
+from typing import TYPE_CHECKING, Any, TextIO
 
 from motionviewer.commands._output import add_output_options, output_kwargs, report_fixed_length
 from motionviewer.commands._params import add_method_options, open_pair
 
+if TYPE_CHECKING:  # for annotations only (imported where used, to keep start-up short)
+    import argparse
 
-def register(sub):
+
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser(
         "synth", help="synthesise a motion from two clips and print the metrics",
         description="Run the whole pipeline on clips A (timing, trajectory, bone lengths) and B (style): "
@@ -27,7 +32,7 @@ def register(sub):
     p.set_defaults(func=run)
 
 
-def print_metrics(rec, out=None):
+def print_metrics(rec: Mapping[str, Any], out: TextIO | None = None) -> None:
     out = sys.stdout if out is None else out
     p = rec["params"]
     print(f"{rec['inputs'].get('a')}  +  {rec['inputs'].get('b')}", file=out)
@@ -60,7 +65,7 @@ def print_metrics(rec, out=None):
     print("  timings (ms)     " + ", ".join(f"{k} {v:.1f}" for k, v in t.items()), file=out)
 
 
-def run(args):
+def run(args: argparse.Namespace) -> int:
     from motionviewer.core.pipeline import Session
 
     t_start = time.perf_counter()

@@ -3,11 +3,16 @@
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
 
 from motionviewer.commands._params import add_method_options, open_pair
 
+if TYPE_CHECKING:  # for annotations only (imported where used, to keep start-up short)
+    import argparse
 
-def register(sub):
+
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser(
         "video", help="render A, B and the synthesised motion side by side to MP4 or GIF",
         description="Synthesise from clips A and B and render the three skeletons side by side "
@@ -27,7 +32,7 @@ def register(sub):
     p.set_defaults(func=run)
 
 
-def add_video_options(p):
+def add_video_options(p: argparse.ArgumentParser) -> None:
     """``--size``, ``--fps``, ``--frames``, ``--no-trails``, ``--no-progress`` (shared with sweep)."""
     g = p.add_argument_group("video")
     g.add_argument("--size", default="1200x450", metavar="WxH", help="video size in pixels (default 1200x450)")
@@ -37,13 +42,13 @@ def add_video_options(p):
     g.add_argument("--no-progress", dest="show_progress", action="store_false", help="no progress bar")
 
 
-def progress_bar(enabled: bool, desc: str):
+def progress_bar(enabled: bool, desc: str) -> tuple[Callable[[int, int], bool] | None, Callable[[], None]]:
     """A ``progress(done, total)`` callback drawing a tqdm bar on stderr, and a closer."""
     if not enabled:
         return None, lambda: None
     from tqdm import tqdm
 
-    state = {}
+    state: dict[str, Any] = {}
 
     def progress(done, total):
         bar = state.get("bar")
@@ -59,7 +64,7 @@ def progress_bar(enabled: bool, desc: str):
     return progress, close
 
 
-def run(args):
+def run(args: argparse.Namespace) -> int:
     from motionviewer.core.pipeline import Session
     from motionviewer.export.video import check_output, parse_size, synthesis_video
 

@@ -9,10 +9,15 @@ between the two.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 from motionviewer.commands._params import add_method_options
 
+if TYPE_CHECKING:  # for annotations only (imported where used, to keep start-up short)
+    import argparse
 
-def register(sub):
+
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser("view", help="open the viewer (the default command)",
                        description="Open the viewer on clips A and B (files, demo:<style> or <dataset>:<clip>); "
                        "with no clips, on the paper's demo pair (demo:neutral vs demo:limp-left).")
@@ -55,7 +60,7 @@ def _size(text):
     return w, h
 
 
-def run(args):
+def run(args: argparse.Namespace) -> int:
     from motionviewer.commands._params import explicit_params, load_params_file, load_user_mapping, params_from_args
     from motionviewer.gui.app import run_viewer
 

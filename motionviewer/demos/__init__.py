@@ -19,10 +19,15 @@ from __future__ import annotations
 
 import logging
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from motionviewer.core.errors import ParameterError
+
+if TYPE_CHECKING:  # for annotations only (imported where used, to keep start-up short)
+    from motionviewer.core.pipeline import Session
+    from motionviewer.params import Params
 
 __all__ = ["Demo", "DEMOS", "HIGHLIGHTS", "get_demo", "measure", "explain", "demo_names"]
 
@@ -71,7 +76,7 @@ class Demo:
     highlight: str = "alpha"
     options: dict = field(default_factory=dict)
 
-    def make_params(self):
+    def make_params(self) -> Params:
         """The scene's :class:`~motionviewer.core.pipeline.Params`, validated."""
         from motionviewer.core.pipeline import Params
 
@@ -197,7 +202,7 @@ def _session_for(demo, session):
     return Session(open_motion(demo.a), open_motion(demo.b))
 
 
-def measure(demo: Demo, session=None) -> dict:
+def measure(demo: Demo, session: Session | None = None) -> dict[str, Any]:
     """The live numbers a demo's paragraph refers to.
 
     Parameters
@@ -219,7 +224,7 @@ def measure(demo: Demo, session=None) -> dict:
     result = s.synthesize(params)
     prep = result.prepared
     m = result.metrics
-    out = {"k": params.k, "f": params.f, "n_joints": len(prep.joint_names)}
+    out: dict[str, Any] = {"k": params.k, "f": params.f, "n_joints": len(prep.joint_names)}
     if demo.name == "dtw":
         al = prep.alignment
         shift = np.abs(al.path[:, 1] * prep.a.n_frames / max(prep.b.n_frames, 1) - al.path[:, 0])
@@ -275,7 +280,7 @@ def measure(demo: Demo, session=None) -> dict:
     return out
 
 
-def explain(name: str, session=None):
+def explain(name: str, session: Session | None = None) -> tuple[Demo, str, dict[str, Any]]:
     """A demo, its paragraph with the live numbers filled in, and the numbers.
 
     Returns

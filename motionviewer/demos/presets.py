@@ -8,6 +8,7 @@ knows (basic-motion levels counted from 1).
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -100,7 +101,8 @@ def _entry(path: Path, name: str, entry) -> Preset:
     return Preset(name, clips["a"].strip(), clips["b"].strip(), params, description)
 
 
-def load_presets(path=None, problems=None) -> dict:
+def load_presets(path: str | os.PathLike[str] | None = None,
+                 problems: dict[str | None, str] | None = None) -> dict[str, Preset]:
     """Read the demo presets.
 
     Parameters
