@@ -44,7 +44,7 @@ from motionviewer.core.errors import ParameterError, check_range
 try:  # the compiled component step (motionviewer/core/_sparse.c, built by setup.py)
     from motionviewer.core import _sparse
 except ImportError:  # not built: the numpy path below gives the same components, slower
-    _sparse = None
+    _sparse = None  # type: ignore[assignment]
 
 __all__ = ["STEPS", "INITS", "SOLVERS", "EXACT_MAX_K", "Decomposition", "BasicMotions", "decompose",
            "decompose_levels", "exact_components", "hard_threshold", "joint_energy", "svd_bound",
