@@ -30,6 +30,12 @@ MAX_CONFIG_BYTES = 16 * 2**20
 #: longest integer literal accepted in JSON (a 5,000-digit number is no parameter)
 MAX_INT_DIGITS = 30
 _LINE_END = re.compile(r"\r\n|\r|\n")
+# a TOML key (at a line's start, in a [table] header or after { or , of an inline table) of more
+# than MAX_DEPTH dotted parts, bare or quoted (atomic groups keep the scan linear): tomllib's
+# time, and for `a.a.a... = 1` its memory, grow with the square of a key's length (a 200 KB key
+# of 100,000 parts took over 40 GB), so such keys are refused before parsing
+_KEY_PART = r"""(?>[A-Za-z0-9_-]+|"[^"\\\n]*"|'[^'\n]*')"""
+_DEEP_KEY = re.compile(r"(?:^[ \t]*\[{0,2}|[{,])[ \t]*%s(?:[ \t]*\.[ \t]*%s){%d}" % (_KEY_PART, _KEY_PART, MAX_DEPTH))
 
 
 def check_regular_file(path: str | os.PathLike[str], kind: str = "motion",
@@ -206,6 +212,9 @@ def loads_toml(text: str, path: str | os.PathLike[str] | None = None, kind: str 
     else:  # Python 3.10, which pyproject.toml supports: the same parser, from PyPI
         import tomli as tomllib
 
+    for n, line in enumerate(split_lines(text), 1):
+        if line.count(".") >= MAX_DEPTH and _DEEP_KEY.search(line):
+            raise MotionFormatError(f"has a key nested more than {MAX_DEPTH} levels deep", path, n, f"a flat {kind} file")
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:

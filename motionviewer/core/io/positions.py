@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import io
 import logging
+import lzma
 import os
 import re
 import zipfile
@@ -47,6 +48,16 @@ MAX_SIDECAR_BYTES = 10_000_000
 #: and a CSV larger than this
 MAX_CSV_BYTES = 2_000_000_000
 _FRAME_KEYS = {"unit": DEFAULT_UNIT, "up": DEFAULT_UP, "forward": DEFAULT_FORWARD}
+#: an npz holds at most this many entries (motionviewer writes about ten)
+_MAX_ENTRIES = 64
+#: the arrays read beside positions, and their size cap in bytes (1,000 names of 256 characters)
+_SMALL_KEYS = {"fps", "joint_names", "parents", "end_sites", *_FRAME_KEYS}
+_SMALL_BYTES = 2**20
+# what zipfile, zlib, bz2, lzma and numpy's npy reader raise on a broken or hostile file (an LZMA
+# entry's corrupt data raised LZMAError; NotImplementedError, an unknown compression, is a
+# RuntimeError; MemoryError: a header numpy allocates from)
+_NPZ_ERRORS = (zipfile.BadZipFile, zlib.error, lzma.LZMAError, EOFError, OSError, ValueError, KeyError,
+               RuntimeError, MemoryError)
 
 
 def write_npz(motion: Motion, path: str | os.PathLike[str], *, unit: str = DEFAULT_UNIT, up: str = DEFAULT_UP,
@@ -115,21 +126,36 @@ def _array_headers(path) -> dict:
     out = {}
     try:
         with zipfile.ZipFile(path) as zf:
-            for info in zf.infolist()[:64]:
+            infos = zf.infolist()
+            _check_entries(path, [i.filename.removesuffix(".npy") for i in infos])
+            for info in infos:
                 name = info.filename[:-4] if info.filename.endswith(".npy") else info.filename
                 with zf.open(info) as f:
                     version = np.lib.format.read_magic(f)
                     reader = np.lib.format.read_array_header_1_0 if version == (1, 0) else np.lib.format.read_array_header_2_0
                     shape, _, dtype = reader(f)
-                if int(np.prod(shape, dtype=np.float64)) > MAX_VALUES:
+                size = float(np.prod(shape, dtype=np.float64))
+                # the arrays read besides positions are a handful of numbers and names
+                if size > MAX_VALUES or (name in _SMALL_KEYS and size * dtype.itemsize > _SMALL_BYTES):
                     raise MotionFormatError(f"array {name!r} of shape {shape} is too large", path, None,
-                                            f"at most {MAX_VALUES} values")
+                                            f"at most {MAX_VALUES} values" if size > MAX_VALUES else
+                                            f"at most {_SMALL_BYTES} bytes")
                 out[name] = (shape, dtype)
     except MotionFormatError:
         raise
-    except (zipfile.BadZipFile, zlib.error, EOFError, OSError, ValueError, KeyError, RuntimeError) as exc:
+    except _NPZ_ERRORS as exc:
         raise MotionFormatError(f"not a readable npz: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}", path) from None
     return out
+
+
+def _check_entries(path, names) -> None:
+    # every entry's header is checked, and np.load opens an entry by name: a positions.npy given
+    # twice (a small one, 70 others, then a bomb) got past the checks (3 MB read as 720 MB)
+    if len(names) > _MAX_ENTRIES:
+        raise MotionFormatError(f"holds {len(names)} entries", path, None, f"at most {_MAX_ENTRIES} arrays")
+    if len(set(names)) != len(names):
+        dup = next(n for n in names if names.count(n) > 1)
+        raise MotionFormatError(f"holds two entries named {dup[:40]!r}", path, None, "each array once")
 
 
 def _scalar_str(data, key, path, default):
@@ -179,7 +205,7 @@ def read_npz(path: str | os.PathLike[str], name: str | None = None) -> Motion:
             ends = data["end_sites"] if "end_sites" in headers else np.array([], dtype=str)
     except MotionFormatError:
         raise
-    except (OSError, KeyError, ValueError, zipfile.BadZipFile, zlib.error, EOFError) as exc:
+    except _NPZ_ERRORS as exc:
         raise MotionFormatError(f"not a readable npz: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}", path) from None
     if fps.dtype.kind not in "fiu" or fps.size != 1:
         raise MotionFormatError(f"fps has dtype {fps.dtype} and shape {fps.shape}", path, None, "one number")
