@@ -39,7 +39,8 @@ from motionviewer.core.motion import Motion
 from motionviewer.core.pipeline import Prepared, Result, Session
 from motionviewer.params import Params, exchange_alpha, invalidated
 
-__all__ = ["ViewerModel", "ViewOptions", "InspectorState", "DemoScene", "PairOpened", "ParamsChanged",
+__all__ = ["ViewerModel", "ViewOptions", "Layer", "LAYER_NAMES", "LAYER_TITLES", "GHOST_COLORS", "default_layer",
+           "check_layer", "nice_ceiling", "InspectorState", "DemoScene", "PairOpened", "ParamsChanged",
            "AlignmentChanged", "DecompositionStarted", "ResultReady", "CamerasReset", "CameraPreset", "OptionsChanged",
            "InspectorChanged", "DemoApplied", "HistoryChanged", "Failed", "Event", "VIEW_NAMES", "caption", "push_recent",
            "matched_index", "prepare_pair", "scene_of"]
@@ -47,23 +48,137 @@ __all__ = ["ViewerModel", "ViewOptions", "InspectorState", "DemoScene", "PairOpe
 log = logging.getLogger(__name__)
 
 VIEW_NAMES = ("a", "b", "synth")
+#: the layer list's skeletons, in its order: the synthesised view's three (the result and the
+#: ghosts of A and of B) and then A and B in their own viewports
+LAYER_NAMES = ("synth", "ghost_a", "ghost_b", "a", "b")
+LAYER_TITLES = {"synth": "result", "ghost_a": "ghost of A", "ghost_b": "ghost of B", "a": "A", "b": "B"}
+#: ghost colours: A's blue-grey, B's orange, translucent behind the result
+GHOST_COLORS = {"ghost_a": (120, 190, 255), "ghost_b": (255, 170, 90)}
 #: errors of the method that are not the project's own types still must not crash the viewer
 FALLBACK_ERRORS = (ValueError, np.linalg.LinAlgError, OSError)
 
 
 # -- state -----------------------------------------------------------------------------------
+RGB = tuple  # (r, g, b), each 0-255
+
+
+@dataclass(frozen=True)
+class Layer:
+    """How one skeleton of the layer list is drawn.
+
+    Attributes
+    ----------
+    visible : bool
+    opacity : float
+        0 (invisible) to 1 (opaque).
+    color : tuple of 3 int or None
+        One colour (0-255) for the whole skeleton; None keeps the left/right/centre colours.
+    """
+
+    visible: bool = True
+    opacity: float = 1.0
+    color: RGB | None = None
+
+
+def default_layer(name: str) -> Layer:
+    """A layer's default look: ghosts hidden, translucent and of one colour; the rest by side."""
+    if name in GHOST_COLORS:
+        return Layer(False, 0.3, GHOST_COLORS[name])
+    if name not in LAYER_NAMES:
+        raise MotionViewerError(f"unknown layer {name!r}; layers are {', '.join(LAYER_NAMES)}")
+    return Layer()
+
+
+def check_layer(name: str, layer: Layer) -> Layer:
+    """``layer`` with its values checked (opacity in [0, 1], a colour of three 0-255 integers).
+
+    Raises
+    ------
+    MotionViewerError
+        For an unknown layer name or a value out of range.
+    """
+    default_layer(name)
+    opacity = float(layer.opacity)
+    if not 0.0 <= opacity <= 1.0:
+        raise MotionViewerError(f"layer {name}: opacity must be between 0 and 1, got {layer.opacity!r}")
+    color = layer.color
+    if color is not None:
+        try:
+            color = tuple(int(c) for c in color)
+        except (TypeError, ValueError):
+            raise MotionViewerError(f"layer {name}: colour must be three integers 0-255, got {layer.color!r}") from None
+        if len(color) != 3 or not all(0 <= c <= 255 for c in color):
+            raise MotionViewerError(f"layer {name}: colour must be three integers 0-255, got {layer.color!r}")
+    return Layer(bool(layer.visible), opacity, color)
+
+
 @dataclass(frozen=True)
 class ViewOptions:
-    """How the viewports are drawn (View menu)."""
+    """How the viewports are drawn (View menu and the layer list)."""
 
     follow: bool = True
     link: bool = True
     trails: bool = True
-    #: translucent ghosts of clip A and of clip B (in A's timing) in the synthesised view
+    #: translucent ghosts of clip A and of clip B (in A's timing) in the synthesised view: the
+    #: ghost layers' visibility (one flag, shared by the View menu and the layer list)
     ghost_a: bool = False
     ghost_b: bool = False
     #: colour the result's joints by their distance from clip "a" or "b" (None: the usual colours)
     distance_from: str | None = None
+    #: the layer list's look of each skeleton, ((name, Layer), ...) for those not at their default
+    styles: tuple = ()
+
+    def layer(self, name: str) -> Layer:
+        """Layer ``name`` as drawn (a ghost's visibility is :attr:`ghost_a` / :attr:`ghost_b`)."""
+        layer = dict(self.styles).get(name) or default_layer(name)
+        if name in GHOST_COLORS:
+            layer = dataclasses.replace(layer, visible=bool(getattr(self, name)))
+        return layer
+
+    def with_layer(self, name: str, **changes: Any) -> "ViewOptions":
+        """These options with layer ``name`` changed (``visible``, ``opacity``, ``color``), checked
+        by :func:`check_layer`."""
+        layer = check_layer(name, dataclasses.replace(self.layer(name), **changes))
+        styles = dict(self.styles)
+        styles[name] = dataclasses.replace(layer, visible=default_layer(name).visible) if name in GHOST_COLORS \
+            else layer
+        if styles[name] == default_layer(name):
+            del styles[name]
+        out = dataclasses.replace(self, styles=tuple((n, styles[n]) for n in LAYER_NAMES if n in styles))
+        return dataclasses.replace(out, **{name: layer.visible}) if name in GHOST_COLORS else out
+
+    def as_record(self) -> dict:
+        """Plain JSON-able values (what the settings keep)."""
+        out: dict = {k: getattr(self, k) for k in ("follow", "link", "trails", "ghost_a", "ghost_b", "distance_from")}
+        out["layers"] = {n: {"visible": self.layer(n).visible, "opacity": self.layer(n).opacity,
+                             "color": None if self.layer(n).color is None else list(self.layer(n).color)}
+                         for n in LAYER_NAMES}
+        return out
+
+    @classmethod
+    def from_record(cls, data: Mapping) -> "ViewOptions":
+        """The options of :meth:`as_record`; a missing or unreadable value keeps its default
+        (settings written by an older or damaged viewer still open)."""
+        out = cls()
+        if not isinstance(data, Mapping):
+            return out
+        flags = {k: data[k] for k in ("follow", "link", "trails", "ghost_a", "ghost_b")
+                 if isinstance(data.get(k), bool)}
+        out = dataclasses.replace(out, **flags)
+        if data.get("distance_from") in ("a", "b"):
+            out = dataclasses.replace(out, distance_from=data["distance_from"])
+        layers = data.get("layers")
+        for name, value in (layers.items() if isinstance(layers, Mapping) else ()):
+            if name not in LAYER_NAMES or not isinstance(value, Mapping):
+                continue
+            changes = {k: value[k] for k in ("visible", "opacity", "color") if k in value}
+            if name in GHOST_COLORS:
+                changes.pop("visible", None)  # the ghost flags above say it
+            try:
+                out = out.with_layer(name, **changes)
+            except (MotionViewerError, TypeError, ValueError) as exc:
+                log.warning("ignoring the saved look of layer %s: %s", name, exc)
+        return out
 
 
 @dataclass(frozen=True)
@@ -254,6 +369,26 @@ def matched_index(path, n_a: int) -> np.ndarray:
         if 0 <= i < n_a and not seen[i]:
             match[i], seen[i] = j, True
     return np.maximum.accumulate(match) if n_a else match
+
+
+def nice_ceiling(values_mm: Any, floor_mm: float = 1.0) -> tuple:
+    """A colour bar's range for distances ``values_mm`` (any shape, mm): 0 to the 95th percentile
+    rounded up to a round tick step (1, 2, 2.5 or 5 times a power of ten, 3-5 steps), so that the
+    bar's labels are round numbers and one odd frame does not wash the colours out; at least
+    ``floor_mm`` (at alpha = 0 the distances are rounding noise).
+
+    Returns
+    -------
+    (float, float)
+        The top of the range and the tick step, both in mm.
+    """
+    v = np.asarray(values_mm, dtype=float)
+    v = v[np.isfinite(v)]
+    top = max(float(np.percentile(v, 95)) if v.size else 0.0, float(floor_mm))
+    raw = top / 4.0
+    mag = 10.0 ** np.floor(np.log10(raw))
+    step = next(m * mag for m in (1.0, 2.0, 2.5, 5.0, 10.0) if m * mag >= raw * (1 - 1e-9))
+    return float(np.ceil(top / step - 1e-9) * step), float(step)
 
 
 def prepare_pair(ma: Motion, mb: Motion, params: Params, user_mapping=None) -> tuple:
@@ -572,8 +707,28 @@ class ViewerModel:
         return np.arange(n, dtype=float)
 
     # -- view settings, cameras, inspector ---------------------------------------------------
-    def set_options(self, **changes: bool) -> None:
-        new = dataclasses.replace(self.options, **changes)
+    def set_options(self, **changes: Any) -> None:
+        """Change view options (fields of :class:`ViewOptions`); :class:`OptionsChanged` if any did."""
+        self.replace_options(dataclasses.replace(self.options, **changes))
+
+    def set_layer(self, name: str, **changes: Any) -> bool:
+        """Show/hide, fade or colour one skeleton of the layer list (``visible``, ``opacity`` in
+        [0, 1], ``color`` (r, g, b) 0-255 or None for the side colours); a ghost's ``visible`` is
+        View > Ghost of A/B. Returns False (after :class:`Failed`) for an impossible value."""
+        try:
+            new = self.options.with_layer(name, **changes)
+        except (MotionViewerError, TypeError) as exc:
+            return self.fail("Impossible layer setting", str(exc))
+        self.replace_options(new)
+        return True
+
+    def reset_layer(self, name: str) -> None:
+        """Layer ``name`` back to its default opacity and colour (its visibility stays)."""
+        d = default_layer(name)
+        self.set_layer(name, opacity=d.opacity, color=d.color)
+
+    def replace_options(self, new: ViewOptions) -> None:
+        """Take ``new`` view options whole (restored settings); :class:`OptionsChanged` if they differ."""
         if new != self.options:
             self.options = new
             self._emit(OptionsChanged(new))
@@ -591,6 +746,17 @@ class ViewerModel:
         n = min(len(out), len(other))
         ground = lambda p: p[:n] - np.concatenate([p[:n, :1, :1], np.zeros((n, 1, 1)), p[:n, :1, 2:]], axis=2)  # noqa: E731
         return np.linalg.norm(ground(out) - ground(other), axis=-1) * 1000.0
+
+    def distance_colouring(self) -> tuple | None:
+        """What the result's distance colouring draws: ``(which, distances, (0, top), step)`` with
+        ``distances`` of :meth:`joint_distances_mm` and the colour bar's range and tick step of
+        :func:`nice_ceiling` (mm); None when it is off or there is no result."""
+        which = self.options.distance_from
+        d = self.joint_distances_mm(which) if which else None
+        if d is None:
+            return None
+        top, step = nice_ceiling(d)
+        return which, d, (0.0, top), step
 
     def camera_followers(self, moved: str) -> tuple:
         """The viewports that take the camera of ``moved`` (all the others when linked)."""

@@ -12,7 +12,7 @@ import logging
 
 from qtpy import QtCore, QtWidgets
 
-__all__ = ["FloatSlider", "ControlsPanel", "format_metric", "METRIC_LABELS", "METRIC_HELP", "metric_tooltip",
+__all__ = ["FloatSlider", "ControlsPanel", "ESSENTIAL", "format_metric", "METRIC_LABELS", "METRIC_HELP", "metric_tooltip",
            "metrics_help_html", "in_scroll_area"]
 
 log = logging.getLogger(__name__)
@@ -222,6 +222,17 @@ def _widget(spec):
     return w
 
 
+#: the parameters always in view (the others fold into *Advanced*)
+ESSENTIAL = ("mode", "alpha", "k", "f", "levels", "level")
+
+
+def _compact_form() -> QtWidgets.QFormLayout:
+    form = QtWidgets.QFormLayout()
+    form.setContentsMargins(0, 0, 0, 0)
+    form.setVerticalSpacing(3)
+    return form
+
+
 def in_scroll_area(widget, min_width=320):
     """``widget`` in a frameless, resizable QScrollArea (a tall panel scrolls rather than setting
     the window's minimum height)."""
@@ -252,6 +263,8 @@ class ControlsPanel(QtWidgets.QWidget):
     def __init__(self, parent=None):
         super().__init__(parent)
         outer = QtWidgets.QVBoxLayout(self)
+        outer.setContentsMargins(4, 4, 4, 4)
+        outer.setSpacing(4)
         outer.addWidget(self._build_parameters())
         self.busy = QtWidgets.QProgressBar()
         self.busy.setRange(0, 0)  # indeterminate
@@ -260,6 +273,7 @@ class ControlsPanel(QtWidgets.QWidget):
         self.busy.setVisible(False)
         self.status = QtWidgets.QLabel("")
         self.status.setWordWrap(True)
+        self.status.setVisible(False)
         outer.addWidget(self.busy)
         outer.addWidget(self.status)
         # the metrics are docked by the window on their own (in the panel, at 1280 x 720 they
@@ -269,10 +283,29 @@ class ControlsPanel(QtWidgets.QWidget):
         self._update_enabled()
 
     def _build_parameters(self):
+        """The essential parameters in view, the others in a collapsible *Advanced* group.
+
+        At 1280 x 720 the thirteen rows were taller than the dock and scrolled; the six a user
+        moves to see style (mode, alpha, k, f, m, the exchanged motion) stay in view and the
+        method's choices (reading, synthesis, feet, thresholding, weights, solver, DTW ends) fold
+        away, closed by default (the window remembers the last state).
+        """
         from motionviewer.params import TABLE
 
         box = QtWidgets.QGroupBox("Synthesis")
-        form = QtWidgets.QFormLayout(box)
+        lay = QtWidgets.QVBoxLayout(box)
+        lay.setContentsMargins(6, 2, 6, 2)
+        lay.setSpacing(2)
+        form, advanced_form = _compact_form(), _compact_form()
+        lay.addLayout(form)
+        self.advanced_button = QtWidgets.QToolButton()
+        self.advanced_button.setCheckable(True)
+        self.advanced_button.setToolButtonStyle(QtCore.Qt.ToolButtonStyle.ToolButtonTextBesideIcon)
+        self.advanced_button.setAutoRaise(True)
+        self.advanced = QtWidgets.QWidget()
+        self.advanced.setLayout(advanced_form)
+        lay.addWidget(self.advanced_button)
+        lay.addWidget(self.advanced)
         self.widgets = {}
         for spec in TABLE:
             if spec.widget is None:
@@ -280,9 +313,30 @@ class ControlsPanel(QtWidgets.QWidget):
             w = _widget(spec)
             self.widgets[spec.name] = w
             setattr(self, spec.name, w)
-            form.addRow(spec.label, w)
+            (form if spec.name in ESSENTIAL else advanced_form).addRow(spec.label, w)
             self._connect(spec, w)
+        names = ", ".join(s.label for s in TABLE if s.widget and s.name not in ESSENTIAL)
+        self.advanced_button.setText("Advanced")
+        self.advanced_button.setToolTip(f"the method's other choices: {names}")
+        self.advanced_button.toggled.connect(self.set_advanced_open)
+        self.set_advanced_open(False)
         return box
+
+    def set_advanced_open(self, open_: bool) -> None:
+        """Unfold or fold the *Advanced* parameters."""
+        blocked = self.advanced_button.blockSignals(True)
+        self.advanced_button.setChecked(bool(open_))
+        self.advanced_button.blockSignals(blocked)
+        self.advanced_button.setArrowType(QtCore.Qt.ArrowType.DownArrow if open_ else QtCore.Qt.ArrowType.RightArrow)
+        self.advanced.setVisible(bool(open_))
+
+    @property
+    def advanced_open(self) -> bool:
+        return self.advanced_button.isChecked()
+
+    def add_section(self, widget: QtWidgets.QWidget) -> None:
+        """Add ``widget`` under the parameters (the window's layer list)."""
+        self.layout().insertWidget(1, widget)
 
     def _connect(self, spec, w):
         name = spec.name
@@ -357,6 +411,7 @@ class ControlsPanel(QtWidgets.QWidget):
         """Show or hide the busy indicator (a decomposition running in the worker)."""
         self.busy.setVisible(bool(busy))
         self.status.setText(text)
+        self.status.setVisible(bool(text))  # an empty line would cost the panel its last row at 720 px
 
     def set_metrics(self, metrics: dict, timings_ms: dict | None = None, solver: str | None = None) -> None:
         """Show the metrics of a result (missing keys show ``-``) and the solver that ran."""

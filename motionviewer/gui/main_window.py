@@ -28,6 +28,7 @@ from motionviewer.gui.controls import ControlsPanel, in_scroll_area
 from motionviewer.gui.demo_panel import DemoPanel, highlight_targets
 from motionviewer.gui.exports import Exports, qimage_to_rgb
 from motionviewer.gui.inspector import ComponentInspector, colour_skeletons
+from motionviewer.gui.layers import LayerList, apply_options, draw_layers
 from motionviewer.gui.playback import PlaybackBar, PlaybackClock
 from motionviewer.gui.settings import MOTION_SUFFIXES, make_settings
 from motionviewer.gui.skeleton_view import ViewportGrid
@@ -105,6 +106,8 @@ class MainWindow(QtWidgets.QMainWindow):
         self.views = self.grid.viewports
         self.plot = AlignmentPlot(defer=self.defer_plots)
         self.controls = ControlsPanel()
+        self.layer_list = LayerList()
+        self.controls.add_section(self.layer_list)
         self.clock = PlaybackClock()
         self.bar = PlaybackBar(self.clock)
         self.inspector = ComponentInspector(defer=self.defer_plots)
@@ -161,6 +164,8 @@ class MainWindow(QtWidgets.QMainWindow):
         m.subscribe(lambda e: menus.history_changed(self, e), vm.HistoryChanged)
         m.subscribe(lambda e: self.show_error(e.title, e.text), vm.Failed)
         self.controls.params_changed.connect(lambda changes: m.update(**changes))
+        self.layer_list.layer_changed.connect(lambda name, changes: m.set_layer(name, **changes))
+        self.layer_list.layer_reset.connect(m.reset_layer)
         for v in self.views.values():
             v.camera_moved.connect(self._on_camera_moved)
         self.clock.frame_changed.connect(lambda f: self.show_frame(f, playing=self.clock.playing))
@@ -292,8 +297,7 @@ class MainWindow(QtWidgets.QMainWindow):
         r = e.result
         synth = self.views["synth"]
         synth.set_motion(r.motion, caption=e.caption, reset_camera=e.reset_camera)
-        synth.set_ghosts(r.prepared, self.model.options.ghost_a, self.model.options.ghost_b)
-        self._colour_by_distance()
+        draw_layers(self)  # ghosts, layers and the distance colouring (its colour bar) for this result
         if e.reset_camera and self.model.options.link:
             self._follow_camera("a")
         self.controls.set_metrics(r.metrics, r.timings_ms, solver_used(r.params))
@@ -317,24 +321,9 @@ class MainWindow(QtWidgets.QMainWindow):
             self.views[name].reset_camera()
         self.grid.render()
 
-    def _colour_by_distance(self):
-        which = self.model.options.distance_from
-        self.views["synth"].show_distances(which, self.model.joint_distances_mm(which), vm.caption(self.model.params))
-
     def _on_options(self, e: vm.OptionsChanged):
-        o = e.options
-        for act, on in ((self.act_follow, o.follow), (self.act_link, o.link), (self.act_trails, o.trails),
-                        (self.act_ghost_a, o.ghost_a), (self.act_ghost_b, o.ghost_b),
-                        (self.act_dist_a, o.distance_from == "a"), (self.act_dist_b, o.distance_from == "b")):
-            blocked = act.blockSignals(True)
-            act.setChecked(on)
-            act.blockSignals(blocked)
-        for v in self.views.values():
-            v.set_follow(o.follow)
-            v.set_trails_visible(o.trails)
-        self.views["synth"].set_ghosts(self.model.prepared, o.ghost_a, o.ghost_b)
-        self._colour_by_distance()
-        if o.link:
+        apply_options(self, e.options)  # menus' checks, cameras, trails, layers (gui/layers.py)
+        if e.options.link:
             self._follow_camera("a")
         self.show_frame(self.clock.frame)
 

@@ -2,7 +2,8 @@
 
 Settings (organisation and application ``motionviewer``; tests point ``MOTIONVIEWER_SETTINGS``
 at an INI file): window geometry and dock layout, splitter sizes, the last pair opened, the
-recent files, the view options and the parameters (as :meth:`Params.as_record`, so the level
+recent files, the view options (ghosts, distance colouring, the layer list), whether *Advanced*
+is open, and the parameters (as :meth:`Params.as_record`, so the level
 convention is marked; settings saved before it are read as meant).
 """
 
@@ -17,9 +18,9 @@ from qtpy import QtCore
 from motionviewer.core.errors import MotionViewerError
 from motionviewer.core.io import read_suffixes
 from motionviewer.params import Params
-from motionviewer.viewer import push_recent
+from motionviewer.viewer import ViewOptions, push_recent
 
-__all__ = ["make_settings", "recent", "add_recent", "save", "restore", "saved_params", "drag_enter", "drop",
+__all__ = ["make_settings", "recent", "add_recent", "save", "restore", "saved_params", "drag_enter", "drop", "saved_options",
            "MOTION_SUFFIXES", "MAX_RECENT"]
 
 log = logging.getLogger(__name__)
@@ -73,9 +74,9 @@ def save(w) -> None:
     specs = w.model.specs
     if specs["a"] and specs["b"]:
         s.setValue("last_pair", json.dumps([specs["a"], specs["b"]]))
-    o = w.model.options
-    for key in ("follow", "link", "trails"):
-        s.setValue(key, getattr(o, key))
+    # every view option: the ghosts, the distance colouring and the layer list's looks too
+    s.setValue("view_options", json.dumps(w.model.options.as_record()))
+    s.setValue("advanced_open", bool(w.controls.advanced_open))
     s.sync()
 
 
@@ -94,6 +95,19 @@ def saved_params(settings):
         return None
 
 
+def saved_options(settings) -> ViewOptions:
+    """The view options stored in the settings (:meth:`ViewOptions.as_record`); settings of a
+    viewer that kept only follow/link/trails give those; anything unreadable its default."""
+    raw = settings.value("view_options", "", type=str)
+    if raw:
+        try:
+            return ViewOptions.from_record(json.loads(raw))
+        except ValueError as exc:
+            log.warning("ignoring saved view options: %s", exc)
+            return ViewOptions()
+    return ViewOptions(**{k: settings.value(k, True, type=bool) for k in ("follow", "link", "trails")})
+
+
 def restore(w) -> None:
     s = w.settings
     for key, apply in (("geometry", w.restoreGeometry), ("state", w.restoreState),
@@ -101,7 +115,8 @@ def restore(w) -> None:
         v = s.value(key)
         if v is not None:
             apply(v)
-    w.model.set_options(**{k: s.value(k, True, type=bool) for k in ("follow", "link", "trails")})
+    w.model.replace_options(saved_options(s))
+    w.controls.set_advanced_open(s.value("advanced_open", False, type=bool))
     p = saved_params(s)
     if p is not None:
         w.model.update(p)

@@ -17,6 +17,7 @@ of the three; :meth:`ViewportGrid.render` draws all three at once.
 from __future__ import annotations
 
 import logging
+from typing import Any
 
 import numpy as np
 from qtpy import QtCore, QtWidgets
@@ -85,6 +86,8 @@ class Viewport(QtCore.QObject):
         else:
             self.stage.set_motion(motion, caption=caption,
                                   reset_camera=False if reset_camera is None else reset_camera)
+        if getattr(self, "_layer", None) is not None:  # a rebuilt skeleton keeps the layer's look
+            self.set_layer(self._layer)
 
     @property
     def motion(self):
@@ -120,22 +123,29 @@ class Viewport(QtCore.QObject):
         if self.stage is not None:
             self.stage.camera.set_offset(offset, view_up)
 
-    #: ghost colours: A's blue-grey, B's orange, both translucent behind the result
-    GHOST_COLORS = {"a": (120, 190, 255), "b": (255, 170, 90)}
-
-    def set_ghosts(self, prepared, show_a: bool, show_b: bool) -> None:
-        """Ghosts of A and of B in A's timing (``prepared.a``, ``prepared.b_warped``), each shown or
-        hidden, walking on the shown result's root path (their own root's ground position replaced
-        by the result's, frame by frame) so that the poses are compared where they stand."""
+    def set_ghosts(self, prepared: Any, ghost_a: Any, ghost_b: Any) -> None:
+        """Ghosts of A and of B in A's timing (``prepared.a``, ``prepared.b_warped``), each drawn
+        as its layer (a :class:`motionviewer.viewer.Layer`: shown or hidden, opacity, colour),
+        walking on the shown result's root path (their own root's ground position replaced by
+        the result's, frame by frame) so that the poses are compared where they stand. A hidden
+        ghost that was never shown is not built."""
         if self.stage is None or prepared is None:
             return
         result = self.stage.motion
-        for key, motion, show in (("a", prepared.a, show_a), ("b", prepared.b_warped, show_b)):
-            if show:
-                self.stage.set_ghost(key, _on_path_of(motion, result), self.GHOST_COLORS[key])
-            self.stage.set_ghost_visible(key, show)
+        for key, motion, layer in (("a", prepared.a, ghost_a), ("b", prepared.b_warped, ghost_b)):
+            if layer.visible:
+                self.stage.set_ghost(key, _on_path_of(motion, result), layer.color, layer.opacity)
+            self.stage.set_ghost_visible(key, layer.visible)
 
-    def set_distance_colours(self, distances_mm, clim=None) -> None:
+    def set_layer(self, layer: Any) -> None:
+        """Draw this viewport's own skeleton as ``layer`` (shown or hidden, opacity, colour); kept
+        for the clips shown after it. Joints coloured by distance keep those colours."""
+        self._layer = layer
+        if self.stage is not None:
+            self.stage.set_skeleton_style(layer.visible, layer.opacity, layer.color,
+                                          keep_colors=getattr(self, "_distances", None) is not None)
+
+    def set_distance_colours(self, distances_mm: np.ndarray | None, clim: tuple | None = None) -> None:
         """Colour the joints by ``distances_mm[frame]`` (shape (F, N), mm) from now on, over
         ``clim`` (default 0 to the 95th percentile, so that frames compare); None: usual colours."""
         self._distances = distances_mm
@@ -145,17 +155,22 @@ class Viewport(QtCore.QObject):
                 self.stage.reset_colors()
             self.show_frame(self.stage.frame)
 
-    def show_distances(self, which, distances_mm, caption: str) -> None:
-        """Joints coloured by distance from clip ``which`` (None: usual colours), the colour range
-        in mm said in the caption (the colour bar of this view)."""
-        self.set_distance_colours(distances_mm if which else None)
-        if self.stage is not None and caption:
-            clim = self.distance_clim
-            self.stage.set_caption(caption + ("" if clim is None else
-                                   f"\njoints: distance from {which.upper()}, dark 0 to bright {clim[1]:.0f} mm"))
+    def show_distances(self, colouring: tuple | None, caption: str) -> None:
+        """Joints coloured by :meth:`ViewerModel.distance_colouring` (``(which, distances, clim,
+        step)``; None: the usual colours), with a drawn colour bar in mm over that range."""
+        which, d, clim, step = colouring if colouring is not None else (None, None, None, None)
+        self.set_distance_colours(d, clim)
+        if self.stage is None:
+            return
+        if caption:
+            self.stage.set_caption(caption + ("" if which is None else f"\njoints: distance from {which.upper()} (bar in mm)"))
+        if which is None:
+            self.stage.hide_colour_bar()
+        else:  # the title is short: a longer one ran past the viewport's edge at 1280 pixels
+            self.stage.show_colour_bar("mm", clim, step)
 
     @property
-    def distance_clim(self):
+    def distance_clim(self) -> tuple | None:
         """The colour range of :meth:`set_distance_colours` in mm, or None."""
         return getattr(self, "_clim", None)
 

@@ -17,6 +17,8 @@ A skeleton is drawn by one piece of code wherever it appears:
   N stages side by side off-screen; ``.render(frame) -> (h, w, 3) uint8``, ``.save_png(path, frame)``
   (atomic), ``.close()`` (or use it as a context manager). Every clip follows the first one's
   clock (:func:`frame_indices`).
+- :class:`ColourBar` ``(renderer)``: a drawn colour bar of the joints' value ramp (the result's
+  distance from A or B in mm); ``.show(title, clim, step)``, ``.hide()``.
 - :func:`side_pixel_counts` ``(rgb)``: pixels of the left/right colours in an image (is a
   skeleton visible?).
 - :func:`render_frames` ``(motions, captions, size, frames=None)``: generator of RGB frames for
@@ -26,6 +28,7 @@ Nothing here renders on its own: callers call ``plotter.render()`` once per fram
 every stage (a render per actor change is what makes naive PyVista animation slow).
 """
 
+from motionviewer.render.colour_bar import ColourBar
 from motionviewer.render.offscreen import Scene, frame_indices, prefer_egl, render_frames, side_pixel_counts, write_png
 from motionviewer.render.skeleton import SIDE_COLORS, SkeletonActor, side_colors, values_to_rgb
 from motionviewer.render.stage import BACKGROUND, FLOOR_COLOR, GRID_COLOR, FollowCamera, Stage, add_floor, floor_height
@@ -33,5 +36,5 @@ from motionviewer.render.stage import BACKGROUND, FLOOR_COLOR, GRID_COLOR, Follo
 __all__ = [
     "SkeletonActor", "SIDE_COLORS", "side_colors", "values_to_rgb", "Stage", "FollowCamera", "add_floor",
     "floor_height", "Scene", "render_frames", "frame_indices", "prefer_egl", "write_png", "side_pixel_counts",
-    "BACKGROUND", "FLOOR_COLOR", "GRID_COLOR",
+    "BACKGROUND", "FLOOR_COLOR", "GRID_COLOR", "ColourBar",
 ]

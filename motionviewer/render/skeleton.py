@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+from typing import Any, Sequence
 
 import numpy as np
 
@@ -23,7 +24,7 @@ SIDE_COLORS = {
 }
 
 
-def side_colors(joint_names, centre=None) -> np.ndarray:
+def side_colors(joint_names: Sequence[str], centre: tuple | None = None) -> np.ndarray:
     """RGB per joint by body side.
 
     Parameters
@@ -43,7 +44,7 @@ def side_colors(joint_names, centre=None) -> np.ndarray:
     return np.array([table[side_of(n)] for n in joint_names], dtype=np.uint8).reshape(-1, 3)
 
 
-def values_to_rgb(values, cmap="inferno", clim=None) -> np.ndarray:
+def values_to_rgb(values: Any, cmap: str = "inferno", clim: tuple | None = None) -> np.ndarray:
     """Map scalar values through a matplotlib-free colour ramp.
 
     The ramp is a fixed 5-stop approximation of *inferno* (dark purple -> yellow) so that render
@@ -100,8 +101,9 @@ class SkeletonActor:
         Prefix of the actor names in the plotter.
     """
 
-    def __init__(self, plotter, joint_names, parents, *, color=None, joint_size=11.0, bone_width=6.0,
-                 name="skeleton"):
+    def __init__(self, plotter: Any, joint_names: Sequence[str], parents: Sequence[int], *,
+                 color: tuple | None = None, joint_size: float = 11.0, bone_width: float = 6.0,
+                 name: str = "skeleton") -> None:
         import pyvista as pv
 
         self.joint_names = tuple(joint_names)
@@ -110,7 +112,8 @@ class SkeletonActor:
             raise MotionViewerError(f"{len(self.joint_names)} joint names but {len(self.parents)} parents")
         n = len(self.joint_names)
         self._plotter = plotter
-        self._base_rgb = side_colors(self.joint_names, color)
+        self._side_rgb = side_colors(self.joint_names, color)
+        self._base_rgb = self._side_rgb.copy()
         self._joints = pv.PolyData(np.zeros((n, 3)))
         bones = [(p, j) for j, p in enumerate(self.parents) if p >= 0]
         self._bone_child = np.array([j for _, j in bones], dtype=int)
@@ -132,7 +135,7 @@ class SkeletonActor:
     def n_joints(self) -> int:
         return len(self.joint_names)
 
-    def update(self, frame_positions) -> None:
+    def update(self, frame_positions: Any) -> None:
         """Move the skeleton to one frame.
 
         Parameters
@@ -146,7 +149,7 @@ class SkeletonActor:
         self._points[:] = pos
         self._joints.GetPoints().Modified()
 
-    def set_joint_colors(self, values, clim=None) -> None:
+    def set_joint_colors(self, values: Any, clim: tuple | None = None) -> None:
         """Colour joints (and the bone into each joint) by a scalar, e.g. a component's energy.
 
         Parameters
@@ -162,10 +165,38 @@ class SkeletonActor:
         self._set_rgb(values_to_rgb(v, clim=clim))
 
     def reset_colors(self) -> None:
-        """Back to the left/right/centre colours."""
+        """Back to the skeleton's own colours (the left/right/centre ones, or :meth:`set_base_color`'s)."""
         self._set_rgb(self._base_rgb)
 
-    def _set_rgb(self, rgb) -> None:
+    def set_base_color(self, color: tuple | None = None, apply: bool = True) -> None:
+        """One colour (r, g, b 0-255) for every joint and bone, or None for the side colours;
+        shown at once unless ``apply`` is False (joints coloured by a value keep those colours
+        until :meth:`reset_colors`)."""
+        if color is None:
+            self._base_rgb = self._side_rgb.copy()
+        else:
+            self._base_rgb = np.tile(np.asarray(color, dtype=np.uint8).reshape(1, 3), (self.n_joints, 1))
+        if apply:
+            self.reset_colors()
+
+    def set_opacity(self, opacity: float) -> None:
+        """Opacity of joints and bones, 0 (invisible) to 1."""
+        for a in (self.joint_actor, self.bone_actor):
+            a.GetProperty().SetOpacity(float(opacity))
+
+    def set_visible(self, visible: bool) -> None:
+        for a in (self.joint_actor, self.bone_actor):
+            a.SetVisibility(bool(visible))
+
+    @property
+    def visible(self) -> bool:
+        return bool(self.joint_actor.GetVisibility())
+
+    @property
+    def opacity(self) -> float:
+        return float(self.joint_actor.GetProperty().GetOpacity())
+
+    def _set_rgb(self, rgb: np.ndarray) -> None:
         self._joints.point_data["rgb"][:] = rgb
         self._joints.point_data.GetArray("rgb").Modified()
         self._bones.cell_data["rgb"][:] = rgb[self._bone_child]

@@ -271,6 +271,7 @@ class Stage:
         self.frame = 0
         #: translucent skeletons drawn with this one: key -> (SkeletonActor, Motion)
         self.ghosts = {}
+        self.colour_bar = None
         self.set_motion(motion, caption=caption, follow=follow)
 
     def _activate(self):
@@ -392,22 +393,45 @@ class Stage:
                 old[0].remove()
             actor = SkeletonActor(self.plotter, motion.joint_names, motion.parents, joint_size=7.0, bone_width=4.0,
                                   name=f"{self._name}-ghost-{key}")
-            actor._base_rgb = np.tile(np.asarray(color, dtype=np.uint8), (actor.n_joints, 1))
-            actor.reset_colors()
-            for a in (actor.joint_actor, actor.bone_actor):
-                a.GetProperty().SetOpacity(float(opacity))
+        actor.set_base_color(color)
+        actor.set_opacity(opacity)
         self.ghosts[key] = (actor, motion)
         self.set_ghost_visible(key, visible)
         actor.update(motion.positions[min(max(self.frame, 0), motion.n_frames - 1)])
 
     def set_ghost_visible(self, key: str, visible: bool) -> None:
         if key in self.ghosts:
-            for a in (self.ghosts[key][0].joint_actor, self.ghosts[key][0].bone_actor):
-                a.SetVisibility(bool(visible))
+            self.ghosts[key][0].set_visible(visible)
+
+    def set_skeleton_style(self, visible: bool = True, opacity: float = 1.0, color: tuple | None = None,
+                           keep_colors: bool = False) -> None:
+        """The clip's own skeleton shown or hidden (its ankle trails with it), its opacity, and one
+        colour or None for the side colours (``keep_colors``: joints coloured by a value keep
+        those colours until :meth:`reset_colors`)."""
+        self.skeleton.set_visible(visible)
+        self.skeleton.set_opacity(opacity)
+        self.skeleton.set_base_color(color, apply=not keep_colors)
+        self._skeleton_visible = bool(visible)
+        self.set_trails_visible(getattr(self, "_trails_wanted", True))
 
     def set_trails_visible(self, visible: bool) -> None:
+        """Ankle trails on or off (drawn only while the skeleton itself is shown)."""
+        self._trails_wanted = bool(visible)
         for t in self.trails:
-            t.actor.SetVisibility(bool(visible))
+            t.actor.SetVisibility(self._trails_wanted and getattr(self, "_skeleton_visible", True))
+
+    def show_colour_bar(self, title: str, clim: tuple, step: float | None = None) -> None:
+        """A drawn colour bar (:class:`~motionviewer.render.colour_bar.ColourBar`) for the joints'
+        values over ``clim``, built on first use."""
+        if getattr(self, "colour_bar", None) is None:
+            from motionviewer.render.colour_bar import ColourBar
+
+            self.colour_bar = ColourBar(self.renderer)
+        self.colour_bar.show(title, clim, step)
+
+    def hide_colour_bar(self) -> None:
+        if getattr(self, "colour_bar", None) is not None:
+            self.colour_bar.hide()
 
     def set_joint_colors(self, values, clim=None) -> None:
         """Colour the joints by one value per joint (see :meth:`SkeletonActor.set_joint_colors`)."""

@@ -328,11 +328,13 @@ def test_result_coloured_by_distance_from_a_with_its_range(window):
     w.clock.seek(20)
     rgb = np.array(synth.stage.skeleton._joints.point_data["rgb"])
     assert not np.array_equal(rgb, base)
-    assert "distance from A, dark 0 to bright" in synth.stage._caption_text and "mm" in synth.stage._caption_text
+    assert "distance from A" in synth.stage._caption_text
+    bar = synth.stage.colour_bar  # the range in mm on a drawn colour bar (tests/gui/test_layers.py)
+    assert bar.visible and bar.title == "mm" and bar.clim == (0.0, synth.distance_clim[1])
     w.act_dist_b.trigger()  # one or the other
     assert w.model.options.distance_from == "b" and not w.act_dist_a.isChecked()
     assert "distance from B" in synth.stage._caption_text
     w.act_dist_b.trigger()
     assert w.model.options.distance_from is None
     assert np.array_equal(np.array(synth.stage.skeleton._joints.point_data["rgb"]), base)
-    assert "distance from" not in synth.stage._caption_text
+    assert "distance from" not in synth.stage._caption_text and not bar.visible
