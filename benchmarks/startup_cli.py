@@ -4,6 +4,13 @@
 Prints both medians, the ratio (target <= 1.3), the stages inside the command, and the imports
 that the command adds to the floor's (from ``python -X importtime``), the heaviest first, so a
 regression names its module. Run: python benchmarks/startup_cli.py [--repeat 9]
+
+Two settings, each measured against its own floor: with bytecode cached (the default for an
+installed package or a checkout: Python writes ``__pycache__`` on the first run; here into a
+temporary PYTHONPYCACHEPREFIX after one warm-up run of each command) and without it
+(PYTHONDONTWRITEBYTECODE=1, as some sandboxes and CI images set: then every motionviewer module is
+compiled from source on every start, about 100 ms here, while numpy and scipy keep the bytecode
+their wheels installed).
 """
 
 from __future__ import annotations
@@ -13,21 +20,50 @@ import json
 import os
 import subprocess
 import sys
+import tempfile
 import time
+
+import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from _common import row, shared  # noqa: E402
 
 
-def wall(cmd):
+def wall(cmd, env):
     t = time.perf_counter()
-    out = subprocess.run(cmd, capture_output=True, text=True, check=True)
+    out = subprocess.run(cmd, capture_output=True, text=True, check=True, env=env)
     return (time.perf_counter() - t) * 1e3, out
 
 
-def imports(cmd):
+def environment(cache_dir):
+    """The subprocess environment: bytecode cached in ``cache_dir``, or none if it is None."""
+    env = dict(os.environ)
+    if cache_dir is None:
+        env["PYTHONDONTWRITEBYTECODE"] = "1"
+        env.pop("PYTHONPYCACHEPREFIX", None)
+    else:
+        env.pop("PYTHONDONTWRITEBYTECODE", None)
+        env["PYTHONPYCACHEPREFIX"] = cache_dir
+    return env
+
+
+def compare(floor_cmd, synth_cmd, repeat, env):
+    """Median ms of the floor and of synth (interleaved, so the machine's load moves both alike),
+    the per-round ratios and synth's last output."""
+    for cmd in (floor_cmd, synth_cmd):  # warm-up: fills the bytecode cache and the OS file cache
+        wall([sys.executable] + cmd, env)
+    floor, synth = [], []
+    for _ in range(repeat):
+        floor.append(wall([sys.executable] + floor_cmd, env)[0])
+        t, out = wall([sys.executable] + synth_cmd, env)
+        synth.append(t)
+    ratios = sorted(s / f for s, f in zip(synth, floor))
+    return float(np.median(floor)), float(np.median(synth)), ratios, min(synth) / min(floor), out
+
+
+def imports(cmd, env):
     """{module: self microseconds} of every import of ``cmd`` (python -X importtime)."""
-    out = subprocess.run([sys.executable, "-X", "importtime"] + cmd, capture_output=True, text=True, check=True)
+    out = subprocess.run([sys.executable, "-X", "importtime"] + cmd, capture_output=True, text=True, check=True, env=env)
     mods = {}
     for line in out.stderr.splitlines():
         parts = line.split("|")
@@ -44,25 +80,24 @@ def main():
     b = shared("bandai-walks/dataset-1_walk_old_001.bvh")
     floor_cmd = ["-c", "import numpy, scipy.linalg"]
     synth_cmd = ["-m", "motionviewer", "synth", str(a), str(b), "--json"]
-    floor, synth = [], []
-    for _ in range(args.repeat):  # interleaved, so the machine's load moves both alike
-        floor.append(wall([sys.executable] + floor_cmd)[0])
-        t, out = wall([sys.executable] + synth_cmd)
-        synth.append(t)
-    rec = json.loads(out.stdout)
-    f, s = sorted(floor)[len(floor) // 2], sorted(synth)[len(synth) // 2]
     print(f"motionviewer synth on Bandai normal + old (30 fps), fresh process each run, median of {args.repeat}")
-    row("python -c 'import numpy, scipy.linalg' (floor)", f, "ms")
-    row("motionviewer synth --json", s, "ms", f"ratio {s / f:.2f} (target <= 1.3)")
-    print("  stages inside the command (ms): " + ", ".join(f"{k} {v:.1f}" for k, v in rec["timings_ms"].items()))
-    base = imports(floor_cmd)
-    extra = {m: t for m, t in imports(synth_cmd).items() if m not in base}
+    with tempfile.TemporaryDirectory() as cache:
+        for label, cache_dir in (("bytecode cached", cache), ("no bytecode cache", None)):
+            f, s, ratios, best, out = compare(floor_cmd, synth_cmd, args.repeat, environment(cache_dir))
+            print(f" {label}:")
+            row("python -c 'import numpy, scipy.linalg' (floor)", f, "ms")
+            row("motionviewer synth --json", s, "ms", f"ratio {s / f:.2f} (median of rounds {np.median(ratios):.2f}, "
+                f"{ratios[0]:.2f}-{ratios[-1]:.2f}; of the fastest runs {best:.2f}; target <= 1.3)")
+            rec = json.loads(out.stdout)
+            print("  stages inside the command (ms): " + ", ".join(f"{k} {v:.1f}" for k, v in rec["timings_ms"].items()))
+        base = imports(floor_cmd, environment(cache))
+        extra = {m: t for m, t in imports(synth_cmd, environment(cache)).items() if m not in base}
     by_package = {}
     for m, t in extra.items():
         key = ".".join(m.split(".")[:2]) if m.startswith(("scipy.", "motionviewer.")) else m.split(".")[0]
         by_package[key] = by_package.get(key, 0) + t
     top = sorted(((t, m) for m, t in by_package.items()), reverse=True)[:10]
-    print(f"  imports beyond the floor's: {len(extra)} modules, {sum(extra.values()) / 1e3:.0f} ms of their own time; "
+    print(f"  imports beyond the floor's (bytecode cached): {len(extra)} modules, {sum(extra.values()) / 1e3:.0f} ms of their own time; "
           "heaviest: " + ", ".join(f"{m} {t / 1e3:.0f}" for t, m in top))
 
 

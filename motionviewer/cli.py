@@ -112,7 +112,12 @@ def _subparser(parser, name):
     return parser._subparsers._group_actions[0].choices.get(name)  # noqa: SLF001 - no public API for this
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """The parser of every command, or of command ``only`` alone when it names one.
+
+    ``only`` is for :func:`main`: registering all commands imports all their modules, 15-20 ms of
+    a ``synth`` run's start-up (benchmarks/startup_cli.py), for parsers it never uses.
+    """
     import motionviewer.commands as pkg
 
     parser = _Parser(prog="motionviewer", description="Explore motion style by sparse coding decomposition. "
@@ -122,6 +127,8 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     names = [m.name for m in pkgutil.iter_modules(pkg.__path__) if not m.name.startswith("_")]
     names.sort(key=lambda n: (_ORDER.index(n) if n in _ORDER else len(_ORDER), n))
+    if only in names:
+        names = [only]
     for name in names:
         importlib.import_module(f"motionviewer.commands.{name}").register(sub)
     return parser
@@ -153,7 +160,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     from motionviewer.core.errors import MotionViewerError
 
     argv = list(sys.argv[1:] if argv is None else argv)
-    parser = build_parser()
+    # the first word that is not an option is the command (the top-level options take no value);
+    # anything else (no command, a mistyped one, --help) gets the parser of every command
+    parser = build_parser(next((a for a in argv if not a.startswith("-")), None))
     args = _parse(parser, argv)
     logging.basicConfig(level=[logging.WARNING, logging.INFO, logging.DEBUG][min(args.verbose, 2)],
                         format="%(levelname)s %(name)s: %(message)s")
