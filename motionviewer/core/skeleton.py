@@ -19,8 +19,11 @@ overrides the built-in candidates.
 
 from __future__ import annotations
 
+import os
 import re
+from collections.abc import Mapping as Mapping_  # the name Mapping is this module's dataclass
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -110,23 +113,23 @@ class Mapping:
         ``"built-in"`` or the user mapping file's path.
     """
 
-    slots: dict
+    slots: dict[str, str | None]
     scheme: str = "built-in"
 
     @property
-    def present(self) -> tuple:
+    def present(self) -> tuple[str, ...]:
         """Canonical slots filled, in canonical order."""
         return tuple(s for s in CANONICAL_JOINTS if self.slots.get(s))
 
     @property
-    def absent(self) -> tuple:
+    def absent(self) -> tuple[str, ...]:
         return tuple(s for s in CANONICAL_JOINTS if not self.slots.get(s))
 
-    def as_dict(self) -> dict:
+    def as_dict(self) -> dict[str, Any]:
         return {"scheme": self.scheme, "slots": dict(self.slots), "present": list(self.present), "absent": list(self.absent)}
 
 
-def load_mapping_file(path) -> dict:
+def load_mapping_file(path: str | os.PathLike[str]) -> dict[str, str]:
     """Read a user mapping file.
 
     The file is TOML with a ``[joints]`` table: ``l_knee = "LKnee"``; ``l_hand = ""`` marks a slot
@@ -154,7 +157,7 @@ def load_mapping_file(path) -> dict:
     return dict(table)
 
 
-def find_mapping(motion: Motion, user=None, scheme="built-in") -> Mapping:
+def find_mapping(motion: Motion, user: Mapping_[str, str] | None = None, scheme: str = "built-in") -> Mapping:
     """Decide which joint of ``motion`` fills each canonical slot.
 
     Parameters
@@ -237,7 +240,7 @@ def find_mapping(motion: Motion, user=None, scheme="built-in") -> Mapping:
     return Mapping(slots, scheme)
 
 
-def check_user_mapping(motion: Motion, slots: dict) -> list:
+def check_user_mapping(motion: Motion, slots: Mapping_[str, str | None]) -> list[str]:
     """What looks wrong in a mapping that a user's file shaped.
 
     One source joint in two slots is refused; a leg whose hip, knee and ankle are not one above
@@ -294,7 +297,8 @@ def _coincide(positions, i, j, tol=0.01) -> bool:
     return bool(np.median(np.linalg.norm(sample[:, i] - sample[:, j], axis=-1)) < tol)
 
 
-def map_to_canonical(motion: Motion, mapping: Mapping | None = None, user=None) -> Motion:
+def map_to_canonical(motion: Motion, mapping: Mapping | None = None,
+                     user: Mapping_[str, str] | None = None) -> Motion:
     """The clip on the canonical joints it has, in canonical order, Y up.
 
     Parameters

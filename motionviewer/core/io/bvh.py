@@ -65,11 +65,11 @@ class BvhData:
         Channel values, joints in file order.
     """
 
-    names: list
-    parents: list
+    names: list[str]
+    parents: list[int]
     offsets: np.ndarray
-    channels: list
-    end_sites: list = field(default_factory=list)
+    channels: list[tuple[str, ...]]
+    end_sites: list[tuple[int, np.ndarray]] = field(default_factory=list)
     frame_time: float = 1 / 30
     motion: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
 
@@ -81,13 +81,13 @@ class BvhData:
     def fps(self) -> float:
         return 1.0 / self.frame_time
 
-    def channel_slices(self):
+    def channel_slices(self) -> np.ndarray:
         """Start index of each joint's channels in a motion row, shape (n_joints,)."""
         counts = np.array([len(c) for c in self.channels], dtype=int)
         return np.concatenate([[0], np.cumsum(counts)[:-1]])
 
 
-def read_bvh(path) -> BvhData:
+def read_bvh(path: str | os.PathLike[str]) -> BvhData:
     """Read a BVH file.
 
     The frame block is streamed: it is parsed in chunks of about 4 MiB straight into the
@@ -118,7 +118,7 @@ def read_bvh(path) -> BvhData:
         raise MotionFormatError(f"cannot be read: {exc.strerror or exc}", path) from None
 
 
-def parse_bvh(data, path=None) -> BvhData:
+def parse_bvh(data: str | bytes | bytearray | memoryview, path: str | os.PathLike[str] | None = None) -> BvhData:
     """Parse BVH text (``str`` or ``bytes``); ``path`` only names the source in errors."""
     raw = bytes(data) if isinstance(data, (bytes, bytearray, memoryview)) else str(data).encode("utf-8", "surrogatepass")
     return _read_stream(io.BytesIO(raw), path)
@@ -720,7 +720,7 @@ def format_bvh(bvh: BvhData, precision: int = 6) -> str:
     return "\n".join(out) + "\n"
 
 
-def write_bvh(bvh: BvhData, path, precision: int = 6) -> None:
+def write_bvh(bvh: BvhData, path: str | os.PathLike[str], precision: int = 6) -> None:
     """Write ``bvh`` to ``path`` atomically (a temporary file beside it, then a rename)."""
     from motionviewer.core.io.atomic import atomic_write_text
 
