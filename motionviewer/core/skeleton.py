@@ -175,14 +175,14 @@ def find_mapping(motion: Motion, user: Mapping_[str, str] | None = None, scheme:
     """
     names = motion.joint_names
     end_sites = set(motion.meta.get("end_sites", ()))
-    by_norm = {}
+    by_norm: dict[str, int] = {}
     for j, n in enumerate(names):
         if n in end_sites:
             continue
         by_norm.setdefault(normalise_name(n), j)
     user = user or {}
-    used = set()
-    slots = {}
+    used: set[int] = set()
+    slots: dict[str, str | None] = {}
     for slot in CANONICAL_JOINTS:
         if slot in user:
             src = user[slot]
@@ -194,7 +194,7 @@ def find_mapping(motion: Motion, user: Mapping_[str, str] | None = None, scheme:
             slots[slot] = src
             used.add(names.index(src))
             continue
-        hit = None
+        hit: int | None = None
         # a skeleton already named in canonical slots (the built-in walks, our own exports)
         exact = names.index(slot) if slot in names and slot not in end_sites else None
         if exact is not None and exact not in used:
@@ -203,9 +203,10 @@ def find_mapping(motion: Motion, user: Mapping_[str, str] | None = None, scheme:
         parent_j = names.index(slots[parent_slot]) if parent_slot and slots.get(parent_slot) else None
         fallback = None
         for cand in ([] if hit is not None else _CANDIDATES[slot]):
-            j = by_norm.get(cand)
-            if j is None or j in used:
+            jc = by_norm.get(cand)
+            if jc is None or jc in used:
                 continue
+            j = jc
             if parent_j is not None and _coincide(motion.positions, j, parent_j):
                 # e.g. the CMU conversions' Neck sits exactly on Spine1: a zero-length bone has no
                 # direction to keep, so prefer a later candidate (Neck1) that is a real bone away
@@ -265,7 +266,7 @@ def check_user_mapping(motion: Motion, slots: Mapping_[str, str | None]) -> list
     """
     import logging
 
-    by_source = {}
+    by_source: dict[str, list[str]] = {}
     for slot, src in slots.items():
         if src:
             by_source.setdefault(src, []).append(slot)
@@ -319,7 +320,7 @@ def map_to_canonical(motion: Motion, mapping: Mapping | None = None,
     if mapping is None:
         mapping = find_mapping(motion, user)
     present = mapping.present
-    idx = [motion.index(mapping.slots[s]) for s in present]
+    idx = [motion.index(mapping.slots[s] or "") for s in present]  # present slots are filled
     pos = motion.positions[:, idx].copy()
     parents = []
     for s in present:

@@ -680,11 +680,11 @@ def _euler_degrees_jm(axes, degrees):
 def format_bvh(bvh: BvhData, precision: int = 6) -> str:
     """BVH text of ``bvh`` (tab-indented, LF line ends, one End Site per leaf joint)."""
     out = ["HIERARCHY"]
-    children = {j: [] for j in range(len(bvh.names))}
+    children: dict[int, list[int]] = {j: [] for j in range(len(bvh.names))}
     for j, p in enumerate(bvh.parents):
         if p >= 0:
             children[p].append(j)
-    ends = {}
+    ends: dict[int, list[np.ndarray]] = {}
     for p, off in bvh.end_sites:
         ends.setdefault(p, []).append(off)
     fmt = f"{{:.{precision}f}}"
