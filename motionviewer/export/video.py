@@ -30,10 +30,17 @@ from __future__ import annotations
 
 import logging
 import os
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from motionviewer.core.errors import MotionViewerError, ParameterError
+
+if TYPE_CHECKING:  # for annotations only (imported where used, to keep start-up short)
+    from motionviewer.core.motion import Motion
+    from motionviewer.core.pipeline import Result
+    from motionviewer.params import Params
 
 __all__ = ["write_video", "check_output", "synthesis_video", "sweep_video", "ExportCancelled", "VIDEO_SUFFIXES",
            "parse_size", "params_caption", "video_frame_indices", "caption_font_size"]
@@ -52,7 +59,7 @@ class ExportCancelled(MotionViewerError):
     """The progress callback asked to stop; no file was written."""
 
 
-def parse_size(text) -> tuple:
+def parse_size(text: str) -> tuple[int, int]:
     """``"960x360"`` -> ``(960, 360)``.
 
     Raises
@@ -73,7 +80,7 @@ def parse_size(text) -> tuple:
     return w, h
 
 
-def params_caption(params) -> str:
+def params_caption(params: Params) -> str:
     """One line naming the parameters that shaped a result, e.g. ``blend alpha=0.5 k=10 f=0.1 interpolate``
     (the feet named where they are not the default, kept above the floor)."""
     p = params
@@ -88,7 +95,7 @@ def params_caption(params) -> str:
     return head + tail
 
 
-def caption_font_size(size, segments) -> int:
+def caption_font_size(size: tuple[int, int], segments: Sequence[tuple[Sequence[Motion], Sequence[str] | None]]) -> int:
     """Caption size that fits the longest caption line in one panel's width.
 
     Parameters
@@ -113,7 +120,7 @@ def caption_font_size(size, segments) -> int:
     return int(np.clip(min(per_panel / 18, fit), 8, 20))
 
 
-def video_frame_indices(motion, fps=None, n_frames=None) -> np.ndarray:
+def video_frame_indices(motion: Motion, fps: float | None = None, n_frames: int | None = None) -> np.ndarray:
     """Frames of ``motion`` (the scene's clock) shown by each video frame.
 
     Parameters
@@ -136,7 +143,8 @@ def video_frame_indices(motion, fps=None, n_frames=None) -> np.ndarray:
     return np.minimum(np.round(np.arange(total) * motion.fps / fps).astype(int), motion.n_frames - 1)
 
 
-def check_output(path, size, fps, frames):
+def check_output(path: str | os.PathLike[str], size: tuple[int, int], fps: float | None,
+                 frames: int | None) -> tuple[str, str, tuple[int, int]]:
     """Fail early on a video that cannot be written: suffix, folder, size, fps and frame count.
 
     Returns
@@ -211,8 +219,11 @@ class _Gif:
         self.frames = []  # nothing to encode for a cancelled export
 
 
-def write_video(path, motions, captions=None, *, size=(1280, 480), fps=None, frames=None, progress=None,
-                segments=None, trails=True, font_size=None) -> dict:
+def write_video(path: str | os.PathLike[str], motions: Sequence[Motion] | None, captions: Sequence[str] | None = None, *,
+                size: tuple[int, int] = (1280, 480), fps: float | None = None, frames: int | None = None,
+                progress: Callable[[int, int], object] | None = None,
+                segments: Sequence[tuple[Sequence[Motion], Sequence[str] | None]] | None = None, trails: bool = True,
+                font_size: int | None = None) -> dict[str, Any]:
     """Render ``motions`` side by side and encode them to ``path`` (MP4 or GIF).
 
     Parameters
@@ -259,7 +270,7 @@ def write_video(path, motions, captions=None, *, size=(1280, 480), fps=None, fra
 
     path, ext, size = check_output(path, size, fps, frames)
     if segments is None:
-        segments = [(list(motions), captions)]
+        segments = [(list(motions or ()), captions)]  # none: refused below
     segments = [(list(ms), None if cs is None else list(cs)) for ms, cs in segments]
     if not segments or any(not ms for ms, _ in segments):
         raise ParameterError("nothing to render: give at least one motion")
@@ -334,7 +345,7 @@ def short_names(a: str, b: str) -> tuple:
     return (a[cut:] or a, b[cut:] or b)
 
 
-def synthesis_panels(result, *, b_timing="warped") -> tuple:
+def synthesis_panels(result: Result, *, b_timing: str = "warped") -> tuple[list[Motion], list[str]]:
     """The three clips of a synthesis video and their captions.
 
     Parameters
@@ -368,13 +379,14 @@ def _distances(m) -> str:
     return f"{m['distance_to_a_mm']:.0f} mm from A, {m['distance_to_b_mm']:.0f} mm from B"
 
 
-def synthesis_video(path, result, *, b_timing="warped", **kwargs) -> dict:
+def synthesis_video(path: str | os.PathLike[str], result: Result, *, b_timing: str = "warped",
+                    **kwargs: Any) -> dict[str, Any]:
     """:func:`write_video` of A, B and the synthesised clip of ``result`` (a pipeline Result)."""
     motions, captions = synthesis_panels(result, b_timing=b_timing)
     return write_video(path, motions, captions, **kwargs)
 
 
-def sweep_video(path, results, param, **kwargs) -> dict:
+def sweep_video(path: str | os.PathLike[str], results: Sequence[Result], param: str, **kwargs: Any) -> dict[str, Any]:
     """One segment per result of a parameter sweep, each captioned with the swept value.
 
     Parameters

@@ -12,11 +12,16 @@ from __future__ import annotations
 
 import logging
 import os
+from collections.abc import Iterable, Iterator, Sequence
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
 from motionviewer.core.errors import MotionViewerError, ParameterError
 from motionviewer.render.stage import Stage
+
+if TYPE_CHECKING:  # for annotations only (imported where used, to keep start-up short)
+    from motionviewer.core.motion import Motion
 
 __all__ = ["Scene", "render_frames", "frame_indices", "prefer_egl", "write_png", "side_pixel_counts"]
 
@@ -29,7 +34,7 @@ def prefer_egl() -> None:
         os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
 
 
-def frame_indices(motions, frame: int) -> list:
+def frame_indices(motions: Sequence[Motion], frame: int) -> list[int]:
     """Frame of each motion at the time of ``frame`` of the first motion.
 
     All clips follow the first one's clock: ``t = frame / fps_0``, and clip ``k`` shows frame
@@ -71,7 +76,9 @@ class Scene:
     ...     scene.save_png("frame10.png", 10)
     """
 
-    def __init__(self, motions, captions=None, size=(1280, 480), *, trails=True, follow=True, font_size=15):
+    def __init__(self, motions: Sequence[Motion], captions: Sequence[str] | None = None,
+                 size: tuple[int, int] = (1280, 480), *, trails: bool = True, follow: bool = True,
+                 font_size: int = 15) -> None:
         import pyvista as pv
 
         motions = list(motions)
@@ -88,8 +95,9 @@ class Scene:
         prefer_egl()
         self.motions = motions
         self.size = (w, h)
-        self.plotter = pv.Plotter(off_screen=True, shape=(1, len(motions)), window_size=(w, h), border=False)
-        self.plotter.ren_win.SetMultiSamples(0)
+        self.plotter = pv.Plotter(off_screen=True, shape=(1, len(motions)), window_size=[w, h], border=False)
+        if self.plotter.ren_win is not None:  # always, off screen; the stub says it may not be
+            self.plotter.ren_win.SetMultiSamples(0)
         self.stages = [Stage(self.plotter, m, subplot=i, caption=c, trails=trails, follow=follow,
                              font_size=font_size)
                        for i, (m, c) in enumerate(zip(motions, captions))]
@@ -100,7 +108,7 @@ class Scene:
         """Frames of the first motion (the clock of the scene)."""
         return self.motions[0].n_frames
 
-    def show(self, frame) -> list:
+    def show(self, frame: int | Sequence[int]) -> list[int]:
         """Pose every clip at ``frame`` of the first one's timing (or one index per clip).
 
         Parameters
@@ -114,14 +122,14 @@ class Scene:
             The frame shown in each column.
         """
         if np.ndim(frame) == 0:
-            idx = frame_indices(self.motions, int(frame))
+            idx = frame_indices(self.motions, int(cast(int, frame)))  # np.ndim, not isinstance: numpy ints too
         else:
-            idx = [int(i) for i in frame]
+            idx = [int(i) for i in cast(Sequence[int], frame)]
             if len(idx) != len(self.stages):
                 raise ParameterError(f"{len(idx)} frame indices for {len(self.stages)} motions")
         return [s.show_frame(i) for s, i in zip(self.stages, idx)]
 
-    def render(self, frame=0) -> np.ndarray:
+    def render(self, frame: int | Sequence[int] = 0) -> np.ndarray:
         """The image at ``frame``.
 
         Returns
@@ -134,7 +142,7 @@ class Scene:
         self.plotter.render()
         return np.asarray(self.plotter.screenshot(return_img=True))[:, :, :3].copy()
 
-    def save_png(self, path, frame=0) -> np.ndarray:
+    def save_png(self, path: str | os.PathLike[str], frame: int | Sequence[int] = 0) -> np.ndarray:
         """Render ``frame`` and write it as a PNG, atomically; returns the image."""
         img = self.render(frame)
         write_png(path, img)
@@ -152,7 +160,7 @@ class Scene:
         self.close()
 
 
-def write_png(path, rgb) -> None:
+def write_png(path: str | os.PathLike[str], rgb: np.ndarray) -> None:
     """Write an (H, W, 3) uint8 image as PNG through a temporary file (atomic)."""
     from PIL import Image
 
@@ -163,7 +171,9 @@ def write_png(path, rgb) -> None:
         Image.fromarray(rgb).save(tmp, format="PNG")
 
 
-def render_frames(motions, captions=None, size=(1280, 480), frames=None, **kwargs):
+def render_frames(motions: Sequence[Motion], captions: Sequence[str] | None = None,
+                  size: tuple[int, int] = (1280, 480), frames: Iterable[int] | None = None,
+                  **kwargs: Any) -> Iterator[np.ndarray]:
     """Yield the images of a side-by-side scene, one per frame.
 
     Parameters
@@ -190,7 +200,7 @@ def render_frames(motions, captions=None, size=(1280, 480), frames=None, **kwarg
         scene.close()
 
 
-def side_pixel_counts(rgb) -> dict:
+def side_pixel_counts(rgb: np.ndarray) -> dict[str, int]:
     """Count pixels of the skeleton's left (blue) and right (orange-red) colours in an image.
 
     Shading darkens and lightens the actors' colours, so pixels are classified by hue dominance
