@@ -3,7 +3,8 @@
     python3 scripts/build_api_docs.py [OUT_DIR]      # default: build/api
 
 Documents the library a user imports: ``motionviewer.core`` with every sub-module (the readers and
-writers in ``core/io`` included), ``motionviewer.sources`` and ``motionviewer.batch``. Warnings
+writers in ``core/io`` included), ``motionviewer.sources``, ``motionviewer.batch``, the parameter
+table ``motionviewer.params`` and the Qt-free viewer model ``motionviewer.viewer``. Warnings
 (a docstring pdoc cannot render, a module that does not import) are errors, so the check means
 something. It takes about 5 s.
 """
@@ -21,7 +22,8 @@ def modules() -> list:
     out: ``core.io``'s are named here."""
     import motionviewer.core.io
 
-    names = ["motionviewer.core", "motionviewer.sources", "motionviewer.batch"]
+    names = ["motionviewer.core", "motionviewer.sources", "motionviewer.batch", "motionviewer.params",
+             "motionviewer.viewer"]
     for info in pkgutil.iter_modules(motionviewer.core.io.__path__, "motionviewer.core.io."):
         if not info.name.rsplit(".", 1)[-1].startswith("_"):
             names.append(info.name)
