@@ -18,12 +18,10 @@ ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = ROOT / "motionviewer"
 
 #: files whose owners are annotating them in this session (issue 11: the viewer helper gui/ and
-#: viewer.py, the speed helper skeleton.py and bvh.py, the lead decomposition.py); each leaves the
-#: list when its file is done, so that the test covers the whole package (pyproject.toml's mypy
-#: override names those of them that mypy does not pass yet)
+#: viewer.py, the lead decomposition.py); each leaves the list when its file is done, so that the
+#: test covers the whole package (pyproject.toml's mypy override names those mypy does not pass yet)
 PENDING: set[str] = {
-    "motionviewer/viewer.py", "motionviewer/core/decomposition.py", "motionviewer/core/io/bvh.py",
-    "motionviewer/core/skeleton.py",
+    "motionviewer/viewer.py", "motionviewer/core/decomposition.py",
     *(f"motionviewer/gui/{name}.py" for name in (
         "alignment_plot", "app", "controls", "demo_panel", "exports", "inspector", "main_window", "menus",
         "playback", "settings", "skeleton_view", "splash", "style_meter", "workers")),

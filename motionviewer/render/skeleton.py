@@ -38,7 +38,7 @@ def side_colors(joint_names: Sequence[str], centre: tuple | None = None) -> np.n
     -------
     ndarray of uint8, shape (n_joints, 3)
     """
-    table = dict(SIDE_COLORS)
+    table: dict[str, tuple[int, ...]] = dict(SIDE_COLORS)
     if centre is not None:
         table["centre"] = tuple(int(c) for c in centre)
     return np.array([table[side_of(n)] for n in joint_names], dtype=np.uint8).reshape(-1, 3)
@@ -146,7 +146,7 @@ class SkeletonActor:
         pos = np.asarray(frame_positions, dtype=float)
         if pos.shape != (self.n_joints, 3):
             raise MotionViewerError(f"expected a frame of shape ({self.n_joints}, 3), got {pos.shape}")
-        self._points[:] = pos
+        self._points[:] = pos  # type: ignore[index]  # pyvista_ndarray's stub takes no slice
         self._joints.GetPoints().Modified()
 
     def set_joint_colors(self, values: Any, clim: tuple | None = None) -> None:
@@ -197,9 +197,9 @@ class SkeletonActor:
         return float(self.joint_actor.GetProperty().GetOpacity())
 
     def _set_rgb(self, rgb: np.ndarray) -> None:
-        self._joints.point_data["rgb"][:] = rgb
+        self._joints.point_data["rgb"][:] = rgb  # type: ignore[index]  # (as above)
         self._joints.point_data.GetArray("rgb").Modified()
-        self._bones.cell_data["rgb"][:] = rgb[self._bone_child]
+        self._bones.cell_data["rgb"][:] = rgb[self._bone_child]  # type: ignore[index]
         self._bones.cell_data.GetArray("rgb").Modified()
 
     def remove(self) -> None:

@@ -9,11 +9,18 @@ window, in a screenshot and in a video.
 from __future__ import annotations
 
 import logging
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import numpy.typing as npt
 
 from motionviewer.core.errors import MotionViewerError
 from motionviewer.render.skeleton import SIDE_COLORS, SkeletonActor
+
+if TYPE_CHECKING:  # for annotations only (imported where used, to keep start-up short)
+    import pyvista as pv
+    from motionviewer.core.motion import Motion
 
 __all__ = ["Stage", "FollowCamera", "add_floor", "floor_height", "BACKGROUND", "FLOOR_COLOR", "GRID_COLOR"]
 
@@ -28,7 +35,7 @@ GRID_COLOR = (105, 108, 118)
 UP = np.array([0.0, 1.0, 0.0])
 
 
-def floor_height(motion) -> float:
+def floor_height(motion: Motion) -> float:
     """Height of the ground: the 1st percentile over frames of the lowest joint (metres).
 
     A percentile rather than the minimum, so that one noisy frame does not sink the floor.
@@ -37,7 +44,8 @@ def floor_height(motion) -> float:
     return float(np.percentile(lowest, 1.0))
 
 
-def add_floor(plotter, motion, *, margin=1.0, spacing=0.5, name="floor"):
+def add_floor(plotter: pv.Plotter, motion: Motion, *, margin: float = 1.0, spacing: float = 0.5,
+              name: str = "floor") -> tuple[Any, ...]:
     """Add an opaque floor with a grid under the whole trajectory of ``motion``.
 
     Parameters
@@ -121,7 +129,8 @@ class FollowCamera:
         When False, :meth:`update` leaves the camera alone (free camera).
     """
 
-    def __init__(self, renderer, motion, *, distance=4.2, elevation=12.0, azimuth=35.0, follow=True):
+    def __init__(self, renderer: pv.Renderer, motion: Motion, *, distance: float = 4.2, elevation: float = 12.0,
+                 azimuth: float = 35.0, follow: bool = True) -> None:
         self.renderer = renderer
         self.follow = bool(follow)
         self.distance = float(distance)
@@ -130,7 +139,7 @@ class FollowCamera:
         self.set_motion(motion)
         self.reset()
 
-    def set_motion(self, motion) -> None:
+    def set_motion(self, motion: Motion) -> None:
         root = motion.positions[:, 0]
         half = max(1, int(round(motion.fps * 0.25)))
         target = _smooth(root, half)
@@ -152,7 +161,7 @@ class FollowCamera:
         e = np.radians(self.elevation)
         return self.distance * (np.cos(e) * horiz + np.sin(e) * UP)
 
-    def preset(self, kind: str):
+    def preset(self, kind: str) -> tuple[np.ndarray, tuple[float, float, float]]:
         """Offset and view-up of a ``"side"``, ``"front"`` or ``"top"`` view of the walk, at the
         current distance (the walk's own direction, not the world's axes).
 
@@ -170,7 +179,7 @@ class FollowCamera:
             return d * UP, tuple(self._walk_dir)
         raise MotionViewerError(f"camera preset must be side, front or top; got {kind!r}")
 
-    def reset(self, frame=0) -> None:
+    def reset(self, frame: int = 0) -> None:
         """Back to the default view at ``frame``."""
         cam = self.renderer.camera
         focal = self._targets[min(max(int(frame), 0), len(self._targets) - 1)]
@@ -184,7 +193,7 @@ class FollowCamera:
         cam = self.renderer.camera
         return np.asarray(cam.position) - np.asarray(cam.focal_point)
 
-    def set_offset(self, offset, view_up=None) -> None:
+    def set_offset(self, offset: npt.ArrayLike, view_up: Sequence[float] | None = None) -> None:
         """Place the camera at ``offset`` from the current focal point (used to link cameras)."""
         cam = self.renderer.camera
         cam.position = tuple(np.asarray(cam.focal_point) + np.asarray(offset, float))
@@ -248,8 +257,9 @@ class Stage:
         Caption height in pixels.
     """
 
-    def __init__(self, plotter, motion, *, subplot=None, caption=None, color=None, trails=True,
-                 trail_seconds=1.5, follow=True, floor=True, font_size=15):
+    def __init__(self, plotter: pv.Plotter, motion: Motion, *, subplot: int | None = None, caption: str | None = None,
+                 color: tuple | None = None, trails: bool = True, trail_seconds: float = 1.5,
+                 follow: bool = True, floor: bool = True, font_size: int = 15) -> None:
         self.plotter = plotter
         self.subplot = subplot
         self._color = color
@@ -261,24 +271,26 @@ class Stage:
         self._activate()
         self.renderer = plotter.renderer
         self.renderer.set_background(BACKGROUND)
-        self.motion = None
-        self.skeleton = None
-        self.trails = []
-        self.camera = None
-        self._caption_actor = None
-        self._caption_text = None
+        # set_motion, called at the end of __init__, sets these three: never None once built
+        self.motion: Motion = None  # type: ignore[assignment]
+        self.skeleton: SkeletonActor = None  # type: ignore[assignment]
+        self.trails: list[_Trail] = []
+        self.camera: FollowCamera = None  # type: ignore[assignment]
+        self._caption_actor: Any = None
+        self._caption_text: str | None = None
         self._floor_key = None
         self.frame = 0
         #: translucent skeletons drawn with this one: key -> (SkeletonActor, Motion)
-        self.ghosts = {}
-        self.colour_bar = None
+        self.ghosts: dict[str, tuple[SkeletonActor, Motion]] = {}
+        self.colour_bar: Any = None  # a ColourBar once shown
         self.set_motion(motion, caption=caption, follow=follow)
 
     def _activate(self):
         if self.subplot is not None:
             self.plotter.subplot(0, self.subplot)
 
-    def set_motion(self, motion, caption=None, follow=None, reset_camera=True) -> None:
+    def set_motion(self, motion: Motion, caption: str | None = None, follow: bool | None = None,
+                   reset_camera: bool = True) -> None:
         """Show another clip; actors are rebuilt only when the skeleton changes.
 
         Parameters
@@ -357,7 +369,7 @@ class Stage:
         self._caption_actor = actor
         self._caption_text = text
 
-    def clamp(self, frame) -> int:
+    def clamp(self, frame: int) -> int:
         """``frame`` limited to the clip's frames."""
         return min(max(int(frame), 0), self.motion.n_frames - 1)
 
@@ -380,7 +392,8 @@ class Stage:
         self.frame = f
         return f
 
-    def set_ghost(self, key: str, motion, color, opacity: float = 0.3, visible: bool = True) -> None:
+    def set_ghost(self, key: str, motion: Motion, color: tuple, opacity: float = 0.3,
+                  visible: bool = True) -> None:
         """Draw ``motion`` as a translucent one-colour skeleton beside this one, on the same frames
         (e.g. clip A and clip B in A's timing behind the synthesised walk). A ghost of the same
         skeleton keeps its actors; only its motion changes."""
@@ -433,7 +446,7 @@ class Stage:
         if getattr(self, "colour_bar", None) is not None:
             self.colour_bar.hide()
 
-    def set_joint_colors(self, values, clim=None) -> None:
+    def set_joint_colors(self, values: npt.ArrayLike, clim: tuple[float, float] | None = None) -> None:
         """Colour the joints by one value per joint (see :meth:`SkeletonActor.set_joint_colors`)."""
         self.skeleton.set_joint_colors(values, clim=clim)
 
