@@ -21,7 +21,7 @@ PACKAGE = ROOT / "motionviewer"
 #: viewer.py, the lead decomposition.py); each leaves the list when its file is done, so that the
 #: test covers the whole package (pyproject.toml's mypy override names those mypy does not pass yet)
 PENDING: set[str] = {
-    "motionviewer/viewer.py", "motionviewer/core/decomposition.py",
+    "motionviewer/viewer.py",
     *(f"motionviewer/gui/{name}.py" for name in (
         "alignment_plot", "app", "controls", "demo_panel", "exports", "inspector", "main_window", "menus",
         "playback", "settings", "skeleton_view", "splash", "style_meter", "workers")),

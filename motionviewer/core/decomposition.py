@@ -33,9 +33,12 @@ import dataclasses
 import functools
 import itertools
 import logging
+from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from scipy.linalg.lapack import dposv as _dposv, dsyevd as _dsyevd
 
@@ -133,7 +136,7 @@ class BasicMotions:
         return int(sum(d.n_iter for d in self.levels))
 
 
-def joint_energy(C) -> np.ndarray:
+def joint_energy(C: np.ndarray) -> np.ndarray:
     """Energy of each joint in each component, shape (K, N), from ``C`` of shape (K, 3 N)."""
     C = np.asarray(C)
     return (C.reshape(C.shape[0], -1, 3) ** 2).sum(-1)
@@ -143,7 +146,7 @@ def _n_keep(sparsity, n_groups):
     return min(max(int(round(sparsity * n_groups)), 0), n_groups)
 
 
-def hard_threshold(C, sparsity, thresholding="joint") -> np.ndarray:
+def hard_threshold(C: np.ndarray, sparsity: float, thresholding: str = "joint") -> np.ndarray:
     """``H_s``: keep the largest joint groups (or entries) of ``C`` so that a fraction ``sparsity`` remains.
 
     Parameters
@@ -554,7 +557,8 @@ def _kernel_components(G, B, n_keep, group, r_max):
     return C
 
 
-def exact_components(G, B, n_keep, group=1, r_max=None):
+def exact_components(G: np.ndarray, B: np.ndarray, n_keep: int, group: int = 1,
+                     r_max: int | None = None) -> np.ndarray:
     """The best sparse ``C`` for fixed weights: ``argmin ||X - W C||^2`` with ``n_keep`` non-zero groups.
 
     Parameters
@@ -783,8 +787,9 @@ RACE_ITERATIONS = 25
 EXACT_RACE_ITERATIONS = 5
 
 
-def decompose(X, n_components=10, sparsity=0.1, *, thresholding="joint", weights="signed",
-              solver="auto", step="adaptive", init="best", max_iter=300, tol=1e-5, r_max=None) -> Decomposition:
+def decompose(X: np.ndarray, n_components: int = 10, sparsity: float = 0.1, *, thresholding: str = "joint",
+              weights: str = "signed", solver: str = "auto", step: str = "adaptive", init: str = "best",
+              max_iter: int = 300, tol: float = 1e-5, r_max: int | None = None) -> Decomposition:
     """Sparse decomposition ``X ~= W C``.
 
     Parameters
@@ -945,7 +950,8 @@ def _repaired(X, d: Decomposition) -> Decomposition:
     return dataclasses.replace(d, W=W, C=C, energy=energy)
 
 
-def decompose_levels(X, n_levels=1, n_components=10, sparsity=0.1, **kwargs) -> BasicMotions:
+def decompose_levels(X: np.ndarray, n_levels: int = 1, n_components: int | Sequence[int] = 10,
+                     sparsity: float | Sequence[float] = 0.1, **kwargs: Any) -> BasicMotions:
     """The chain of basic motions: ``n_levels`` decompositions, each of the previous residual.
 
     Parameters
@@ -965,8 +971,8 @@ def decompose_levels(X, n_levels=1, n_components=10, sparsity=0.1, **kwargs) -> 
     BasicMotions
     """
     m = check_range("levels (number of basic motions)", n_levels, 1, 20, integer=True)
-    ks = list(n_components) if np.ndim(n_components) else [n_components] * m
-    fs = list(sparsity) if np.ndim(sparsity) else [sparsity] * m
+    ks = [int(k) for k in n_components] if isinstance(n_components, Sequence) else [int(n_components)] * m
+    fs = [float(f) for f in sparsity] if isinstance(sparsity, Sequence) else [float(sparsity)] * m
     if len(ks) != m or len(fs) != m:
         raise ParameterError(f"give one k and one f for all levels or one per level ({m})")
     X = np.asarray(X, dtype=np.float64)
@@ -983,7 +989,7 @@ def decompose_levels(X, n_levels=1, n_components=10, sparsity=0.1, **kwargs) -> 
     return BasicMotions(levels, R, np.array(shares))
 
 
-def svd_bound(X, rank) -> float:
+def svd_bound(X: npt.ArrayLike, rank: int) -> float:
     """``||X - X_rank||_F``: the error of the best rank-``rank`` approximation (truncated SVD).
 
     No ``W C`` with ``K = rank`` can do better; this is the lower bound the decomposition is
