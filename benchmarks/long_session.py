@@ -17,6 +17,13 @@ Run it under an X server (the viewports need OpenGL):
 
 The baseline of every ratio is the same run's figure after warm-up (the first few switches and
 changes, which fill the caches and import everything).
+
+``--two-viewers ROUNDS`` runs instead two viewer processes on one settings file, as when the
+second viewer's recent files were lost (issue 15): each opens ROUNDS real clips (under names of
+its own, so every entry can be traced), changes a parameter and saves its settings, both at the
+same time; see :func:`two_viewers`.
+
+    xvfb-run -a -s "-screen 0 1920x1080x24" python benchmarks/long_session.py --two-viewers 100
 """
 
 from __future__ import annotations
@@ -92,11 +99,19 @@ def wait_idle(app, window, timeout_s=120.0):
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--two-viewers", type=int, metavar="ROUNDS", help="two viewers on one settings file instead")
+    ap.add_argument("--viewer-child", metavar="NAME", help=argparse.SUPPRESS)  # one of the two viewers
+    ap.add_argument("--variant", default="current", help=argparse.SUPPRESS)  # the child's add_recent
+    ap.add_argument("--log", help=argparse.SUPPRESS)
     ap.add_argument("--changes", type=int, default=5000, help="parameter changes (default 5000)")
     ap.add_argument("--switches", type=int, default=1000, help="file switches (default 1000)")
     ap.add_argument("--seed", type=int, default=6)
     ap.add_argument("--json", metavar="PATH", help="also write the figures as JSON")
     args = ap.parse_args(argv)
+    if args.viewer_child:
+        return viewer_child(args)
+    if args.two_viewers:
+        return two_viewers(args)
 
     bandai = sorted((SHARED_DATA / "bandai-walks").glob("*.bvh"))
     if not bandai:
@@ -237,6 +252,188 @@ def main(argv=None) -> int:
                    dialogs=len(dialogs))
     if args.json:
         Path(args.json).write_text(json.dumps(figures, indent=1))
+    return 1 if failures else 0
+
+
+# -- two viewers on one settings file ------------------------------------------------------------
+
+
+def _old_add_recent(w, spec, sync) -> None:
+    """add_recent as it was before issue 15's fixes, the baselines that show what the check finds:
+    without ``sync``, the list from the cache read at start-up (or at the last save), written at
+    the next sync; with it, synced before and after but not under a lock."""
+    from motionviewer.gui import menus, settings
+    from motionviewer.viewer import push_recent
+
+    if sync:
+        w.settings.sync()
+    w.settings.setValue("recent", json.dumps(push_recent(settings.recent(w.settings), spec, settings.MAX_RECENT)))
+    if sync:
+        w.settings.sync()
+    menus.refresh_recent(w)
+
+
+#: the add_recent each variant of the run uses
+VARIANTS = {"current": None, "synced, no lock": lambda w, spec: _old_add_recent(w, spec, True),
+            "cached (the first bug)": lambda w, spec: _old_add_recent(w, spec, False)}
+
+
+def viewer_child(args) -> int:
+    """One viewer of :func:`two_viewers`: a real window that opens ``--two-viewers`` clips as B,
+    changes alpha and saves its settings after each; every recent-files write is logged with its
+    start and end time and the list it left in the file (JSON lines in ``--log``)."""
+    from qtpy import QtWidgets
+
+    from motionviewer.gui import settings
+    from motionviewer.gui.app import teardown
+    from motionviewer.gui.main_window import MainWindow
+
+    clips = sorted((SHARED_DATA / "bandai-walks").glob("*.bvh"))
+    links = Path(tempfile.mkdtemp(prefix=f"viewer-{args.viewer_child}-"))
+    log = open(args.log, "w")
+    add = VARIANTS[args.variant] or settings.add_recent
+
+    def traced(w, spec):
+        t0 = time.time()
+        add(w, spec)
+        t1 = time.time()
+        log.write(json.dumps({"spec": spec, "t0": t0, "t1": t1, "list": settings.recent(w.settings)}) + "\n")
+
+    settings.add_recent = traced  # the window calls it through the module
+    app = QtWidgets.QApplication.instance() or QtWidgets.QApplication(["long_session"])
+    QtWidgets.QMessageBox.critical = staticmethod(lambda *a, **k: None)
+    window = MainWindow()
+    window.resize(900, 600)
+    window.show()
+    app.processEvents()
+    rnd = random.Random(args.viewer_child)
+    assert window.open_pair(str(clips[0]), str(clips[1]), report=False)
+    wait_idle(app, window)
+    print("ready", flush=True)
+    sys.stdin.readline()  # both viewers start their rounds together
+    save_s = 0.0
+    t = time.perf_counter()
+    for i in range(args.two_viewers):
+        link = links / f"{args.viewer_child}-{i:04d}-{clips[i % len(clips)].name}"
+        link.symlink_to(rnd.choice(clips))
+        if not window.open_clip("b", str(link)):
+            raise SystemExit(f"{link} did not open")
+        wait_idle(app, window)
+        window.set_params(alpha=round(rnd.random(), 2))
+        wait_idle(app, window)
+        t0 = time.perf_counter()
+        window.save_settings()
+        save_s += time.perf_counter() - t0
+    log.close()
+    print(json.dumps({"seconds": time.perf_counter() - t, "save_seconds": save_s, "saves": args.two_viewers}), flush=True)
+    teardown(window)
+    return 0
+
+
+def lost_entries(records, limit=10) -> list:
+    """Entries missing from a list they must still be in: ``(entry, list)`` pairs.
+
+    ``records`` are dicts with ``spec``, ``t0`` and ``t1`` (the write's start and end, wall clock)
+    and ``list`` (the recent files read back at the end of the write). An entry ``e`` leaves the
+    list only when ``limit`` newer ones are pushed after it. Any write ``f`` that ended after ``e``
+    began may have been put after it, so in the list that a write ``s`` (begun after ``e`` ended)
+    read back, ``e`` must be present unless ``limit`` or more such ``f`` began before ``s`` ended.
+    The count errs towards more pushes: what it calls lost is lost.
+    """
+    import numpy as np
+
+    t0 = np.array([r["t0"] for r in records])
+    t1 = np.array([r["t1"] for r in records])
+    lost = []
+    for i, e in enumerate(records):
+        later = np.sort(t0[t1 > t0[i]])  # e itself among them: it began before it ended
+        pushes = np.searchsorted(later, t1, side="left") - 1  # for each s, the f begun before s ended
+        for j in np.flatnonzero((t0 > t1[i]) & (pushes < limit)):
+            if e["spec"] not in records[j]["list"]:
+                lost.append((e["spec"], records[j]["list"]))
+    return lost
+
+
+def _run_viewers(rounds, variant, folder) -> dict:
+    """Two viewer processes on one new INI file; their records, timings and the file's checks."""
+    import subprocess
+
+    tag = list(VARIANTS).index(variant)
+    ini = folder / f"settings-{tag}.ini"
+    env = dict(os.environ, MOTIONVIEWER_SETTINGS=str(ini))
+    procs, logs = {}, {}
+    for name in ("A", "B"):
+        logs[name] = folder / f"{name}-{tag}.jsonl"
+        cmd = [sys.executable, __file__, "--two-viewers", str(rounds), "--viewer-child", name, "--log", str(logs[name]),
+               "--variant", variant]
+        procs[name] = subprocess.Popen(cmd, env=env, text=True, stdin=subprocess.PIPE, stdout=subprocess.PIPE)
+    for name, p in procs.items():
+        if p.stdout.readline().strip() != "ready":
+            raise SystemExit(f"viewer {name} did not start")
+    t = time.perf_counter()
+    for p in procs.values():
+        p.stdin.write("\n")
+        p.stdin.flush()
+    timings = {name: json.loads(p.stdout.readline()) for name, p in procs.items()}
+    wall = time.perf_counter() - t
+    for name, p in procs.items():
+        if p.wait(timeout=300) != 0:
+            raise SystemExit(f"viewer {name} failed")
+    records = [dict(json.loads(line), viewer=name) for name in logs for line in logs[name].read_text().splitlines()]
+    return {"records": records, "timings": timings, "wall": wall, "ini": _check_ini(ini)}
+
+
+def _check_ini(ini) -> dict:
+    """What a third viewer would read from the file: its status and whether each value parses."""
+    from qtpy import QtCore
+
+    from motionviewer.gui import settings
+
+    s = QtCore.QSettings(str(ini), QtCore.QSettings.Format.IniFormat)
+    raw = s.value("recent", "", type=str)
+    try:
+        recent_ok = isinstance(json.loads(raw), list)
+    except ValueError:
+        recent_ok = False
+    try:
+        pair_ok = len(json.loads(s.value("last_pair", "", type=str))) == 2
+    except (ValueError, TypeError):
+        pair_ok = False
+    return {"status_ok": s.status() == QtCore.QSettings.Status.NoError, "recent_ok": recent_ok,
+            "params_ok": settings.saved_params(s) is not None, "last_pair_ok": pair_ok,
+            "recent": settings.recent(s)}
+
+
+def two_viewers(args) -> int:
+    """Both viewers with the current add_recent, then (the baselines) with the two before it."""
+    folder = Path(tempfile.mkdtemp(prefix="two-viewers-"))
+    runs = {variant: _run_viewers(args.two_viewers, variant, folder) for variant in VARIANTS}
+    failures = []
+    for label, r in runs.items():
+        recs = r["records"]
+        lost = lost_entries(recs)
+        lost_specs = sorted({e for e, _ in lost})
+        last = {v: max((x for x in recs if x["viewer"] == v), key=lambda x: x["t1"])["spec"] for v in ("A", "B")}
+        final_has_both = all(spec in r["ini"]["recent"] for spec in last.values())
+        # in the file left at the end: every entry fewer than 10 writes old (see lost_entries)
+        final_lost = [e["spec"] for e in recs if sum(f["t1"] > e["t0"] for f in recs if f is not e) < 10
+                      and e["spec"] not in r["ini"]["recent"]]
+        saves = sum(tm["saves"] for tm in r["timings"].values())
+        print(f"{label}: {len(recs)} recent-file writes and {saves} saves by two viewers in {r['wall']:.1f} s")
+        for v, tm in r["timings"].items():
+            print(f"  viewer {v}: {tm['seconds']:.1f} s for {args.two_viewers} rounds "
+                  f"({1e3 * tm['seconds'] / args.two_viewers:.0f} ms each; save {1e3 * tm['save_seconds'] / args.two_viewers:.1f} ms)")
+        print(f"  entries lost: {len(lost_specs)} ({len(lost)} lists read back after a write without an entry they must hold)")
+        print(f"  final file: {len(final_lost)} of the last entries missing ({', '.join(os.path.basename(x) for x in final_lost[:4])})")
+        print(f"  final file: {'both viewers' if final_has_both else 'NOT both viewers'}' last clips in the recent files; "
+              + ", ".join(f"{k} {'yes' if v else 'NO'}" for k, v in r["ini"].items() if k != "recent"))
+        r.update(lost=lost_specs, final_lost=final_lost, final_has_both=final_has_both)
+        if label == "current" and (lost or final_lost or not final_has_both or not all(v for k, v in r["ini"].items() if k != "recent")):
+            failures.append(label)
+    print("entries lost, " + " / ".join(VARIANTS) + ": " + " / ".join(str(len(r["lost"])) for r in runs.values()))
+    if args.json:
+        Path(args.json).write_text(json.dumps({k: {kk: vv for kk, vv in r.items() if kk != "records"}
+                                               for k, r in runs.items()}, indent=1))
     return 1 if failures else 0
 
 

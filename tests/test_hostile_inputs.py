@@ -281,6 +281,53 @@ def test_two_viewers_sharing_one_settings_file_keep_each_others_recent_files(tmp
     assert json.loads(s.value("recent", "[]", type=str))[:2] == ["a.bvh", "b.bvh"]
 
 
+_BUSY_VIEWER = """
+import json, sys, time
+from types import SimpleNamespace
+from motionviewer.gui import menus, settings
+menus.refresh_recent = lambda w: None  # no window: only the settings logic
+w = SimpleNamespace(settings=settings.make_settings())
+print("ready", flush=True)
+sys.stdin.readline()
+out = []
+for i in range(int(sys.argv[2])):
+    t0 = time.time()
+    settings.add_recent(w, f"{sys.argv[1]}-{i}")
+    out.append((f"{sys.argv[1]}-{i}", t0, time.time(), settings.recent(w.settings)))
+print(json.dumps(out), flush=True)
+"""
+
+
+def test_two_busy_viewers_on_one_settings_file_lose_no_recent_file(tmp_path):
+    """Two processes add 150 recent files each at full speed: every list read back holds each
+    entry that fewer than 10 writes can have pushed out (without a lock around the re-read and
+    the write, 8 to 70 entries of such a run were lost)."""
+    import json
+    import subprocess
+    import sys
+
+    pytest.importorskip("qtpy")
+    env = dict(os.environ, MOTIONVIEWER_SETTINGS=str(tmp_path / "settings.ini"), QT_QPA_PLATFORM="offscreen")
+    procs = [subprocess.Popen([sys.executable, "-c", _BUSY_VIEWER, name, "150"], env=env, stdin=subprocess.PIPE,
+                              stdout=subprocess.PIPE, text=True) for name in "AB"]
+    for p in procs:
+        assert p.stdout.readline().strip() == "ready"
+    for p in procs:
+        p.stdin.write("\n")
+        p.stdin.flush()
+    records = [r for p in procs for r in json.loads(p.communicate(timeout=120)[0])]
+    t0 = np.array([r[1] for r in records])
+    t1 = np.array([r[2] for r in records])
+    lost = set()
+    for i, (spec, *_) in enumerate(records):
+        # writes that may have been put after this one, and for each later write how many began
+        # before it ended: with fewer than 10 the entry must still be in that write's list
+        later = np.sort(t0[t1 > t0[i]])
+        pushes = np.searchsorted(later, t1) - 1
+        lost |= {spec for j in np.flatnonzero((t0 > t1[i]) & (pushes < 10)) if spec not in records[j][3]}
+    assert not lost, sorted(lost)
+
+
 def test_a_mapping_that_uses_a_joint_twice_is_refused(tmp_path, capsys):
     f = tmp_path / "m.toml"
     f.write_text('[joints]\nl_knee = "l_ankle"\nl_ankle = "l_ankle"\n')

@@ -29,7 +29,7 @@ from urllib.parse import unquote_plus
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, event, given, settings
+from hypothesis import HealthCheck, event, example, given, settings
 from hypothesis import strategies as st
 
 from motionviewer.core.errors import MotionFormatError, MotionViewerError
@@ -415,6 +415,7 @@ def _bvh(frames, frame_time, value):
 
 @HOSTILE
 @given(st.one_of(st.just("2"), NUMBERS), st.one_of(st.just("0.0333333"), NUMBERS), st.one_of(st.just("5"), NUMBERS))
+@example("2", "2.225073858507e-311", "5")  # positive, but 1/it is inf: OverflowError in tidy_fps (found by a soak run)
 def test_hostile_numbers_in_a_bvh(frames, frame_time, value):
     from motionviewer.core.io import motion_from_bvh
     from motionviewer.core.io.bvh import parse_bvh

@@ -57,10 +57,17 @@ def add_recent(w, spec) -> None:
         from motionviewer.gui import menus
 
         # re-read first and write at once: another viewer on the same file may have added its own
-        # since this one started, and a list from the stale cache would drop them (issue 15)
-        w.settings.sync()
-        w.settings.setValue("recent", json.dumps(push_recent(recent(w.settings), spec, MAX_RECENT)))
-        w.settings.sync()
+        # since this one started, and a list from the stale cache would drop them (issue 15); all
+        # under one lock, as a write between the two syncs was lost too (one in three of the
+        # writes of two busy viewers, benchmarks/long_session.py --two-viewers); never waits long
+        lock = QtCore.QLockFile(w.settings.fileName() + ".recent-lock")
+        lock.tryLock(2000)
+        try:
+            w.settings.sync()
+            w.settings.setValue("recent", json.dumps(push_recent(recent(w.settings), spec, MAX_RECENT)))
+            w.settings.sync()
+        finally:
+            lock.unlock()
         menus.refresh_recent(w)
 
 

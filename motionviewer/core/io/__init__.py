@@ -245,6 +245,9 @@ def motion_from_bvh(bvh: BvhData, name: str = "motion", source: str | None = Non
     elif not (np.isfinite(scale) and scale > 0):
         raise MotionFormatError(f"scale must be a positive number of metres per file unit, got {scale!r}", source)
     pos *= scale
+    if not np.isfinite(bvh.fps):  # a subnormal frame time (2e-311 s) is positive, but 1/it is inf
+        raise MotionFormatError(f"frame time {bvh.frame_time!r} gives an infinite frame rate", source, None,
+                                "a frame time in seconds, e.g. 0.0333333")
     meta = {"format": "bvh", "end_sites": tuple(end_names), "scale": scale,
             "n_channels": int(bvh.motion.shape[1]), "source_fps": bvh.fps}
     return Motion(pos, tidy_fps(bvh.fps), tuple(names), tuple(parents), name, source, meta)
