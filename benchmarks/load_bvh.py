@@ -83,7 +83,8 @@ def clip_figures(path, rounds=15):
     row("read_bvh (parse hierarchy + motion)", med["read"], "ms", f"ratio {np.median(read_ratio):.2f}")
     row("forward_kinematics (positions + rotations)", med["fk"], "ms")
     row("load_motion (read + FK + units)", med["load"], "ms",
-        f"ratio {np.median(ratio):.2f} (rounds {ratio.min():.2f}-{ratio.max():.2f}; target <= 3)")
+        f"ratio {np.median(ratio):.2f} (rounds {ratio.min():.2f}-{ratio.max():.2f}; "
+        f"of the fastest runs {min(times['load']) / min(times['base']):.2f}; target <= 3)")
     row("baseline: np.loadtxt of the motion section only", med["base"], "ms")
 
 
