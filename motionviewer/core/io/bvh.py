@@ -129,6 +129,9 @@ def parse_bvh(data: str | bytes | bytearray | memoryview, path: str | os.PathLik
 _CHUNK = 256 * 2**10
 _MOTION_LINE = re.compile(rb"(?:\A|[\r\n])[ \t\f\v]*MOTION(?=\s|\Z)", re.IGNORECASE)
 _LINE_END_B = re.compile(rb"\r\n|\r|\n")
+#: a CR that does not start a CRLF (old Mac files): one pass, where counting CRs and CRLFs took
+#: two slower ones
+_LONE_CR = re.compile(rb"\r(?!\n)")
 
 
 def _read_head(fh):
@@ -405,9 +408,11 @@ class _FrameBlock:
         if chunk.isascii():
             # the common case, kept in bytes: np.loadtxt reads a bytes buffer about 20% faster than
             # the same text as str (benchmarks/load_bvh.py), and nothing is decoded or copied
-            chunk = _lone_cr_to_lf(chunk, b"\r", b"\n")
-            n_lines = chunk.count(b"\n") + (0 if chunk.endswith(b"\n") or not chunk else 1)
-            if self.extra_line is None and chunk and not chunk.isspace() and self._fast(chunk):
+            if b"\r" in chunk and _LONE_CR.search(chunk):
+                chunk = chunk.replace(b"\r\n", b"\n").replace(b"\r", b"\n")
+            n_lf = chunk.count(b"\n")
+            n_lines = n_lf + (0 if chunk.endswith(b"\n") or not chunk else 1)
+            if self.extra_line is None and chunk and not chunk.isspace() and self._fast(chunk, n_lf):
                 self.line += n_lines
                 return
         try:
@@ -425,9 +430,9 @@ class _FrameBlock:
             self._slow(text.split("\n"))
         self.line += n_lines
 
-    def _fast(self, text) -> bool:
-        """Parse a chunk (``bytes`` or ``str``) with ``np.loadtxt``; False if it is not all well
-        formed frames (then the line-by-line parser finds the error)."""
+    def _fast(self, text, n_lf=None) -> bool:
+        """Parse a chunk (``bytes`` with its count of LFs, or ``str``) with ``np.loadtxt``; False
+        if it is not all well formed frames (then the line-by-line parser finds the error)."""
         if self.n_channels == 0:
             return False
         stream = io.BytesIO(text) if isinstance(text, bytes) else io.StringIO(text)
@@ -443,7 +448,13 @@ class _FrameBlock:
             return False
         self.values[self.rows:self.rows + n] = arr
         self.rows += n
-        self.last_row_line = self.line + text.rstrip().count(b"\n" if isinstance(text, bytes) else "\n")
+        if isinstance(text, bytes):
+            # the LFs after the last value, counted in the tail only: counting the whole chunk
+            # again cost as much as a third of np.loadtxt's time on CRLF files
+            end = len(text.rstrip())
+            self.last_row_line = self.line + n_lf - text.count(b"\n", end)
+        else:
+            self.last_row_line = self.line + text.rstrip().count("\n")
         return True
 
     def _slow(self, lines):
