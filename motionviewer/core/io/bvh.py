@@ -266,8 +266,11 @@ class _HierarchyParser:
             if stack[-1][0] == "end":
                 self.error(f"found {tok!r} inside an End Site", "'}'", line)
             if up == "JOINT":
-                self._open_joint(names, parents, offsets, channels, seen, current, line)
+                if not self._open_joint_fast(names, parents, offsets, channels, seen, current):
+                    self._open_joint(names, parents, offsets, channels, seen, current, line)
                 stack.append(("joint", len(names) - 1, line))
+            elif up == "END" and self._end_site_fast(end_sites, current):
+                stack.append(("end", current, line))
             elif up == "END":
                 word, wline = self.next("Site")
                 if word.upper() != "SITE":
@@ -287,6 +290,55 @@ class _HierarchyParser:
         if self.motion_line is None:
             raise MotionFormatError("has no MOTION section", self.path, len(self.lines), "MOTION after the hierarchy")
         return BvhData(names, parents, np.array(offsets, dtype=float).reshape(-1, 3), channels, end_sites), self.motion_line
+
+    def _floats(self, p, n=3):
+        """``n`` numbers from token ``p`` on, or None if one is not a number in range (the slow
+        path then names it)."""
+        try:
+            vals = [float(t) for t in self.tokens.words[p:p + n]]
+        except ValueError:
+            return None
+        # NaN fails the comparison and inf the range, as number() refuses them
+        return vals if len(vals) == n and all(-MAX_ABS <= v <= MAX_ABS for v in vals) else None
+
+    def _open_joint_fast(self, names, parents, offsets, channels, seen, parent) -> bool:
+        """The common joint block (a one-word name, '{', OFFSET x y z, CHANNELS n names) taken in
+        one step; False with nothing consumed for anything else, which _open_joint then parses
+        (and words the error). Method calls per token made 100,000 joints take seconds."""
+        w, p = self.tokens.words, self.pos
+        head = w[p:p + 8]
+        if len(head) < 8:
+            return False
+        name, brace, off_kw, _, _, _, ch_kw, count_tok = head
+        if name == "{" or brace != "{" or name in seen or off_kw.upper() != "OFFSET" or ch_kw.upper() != "CHANNELS":
+            return False
+        off = self._floats(p + 3)
+        if off is None or not (count_tok.isascii() and count_tok.isdigit()) or int(count_tok) > 6:
+            return False
+        count = int(count_tok)
+        chans = [_CANON_CHANNEL.get(t.lower()) for t in w[p + 8:p + 8 + count]]
+        if len(chans) < count or None in chans or len(set(chans)) < count:
+            return False
+        seen[name] = self.tokens.lines[p]
+        offsets.append(off)
+        names.append(name)
+        parents.append(parent)
+        channels.append(tuple(chans))
+        self.pos = p + 8 + count
+        return True
+
+    def _end_site_fast(self, end_sites, parent) -> bool:
+        """``Site { OFFSET x y z`` after END in one step, like _open_joint_fast."""
+        w, p = self.tokens.words, self.pos
+        head = w[p:p + 3]
+        if len(head) < 3 or head[0].upper() != "SITE" or head[1] != "{" or head[2].upper() != "OFFSET":
+            return False
+        off = self._floats(p + 3)
+        if off is None:
+            return False
+        end_sites.append((parent, np.array(off)))
+        self.pos = p + 6
+        return True
 
     def _open_joint(self, names, parents, offsets, channels, seen, parent, line):
         name_tok, nline = self.next("a joint name")
