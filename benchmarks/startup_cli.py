@@ -5,12 +5,14 @@ Prints both medians, the ratio (target <= 1.3), the stages inside the command, a
 that the command adds to the floor's (from ``python -X importtime``), the heaviest first, so a
 regression names its module. Run: python benchmarks/startup_cli.py [--repeat 9]
 
-Two settings, each measured against its own floor: with bytecode cached (the default for an
-installed package or a checkout: Python writes ``__pycache__`` on the first run; here into a
-temporary PYTHONPYCACHEPREFIX after one warm-up run of each command) and without it
-(PYTHONDONTWRITEBYTECODE=1, as some sandboxes and CI images set: then every motionviewer module is
-compiled from source on every start, about 100 ms here, while numpy and scipy keep the bytecode
-their wheels installed).
+Wall time and the children's CPU time (user + system) are both printed: on the shared machine
+the other processes' load stretches wall time, more for the longer command. Two settings, each
+measured against its own floor: with bytecode cached (the default for an installed package or a
+checkout: Python writes ``__pycache__`` on the first run; here into a temporary
+PYTHONPYCACHEPREFIX after one warm-up run of each command) and without it
+(PYTHONDONTWRITEBYTECODE=1, as some sandboxes and CI images set: then every motionviewer module
+is compiled from source on every start, about 100 ms here, while numpy and scipy keep the
+bytecode their wheels installed).
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import subprocess
 import sys
 import tempfile
@@ -30,9 +33,14 @@ from _common import row, shared  # noqa: E402
 
 
 def wall(cmd, env):
+    """(wall ms, CPU ms of the child: user + system), and the completed process."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t = time.perf_counter()
     out = subprocess.run(cmd, capture_output=True, text=True, check=True, env=env)
-    return (time.perf_counter() - t) * 1e3, out
+    ms = (time.perf_counter() - t) * 1e3
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime) * 1e3
+    return (ms, cpu), out
 
 
 def environment(cache_dir):
@@ -48,8 +56,9 @@ def environment(cache_dir):
 
 
 def compare(floor_cmd, synth_cmd, repeat, env):
-    """Median ms of the floor and of synth (interleaved, so the machine's load moves both alike),
-    the per-round ratios and synth's last output."""
+    """{"wall": ..., "cpu": ...} of (floor median ms, synth median ms, sorted per-round ratios,
+    ratio of the fastest runs), interleaved so the machine's load moves both alike; and synth's
+    last output. CPU time leaves out the time other processes hold the cores."""
     for cmd in (floor_cmd, synth_cmd):  # warm-up: fills the bytecode cache and the OS file cache
         wall([sys.executable] + cmd, env)
     floor, synth = [], []
@@ -57,8 +66,12 @@ def compare(floor_cmd, synth_cmd, repeat, env):
         floor.append(wall([sys.executable] + floor_cmd, env)[0])
         t, out = wall([sys.executable] + synth_cmd, env)
         synth.append(t)
-    ratios = sorted(s / f for s, f in zip(synth, floor))
-    return float(np.median(floor)), float(np.median(synth)), ratios, min(synth) / min(floor), out
+    figures = {}
+    for i, kind in enumerate(("wall", "cpu")):
+        f, s = [x[i] for x in floor], [x[i] for x in synth]
+        ratios = sorted(a / b for a, b in zip(s, f))
+        figures[kind] = (float(np.median(f)), float(np.median(s)), ratios, min(s) / min(f))
+    return figures, out
 
 
 def imports(cmd, env):
@@ -83,11 +96,13 @@ def main():
     print(f"motionviewer synth on Bandai normal + old (30 fps), fresh process each run, median of {args.repeat}")
     with tempfile.TemporaryDirectory() as cache:
         for label, cache_dir in (("bytecode cached", cache), ("no bytecode cache", None)):
-            f, s, ratios, best, out = compare(floor_cmd, synth_cmd, args.repeat, environment(cache_dir))
+            figures, out = compare(floor_cmd, synth_cmd, args.repeat, environment(cache_dir))
             print(f" {label}:")
-            row("python -c 'import numpy, scipy.linalg' (floor)", f, "ms")
-            row("motionviewer synth --json", s, "ms", f"ratio {s / f:.2f} (median of rounds {np.median(ratios):.2f}, "
-                f"{ratios[0]:.2f}-{ratios[-1]:.2f}; of the fastest runs {best:.2f}; target <= 1.3)")
+            for kind, (f, s, ratios, best) in figures.items():
+                row(f"floor, {kind} time", f, "ms")
+                row(f"motionviewer synth --json, {kind} time", s, "ms",
+                    f"ratio {np.median(ratios):.2f} (rounds {ratios[0]:.2f}-{ratios[-1]:.2f}; "
+                    f"of the fastest runs {best:.2f}; target <= 1.3)")
             rec = json.loads(out.stdout)
             print("  stages inside the command (ms): " + ", ".join(f"{k} {v:.1f}" for k, v in rec["timings_ms"].items()))
         base = imports(floor_cmd, environment(cache))
