@@ -145,14 +145,16 @@ class ViewOptions:
         if styles[name] == default_layer(name):
             del styles[name]
         out = dataclasses.replace(self, styles=tuple((n, styles[n]) for n in LAYER_NAMES if n in styles))
-        return dataclasses.replace(out, **{name: layer.visible}) if name in GHOST_COLORS else out
+        if name == "ghost_a":
+            return dataclasses.replace(out, ghost_a=layer.visible)
+        return dataclasses.replace(out, ghost_b=layer.visible) if name == "ghost_b" else out
 
     def as_record(self) -> dict:
         """Plain JSON-able values (what the settings keep)."""
         out: dict = {k: getattr(self, k) for k in ("follow", "link", "trails", "ghost_a", "ghost_b", "distance_from")}
-        out["layers"] = {n: {"visible": self.layer(n).visible, "opacity": self.layer(n).opacity,
-                             "color": None if self.layer(n).color is None else list(self.layer(n).color)}
-                         for n in LAYER_NAMES}
+        layers = {n: self.layer(n) for n in LAYER_NAMES}
+        out["layers"] = {n: {"visible": lay.visible, "opacity": lay.opacity,
+                             "color": None if lay.color is None else list(lay.color)} for n, lay in layers.items()}
         return out
 
     @classmethod
@@ -162,7 +164,7 @@ class ViewOptions:
         out = cls()
         if not isinstance(data, Mapping):
             return out
-        flags = {k: data[k] for k in ("follow", "link", "trails", "ghost_a", "ghost_b")
+        flags: dict[str, Any] = {k: data[k] for k in ("follow", "link", "trails", "ghost_a", "ghost_b")
                  if isinstance(data.get(k), bool)}
         out = dataclasses.replace(out, **flags)
         if data.get("distance_from") in ("a", "b"):
@@ -546,6 +548,7 @@ class ViewerModel:
         try:
             new = (params if params is not None else self.params.replace(**self.changes_for(changes))).validate()
             stages = invalidated(self.params, new)
+            prepared: Prepared | None
             if self.session is not None and "prepare" in stages:
                 prepared = self.session.prepared(new)
             else:
@@ -560,7 +563,7 @@ class ViewerModel:
         self._set(new)
         if record and new != old:
             self._remember(old, new)
-        if prepared is not self.prepared:
+        if prepared is not self.prepared and prepared is not None:
             self.prepared = prepared
             self._emit(AlignmentChanged(prepared))
         self._emit(ParamsChanged(new, stages))
@@ -655,6 +658,8 @@ class ViewerModel:
         self.fail("Decomposition failed", message)
 
     def _synthesize(self, params: Params) -> bool:
+        if self.session is None:
+            return False
         try:
             result = self.session.synthesize(params)
         except (MotionViewerError,) + FALLBACK_ERRORS as exc:
@@ -702,8 +707,9 @@ class ViewerModel:
         (B is decomposed in A's timing; each of those frames is one of B's)."""
         clip = self.inspector.clip if clip is None else clip
         n = self.n_frames
-        if clip == "b" and self.prepared is not None:
-            return self.matched_frames().astype(float)
+        match = self.matched_frames()
+        if clip == "b" and match is not None:
+            return match.astype(float)
         return np.arange(n, dtype=float)
 
     # -- view settings, cameras, inspector ---------------------------------------------------
@@ -821,7 +827,7 @@ class ViewerModel:
             return scene.text
 
 
-def _spec(spec: Any, motion: Motion) -> str:
+def _spec(spec: Any, motion: Motion) -> str | None:
     import os
 
     return motion.source if not isinstance(spec, (str, os.PathLike)) else os.fspath(spec)

@@ -102,7 +102,7 @@ class AlignmentPlot(QtWidgets.QWidget):
 
     def __init__(self, parent=None, defer=False):
         super().__init__(parent)
-        lay = QtWidgets.QVBoxLayout(self)
+        lay = self._layout = QtWidgets.QVBoxLayout(self)
         lay.setContentsMargins(0, 0, 0, 0)
         self.widget = None
         # the start-up builds the viewports first: pyqtgraph's import (~0.2 s) waits for build()
@@ -123,7 +123,7 @@ class AlignmentPlot(QtWidgets.QWidget):
 
         pg.setConfigOptions(antialias=False, background="#1e2028", foreground="#d0d0d8")
         self.widget = pg.GraphicsLayoutWidget()
-        self.layout().replaceWidget(self._placeholder, self.widget)
+        self._layout.replaceWidget(self._placeholder, self.widget)
         self.widget.show()
         self._placeholder.hide()  # deleteLater waits for the event loop (a screenshot never returns to it)
         self._placeholder.deleteLater()
@@ -169,7 +169,8 @@ class AlignmentPlot(QtWidgets.QWidget):
         self._alignment = None
         self._match = np.zeros(0, dtype=int)
         self._offset = 0.0
-        self._sa = self._sb = None
+        self._sa: np.ndarray | None = None
+        self._sb: np.ndarray | None = None
         self.widget.scene().sigMouseClicked.connect(self._on_click)
         for plot in (self.top, self.bottom):
             plot.vb.mouseDragEvent = self._drag_handler(plot.vb)

@@ -260,9 +260,19 @@ class ControlsPanel(QtWidgets.QWidget):
 
     params_changed = QtCore.Signal(dict)
 
+    # the parameter widgets, made from the table (for the type checker; see _build_parameters)
+    mode: QtWidgets.QComboBox
+    alpha: FloatSlider
+    k: QtWidgets.QSpinBox
+    f: FloatSlider
+    levels: QtWidgets.QSpinBox
+    level: QtWidgets.QSpinBox
+    synthesis: QtWidgets.QComboBox
+    dtw_open: QtWidgets.QCheckBox
+
     def __init__(self, parent=None):
         super().__init__(parent)
-        outer = QtWidgets.QVBoxLayout(self)
+        outer = self._outer = QtWidgets.QVBoxLayout(self)
         outer.setContentsMargins(4, 4, 4, 4)
         outer.setSpacing(4)
         outer.addWidget(self._build_parameters())
@@ -336,7 +346,7 @@ class ControlsPanel(QtWidgets.QWidget):
 
     def add_section(self, widget: QtWidgets.QWidget) -> None:
         """Add ``widget`` under the parameters (the window's layer list)."""
-        self.layout().insertWidget(1, widget)
+        self._outer.insertWidget(1, widget)
 
     def _connect(self, spec, w):
         name = spec.name
@@ -418,7 +428,7 @@ class ControlsPanel(QtWidgets.QWidget):
         for key, _, unit in METRIC_LABELS:
             self.metric_labels[key].setText(format_metric(metrics.get(key) if metrics else None, unit))
         self.metric_labels["solver"].setText({"exact": "exact (best subsets)", "iht": "IHT (the paper's)"}.get(
-            solver, solver or "-"))
+            solver or "", solver or "-"))
         skate_a = metrics.get("foot_skate_a_mm") if metrics else None
         self.metric_labels["foot_skate_mm"].setToolTip(metric_tooltip("foot_skate_mm") + (
             f"\nClip A's own: {format_metric(skate_a, 'mm')} per frame." if skate_a is not None else ""))

@@ -46,7 +46,7 @@ class DemoPanel(QtWidgets.QTextBrowser):
     def __init__(self, targets, parent=None) -> None:
         super().__init__(parent)
         self._targets = targets
-        self.highlighted: list = []
+        self.highlighted_widgets: list = []
 
     def show_scene(self, scene) -> None:
         """Show a :class:`~motionviewer.viewer.DemoScene` and highlight what it names."""
@@ -66,7 +66,7 @@ class DemoPanel(QtWidgets.QTextBrowser):
 
     def highlight(self, key) -> list:
         """Point at the widgets ``key`` names (earlier highlights are cleared first); returns them."""
-        for w in self.highlighted:
+        for w in self.highlighted_widgets:
             w.setStyleSheet("")
         widgets = list(self._targets(key)) if key else []
         for w in widgets:
@@ -84,5 +84,5 @@ class DemoPanel(QtWidgets.QTextBrowser):
             if scroll is not None:
                 # once the docks have settled (the demo dock showing shrinks the controls')
                 QtCore.QTimer.singleShot(0, lambda s=scroll, x=w: s.ensureWidgetVisible(x, 10, 10))
-        self.highlighted = widgets
+        self.highlighted_widgets = widgets
         return widgets

@@ -37,7 +37,7 @@ class Exports:
     def __init__(self, window) -> None:
         self.window = window
         #: the video export's progress dialog while it runs (tests reach it here)
-        self.dialog = None
+        self.dialog: QtWidgets.QProgressDialog | None = None
 
     # -- helpers -----------------------------------------------------------------------------
         #: the export dialog's last choices (unit, axes, stretch), offered again next time

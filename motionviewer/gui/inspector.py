@@ -65,7 +65,7 @@ class ComponentInspector(QtWidgets.QWidget):
 
     def __init__(self, parent=None, defer=False):
         super().__init__(parent)
-        lay = QtWidgets.QVBoxLayout(self)
+        lay = self._layout = QtWidgets.QVBoxLayout(self)
         row = QtWidgets.QHBoxLayout()
         self.enabled = QtWidgets.QCheckBox("colour joints by energy")
         self.clip = QtWidgets.QComboBox()
@@ -92,7 +92,7 @@ class ComponentInspector(QtWidgets.QWidget):
         row2.addWidget(self.component)
         row2.addStretch(1)
         lay.addLayout(row2)
-        self.plot = None
+        self.plot: Any = None  # a pyqtgraph PlotWidget once built
         # the start-up builds the viewports first: pyqtgraph's import (~0.2 s) waits for build()
         self._placeholder = QtWidgets.QLabel("weights plot: loading...")
         lay.addWidget(self._placeholder, 1)
@@ -135,9 +135,10 @@ class ComponentInspector(QtWidgets.QWidget):
         for side in ("left", "bottom"):
             self.plot.getAxis(side).enableAutoSIPrefix(False)
         self.curve = self.plot.plot([], [], pen=pg.mkPen((250, 200, 80), width=2))
-        self.cursor = pg.InfiniteLine(0, angle=90, pen=pg.mkPen((255, 255, 255)), movable=False)
+        # (the name shadows QWidget.cursor(), which this widget never uses; tests read .cursor)
+        self.cursor = pg.InfiniteLine(0, angle=90, pen=pg.mkPen((255, 255, 255)), movable=False)  # type: ignore[method-assign]
         self.plot.addItem(self.cursor, ignoreBounds=True)
-        self.layout().replaceWidget(self._placeholder, self.plot)
+        self._layout.replaceWidget(self._placeholder, self.plot)
         self.plot.show()
         self._placeholder.hide()  # deleteLater waits for the event loop (a screenshot never returns to it)
         self._placeholder.deleteLater()
@@ -283,7 +284,7 @@ class ComponentInspector(QtWidgets.QWidget):
 
     def set_frame(self, frame: int) -> None:
         """Move the cursor to ``frame`` (of the clip shown: the model gives B's matched frame)."""
-        self.cursor.setValue(frame)
+        self.cursor.setValue(frame)  # type: ignore[attr-defined]
 
 
 def colour_skeletons(inspector, views) -> None:

@@ -113,7 +113,7 @@ class LayerList(QtWidgets.QGroupBox):
         row.swatch.clicked.connect(lambda: self.choose_colour(name))
         row.swatch.customContextMenuRequested.connect(lambda _pos: self.layer_reset.emit(name))
 
-    def _opacity(self, name: str, percent: int, other: QtWidgets.QWidget) -> None:
+    def _opacity(self, name: str, percent: int, other: Any) -> None:
         blocked = other.blockSignals(True)
         other.setValue(int(percent))
         other.blockSignals(blocked)

@@ -330,7 +330,8 @@ class MainWindow(QtWidgets.QMainWindow):
     def _on_demo(self, e: vm.DemoApplied):
         self.demo_text.show_scene(e.scene)
         self.demo_dock.show()
-        height = self.demo_text.fitting_height(self.centralWidget().width())
+        central = self.centralWidget()
+        height = self.demo_text.fitting_height((central or self).width())
         self.resizeDocks([self.demo_dock], [min(height, self.height() * 2 // 5)], QtCore.Qt.Orientation.Vertical)
         if e.scene.inspector.enabled:
             self.inspector_dock.show()

@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 import logging
 import os
+from typing import Any
 
 from qtpy import QtCore, QtGui, QtWidgets
 
@@ -114,7 +115,7 @@ class _StepKeys(QtCore.QObject):
       window's action triggers, and eats the key press, so the box's own text undo never runs.
     """
 
-    def __init__(self, window: QtWidgets.QMainWindow) -> None:
+    def __init__(self, window: Any) -> None:
         super().__init__(window)
         self.window = window
 
@@ -127,7 +128,8 @@ class _StepKeys(QtCore.QObject):
 
     def eventFilter(self, obj: QtCore.QObject, event: QtCore.QEvent) -> bool:  # noqa: N802 - Qt API
         kind = event.type()
-        if kind not in (QtCore.QEvent.Type.KeyPress, QtCore.QEvent.Type.ShortcutOverride):
+        if kind not in (QtCore.QEvent.Type.KeyPress, QtCore.QEvent.Type.ShortcutOverride) \
+                or not isinstance(event, QtGui.QKeyEvent):
             return False
         if _is_history_key(event):
             if not self._spin_focused():
@@ -138,14 +140,14 @@ class _StepKeys(QtCore.QObject):
         if kind != QtCore.QEvent.Type.KeyPress or event.modifiers() not in (
                 QtCore.Qt.KeyboardModifier.NoModifier, QtCore.Qt.KeyboardModifier.KeypadModifier):
             return False
-        step = {QtCore.Qt.Key.Key_Left: -1, QtCore.Qt.Key.Key_Right: 1}.get(event.key())
+        step = {int(QtCore.Qt.Key.Key_Left): -1, int(QtCore.Qt.Key.Key_Right): 1}.get(int(event.key()))
         if step is None or not self._spin_focused():
             return False
         self.window.clock.step(step)
         return True
 
 
-def _is_history_key(event: QtCore.QEvent) -> bool:
+def _is_history_key(event: QtGui.QKeyEvent) -> bool:
     """True for the Undo and Redo key sequences (Ctrl+Z, Ctrl+Shift+Z, Ctrl+Y)."""
     return any(event.matches(k) for k in (QtGui.QKeySequence.StandardKey.Undo, QtGui.QKeySequence.StandardKey.Redo)) \
         or (event.key() == QtCore.Qt.Key.Key_Y and event.modifiers() == QtCore.Qt.KeyboardModifier.ControlModifier)
@@ -163,7 +165,9 @@ def shortcuts(w) -> None:
         sc.setContext(QtCore.Qt.ShortcutContext.WindowShortcut)
         sc.activated.connect(fn)
     w.step_keys = _StepKeys(w)
-    QtWidgets.QApplication.instance().installEventFilter(w.step_keys)
+    app = QtWidgets.QApplication.instance()
+    if app is not None:  # a window always has its application; the checker cannot know it
+        app.installEventFilter(w.step_keys)
 
 
 def refresh_recent(w) -> None:

@@ -247,7 +247,7 @@ class ViewportGrid(QtWidgets.QFrame):
             self.viewports[name].set_camera_preset(kind)
         self.render()
 
-    def render(self) -> None:
+    def render(self) -> None:  # type: ignore[override]  # not QWidget.render(target): the viewports' one pass
         """Render all viewports now, on the GUI thread."""
         if not self._closed:
             self.plotter.render()

@@ -48,7 +48,7 @@ class Splash(QtWidgets.QWidget):
         self.setObjectName("startup_splash")
         self.setWindowTitle("motionviewer")
         self.painted = False
-        self.steps = []
+        self.steps: list = []
         self.setStyleSheet("QWidget#startup_splash { background: #262a33; } QLabel { color: #e8e8e8; }")
         lay = QtWidgets.QVBoxLayout(self)
         lay.setContentsMargins(28, 24, 28, 24)
