@@ -7,6 +7,13 @@ Every image is made by running ``motionviewer`` itself, exactly as a user would:
 
 - ``viewer.png``, ``viewer-plot.png``: ``motionviewer view A B --screenshot ...`` (the viewer
   starts its own Xvfb when there is no display);
+- ``screenshot.png`` (the README's first image): ``motionviewer view --screenshot ...`` on the
+  default demo pair, as the README's command says;
+- ``viewer-style.png`` (the README's overlay image): the viewer as a user sets it up, ghosts of
+  A and B on, the result coloured by distance from A with its colour bar, the layer list, the
+  style meter tab in front and the timeline, at alpha 0.8 (the View menu's options are not
+  command-line flags, so a short script drives the window through the same calls the menu
+  makes; see :data:`OVERLAY`);
 - ``viewer.gif``: ten ``view --screenshot --frame N`` frames of the whole window, joined;
 - ``walk.gif``: ``motionviewer video A B --out docs/walk.gif``;
 - ``sweep-f.png``, ``sweep-k.png``: ``motionviewer sweep A B --param ... --plot ...``;
@@ -50,6 +57,47 @@ def mv(*args):
         sys.exit(f"failed ({done.returncode}): {' '.join(cmd)}\n{done.stderr}")
     print(f"  {time.perf_counter() - t0:5.1f} s  motionviewer {' '.join(str(a) for a in args[:1])} ... {args[-1] if args else ''}")
     return done.stdout
+
+
+#: the overlay screenshot's script: the window, with what View > Ghost of A / Ghost of B / Colour
+#: the result by distance from A and the Style meter tab do, then File > Save screenshot's call
+OVERLAY = textwrap.dedent("""
+    import sys
+    from motionviewer.gui.app import ensure_display, make_app, teardown, _wait_idle
+    ensure_display(start_xvfb=True)
+    app = make_app()
+    from qtpy import QtCore
+    from motionviewer.gui.main_window import MainWindow
+    from motionviewer.params import Params
+    a, b, out, frame, size = sys.argv[1:6]
+    w = MainWindow(restore=False)
+    w.resize(*(int(v) for v in size.split("x")))
+    w.setAttribute(QtCore.Qt.WidgetAttribute.WA_DontShowOnScreen, True)
+    w.show()
+    app.processEvents()
+    try:
+        w.open_pair(a, b, Params(alpha=0.8), report=False)
+        _wait_idle(w)
+        w.model.set_options(ghost_a=True, ghost_b=True, distance_from="a")
+        w.style_dock.raise_()
+        w.clock.seek(int(frame))
+        w.show_frame(int(frame))
+        for _ in range(3):
+            app.processEvents()
+        w.save_screenshot(out)
+    finally:
+        teardown(w)
+""")
+
+
+def viewer_overlay(a, b, out, frame=40, size="1400x860"):
+    """``viewer-style.png``: the synthesised view's overlay, the layer list, style meter and timeline."""
+    t0 = time.perf_counter()
+    done = subprocess.run([sys.executable, "-c", OVERLAY, a, b, str(out), str(frame), size], cwd=ROOT,
+                          capture_output=True, text=True)
+    if done.returncode != 0:
+        sys.exit(f"failed ({done.returncode}): the overlay screenshot\n{done.stderr}")
+    print(f"  {time.perf_counter() - t0:5.1f} s  viewer overlay ... {out}")
 
 
 def viewer_gif(a, b, out, n=10, step=6, scale=0.5):
@@ -101,6 +149,8 @@ def main(argv=None):
     args = p.parse_args(argv)
     a, b, what = clips()
     print(f"clips: {what}")
+    mv("view", "--screenshot", DOCS / "screenshot.png", "--frame", 40, "--size", "1500x950")
+    viewer_overlay(a, b, DOCS / "viewer-style.png")
     mv("view", a, b, "--screenshot", DOCS / "viewer.png", "--frame", 40, "--size", "1400x860")
     mv("view", a, b, "--screenshot", DOCS / "viewer-plot.png", "--frame", 40, "--size", "1400x860", "--viewport", "plot")
     mv("video", a, b, "--out", DOCS / "walk.gif", "--size", "840x315", "--fps", "15", "--frames", "45", "--no-progress",

@@ -361,7 +361,7 @@ def push_recent(items: Sequence[str], spec: str | None, limit: int = 10) -> list
     return ([spec] + [s for s in items if s != spec])[:limit]
 
 
-def matched_index(path, n_a: int) -> np.ndarray:
+def matched_index(path: Any, n_a: int) -> np.ndarray:
     """B's own frame shown with each of A's frames, shape (n_a,) of int: the first pair of the
     DTW path for that frame of A, never going back (what viewport B and the plot's dot show)."""
     path = np.asarray(path, dtype=int).reshape(-1, 2)
@@ -393,7 +393,7 @@ def nice_ceiling(values_mm: Any, floor_mm: float = 1.0) -> tuple:
     return float(np.ceil(top / step - 1e-9) * step), float(step)
 
 
-def prepare_pair(ma: Motion, mb: Motion, params: Params, user_mapping=None) -> tuple:
+def prepare_pair(ma: Motion, mb: Motion, params: Params, user_mapping: dict | None = None) -> tuple:
     """A new :class:`Session` of two clips and its prepared pair (no GUI: may run on any thread).
 
     Raises
@@ -447,7 +447,7 @@ class ViewerModel:
     """
 
     def __init__(self, params: Params | None = None, submit: Callable | None = None,
-                 cancel: Callable | None = None, user_mapping: Mapping | None = None) -> None:
+                 cancel: Callable | None = None, user_mapping: dict | None = None) -> None:
         self.params: Params = (params or Params()).validate()
         self.motions: dict = {"a": None, "b": None}
         self.specs: dict = {"a": None, "b": None}

@@ -12,9 +12,10 @@ moves every playback frame, so the plot must cost little next to the 3D views.
 from __future__ import annotations
 
 import logging
+from typing import Any
 
 import numpy as np
-from qtpy import QtCore, QtWidgets
+from qtpy import QtCore, QtGui, QtWidgets
 
 from motionviewer.viewer import matched_index
 
@@ -26,7 +27,7 @@ log = logging.getLogger(__name__)
 MAX_LINES = 180
 
 
-def pair_lines(path, signal_a, signal_b, offset, max_lines=MAX_LINES):
+def pair_lines(path: Any, signal_a: Any, signal_b: Any, offset: float, max_lines: int = MAX_LINES) -> tuple:
     """Coordinates of the lines joining matched frames, for one ``connect="pairs"`` curve.
 
     Parameters
@@ -89,6 +90,38 @@ def _flat(signal):
     return s if s.ndim == 1 else s.reshape(len(s), -1)[:, 0]
 
 
+_SPACED_AXIS: Any = None
+
+
+def _spaced_axis(pg: Any) -> Any:
+    """A vertical pyqtgraph axis whose labelled ticks are at least two text lines apart.
+
+    pyqtgraph always labels its coarsest tick level, however little room there is: in the lower
+    plot (about 30 px tall at 1280 x 720) the Bandai walks' heights got 0.15, 0.20 and 0.25 drawn
+    over each other. This axis widens the major step (1, 2, 5 times a power of ten) until the
+    labels fit and drops the finer levels. (A class made on first use: pyqtgraph is imported
+    only when the plots are built.)
+    """
+    global _SPACED_AXIS
+    if _SPACED_AXIS is None:
+        class SpacedAxis(pg.AxisItem):
+            def tickSpacing(self, minVal: float, maxVal: float, size: float) -> list:  # noqa: N802,N803 - pyqtgraph's
+                levels = super().tickSpacing(minVal, maxVal, size)
+                span = float(maxVal - minVal)
+                if not levels or span <= 0 or size <= 0:
+                    return levels
+                font = self.style.get("tickFont") or self.font()
+                room = 2.0 * QtGui.QFontMetrics(font).height()  # pixels a label needs, gap included
+                step = float(levels[0][0])
+                while step * size / span < room:
+                    mag = 10.0 ** np.floor(np.log10(step))
+                    step = next(m * mag for m in (2.0, 5.0, 10.0) if m * mag > step * (1 + 1e-9))
+                return [(step, 0.0)]
+
+        _SPACED_AXIS = SpacedAxis
+    return _SPACED_AXIS
+
+
 class AlignmentPlot(QtWidgets.QWidget):
     """Figure 2 of the paper, synchronised to playback.
 
@@ -100,11 +133,11 @@ class AlignmentPlot(QtWidgets.QWidget):
 
     frame_clicked = QtCore.Signal(int)
 
-    def __init__(self, parent=None, defer=False):
+    def __init__(self, parent: QtWidgets.QWidget | None = None, defer: bool = False) -> None:
         super().__init__(parent)
         lay = self._layout = QtWidgets.QVBoxLayout(self)
         lay.setContentsMargins(0, 0, 0, 0)
-        self.widget = None
+        self.widget: Any = None  # a pyqtgraph GraphicsLayoutWidget once built
         # the start-up builds the viewports first: pyqtgraph's import (~0.2 s) waits for build()
         self._placeholder = QtWidgets.QLabel("DTW alignment plot: loading...")
         self._placeholder.setAlignment(QtCore.Qt.AlignmentFlag.AlignCenter)
@@ -127,10 +160,10 @@ class AlignmentPlot(QtWidgets.QWidget):
         self.widget.show()
         self._placeholder.hide()  # deleteLater waits for the event loop (a screenshot never returns to it)
         self._placeholder.deleteLater()
-        self.top = self.widget.addPlot(row=0, col=0)
+        self.top = self.widget.addPlot(row=0, col=0, axisItems={"left": _spaced_axis(pg)("left")})
         self.top.setTitle("DTW alignment: left-foot signal of A (top) and B (bottom), lines join matched frames",
                           size="9pt")
-        self.bottom = self.widget.addPlot(row=1, col=0)
+        self.bottom = self.widget.addPlot(row=1, col=0, axisItems={"left": _spaced_axis(pg)("left")})
         self.bottom.setTitle("after warping: A and B on A's timeline", size="9pt")
         self.bottom.setLabel("bottom", "frame of A")
         self.bottom.setToolTip("both signals on A's frames after warping: where they overlap, DTW lined B up")
@@ -177,7 +210,8 @@ class AlignmentPlot(QtWidgets.QWidget):
         self.setToolTip("click or drag with the left button to scrub to a frame; the right button zooms")
         self.set_alignment(None)
 
-    def set_alignment(self, alignment, message="", feature=None, joint="l_ankle", shown=None) -> None:
+    def set_alignment(self, alignment: Any, message: str = "", feature: str | None = None, joint: str = "l_ankle",
+                      shown: Any = None) -> None:
         """Draw an :class:`~motionviewer.core.dtw.Alignment` (``None`` clears the plot).
 
         Parameters

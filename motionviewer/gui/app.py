@@ -17,6 +17,7 @@ import subprocess
 import sys
 import threading
 import time
+from typing import Any
 
 from motionviewer.core.errors import MotionViewerError, ParameterError
 
@@ -30,7 +31,7 @@ VIEWPORTS = ("window", "a", "b", "synth", "plot")
 _XVFB = None
 
 
-def ensure_display(start_xvfb=True) -> None:
+def ensure_display(start_xvfb: bool = True) -> None:
     """Make sure Qt can open an X display with OpenGL.
 
     Parameters
@@ -82,7 +83,7 @@ def _stop_xvfb():
         _XVFB = None
 
 
-def make_app():
+def make_app() -> Any:
     """The QApplication (created once), with the organisation/application names QSettings uses."""
     from qtpy import QtWidgets
 
@@ -157,7 +158,7 @@ class _FirstPaint:
         widget.installEventFilter(self.filter)
 
 
-def boot_window(app, size=None, user_mapping=None, restore=True):
+def boot_window(app: Any, size: tuple | None = None, user_mapping: dict | None = None, restore: bool = True) -> tuple:
     """The interactive start: a splash painted first, then the 3D imports and the main window.
 
     The splash needs only qtpy, so it is on screen well within a second of the process start;
@@ -203,7 +204,11 @@ def boot_window(app, size=None, user_mapping=None, restore=True):
     window.inspector.build()
     log_event("plots")
     if os.environ.get("MOTIONVIEWER_STARTUP_QUIT"):  # benchmarks/startup.py: stop once the clips are shown
-        window.result_shown.connect(lambda _r: (log_event("clips"), QtCore.QTimer.singleShot(0, app.quit)))
+        def clips_shown(_result: Any) -> None:
+            log_event("clips")
+            QtCore.QTimer.singleShot(0, app.quit)
+
+        window.result_shown.connect(clips_shown)
     return window, splash
 
 
@@ -224,7 +229,7 @@ def _open_first(window, a, b, params, demo):
         log.warning("starting without clips")
 
 
-def teardown(window) -> None:
+def teardown(window: Any) -> None:
     """Close the window and its plotters in the order that does not crash (see DESIGN.md)."""
     import pyvista as pv
     from qtpy import QtCore, QtWidgets
@@ -236,8 +241,9 @@ def teardown(window) -> None:
     pv.close_all()
 
 
-def run_viewer(a=None, b=None, params=None, screenshot=None, frame=None, viewport=None, size=None,
-               user_mapping=None, demo=None) -> int:
+def run_viewer(a: Any = None, b: Any = None, params: Any = None, screenshot: Any = None, frame: int | None = None,
+               viewport: str | None = None, size: tuple | None = None, user_mapping: dict | None = None,
+               demo: Any = None) -> int:
     """Open the viewer on clips ``a`` and ``b`` (the demo pair when both are None).
 
     Parameters

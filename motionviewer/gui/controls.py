@@ -9,6 +9,7 @@ signals, so a programmatic update never echoes back as a user change (the MNE vi
 from __future__ import annotations
 
 import logging
+from typing import Any
 
 from qtpy import QtCore, QtWidgets
 
@@ -87,7 +88,7 @@ def metrics_help_html() -> str:
             f"<th align='left'>unit</th><th align='left'>a good value</th></tr>{rows}</table>")
 
 
-def format_metric(value, unit="") -> str:
+def format_metric(value: Any, unit: str = "") -> str:
     """A metric as short text, rounded to what it means: millimetres to 0.01 mm (so rounding noise
     reads ``0 mm``, not ``6.39e-14 mm``), ratios to 3 digits with an ``x``, counts as integers."""
     if value is None:
@@ -133,7 +134,8 @@ class FloatSlider(QtWidgets.QWidget):
 
     value_changed = QtCore.Signal(float)
 
-    def __init__(self, low=0.0, high=1.0, steps=100, decimals=2, parent=None):
+    def __init__(self, low: float = 0.0, high: float = 1.0, steps: int = 100, decimals: int = 2,
+                 parent: QtWidgets.QWidget | None = None) -> None:
         super().__init__(parent)
         self.low, self.high, self.steps, self.decimals = float(low), float(high), int(steps), int(decimals)
         self.slider = QtWidgets.QSlider(QtCore.Qt.Orientation.Horizontal)
@@ -233,7 +235,7 @@ def _compact_form() -> QtWidgets.QFormLayout:
     return form
 
 
-def in_scroll_area(widget, min_width=320):
+def in_scroll_area(widget: QtWidgets.QWidget, min_width: int = 320) -> QtWidgets.QScrollArea:
     """``widget`` in a frameless, resizable QScrollArea (a tall panel scrolls rather than setting
     the window's minimum height)."""
     scroll = QtWidgets.QScrollArea()
@@ -270,7 +272,7 @@ class ControlsPanel(QtWidgets.QWidget):
     synthesis: QtWidgets.QComboBox
     dtw_open: QtWidgets.QCheckBox
 
-    def __init__(self, parent=None):
+    def __init__(self, parent: QtWidgets.QWidget | None = None) -> None:
         super().__init__(parent)
         outer = self._outer = QtWidgets.QVBoxLayout(self)
         outer.setContentsMargins(4, 4, 4, 4)
@@ -381,7 +383,7 @@ class ControlsPanel(QtWidgets.QWidget):
         return mbox
 
     # -- values ------------------------------------------------------------------------------
-    def set_params(self, params) -> None:
+    def set_params(self, params: Any) -> None:
         """Show ``params`` (a :class:`~motionviewer.params.Params`) without emitting anything."""
         blocked = [w.blockSignals(True) for w in self.widgets.values()]
         try:

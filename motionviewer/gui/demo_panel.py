@@ -8,6 +8,7 @@ points at widgets.
 from __future__ import annotations
 
 import html
+from typing import Any, Callable
 
 from qtpy import QtCore, QtWidgets
 
@@ -21,7 +22,7 @@ HIGHLIGHT_STYLE = "background-color: #fff1a8;"
 PLOT_HIGHLIGHT_STYLE = "border: 3px solid #fff1a8;"
 
 
-def highlight_targets(window, key) -> list:
+def highlight_targets(window: Any, key: str | None) -> list:
     """The widgets of ``window`` that a :data:`~motionviewer.demos.HIGHLIGHTS` key names."""
     c = window.controls
     return {
@@ -31,7 +32,7 @@ def highlight_targets(window, key) -> list:
         "alpha": [c.alpha],
         "level": [c.mode, c.levels, c.level],
         "bones": [c.metric_labels[k] for k in ("bone_error_before_mm", "bone_error_after_mm", "foot_skate_mm")],
-    }.get(key, [])
+    }.get(key or "", [])
 
 
 class DemoPanel(QtWidgets.QTextBrowser):
@@ -43,12 +44,12 @@ class DemoPanel(QtWidgets.QTextBrowser):
         ``targets(key)`` returns the widgets a :data:`~motionviewer.demos.HIGHLIGHTS` key names.
     """
 
-    def __init__(self, targets, parent=None) -> None:
+    def __init__(self, targets: Callable[[str | None], list], parent: QtWidgets.QWidget | None = None) -> None:
         super().__init__(parent)
         self._targets = targets
         self.highlighted_widgets: list = []
 
-    def show_scene(self, scene) -> None:
+    def show_scene(self, scene: Any) -> None:
         """Show a :class:`~motionviewer.viewer.DemoScene` and highlight what it names."""
         text = f"<h3>{html.escape(scene.title)}</h3><p>{html.escape(scene.text)}</p>"
         if scene.highlight:
@@ -64,7 +65,7 @@ class DemoPanel(QtWidgets.QTextBrowser):
         title_bar = self.fontMetrics().height() + 12
         return int(doc.size().height()) + 2 * self.frameWidth() + 8 + title_bar
 
-    def highlight(self, key) -> list:
+    def highlight(self, key: str | None) -> list:
         """Point at the widgets ``key`` names (earlier highlights are cleared first); returns them."""
         for w in self.highlighted_widgets:
             w.setStyleSheet("")

@@ -7,6 +7,7 @@ the File menu. Nothing partial is ever left behind: every writer is atomic.
 from __future__ import annotations
 
 import os
+from typing import Any, Sequence
 
 import numpy as np
 from qtpy import QtCore, QtGui, QtWidgets
@@ -34,14 +35,14 @@ class Exports:
         Gives the model (``window.model``), the views, the clock, the settings and the status bar.
     """
 
-    def __init__(self, window) -> None:
+    def __init__(self, window: Any) -> None:
         self.window = window
         #: the video export's progress dialog while it runs (tests reach it here)
         self.dialog: QtWidgets.QProgressDialog | None = None
 
     # -- helpers -----------------------------------------------------------------------------
         #: the export dialog's last choices (unit, axes, stretch), offered again next time
-        self.options = dict(EXPORT_DEFAULTS)
+        self.options: dict[str, Any] = dict(EXPORT_DEFAULTS)
 
     def _start_dir(self) -> str:
         return self.window.settings.value("last_dir", "", type=str) or os.getcwd()
@@ -74,7 +75,7 @@ class Exports:
         else:
             self._status(f"saved {path}")
 
-    def save_screenshot(self, path, what: str = "window") -> np.ndarray:
+    def save_screenshot(self, path: str | os.PathLike[str], what: str = "window") -> np.ndarray:
         """Write a PNG (atomically) of the whole window or one viewport; returns the RGB image.
 
         Parameters
@@ -127,7 +128,8 @@ class Exports:
         else:
             self._status(f"saved {path} (+ {os.path.basename(path)}.json)")
 
-    def export_motion(self, path, unit="m", up="y", forward="+z", stretch=False) -> str:
+    def export_motion(self, path: str | os.PathLike[str], unit: str = "m", up: str = "y", forward: str = "+z",
+                      stretch: bool = False) -> str:
         """Write the current synthesised motion (.bvh, .glb, .npz or .csv) and its JSON sidecar, atomically.
 
         ``unit``, ``up``, ``forward`` and ``stretch`` are those of ``synth --out`` (metres, Y up,
@@ -155,7 +157,8 @@ class Exports:
             path += ".gif" if "gif" in chosen else ".mp4"
         self.export_video(path)
 
-    def export_video(self, path, size=(1200, 450), fps=None, frames=None) -> bool:
+    def export_video(self, path: str | os.PathLike[str], size: tuple = (1200, 450), fps: float | None = None,
+                     frames: Sequence[int] | None = None) -> bool:
         """Render A, B and the result side by side into ``path`` (.mp4/.gif) with a cancellable
         progress dialog. Returns True when written; False when cancelled or failed (a dialog says
         why). Nothing partial is ever left: the writer is atomic.
@@ -217,7 +220,7 @@ class ExportOptions(QtWidgets.QDialog):
         The choices to start from (``unit``, ``up``, ``forward``, ``stretch``).
     """
 
-    def __init__(self, parent, suffix: str, values: dict) -> None:
+    def __init__(self, parent: QtWidgets.QWidget | None, suffix: str, values: dict) -> None:
         super().__init__(parent)
         self.setWindowTitle("Export options")
         form = QtWidgets.QFormLayout(self)

@@ -12,6 +12,7 @@ Nothing is computed here beyond reading what core made.
 from __future__ import annotations
 
 import logging
+from typing import Any, Sequence
 
 import numpy as np
 from qtpy import QtCore, QtWidgets
@@ -21,7 +22,8 @@ __all__ = ["colour_skeletons", "ComponentInspector", "joint_values"]
 log = logging.getLogger(__name__)
 
 
-def joint_values(basic_motions, joint_names, level, component, view_joint_names):
+def joint_values(basic_motions: Any, joint_names: Sequence[str], level: int, component: int | None,
+                 view_joint_names: Sequence[str]) -> np.ndarray:
     """Per-joint energy of one component (or all, ``component=None``) on a view's joints.
 
     Parameters
@@ -63,7 +65,7 @@ class ComponentInspector(QtWidgets.QWidget):
 
     selection_changed = QtCore.Signal()
 
-    def __init__(self, parent=None, defer=False):
+    def __init__(self, parent: QtWidgets.QWidget | None = None, defer: bool = False) -> None:
         super().__init__(parent)
         lay = self._layout = QtWidgets.QVBoxLayout(self)
         row = QtWidgets.QHBoxLayout()
@@ -109,10 +111,10 @@ class ComponentInspector(QtWidgets.QWidget):
         mrow.addWidget(self.goto_match)
         lay.addLayout(mrow)
         self._matching = None
-        self._x = None  # frames the weight curves are drawn over (A's, or B's own matched frames)
+        self._x: np.ndarray | None = None  # frames the weight curves are drawn over (A's, or B's own matched frames)
         self._pair = None
-        self._wanted = None
-        self.joint_names = ()
+        self._wanted: int | None = None
+        self.joint_names: tuple = ()
         self.enabled.toggled.connect(lambda _: self.selection_changed.emit())
         self.clip.currentIndexChanged.connect(lambda _: self._refresh())
         self.level.valueChanged.connect(lambda _: self._refresh())
@@ -147,18 +149,18 @@ class ComponentInspector(QtWidgets.QWidget):
     def view_name(self) -> str:
         return self.clip.currentData()
 
-    def selection(self):
+    def selection(self) -> tuple | None:
         """(clip ``"a"``/``"b"``, level, component or None) or None when off or nothing decomposed."""
         if not self.enabled.isChecked() or self._pair is None:
             return None
         return self.view_name, self.level.value() - 1, self.component.currentData()
 
-    def basic_motions(self):
+    def basic_motions(self) -> Any:
         if self._pair is None:
             return None
         return self._pair[0 if self.view_name == "a" else 1]
 
-    def select(self, clip="a", component=None) -> None:
+    def select(self, clip: str = "a", component: int | None = None) -> None:
         """Choose the clip and component (0-based; None for all); a component that does not exist
         yet (the decomposition is still running) is chosen when it arrives."""
         self._wanted = component
@@ -167,12 +169,12 @@ class ComponentInspector(QtWidgets.QWidget):
         if i >= 0:
             self.component.setCurrentIndex(i)
 
-    def set_matching(self, matching) -> None:
+    def set_matching(self, matching: Any) -> None:
         """Core's component matching per level (``metrics["matching"]`` of a result), or None."""
         self._matching = matching
         self._show_match()
 
-    def matched(self, clip, level, component):
+    def matched(self, clip: str, level: int, component: int | None) -> Any:
         """``(other clip, its component, |cosine|)`` matched with ``component`` of ``clip``, or None."""
         if self._matching is None or component is None or level >= len(self._matching):
             return None
@@ -204,7 +206,7 @@ class ComponentInspector(QtWidgets.QWidget):
         if hit is not None:
             self.select(hit[0], hit[1])
 
-    def set_decomposition(self, pair, joint_names=()) -> None:
+    def set_decomposition(self, pair: Any, joint_names: Sequence[str] = ()) -> None:
         """The pair of BasicMotions (A's, B's) of the current result over ``joint_names``, or None."""
         self._pair = pair
         self.joint_names = tuple(joint_names)
@@ -258,7 +260,7 @@ class ComponentInspector(QtWidgets.QWidget):
         return dict(enabled=self.enabled.isChecked(), clip=self.view_name, level=self.level.value(),
                     component=self.component.currentData())
 
-    def show_state(self, state, frames=None) -> None:
+    def show_state(self, state: Any, frames: np.ndarray | None = None) -> None:
         """Show a :class:`motionviewer.viewer.InspectorState` without emitting anything."""
         blocked = self.blockSignals(True)
         try:
@@ -269,7 +271,7 @@ class ComponentInspector(QtWidgets.QWidget):
         finally:
             self.blockSignals(blocked)
 
-    def set_frame_axis(self, frames) -> None:
+    def set_frame_axis(self, frames: np.ndarray | None) -> None:
         """The frames the weight curves are drawn over, shape (F,): clip B is decomposed in A's
         timing, and its curves are drawn over B's own frames matched to A's (the model's
         :meth:`~motionviewer.viewer.ViewerModel.weight_frames`)."""
@@ -287,7 +289,7 @@ class ComponentInspector(QtWidgets.QWidget):
         self.cursor.setValue(frame)  # type: ignore[attr-defined]
 
 
-def colour_skeletons(inspector, views) -> None:
+def colour_skeletons(inspector: ComponentInspector, views: dict) -> None:
     """Colour the joints of the chosen clip's skeleton by the inspector's selection; the other
     skeleton (and both when the inspector is off) get their usual colours back (no render)."""
     sel = inspector.selection()

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import logging
 import time
+from typing import Any
 
 from qtpy import QtCore, QtGui, QtWidgets
 
@@ -34,7 +35,7 @@ from motionviewer.gui.settings import MOTION_SUFFIXES, make_settings
 from motionviewer.gui.skeleton_view import ViewportGrid
 from motionviewer.gui.style_meter import StyleMeter
 from motionviewer.gui.workers import Worker, run_off_thread
-from motionviewer.params import solver_used
+from motionviewer.params import Params, solver_used
 from motionviewer.sources import open_motion
 
 __all__ = ["MainWindow", "make_settings", "VIEW_NAMES", "MOTION_SUFFIXES", "qimage_to_rgb"]
@@ -79,7 +80,8 @@ class MainWindow(QtWidgets.QMainWindow):
     PLOT_INTERVAL_S = 0.1
     PLOT_EVERY = 3
 
-    def __init__(self, settings=None, restore=True, parent=None, defer_plots=False):
+    def __init__(self, settings: QtCore.QSettings | None = None, restore: bool = True, parent: QtWidgets.QWidget | None = None,
+                 defer_plots: bool = False) -> None:
         super().__init__(parent)
         self.defer_plots = defer_plots  # the start-up's: pyqtgraph's plots built after the viewports
         self.setWindowTitle("motionviewer")
@@ -185,12 +187,12 @@ class MainWindow(QtWidgets.QMainWindow):
     specs = property(lambda self: self.model.specs)
 
     @property
-    def user_mapping(self):
+    def user_mapping(self) -> dict | None:
         """Joint-mapping overrides for every clip opened (``--mapping``), or None."""
         return self.model.user_mapping
 
     @user_mapping.setter
-    def user_mapping(self, mapping):
+    def user_mapping(self, mapping: dict | None) -> None:
         self.model.user_mapping = mapping
 
     # -- errors ------------------------------------------------------------------------------
@@ -211,7 +213,7 @@ class MainWindow(QtWidgets.QMainWindow):
         finally:
             self._on_busy(self.worker.busy)
 
-    def open_pair(self, a, b, params=None, report=True) -> bool:
+    def open_pair(self, a: Any, b: Any, params: Params | None = None, report: bool = True) -> bool:
         """Show clips ``a`` and ``b`` (paths, names or Motions) and synthesise.
 
         Returns False (after a dialog when ``report``) if either cannot be opened or the pair
@@ -237,7 +239,7 @@ class MainWindow(QtWidgets.QMainWindow):
             self._add_recent(spec)
         return True
 
-    def open_clip(self, which: str, spec) -> bool:
+    def open_clip(self, which: str, spec: Any) -> bool:
         """Replace clip ``which`` (``"a"`` or ``"b"``); on failure a dialog, nothing changes."""
         m = self.model
         try:
@@ -267,7 +269,7 @@ class MainWindow(QtWidgets.QMainWindow):
         return True
 
     # -- parameters --------------------------------------------------------------------------
-    def set_params(self, params=None, **changes) -> bool:
+    def set_params(self, params: Params | None = None, **changes: Any) -> bool:
         """Apply parameters (a Params, or field changes); an impossible value gets a dialog and
         the previous parameters stay."""
         return self.model.update(params, **changes)
@@ -394,7 +396,7 @@ class MainWindow(QtWidgets.QMainWindow):
         self.render_all()
 
     # -- demos -------------------------------------------------------------------------------
-    def apply_demo(self, demo) -> bool:
+    def apply_demo(self, demo: Any) -> bool:
         """Open a guided demo (:mod:`motionviewer.demos`) or a preset: its clips and parameters,
         everything else at its default, its paragraph with the numbers measured live on those
         clips, and what it asks to look at highlighted."""
@@ -418,17 +420,17 @@ class MainWindow(QtWidgets.QMainWindow):
     export_video = property(lambda self: self.exports.export_video)
 
     # -- drag and drop, recent files, settings (gui/settings.py) ---------------------------
-    def dragEnterEvent(self, event):  # noqa: N802 - Qt API
+    def dragEnterEvent(self, event: QtGui.QDragEnterEvent) -> None:  # noqa: N802 - Qt API
         settings.drag_enter(self, event)
 
-    def dropEvent(self, event):  # noqa: N802 - Qt API
+    def dropEvent(self, event: QtGui.QDropEvent) -> None:  # noqa: N802 - Qt API
         settings.drop(self, event)
 
-    def viewport_rect(self, name) -> QtCore.QRect:
+    def viewport_rect(self, name: str) -> QtCore.QRect:
         """Rectangle of viewport ``name`` in window coordinates."""
         return self.views[name].rect().translated(self.grid.mapTo(self, QtCore.QPoint(0, 0)))
 
-    def view_at(self, pos) -> str:
+    def view_at(self, pos: QtCore.QPoint) -> str:
         """``"b"`` when ``pos`` (window coordinates) is over viewport B, else ``"a"``."""
         return "b" if self.viewport_rect("b").contains(pos) else "a"
 
@@ -441,7 +443,7 @@ class MainWindow(QtWidgets.QMainWindow):
     def save_settings(self) -> None:
         settings.save(self)
 
-    def saved_params(self):
+    def saved_params(self) -> Params | None:
         """The parameters stored in the settings, or None (unreadable ones are ignored)."""
         return settings.saved_params(self.settings)
 
@@ -449,7 +451,7 @@ class MainWindow(QtWidgets.QMainWindow):
         settings.restore(self)
 
     # -- teardown ----------------------------------------------------------------------------
-    def closeEvent(self, event):  # noqa: N802 - Qt API
+    def closeEvent(self, event: QtGui.QCloseEvent) -> None:  # noqa: N802 - Qt API
         if not self._closing:
             self._closing = True
             self.clock.pause()

@@ -18,7 +18,7 @@ __all__ = ["build", "shortcuts", "refresh_recent", "open_dialog", "open_named_di
 log = logging.getLogger(__name__)
 
 
-def build(w) -> None:
+def build(w: Any) -> None:
     """File, View and Help menus of window ``w`` (sets ``w.act_*``, ``w.recent_menu``, ``w.demos_menu``)."""
     _file_menu(w, w.menuBar().addMenu("&File"))
     _edit_menu(w, w.menuBar().addMenu("&Edit"))
@@ -96,7 +96,7 @@ def _edit_menu(w, edit) -> None:
     w.act_reset_params.setToolTip("every parameter back to its default (Undo brings them back)")
 
 
-def history_changed(w, e) -> None:
+def history_changed(w: Any, e: Any) -> None:
     """Enable Undo/Redo as the model's history allows."""
     w.act_undo.setEnabled(e.can_undo)
     w.act_redo.setEnabled(e.can_redo)
@@ -153,7 +153,7 @@ def _is_history_key(event: QtGui.QKeyEvent) -> bool:
         or (event.key() == QtCore.Qt.Key.Key_Y and event.modifiers() == QtCore.Qt.KeyboardModifier.ControlModifier)
 
 
-def shortcuts(w) -> None:
+def shortcuts(w: Any) -> None:
     """Space plays/pauses, the arrows step, Home/End go to the in/out points (anywhere in the window)."""
     c = w.clock
     for key, fn in ((QtCore.Qt.Key.Key_Space, c.toggle),
@@ -170,7 +170,7 @@ def shortcuts(w) -> None:
         app.installEventFilter(w.step_keys)
 
 
-def refresh_recent(w) -> None:
+def refresh_recent(w: Any) -> None:
     """Rebuild File > Open recent from the settings."""
     # QMenu.clear() deletes the actions but not the sub-menus they point to: delete those too
     for sub in w.recent_menu.findChildren(QtWidgets.QMenu):
@@ -191,7 +191,7 @@ def refresh_recent(w) -> None:
     w.recent_menu.setEnabled(bool(w.recent_menu.actions()))
 
 
-def metrics_help(w) -> QtWidgets.QDialog:
+def metrics_help(w: Any) -> QtWidgets.QDialog:
     """Help > Metrics: what each number under Metrics is, its unit and what a good value is."""
     from motionviewer.gui.controls import metrics_help_html
 
@@ -218,7 +218,7 @@ def _about(w) -> None:
         "drag .bvh/.amc files onto the window to open them.")
 
 
-def open_dialog(w, which: str) -> None:
+def open_dialog(w: Any, which: str) -> None:
     """File > Open clip A/B."""
     start = w.settings.value("last_dir", "", type=str) or os.getcwd()
     from motionviewer.gui.settings import MOTION_SUFFIXES
@@ -231,7 +231,7 @@ def open_dialog(w, which: str) -> None:
         w.open_clip(which, path)
 
 
-def open_named_dialog(w) -> None:
+def open_named_dialog(w: Any) -> None:
     """File > Open named clip: A, then B (cancelling B replaces A alone)."""
     names = known_names()
     text, ok = QtWidgets.QInputDialog.getItem(

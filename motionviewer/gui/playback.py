@@ -43,7 +43,7 @@ class PlaybackClock(QtCore.QObject):
     fps_measured = QtCore.Signal(float)
     range_changed = QtCore.Signal(int, int)
 
-    def __init__(self, n_frames=1, fps=30.0, parent=None):
+    def __init__(self, n_frames: int = 1, fps: float = 30.0, parent: QtCore.QObject | None = None) -> None:
         super().__init__(parent)
         self.n_frames = max(1, int(n_frames))
         self.fps = float(fps)
@@ -55,7 +55,7 @@ class PlaybackClock(QtCore.QObject):
         self._timer.timeout.connect(self._on_tick)
         self._t0 = 0.0
         self._f0 = 0
-        self._shown = []  # perf_counter of frames shown while playing
+        self._shown: list = []  # perf_counter of frames shown while playing
         self.achieved_fps = 0.0
         #: the in/out loop range, inclusive, 0-based
         self.first, self.last = 0, self.n_frames - 1
@@ -167,7 +167,7 @@ def _frame_box(tip, prefix=""):
 class PlaybackBar(QtWidgets.QWidget):
     """The timeline: transport buttons, frame box, slider, in/out points, speed, loop and fps."""
 
-    def __init__(self, clock: PlaybackClock, parent=None):
+    def __init__(self, clock: PlaybackClock, parent: QtWidgets.QWidget | None = None) -> None:
         super().__init__(parent)
         self.clock = clock
         lay = QtWidgets.QHBoxLayout(self)

@@ -12,8 +12,9 @@ from __future__ import annotations
 import json
 import logging
 import os
+from typing import Any
 
-from qtpy import QtCore
+from qtpy import QtCore, QtGui
 
 from motionviewer.core.errors import MotionViewerError
 from motionviewer.core.io import read_suffixes
@@ -43,16 +44,21 @@ def make_settings() -> QtCore.QSettings:
                             "motionviewer", "motionviewer")
 
 
-def recent(settings) -> list:
+def _text(settings: QtCore.QSettings, key: str) -> str:
+    """A text value of the settings ("" when absent)."""
+    return str(settings.value(key, "", type=str) or "")
+
+
+def recent(settings: QtCore.QSettings) -> list:
     """The recent clips, newest first."""
     try:
-        items = json.loads(settings.value("recent", "[]", type=str))
+        items = json.loads(_text(settings, "recent") or "[]")
     except ValueError:
         items = []
     return [str(x) for x in items if isinstance(x, str)][:MAX_RECENT]
 
 
-def add_recent(w, spec) -> None:
+def add_recent(w: Any, spec: str | None) -> None:
     if spec:
         from motionviewer.gui import menus
 
@@ -71,7 +77,7 @@ def add_recent(w, spec) -> None:
         menus.refresh_recent(w)
 
 
-def save(w) -> None:
+def save(w: Any) -> None:
     """Window layout, parameters, last pair and view options of window ``w``."""
     s = w.settings
     s.setValue("geometry", w.saveGeometry())
@@ -87,9 +93,9 @@ def save(w) -> None:
     s.sync()
 
 
-def saved_params(settings):
+def saved_params(settings: QtCore.QSettings) -> Params | None:
     """The parameters stored in the settings, or None (unreadable ones are ignored)."""
-    raw = settings.value("params", "", type=str)
+    raw = _text(settings, "params")
     if not raw:
         return None
     try:
@@ -102,20 +108,21 @@ def saved_params(settings):
         return None
 
 
-def saved_options(settings) -> ViewOptions:
+def saved_options(settings: QtCore.QSettings) -> ViewOptions:
     """The view options stored in the settings (:meth:`ViewOptions.as_record`); settings of a
     viewer that kept only follow/link/trails give those; anything unreadable its default."""
-    raw = settings.value("view_options", "", type=str)
+    raw = _text(settings, "view_options")
     if raw:
         try:
             return ViewOptions.from_record(json.loads(raw))
         except ValueError as exc:
             log.warning("ignoring saved view options: %s", exc)
             return ViewOptions()
-    return ViewOptions(**{k: settings.value(k, True, type=bool) for k in ("follow", "link", "trails")})
+    follow, link, trails = (bool(settings.value(k, True, type=bool)) for k in ("follow", "link", "trails"))
+    return ViewOptions(follow=follow, link=link, trails=trails)
 
 
-def restore(w) -> None:
+def restore(w: Any) -> None:
     s = w.settings
     for key, apply in (("geometry", w.restoreGeometry), ("state", w.restoreState),
                        ("main_splitter", w.main_splitter.restoreState)):
@@ -136,14 +143,14 @@ def _dropped_paths(mime) -> list:
             if u.isLocalFile() and u.toLocalFile().lower().endswith(MOTION_SUFFIXES)]
 
 
-def drag_enter(w, event) -> None:
+def drag_enter(w: Any, event: QtGui.QDragEnterEvent) -> None:
     if _dropped_paths(event.mimeData()):
         event.acceptProposedAction()
     else:
         event.ignore()
 
 
-def drop(w, event) -> None:
+def drop(w: Any, event: QtGui.QDropEvent) -> None:
     """Two motion files open as a pair; one replaces the clip of the viewport it is dropped on."""
     paths = _dropped_paths(event.mimeData())
     if not paths:

@@ -17,12 +17,15 @@ of the three; :meth:`ViewportGrid.render` draws all three at once.
 from __future__ import annotations
 
 import logging
-from typing import Any
+from typing import TYPE_CHECKING, Any, Sequence
 
 import numpy as np
 from qtpy import QtCore, QtWidgets
 
 from motionviewer.render import BACKGROUND, Stage
+
+if TYPE_CHECKING:
+    from motionviewer.core.motion import Motion
 
 __all__ = ["ViewportGrid", "Viewport"]
 
@@ -51,14 +54,14 @@ class Viewport(QtCore.QObject):
 
     camera_moved = QtCore.Signal(str)
 
-    def __init__(self, grid, index, name, title, color=None):
+    def __init__(self, grid: ViewportGrid, index: int, name: str, title: str, color: tuple | None = None) -> None:
         super().__init__(grid)
         self.grid = grid
         self.index = index
         self.name = name
         self.title = title
         self._color = color
-        self.stage = None
+        self.stage: Stage | None = None
         self.follow = True
         grid.plotter.subplot(0, index)
         self.renderer = grid.plotter.renderer
@@ -68,10 +71,10 @@ class Viewport(QtCore.QObject):
                                                   name=f"placeholder{index}", render=False)
 
     @property
-    def plotter(self):
+    def plotter(self) -> Any:
         return self.grid.plotter
 
-    def set_motion(self, motion, caption=None, reset_camera=None) -> None:
+    def set_motion(self, motion: Motion, caption: str | None = None, reset_camera: bool | None = None) -> None:
         """Show ``motion`` (actors are rebuilt only when the skeleton changes).
 
         ``reset_camera`` defaults to True the first time and False afterwards, so a new result
@@ -90,7 +93,7 @@ class Viewport(QtCore.QObject):
             self.set_layer(self._layer)
 
     @property
-    def motion(self):
+    def motion(self) -> Any:
         return None if self.stage is None else self.stage.motion
 
     def show_frame(self, frame: int) -> None:
@@ -114,12 +117,12 @@ class Viewport(QtCore.QObject):
         if self.stage is not None:
             self.stage.camera.reset(self.stage.frame)
 
-    def camera_offset(self):
+    def camera_offset(self) -> tuple:
         """Camera position minus focal point, shape (3,), and the view-up vector."""
         cam = self.renderer.camera
         return np.subtract(cam.position, cam.focal_point), tuple(cam.up)
 
-    def set_camera_offset(self, offset, view_up) -> None:
+    def set_camera_offset(self, offset: Any, view_up: Any) -> None:
         if self.stage is not None:
             self.stage.camera.set_offset(offset, view_up)
 
@@ -208,7 +211,7 @@ class ViewportGrid(QtWidgets.QFrame):
         One per viewport, left to right.
     """
 
-    def __init__(self, specs, parent=None):
+    def __init__(self, specs: Sequence[tuple], parent: QtWidgets.QWidget | None = None) -> None:
         from pyvistaqt import QtInteractor
 
         super().__init__(parent)
@@ -241,7 +244,7 @@ class ViewportGrid(QtWidgets.QFrame):
             for event in ("CharEvent", "KeyPressEvent", "KeyReleaseEvent"):
                 style.AddObserver(event, lambda *args: None)
 
-    def camera_preset(self, kind: str, names) -> None:
+    def camera_preset(self, kind: str, names: Sequence[str]) -> None:
         """A side, front or top view in the viewports ``names``, rendered once."""
         for name in names:
             self.viewports[name].set_camera_preset(kind)
@@ -257,7 +260,7 @@ class ViewportGrid(QtWidgets.QFrame):
         self.render()
         return np.asarray(self.plotter.screenshot(return_img=True))[:, :, :3]
 
-    def viewport_at(self, x, y):
+    def viewport_at(self, x: float, y: float) -> Viewport | None:
         """The viewport under widget position (x, y), or None."""
         for v in self.viewports.values():
             if v.rect().contains(int(x), int(y)):

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import os
 import time
+from typing import Any
 
 from qtpy import QtCore, QtGui, QtWidgets
 
@@ -43,11 +44,13 @@ class Splash(QtWidgets.QWidget):
         The steps shown so far (tests read them).
     """
 
-    def __init__(self, n_steps: int = 3, parent=None):
+    def __init__(self, n_steps: int = 3, parent: QtWidgets.QWidget | None = None) -> None:
         super().__init__(parent, QtCore.Qt.WindowType.SplashScreen | QtCore.Qt.WindowType.FramelessWindowHint)
         self.setObjectName("startup_splash")
         self.setWindowTitle("motionviewer")
         self.painted = False
+        #: the splash had painted before the main window was built (set by boot_window; tests read it)
+        self.painted_before_window = False
         self.steps: list = []
         self.setStyleSheet("QWidget#startup_splash { background: #262a33; } QLabel { color: #e8e8e8; }")
         lay = QtWidgets.QVBoxLayout(self)
@@ -68,7 +71,7 @@ class Splash(QtWidgets.QWidget):
         lay.addWidget(self.bar)
         self.setFixedSize(460, 220)
 
-    def paintEvent(self, event):  # noqa: N802 (Qt's name)
+    def paintEvent(self, event: Any) -> None:  # noqa: N802 (Qt's name)
         super().paintEvent(event)
         if not self.painted:
             self.painted = True

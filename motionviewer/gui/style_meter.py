@@ -10,6 +10,8 @@ each basic motion of A shows why exchanging a deep level changes little: it carr
 
 from __future__ import annotations
 
+from typing import Sequence
+
 from qtpy import QtCore, QtWidgets
 
 from motionviewer.core.style import FEATURES
@@ -26,14 +28,14 @@ LABELS = {"trunk_lean": "trunk lean", "head_pitch": "head pitch", "knee_range_l"
           "step_width": "step width", "pelvis_bob": "pelvis bob", "elbow_flexion": "elbow flexion"}
 
 
-def feature_text(value, unit: str) -> str:
+def feature_text(value: float | None, unit: str) -> str:
     """A feature's value as short text: degrees to 0.1, metres as millimetres."""
     if value is None:
         return "-"
     return f"{float(value) * 1000:.0f} mm" if unit == "m" else f"{float(value):.1f}°"
 
 
-def share_text(share) -> str:
+def share_text(share: float | None) -> str:
     """The share of the gap as text (``-`` where A and B hardly differ)."""
     return "A ≈ B" if share is None else f"{100 * float(share):.0f}%"
 
@@ -41,7 +43,7 @@ def share_text(share) -> str:
 class StyleMeter(QtWidgets.QWidget):
     """A grid: feature | A | B | result | share of the gap (a bar); then the basic motions' energy."""
 
-    def __init__(self, parent=None) -> None:
+    def __init__(self, parent: QtWidgets.QWidget | None = None) -> None:
         super().__init__(parent)
         lay = QtWidgets.QVBoxLayout(self)
         grid = QtWidgets.QGridLayout()
@@ -80,7 +82,7 @@ class StyleMeter(QtWidgets.QWidget):
         lay.addStretch(1)
         self.set_style(None)
 
-    def set_style(self, style: dict | None, energy_share=None) -> None:
+    def set_style(self, style: dict | None, energy_share: Sequence[float] | None = None) -> None:
         """Show a result's ``metrics["style"]`` (None clears) and its basic motions' energy shares."""
         for key, (cells, bar) in self.rows.items():
             unit = FEATURES[key].unit

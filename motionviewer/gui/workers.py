@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import logging
 import threading
+from typing import Any, Callable
 
 from qtpy import QtCore, QtWidgets
 
@@ -65,7 +66,7 @@ class Worker(QtCore.QObject):
     failed = QtCore.Signal(int, str)
     busy_changed = QtCore.Signal(bool)
 
-    def __init__(self, parent=None):
+    def __init__(self, parent: QtCore.QObject | None = None) -> None:
         super().__init__(parent)
         self.pool = QtCore.QThreadPool(self)
         self.pool.setMaxThreadCount(1)
@@ -78,7 +79,7 @@ class Worker(QtCore.QObject):
     def busy(self) -> bool:
         return self._running is not None or self._pending is not None
 
-    def submit(self, fn) -> int:
+    def submit(self, fn: Callable[[], Any]) -> int:
         """Queue ``fn()``; returns its generation. An older waiting request is dropped."""
         self.generation += 1
         task = _Task(self.generation, fn)
@@ -128,13 +129,14 @@ class Worker(QtCore.QObject):
         if not stale:
             self.failed.emit(generation, message)
 
-    def wait(self, msecs=5000) -> bool:
+    def wait(self, msecs: int = 5000) -> bool:
         """Block until the running task ends (used on close)."""
         self._pending = None
         return self.pool.waitForDone(int(msecs))
 
 
-def run_off_thread(fn, waiting=None, label="motionviewer-open"):
+def run_off_thread(fn: Callable[[], Any], waiting: Callable[[], None] | None = None,
+                   label: str = "motionviewer-open") -> Any:
     """``fn()`` on a helper thread while the GUI keeps painting; returns or raises its outcome.
 
     Reading a 120 fps capture and preparing a pair take 0.2-0.5 s (more under load). The window
@@ -158,7 +160,7 @@ def run_off_thread(fn, waiting=None, label="motionviewer-open"):
         if waiting is not None:
             waiting()
         app = QtWidgets.QApplication.instance()
-        while thread.is_alive():
+        while thread.is_alive() and app is not None:
             app.processEvents(QtCore.QEventLoop.ProcessEventsFlag.ExcludeUserInputEvents, 30)
             thread.join(0.02)
     if "error" in box:

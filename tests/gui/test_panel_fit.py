@@ -116,8 +116,13 @@ def _tick_rects(plot_widget):
     return rects
 
 
-def test_dtw_plot_tick_labels_do_not_overlap_at_1280x720(window):
-    w = window
+@pytest.mark.parametrize("pair", ["demo", "bandai"])
+def test_dtw_plot_tick_labels_do_not_overlap_at_1280x720(make_window, wait_result, bandai_normal, bandai_old, pair):
+    # on the Bandai walks the heights span 0.1-0.28 m: in the ~30 px tall lower plot pyqtgraph
+    # put 0.15, 0.20 and 0.25 on top of each other
+    clips = ("demo:neutral", "demo:limp-left") if pair == "demo" else (str(bandai_normal), str(bandai_old))
+    w = make_window(*clips, size=(1280, 720))
+    wait_result(w)
     _settle()
     rects = _tick_rects(w.plot)
     assert len(rects) >= 8  # both plots' frame axes and the heights are labelled
