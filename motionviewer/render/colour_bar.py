@@ -29,7 +29,7 @@ class ColourBar:
     """
 
     def __init__(self, renderer: Any, font_size: int = 12) -> None:
-        import vtk  # type: ignore[import-untyped]  # (VTK ships no annotations)
+        import vtk
 
         self.lut = vtk.vtkLookupTable()
         n = 256
