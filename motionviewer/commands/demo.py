@@ -45,7 +45,7 @@ def _list():
     print("  options: " + ", ".join(f"{k} in [{lo}, {hi}]" if integer else f"{k} in [{lo:g}, {hi:g}]"
                                     for k, (lo, hi, integer) in OPTION_RANGES.items()))
     print("presets (motionviewer demo NAME):")
-    problems = {}
+    problems: dict[str | None, str] = {}
     presets = load_presets(problems=problems)
     for name, pr in presets.items():
         p = pr.params
@@ -55,8 +55,8 @@ def _list():
         print(f"  {name:<15} {_printable(pr.a)} vs {_printable(pr.b)}  [{params}]")
         if pr.description:
             print(f"  {'':<15} {_printable(pr.description)}")
-    for name, msg in problems.items():  # the rest of the list stays usable
-        print(f"motionviewer demo: warning: skipped {'the presets file' if name is None else 'a preset'}: "
+    for key, msg in problems.items():  # the rest of the list stays usable
+        print(f"motionviewer demo: warning: skipped {'the presets file' if key is None else 'a preset'}: "
               f"{_printable(msg)}", file=sys.stderr)
     from motionviewer.demos import DEMOS
 
@@ -75,7 +75,7 @@ def _preset(name):
     from motionviewer.core.errors import MotionViewerError, ParameterError
     from motionviewer.demos.presets import load_presets
 
-    problems = {}
+    problems: dict[str | None, str] = {}
     presets = load_presets(problems=problems)
     if name in problems:
         raise MotionViewerError(problems[name])

@@ -28,9 +28,13 @@ import numpy.typing as npt
 from motionviewer.core.lite import binary_closing, binary_opening  # scipy.ndimage costs 0.1-0.25 s of start-up
 
 __all__ = ["detect_contacts", "blend_contacts", "contact_correction", "plant_references", "lock_feet", "two_bone_ik",
-           "SIDES"]
+           "SIDES", "FootReference"]
 
 SIDES = ("l", "r")
+
+#: one side's planted reference (:func:`plant_references`): its foot joints, their reference
+#: positions (F, J, 3) and A's contacts (F,)
+FootReference = tuple[list[int], npt.NDArray[np.float64], npt.NDArray[np.bool_]]
 
 
 def _idx(names, n):
@@ -207,7 +211,7 @@ def contact_correction(res: npt.NDArray[np.float64], ref: npt.NDArray[np.float64
 
 def plant_references(reference: npt.NDArray[np.float64], reference_contacts: npt.NDArray[np.bool_],
                      joint_names: Sequence[str], floor: Mapping[str, float],
-                     alternative: npt.NDArray[np.float64] | None = None) -> dict[str, tuple[list[int], npt.NDArray[np.float64], npt.NDArray[np.bool_]]]:
+                     alternative: npt.NDArray[np.float64] | None = None) -> dict[str, FootReference]:
     """How each foot joint should move while planted, per side: ``{side: (joints, ref (F, J, 3), A's contacts)}``.
 
     A's joint where A is planted; elsewhere its ground position is A's but its height is B's (in
@@ -232,7 +236,7 @@ def plant_references(reference: npt.NDArray[np.float64], reference_contacts: npt
 
 def lock_feet(positions: npt.NDArray[np.float64], joint_names: Sequence[str], lengths: npt.NDArray[np.float64],
               contacts: npt.NDArray[np.bool_], floor: Mapping[str, float],
-              references: Mapping[str, tuple[list[int], npt.NDArray[np.float64], npt.NDArray[np.bool_]]],
+              references: Mapping[str, FootReference],
               plant: bool = True) -> npt.NDArray[np.float64]:
     """Plant contact feet, keep feet above the floor, re-solve the knees.
 

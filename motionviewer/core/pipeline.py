@@ -31,7 +31,7 @@ import logging
 import threading
 import time
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
@@ -274,7 +274,8 @@ class Session:
         self._decomp_metrics: dict[tuple[Any, ...], dict[str, Any]] = {}
         self._feet: dict[tuple[Any, ...], Any] = {}
         self._residual: dict[tuple[Any, ...], Any] = {}
-        self._styles: dict[tuple[Any, ...], Any] = {}
+        # A's and B's style features, or False where a joint they need is absent
+        self._styles: dict[tuple[Any, ...], tuple[dict[str, float], dict[str, float]] | Literal[False]] = {}
 
     # -- stages ---------------------------------------------------------------------------
     def _canonical(self, fps):

@@ -95,7 +95,7 @@ def set_bone_lengths(positions: npt.NDArray[np.float64], parents: Sequence[int],
 @functools.lru_cache(maxsize=64)
 def _tree_levels(parents):
     """Joints grouped by depth below the root, as (joints, their parents) index arrays per level."""
-    depth = []
+    depth: list[int] = []
     for j, p in enumerate(parents):
         depth.append(0 if p < 0 else depth[p] + 1)
     levels = []

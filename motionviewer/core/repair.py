@@ -159,7 +159,8 @@ def repair(X: npt.NDArray[np.float64], W: npt.NDArray[np.float64], C: npt.NDArra
     X = np.asarray(X, dtype=float)
     empty, pairs = find_degenerate(W, C)
     e0 = float(np.sum((X - W @ C) ** 2))
-    report: dict[str, Any] = {"empty": empty, "pairs": pairs, "seeded": [], "energy_before": e0, "energy_after": e0, "kept": False}
+    report: dict[str, Any] = {"empty": empty, "pairs": pairs, "seeded": [], "energy_before": e0, "energy_after": e0,
+                              "kept": False}
     if not empty and not pairs:
         return W, C, report
     W2, C2 = np.array(W, dtype=float), np.array(C, dtype=float)

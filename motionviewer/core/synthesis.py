@@ -79,8 +79,8 @@ def core_components(C: npt.NDArray[np.float64]) -> tuple[npt.NDArray[np.float64]
     return U * S, Vt
 
 
-def match_components(C1: npt.NDArray[np.float64],
-                     C2: npt.NDArray[np.float64]) -> tuple[npt.NDArray[np.intp], npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+def match_components(C1: npt.NDArray[np.float64], C2: npt.NDArray[np.float64],
+                     ) -> tuple[npt.NDArray[np.intp], npt.NDArray[np.float64], npt.NDArray[np.float64]]:
     """Pair each component of clip 1 with one of clip 2 (Hungarian matching on |cosine|).
 
     Parameters

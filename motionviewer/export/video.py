@@ -219,7 +219,8 @@ class _Gif:
         self.frames = []  # nothing to encode for a cancelled export
 
 
-def write_video(path: str | os.PathLike[str], motions: Sequence[Motion] | None, captions: Sequence[str] | None = None, *,
+def write_video(path: str | os.PathLike[str], motions: Sequence[Motion] | None,
+                captions: Sequence[str] | None = None, *,
                 size: tuple[int, int] = (1280, 480), fps: float | None = None, frames: int | None = None,
                 progress: Callable[[int, int], object] | None = None,
                 segments: Sequence[tuple[Sequence[Motion], Sequence[str] | None]] | None = None, trails: bool = True,

@@ -229,7 +229,7 @@ class _Trail:
 
     def update(self, positions, frame):
         idx = np.clip(np.arange(frame - self.length + 1, frame + 1), 0, len(positions) - 1)
-        self._points[:] = positions[idx, self.joint]
+        self._points[:] = positions[idx, self.joint]  # type: ignore[index]  # pyvista_ndarray's stub takes no slice
         self.mesh.GetPoints().Modified()
 
 

@@ -331,7 +331,7 @@ def _parse_bonedata(sk, section, path):
         if toks[0].lower() != "begin":
             raise MotionFormatError(f"found {toks[0][:40]!r}", path, n, "'begin' of a bone")
         begin = n
-        fields = {}
+        fields: dict[str, tuple] = {}  # entry: (line, words[, lines used])
         k += 1
         while True:
             if k >= len(body):
@@ -395,7 +395,7 @@ def _make_bone(fields, begin, path):
         if len(toks) != 4:
             raise MotionFormatError(f"axis of {name} has {len(toks)} entries", path, n, "three angles and an order, e.g. '0 0 20 XYZ'")
         axis_order = _axis_order(toks[3], path, n)
-    dofs = ()
+    dofs: tuple[str, ...] = ()
     if "dof" in fields:
         n, toks = fields["dof"]
         dofs = tuple(t.lower() for t in toks)
@@ -427,8 +427,8 @@ def _parse_hierarchy(sk, section, path):
     if not body or body[0][1][0].lower() != "begin":
         where = body[0][0] if body else n0
         raise MotionFormatError("the hierarchy does not open with 'begin'", path, where, "'begin'")
-    children = {"root": []}
-    first_line = {}  # first hierarchy line of each parent, to point at a cycle
+    children: dict[str, list[str]] = {"root": []}
+    first_line: dict[str, int] = {}  # first hierarchy line of each parent, to point at a cycle
     closed = False
     for n, toks in body[1:]:
         if toks[0].lower() == "end":

@@ -81,7 +81,8 @@ def _local_rotations(bvh):
     """Per joint, the (F, 3, 3) local rotation from its rotation channels (``None`` if it has none),
     and the (F, 3) local translation where it has position channels (``None`` otherwise)."""
     starts = bvh.channel_slices()
-    rots, trans = [], []
+    rots: list[Any] = []  # scipy Rotation, or None
+    trans: list[np.ndarray | None] = []
     for j, chans in enumerate(bvh.channels):
         s = starts[j]
         axes = "".join(c[0].upper() for c in chans if c.lower().endswith("rotation"))
@@ -108,7 +109,9 @@ def _quaternions(rot) -> np.ndarray:
 
 def _bone_mesh(rest, parents):
     """Vertices (V, 3), joint index per vertex (V,), triangles (T, 3) of a double pyramid per bone."""
-    verts, joints, tris = [], [], []
+    verts: list[np.ndarray] = []
+    joints: list[int] = []
+    tris: list[tuple[int, int, int]] = []
     for j, p in enumerate(parents):
         if p < 0:
             continue
@@ -318,7 +321,7 @@ def _skeleton(doc, path):
         return d
 
     # the skin's own order where it lists parents first (motionviewer's files do), else by depth
-    first = {j: k for k, j in enumerate(joints)}
+    first: dict[int | None, int] = {j: k for k, j in enumerate(joints)}  # None: a root's parent
     in_order = all(first.get(parent_node.get(j), -1) < first[j] for j in joints)
     order = joints if in_order else sorted(joints, key=depth)
     for k, j in enumerate(order):
@@ -344,7 +347,7 @@ def _sampled(doc, binary, path, order):
     anim = anims[0]
     channels = anim.get("channels", [])
     samplers = anim.get("samplers", [])
-    inputs = {}
+    inputs: dict[int, np.ndarray] = {}  # accessor: key times
     for ch in channels:
         s = samplers[ch["sampler"]]
         inputs.setdefault(s["input"], _accessor(doc, binary, s["input"], path, "SCALAR")[:, 0])
