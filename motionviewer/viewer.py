@@ -30,7 +30,7 @@ from __future__ import annotations
 import dataclasses
 import logging
 from dataclasses import dataclass, field
-from typing import Any, Callable, Mapping, Sequence, Union
+from typing import Any, Callable, Mapping, Sequence, TypeVar, Union, overload
 
 import numpy as np
 
@@ -337,6 +337,7 @@ class Failed:
 
 Event = Union[PairOpened, ParamsChanged, AlignmentChanged, DecompositionStarted, ResultReady, CamerasReset, CameraPreset,
               OptionsChanged, InspectorChanged, DemoApplied, HistoryChanged, Failed]
+_E = TypeVar("_E")  # one kind of event, for subscribe
 
 
 # -- pure helpers ----------------------------------------------------------------------------
@@ -471,7 +472,14 @@ class ViewerModel:
         self._last_fields: frozenset | None = None
 
     # -- events ------------------------------------------------------------------------------
-    def subscribe(self, callback: Callable[[Event], None], *kinds: type) -> None:
+    # overloads: a callback for one kind of event is typed for that kind (mypy checks its use)
+    @overload
+    def subscribe(self, callback: Callable[[_E], object], kind: type[_E], /) -> None: ...
+
+    @overload
+    def subscribe(self, callback: Callable[[Event], object], *kinds: type) -> None: ...
+
+    def subscribe(self, callback: Callable[[Any], object], *kinds: type) -> None:
         """Call ``callback(event)`` for every event (or only those of ``kinds``)."""
         self._listeners.append((callback, kinds))
 

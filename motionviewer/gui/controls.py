@@ -203,19 +203,20 @@ class FloatSlider(QtWidgets.QWidget):
 
 def _widget(spec):
     """The panel widget of one row of the parameter table (its range and tooltip from the row)."""
+    w: QtWidgets.QWidget
     if spec.widget == "slider":
         w = FloatSlider(spec.low, spec.high, 100, 2)
     elif spec.widget == "spin":
-        w = QtWidgets.QSpinBox()
-        w.setRange(int(spec.low), int(spec.high))
+        w = spin = QtWidgets.QSpinBox()
+        spin.setRange(int(spec.low), int(spec.high))
     elif spec.widget == "combo":
-        w = QtWidgets.QComboBox()
+        w = combo = QtWidgets.QComboBox()
         # the panel must fit the right column at 1280 pixels: combos shrink to 12 characters (the
         # full text is in the list and the tooltip) rather than widen the dock
-        w.setSizeAdjustPolicy(QtWidgets.QComboBox.SizeAdjustPolicy.AdjustToMinimumContentsLengthWithIcon)
-        w.setMinimumContentsLength(12)
+        combo.setSizeAdjustPolicy(QtWidgets.QComboBox.SizeAdjustPolicy.AdjustToMinimumContentsLengthWithIcon)
+        combo.setMinimumContentsLength(12)
         for choice, label in zip(spec.choices, spec.labels or spec.choices):
-            w.addItem(label, choice)
+            combo.addItem(label, choice)
     elif spec.widget == "check":
         w = QtWidgets.QCheckBox()
     else:  # pragma: no cover - a table row with an unknown widget kind
@@ -325,9 +326,9 @@ class ControlsPanel(QtWidgets.QWidget):
             w = _widget(spec)
             self.widgets[spec.name] = w
             setattr(self, spec.name, w)
-            (form if spec.name in ESSENTIAL else advanced_form).addRow(spec.label, w)
+            (form if spec.name in ESSENTIAL else advanced_form).addRow(spec.label or spec.name, w)
             self._connect(spec, w)
-        names = ", ".join(s.label for s in TABLE if s.widget and s.name not in ESSENTIAL)
+        names = ", ".join(s.label or s.name for s in TABLE if s.widget and s.name not in ESSENTIAL)
         self.advanced_button.setText("Advanced")
         self.advanced_button.setToolTip(f"the method's other choices: {names}")
         self.advanced_button.toggled.connect(self.set_advanced_open)

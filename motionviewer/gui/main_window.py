@@ -171,7 +171,7 @@ class MainWindow(QtWidgets.QMainWindow):
         for v in self.views.values():
             v.camera_moved.connect(self._on_camera_moved)
         self.clock.frame_changed.connect(lambda f: self.show_frame(f, playing=self.clock.playing))
-        self.clock.playing_changed.connect(lambda playing: playing or self.show_frame(self.clock.frame))
+        self.clock.playing_changed.connect(lambda playing: None if playing else self.show_frame(self.clock.frame))
         self.plot.frame_clicked.connect(self.clock.seek)
         self.inspector.selection_changed.connect(self._on_inspector_widget)
         self.worker.finished.connect(lambda generation, _pair: m.decomposed())
