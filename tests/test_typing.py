@@ -17,15 +17,9 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = ROOT / "motionviewer"
 
-#: files whose owners are annotating them in this session (issue 11: the viewer helper gui/ and
-#: viewer.py, the lead decomposition.py); each leaves the list when its file is done, so that the
-#: test covers the whole package (pyproject.toml's mypy override names those mypy does not pass yet)
-PENDING: set[str] = {
-    "motionviewer/viewer.py",
-    *(f"motionviewer/gui/{name}.py" for name in (
-        "alignment_plot", "app", "controls", "demo_panel", "exports", "inspector", "main_window", "menus",
-        "playback", "settings", "skeleton_view", "splash", "style_meter", "workers")),
-}
+#: files left out of the check, with the reason (none: every module of the package is annotated;
+#: a file being annotated by its owner may be listed here meanwhile)
+PENDING: set[str] = set()
 
 
 def _params(fn: ast.FunctionDef | ast.AsyncFunctionDef, method: bool) -> list[ast.arg]:
