@@ -150,7 +150,7 @@ def main(argv=None):
     a, b, what = clips()
     print(f"clips: {what}")
     mv("view", "--screenshot", DOCS / "screenshot.png", "--frame", 40, "--size", "1500x950")
-    viewer_overlay(a, b, DOCS / "viewer-style.png")
+    viewer_overlay(a, b, DOCS / "viewer-style.png", size="1280x720")  # the size the layout is made to fit
     mv("view", a, b, "--screenshot", DOCS / "viewer.png", "--frame", 40, "--size", "1400x860")
     mv("view", a, b, "--screenshot", DOCS / "viewer-plot.png", "--frame", 40, "--size", "1400x860", "--viewport", "plot")
     mv("video", a, b, "--out", DOCS / "walk.gif", "--size", "840x315", "--fps", "15", "--frames", "45", "--no-progress",

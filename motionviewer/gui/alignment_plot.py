@@ -93,8 +93,14 @@ def _flat(signal):
 _SPACED_AXIS: Any = None
 
 
+def _next_step(step: float) -> float:
+    """The next round tick step above ``step`` (1, 2, 5 times a power of ten)."""
+    mag = 10.0 ** np.floor(np.log10(step) + 1e-9)
+    return next(m * mag for m in (2.0, 5.0, 10.0) if m * mag > step * (1 + 1e-9))
+
+
 def _spaced_axis(pg: Any) -> Any:
-    """A vertical pyqtgraph axis whose labelled ticks are at least two text lines apart.
+    """A vertical pyqtgraph axis whose labelled ticks are at least 1.5 text lines apart.
 
     pyqtgraph always labels its coarsest tick level, however little room there is: in the lower
     plot (about 30 px tall at 1280 x 720) the Bandai walks' heights got 0.15, 0.20 and 0.25 drawn
@@ -111,12 +117,28 @@ def _spaced_axis(pg: Any) -> Any:
                 if not levels or span <= 0 or size <= 0:
                     return levels
                 font = self.style.get("tickFont") or self.font()
-                room = 2.0 * QtGui.QFontMetrics(font).height()  # pixels a label needs, gap included
+                room = 1.5 * QtGui.QFontMetrics(font).height()  # pixels a label needs, gap included
                 step = float(levels[0][0])
                 while step * size / span < room:
-                    mag = 10.0 ** np.floor(np.log10(step))
-                    step = next(m * mag for m in (2.0, 5.0, 10.0) if m * mag > step * (1 + 1e-9))
+                    wider = _next_step(step)
+                    if np.floor(maxVal / wider) < np.ceil(minVal / wider):  # none left in view:
+                        # one label, a tick nearest the middle (a spacing past the range draws
+                        # only its offset)
+                        # (at pyqtgraph's own step: a coarser one could put it near an edge,
+                        # where pyqtgraph drops a label that does not fit the axis)
+                        first = float(levels[0][0])
+                        middle = np.round((minVal + maxVal) / 2 / first) * first
+                        self.single_places = max(0, int(np.ceil(-np.log10(first) - 1e-9)))
+                        return [(100.0 * span, float(min(max(middle, minVal), maxVal)))]
+                    step = wider
+                self.single_places = None
                 return [(step, 0.0)]
+
+            def tickStrings(self, values: list, scale: float, spacing: float) -> list:  # noqa: N802 - pyqtgraph's
+                places = getattr(self, "single_places", None)
+                if places is None:  # pyqtgraph's own digits, from the spacing
+                    return super().tickStrings(values, scale, spacing)
+                return [f"{v * scale:.{places}f}" for v in values]  # one label: the step's digits
 
         _SPACED_AXIS = SpacedAxis
     return _SPACED_AXIS

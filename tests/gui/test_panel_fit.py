@@ -125,7 +125,8 @@ def test_dtw_plot_tick_labels_do_not_overlap_at_1280x720(make_window, wait_resul
     wait_result(w)
     _settle()
     rects = _tick_rects(w.plot)
-    assert len(rects) >= 8  # both plots' frame axes and the heights are labelled
+    assert len(rects) >= 8  # both plots' frame axes are labelled
+    assert any(t.startswith("left:") for t, _ in rects), "the heights lost every label"
     overlapping = [(a, b) for (a, ra), (b, rb) in itertools.combinations(rects, 2) if ra.intersects(rb)]
     assert not overlapping, overlapping
     area = QtCore.QRectF(w.plot.widget.rect())
