@@ -111,6 +111,8 @@ def _spaced_axis(pg: Any) -> Any:
     global _SPACED_AXIS
     if _SPACED_AXIS is None:
         class SpacedAxis(pg.AxisItem):
+            single_places: int | None = None  # decimals of a lone label, else None
+
             def tickSpacing(self, minVal: float, maxVal: float, size: float) -> list:  # noqa: N802,N803 - pyqtgraph's
                 levels = super().tickSpacing(minVal, maxVal, size)
                 span = float(maxVal - minVal)
