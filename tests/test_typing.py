@@ -10,6 +10,10 @@ functions are called across the package).
 from __future__ import annotations
 
 import ast
+import importlib.util
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -96,3 +100,13 @@ def test_every_module_is_checked() -> None:
     rels = {str(p.relative_to(ROOT)) for p in _modules()}
     assert {"motionviewer/cli.py", "motionviewer/core/pipeline.py", "motionviewer/gui/main_window.py"} <= rels
     assert PENDING <= rels, f"PENDING names files that do not exist: {sorted(PENDING - rels)}"
+
+
+@pytest.mark.skipif(importlib.util.find_spec("mypy") is None, reason="mypy is not installed (pip install -e '.[test]')")
+def test_mypy_passes() -> None:
+    # the same check as .ci/run's mypy step, with the same cache (so CI's step runs warm, under a
+    # second, after this): a change that breaks it fails the test suite before it reaches main
+    cache = os.environ.get("MYPY_CACHE_DIR") or str(Path.home() / ".cache" / "motionviewer-ci" / "mypy")
+    run = subprocess.run([sys.executable, "-m", "mypy", "--cache-dir", cache, "motionviewer"], cwd=ROOT,
+                         capture_output=True, text=True)
+    assert run.returncode == 0, f"mypy found problems (python3 -m mypy motionviewer):\n{run.stdout}{run.stderr}"
