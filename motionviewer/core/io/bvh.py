@@ -633,8 +633,12 @@ class _FkPlan:
         self.row[self.order] = np.arange(nj)
         parents = np.asarray(bvh.parents, dtype=int).reshape(-1)
         bounds = np.concatenate([[0], np.flatnonzero(np.diff(depth[self.order])) + 1, [nj]]) if nj else [0]
-        self.levels = [(slice(a, b), np.where(parents[self.order[a:b]] < 0, -1, self.row[parents[self.order[a:b]]]))
-                       for a, b in zip(bounds[:-1], bounds[1:])]
+        #: each row's parent row (-1 for the root); a depth's parents are a view of it
+        self.parent_row = np.where(parents[self.order] < 0, -1, self.row[parents[self.order]]) if nj else parents
+        self.n_levels = len(bounds) - 1
+        # a deep tree is composed by pointer jumping and needs no list of its depths
+        self.levels = [] if self.n_levels > _JUMP_DEPTH else [
+            (slice(a, b), self.parent_row[a:b]) for a, b in zip(bounds[:-1], bounds[1:])]
         self._channels(bvh)
         self.offsets = np.asarray(bvh.offsets, dtype=float).reshape(-1, 3)[self.order]
         # about 8,000 joint-frames per block, the fastest of 2,000 to 1,000,000 on a CMU take: the
@@ -690,18 +694,17 @@ class _FkPlan:
         pr, pc, pcol = self.pos_chan
         if len(pr):
             local_t[pr, pc] = mt[pcol]
+        if self.n_levels > _JUMP_DEPTH:
+            return _compose_by_jumping(local_r, local_t, self.parent_row)
         rot = np.empty_like(local_r)
         pos = np.empty_like(local_t)
         for sl, par in self.levels:
             if par[0] < 0:
                 rot[sl], pos[sl] = local_r[sl], local_t[sl]
                 continue
-            # einsum: 1.5-1.9x faster than three broadcast products for a depth of 3-5 joints
             rp = rot[par]
-            np.einsum("nijf,njkf->nikf", rp, local_r[sl], out=rot[sl])
-            p = pos[sl]
-            np.einsum("nijf,njf->nif", rp, local_t[sl], out=p)
-            p += pos[par]
+            rot[sl] = _rotate(rp, local_r[sl])
+            pos[sl] = pos[par] + _apply(rp, local_t[sl])
         return pos, rot
 
     def store(self, out, pos, rot, which):
@@ -720,6 +723,47 @@ class _FkPlan:
         ends += rp[:, :, 2] * off[:, 2, None, None]
         ends += pos[rows]
         out[:, nj:] = ends.transpose(2, 0, 1)
+
+
+#: more tree depths than this are composed by pointer jumping (a deep chain would otherwise be one
+#: Python step per level: 1.5 s for a 100,000-deep chain)
+_JUMP_DEPTH = 64
+
+
+def _compose_by_jumping(local_r, local_t, parent_row):
+    """World rotations (J, 3, 3, F) and positions (J, 3, F) from local ones by pointer jumping:
+    each round composes every joint's transform with its current ancestor's and moves the
+    ancestor pointer up as far again, so ceil(log2(depth + 1)) vectorised rounds replace one step
+    per level. ``parent_row`` (J,) is each row's parent row, -1 for the root."""
+    rot, pos = local_r.copy(), local_t.copy()
+    anc = parent_row.copy()
+    live = np.flatnonzero(anc >= 0)
+    while len(live):
+        a = anc[live]
+        ra = rot[a]  # every gather reads the previous round's values before any is written
+        pos[live] = pos[a] + _apply(ra, pos[live])
+        rot[live] = _rotate(ra, rot[live])
+        anc[live] = anc[a]
+        live = live[anc[live] >= 0]
+    return pos, rot
+
+
+def _rotate(a, b):
+    """``a @ b`` for stacks of 3 x 3 matrices laid out (n, 3, 3, F).
+
+    einsum is 1.5-1.9x faster than three broadcast products over long runs of frames (a depth of
+    3-5 joints, 264 frames); with a few frames per joint, batched matmul is 3x faster than einsum.
+    """
+    if a.shape[-1] > 8:
+        return np.einsum("nijf,njkf->nikf", a, b)
+    return np.moveaxis(np.moveaxis(a, 3, 1) @ np.moveaxis(b, 3, 1), 1, 3)
+
+
+def _apply(a, v):
+    """``a @ v`` for matrices (n, 3, 3, F) and vectors (n, 3, F), as :func:`_rotate` chooses."""
+    if a.shape[-1] > 8:
+        return np.einsum("nijf,njf->nif", a, v)
+    return np.moveaxis((np.moveaxis(a, 3, 1) @ np.moveaxis(v, 2, 1)[..., None])[..., 0], 1, 2)
 
 
 _PLANE = {"X": (1, 2), "Y": (2, 0), "Z": (0, 1)}  # the columns an elementary rotation mixes
