@@ -232,7 +232,7 @@ ESSENTIAL = ("mode", "alpha", "k", "f", "levels", "level")
 def _compact_form() -> QtWidgets.QFormLayout:
     form = QtWidgets.QFormLayout()
     form.setContentsMargins(0, 0, 0, 0)
-    form.setVerticalSpacing(3)
+    form.setVerticalSpacing(2)
     return form
 
 
@@ -277,18 +277,20 @@ class ControlsPanel(QtWidgets.QWidget):
         super().__init__(parent)
         outer = self._outer = QtWidgets.QVBoxLayout(self)
         outer.setContentsMargins(4, 4, 4, 4)
-        outer.setSpacing(4)
+        outer.setSpacing(2)
         outer.addWidget(self._build_parameters())
         self.busy = QtWidgets.QProgressBar()
         self.busy.setRange(0, 0)  # indeterminate
         self.busy.setTextVisible(False)
-        self.busy.setMaximumHeight(8)
+        self.busy.setMaximumHeight(6)
+        # its room is kept while hidden, so the panel does not grow (and scroll at 1280 x 720)
+        # when a decomposition starts; what runs is said in the window's status bar and here in
+        # the bar's tooltip (a line of text under it cost the panel its last row)
+        policy = self.busy.sizePolicy()
+        policy.setRetainSizeWhenHidden(True)
+        self.busy.setSizePolicy(policy)
         self.busy.setVisible(False)
-        self.status = QtWidgets.QLabel("")
-        self.status.setWordWrap(True)
-        self.status.setVisible(False)
         outer.addWidget(self.busy)
-        outer.addWidget(self.status)
         # the metrics are docked by the window on their own (in the panel, at 1280 x 720 they
         # were scrolled away below the parameters)
         self.metrics_box = self._build_metrics()
@@ -423,8 +425,7 @@ class ControlsPanel(QtWidgets.QWidget):
     def set_busy(self, busy: bool, text: str = "") -> None:
         """Show or hide the busy indicator (a decomposition running in the worker)."""
         self.busy.setVisible(bool(busy))
-        self.status.setText(text)
-        self.status.setVisible(bool(text))  # an empty line would cost the panel its last row at 720 px
+        self.busy.setToolTip(text)
 
     def set_metrics(self, metrics: dict, timings_ms: dict | None = None, solver: str | None = None) -> None:
         """Show the metrics of a result (missing keys show ``-``) and the solver that ran."""

@@ -60,7 +60,7 @@ def _inside_viewport(widget, scroll):
     return widget.isVisible() and scroll.viewport().rect().contains(QtCore.QRect(top_left, widget.size()))
 
 
-def test_essential_controls_in_view_at_1280x720_without_scrolling(window):
+def test_essential_controls_in_view_at_1280x720_without_scrolling(window, qtbot):
     w = window
     assert (w.width(), w.height()) == (1280, 720)
     scroll = w.controls_dock.widget()
@@ -76,6 +76,12 @@ def test_essential_controls_in_view_at_1280x720_without_scrolling(window):
     for x in (w.bar.play_button, w.bar.slider):
         top_left = x.mapTo(w, QtCore.QPoint(0, 0))
         assert x.isVisible() and w.rect().contains(QtCore.QRect(top_left, x.size()))
+    # a decomposition's busy bar has its room kept: the panel does not grow and scroll meanwhile
+    w.set_params(k=12)
+    assert w.worker.busy and c.busy.isVisible()
+    _settle()
+    assert scroll.verticalScrollBar().maximum() == 0 and _inside_viewport(c.k, scroll)
+    qtbot.waitUntil(lambda: not w.worker.busy and w.result.params.k == 12, timeout=60000)
     # the method's other choices fold away, and unfold on demand (then the panel may scroll)
     assert not c.synthesis.isVisible() and not c.advanced_open
     c.advanced_button.click()
