@@ -32,7 +32,7 @@ import pytest
 from hypothesis import HealthCheck, event, example, given, settings
 from hypothesis import strategies as st
 
-from motionviewer.core.errors import MotionFormatError, MotionViewerError
+from motionviewer.core.errors import MotionViewerError
 
 N_EXAMPLES = int(os.environ.get("MOTIONVIEWER_FUZZ_EXAMPLES", "150"))
 HOSTILE = settings(max_examples=N_EXAMPLES, deadline=None, database=None,
