@@ -372,7 +372,9 @@ def _subset_plan(K):
     ``n = 2^K - 1`` subsets and ``k`` each subset's last element; the other three are the flat
     indices :func:`_whitening_rows` gathers and scatters with (they depend on K only, so cached).
     """
-    levels, pos, off = [], {(): -1}, 0
+    levels: list[tuple[Any, ...]] = []  # (S, parent, offset, k, gk, lin_last, lin_k)
+    pos: dict[tuple[int, ...], int] = {(): -1}
+    off = 0
     for r in range(1, K + 1):
         combos = list(itertools.combinations(range(K), r))
         S = np.array(combos, dtype=np.intp).reshape(-1, r)
@@ -602,7 +604,7 @@ def _numpy_components(G, B, n_keep, group, r_max):
         Z = Z.reshape(ng, group, -1).sum(1)
     gain = np.zeros((ng, r_max + 1))
     per_level = []
-    g = None
+    g = Z[:, :0]
     for r in range(1, r_max + 1):
         S, parent, off = levels[r - 1][:3]
         g = Z[:, off:off + len(S)] if r == 1 else np.take(g, parent, axis=1) + Z[:, off:off + len(S)]
