@@ -20,6 +20,7 @@ import os
 import re
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -32,7 +33,8 @@ from motionviewer.core.io.files import check_regular_file, decode_text, memory_b
 __all__ = ["BvhData", "read_bvh", "parse_bvh", "forward_kinematics", "joint_positions", "write_bvh", "format_bvh",
            "read_file_bytes", "decode_text", "split_lines"]
 
-_CHANNELS = {
+#: channel name -> (kind, which): a position channel's axis index, a rotation channel's axis letter
+_CHANNELS: dict[str, tuple[str, Any]] = {
     "xposition": ("pos", 0), "yposition": ("pos", 1), "zposition": ("pos", 2),
     "xrotation": ("rot", "X"), "yrotation": ("rot", "Y"), "zrotation": ("rot", "Z"),
 }
@@ -250,8 +252,12 @@ class _HierarchyParser:
         tok, line = self.next("the word HIERARCHY")
         if tok.upper() != "HIERARCHY":
             self.error(f"does not start with HIERARCHY but {tok[:40]!r}", "the word HIERARCHY", line)
-        names, parents, offsets, channels, end_sites = [], [], [], [], []
-        seen = {}
+        names: list[str] = []
+        parents: list[int] = []
+        offsets: list[Any] = []
+        channels: list[tuple[str, ...]] = []
+        end_sites: list[Any] = []
+        seen: dict[str, int] = {}
         tok, line = self.next("ROOT")
         if tok.upper() != "ROOT":
             self.error(f"found {tok!r}", "ROOT", line)
@@ -293,7 +299,7 @@ class _HierarchyParser:
             self.error(f"found {tok!r} after the hierarchy closed", "MOTION", line)
         if self.motion_line is None:
             raise MotionFormatError("has no MOTION section", self.path, len(self.lines), "MOTION after the hierarchy")
-        return BvhData(names, parents, np.array(offsets, dtype=float).reshape(-1, 3), channels, end_sites), self.motion_line
+        return BvhData(names, parents, np.array(offsets, dtype=np.float64).reshape(-1, 3), channels, end_sites), self.motion_line
 
     def _floats(self, p, n=3):
         """``n`` numbers from token ``p`` on, or None if one is not a number in range (the slow
@@ -370,7 +376,7 @@ class _HierarchyParser:
             self.error(f"channel count {count_tok!r} is not a whole number", "0 to 6 channels", cline)
         if not 0 <= count <= 6:
             self.error(f"channel count {count}", "0 to 6 channels", cline)
-        chans = []
+        chans: list[str] = []
         for _ in range(count):
             ctok, cl = self.next(f"{count} channel names")
             key = ctok.lower()
@@ -648,13 +654,18 @@ class _FkPlan:
 
     def _channels(self, bvh):
         starts = bvh.channel_slices() if self.n_joints else []
-        groups, pr, pc, pcol = {}, [], [], []
+        groups: dict[str, tuple[list[int], list[list[int]]]] = {}
+        pr: list[int] = []
+        pc: list[int] = []
+        pcol: list[int] = []
         for j, chans in enumerate(bvh.channels):
             axes, cols = "", []
             for c, name in enumerate(chans):
                 kind, which = _CHANNELS[name.lower()]
                 if kind == "pos":
-                    pr.append(self.row[j]), pc.append(which), pcol.append(starts[j] + c)
+                    pr.append(self.row[j])
+                    pc.append(which)
+                    pcol.append(starts[j] + c)
                 else:
                     axes += which
                     cols.append(starts[j] + c)
@@ -664,14 +675,15 @@ class _FkPlan:
                 groups[axes][1].append(cols)
         self.groups = []
         for axes, (rs, cs) in groups.items():
-            rows, cols = np.array(rs), np.array(cs)
+            rows: Any = np.array(rs)  # an index array, or the slice it amounts to
+            cols_a = np.array(cs)
             by_row = np.argsort(rows)  # rows in order: a group holding every joint is one slice
-            rows, cols = rows[by_row], cols[by_row]
+            rows, cols_a = rows[by_row], cols_a[by_row]
             whole = len(rows) and rows[-1] - rows[0] == len(rows) - 1
-            self.groups.append((axes, slice(rows[0], rows[-1] + 1) if whole else rows, cols.T.copy()))
+            self.groups.append((axes, slice(rows[0], rows[-1] + 1) if whole else rows, cols_a.T.copy()))
         rotated = np.zeros(self.n_joints, dtype=bool)
-        for _, rs, _ in self.groups:
-            rotated[rs] = True
+        for _, joints, _ in self.groups:
+            rotated[joints] = True
         self.unrotated = np.flatnonzero(~rotated)
         self.pos_chan = (np.array(pr, dtype=int), np.array(pc, dtype=int), np.array(pcol, dtype=int))
 
