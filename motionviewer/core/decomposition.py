@@ -524,14 +524,15 @@ def _flat_plan(K):
     last = np.empty(n, np.int64)
     chain = np.zeros((n, K), np.int64)
     ends = np.zeros(K + 1, np.int64)
-    index = {}
-    for r, (S, *_rest) in enumerate(levels, start=1):
-        off = _rest[1]
-        for i, row in enumerate(map(tuple, S.tolist()), start=off):
-            index[row] = i
-            size[i], last[i] = r, row[-1]
-            chain[i, :r] = [index[row[:t + 1]] for t in range(r)]
+    prev_off = 0
+    for r, (S, parent, off, k, *_rest) in enumerate(levels, start=1):
+        rows = np.arange(off, off + len(S))
+        size[rows], last[rows] = r, k
+        if r > 1:  # a subset's prefixes are its parent's, then itself
+            chain[rows, :r - 1] = chain[prev_off + parent, :r - 1]
+        chain[rows, r - 1] = rows
         ends[r] = off + len(S)
+        prev_off = off
     for a in (size, last, chain, ends):
         a.flags.writeable = False
     return size, last, chain, ends
