@@ -19,22 +19,11 @@ from motionviewer.cli import main
 DATA = Path(__file__).resolve().parent / "data"
 
 
-def _deep_bvh(depth):
+def _generators():
     spec = importlib.util.spec_from_file_location("make_bad_inputs", DATA / "make_bad_inputs.py")
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
-    return mod.deep_bvh(depth)
-
-
-def wide_bvh(n):
-    """One root with ``n`` children, each with an End Site (about 11 MB at 100,000)."""
-    out = ["HIERARCHY", "ROOT root", "{", "OFFSET 0 0 0", "CHANNELS 3 Zrotation Xrotation Yrotation"]
-    for i in range(n):
-        out += [f"JOINT j{i}", "{", f"OFFSET {i % 7} 1 0", "CHANNELS 3 Zrotation Xrotation Yrotation",
-                "End Site", "{", "OFFSET 0 1 0", "}", "}"]
-    out += ["}", "MOTION", "Frames: 2", "Frame Time: 0.033333"]
-    out += [" ".join(["10"] * (3 * n + 3))] * 2
-    return "\n".join(out) + "\n"
+    return mod
 
 
 def _info(capsys, path):
@@ -46,7 +35,7 @@ def _info(capsys, path):
 
 def test_info_on_100000_joints_side_by_side(tmp_path, capsys):
     path = tmp_path / "wide.bvh"
-    path.write_text(wide_bvh(100_000))
+    path.write_text(_generators().wide_bvh(100_000))
     info = _info(capsys, path)
     assert info["n_joints"] == 100_001 and len(info["end_sites"]) == 100_000
     assert info["parents"]["root"] is None and info["parents"]["j99999"] == "root"
@@ -56,7 +45,7 @@ def test_info_on_100000_joints_side_by_side(tmp_path, capsys):
 
 def test_info_on_a_100000_deep_chain(tmp_path, capsys):
     path = tmp_path / "deep.bvh"
-    path.write_text(_deep_bvh(100_000))
+    path.write_text(_generators().deep_bvh(100_000))
     info = _info(capsys, path)
     assert info["n_joints"] == 100_001
     assert info["parents"]["j0"] == "root" and info["parents"]["j99999"] == "j99998"

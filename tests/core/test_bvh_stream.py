@@ -93,32 +93,22 @@ def test_frame_data_that_cannot_fit_is_refused(monkeypatch):
     assert "half the memory available" in str(info.value)
 
 
-def _wide(n):
-    out = ["HIERARCHY", "ROOT root", "{", "OFFSET 0 0 0", "CHANNELS 3 Zrotation Xrotation Yrotation"]
-    for i in range(n):
-        out += [f"JOINT j{i}", "{", f"OFFSET {i % 7} 1 0", "CHANNELS 3 Zrotation Xrotation Yrotation",
-                "End Site", "{", "OFFSET 0 1 0", "}", "}"]
-    out += ["}", "MOTION", "Frames: 2", "Frame Time: 0.033333"]
-    out += [" ".join(["10"] * (3 * n + 3))] * 2
-    return "\n".join(out) + "\n"
-
-
 def test_wide_and_deep_hierarchies(tmp_path):
     """20,000 joints side by side and a 20,000-deep chain: no per-joint list search, no recursion
     (the 100,000-joint figures are in docs/reliability.md)."""
     from motionviewer.core.gait import generate  # noqa: F401 - only to keep the import cost out of the timing
 
-    wide = tmp_path / "wide.bvh"
-    wide.write_text(_wide(20_000))
-    b = read_bvh(wide)
-    assert len(b.names) == 20_001
-    pos = joint_positions(b, range(len(b.end_sites)))
-    assert pos.shape == (2, 40_001, 3) and np.isfinite(pos).all()
     import importlib.util
     from pathlib import Path
 
     spec = importlib.util.spec_from_file_location("mbi", Path(__file__).resolve().parents[1] / "data" / "make_bad_inputs.py")
     gen = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(gen)
+    wide = tmp_path / "wide.bvh"
+    wide.write_text(gen.wide_bvh(20_000))
+    b = read_bvh(wide)
+    assert len(b.names) == 20_001
+    pos = joint_positions(b, range(len(b.end_sites)))
+    assert pos.shape == (2, 40_001, 3) and np.isfinite(pos).all()
     deep = parse_bvh(gen.deep_bvh(20_000))
     assert joint_positions(deep, [0])[0, -1, 1] == pytest.approx(20_001 * 0.01)

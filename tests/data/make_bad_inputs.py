@@ -131,6 +131,17 @@ def deep_bvh(depth=5000, close=True) -> str:
     return "\n".join(out) + "\n"
 
 
+def wide_bvh(n=100_000) -> str:
+    """One root with ``n`` children side by side, each with an End Site (about 11 MB at 100,000)."""
+    out = ["HIERARCHY", "ROOT root", "{", "OFFSET 0 0 0", "CHANNELS 3 Zrotation Xrotation Yrotation"]
+    for i in range(n):
+        out += [f"JOINT j{i}", "{", f"OFFSET {i % 7} 1 0", "CHANNELS 3 Zrotation Xrotation Yrotation",
+                "End Site", "{", "OFFSET 0 1 0", "}", "}"]
+    out += ["}", "MOTION", "Frames: 2", "Frame Time: 0.033333"]
+    out += [" ".join(["10"] * (3 * n + 3))] * 2
+    return "\n".join(out) + "\n"
+
+
 def deep_asf(depth=5000, cycle=False) -> str:
     """A chain of ``depth`` bones; with ``cycle`` the last bone is also made the parent of the
     first of a detached ring (b_a -> b_b -> b_a) so that the hierarchy is cyclic."""
