@@ -16,6 +16,7 @@ import numpy as np
 import numpy.typing as npt
 
 from motionviewer.core.errors import MotionViewerError
+from motionviewer.render.colour_bar import ColourBar
 from motionviewer.render.skeleton import SIDE_COLORS, SkeletonActor
 
 if TYPE_CHECKING:  # for annotations only (imported where used, to keep start-up short)
@@ -282,7 +283,9 @@ class Stage:
         self.frame = 0
         #: translucent skeletons drawn with this one: key -> (SkeletonActor, Motion)
         self.ghosts: dict[str, tuple[SkeletonActor, Motion]] = {}
-        self.colour_bar: Any = None  # a ColourBar once shown
+        self.colour_bar: ColourBar | None = None  # built on first use
+        self._skeleton_visible = True
+        self._trails_wanted = True
         self.set_motion(motion, caption=caption, follow=follow)
 
     def _activate(self):
@@ -425,25 +428,23 @@ class Stage:
         self.skeleton.set_opacity(opacity)
         self.skeleton.set_base_color(color, apply=not keep_colors)
         self._skeleton_visible = bool(visible)
-        self.set_trails_visible(getattr(self, "_trails_wanted", True))
+        self.set_trails_visible(self._trails_wanted)
 
     def set_trails_visible(self, visible: bool) -> None:
         """Ankle trails on or off (drawn only while the skeleton itself is shown)."""
         self._trails_wanted = bool(visible)
         for t in self.trails:
-            t.actor.SetVisibility(self._trails_wanted and getattr(self, "_skeleton_visible", True))
+            t.actor.SetVisibility(self._trails_wanted and self._skeleton_visible)
 
     def show_colour_bar(self, title: str, clim: tuple, step: float | None = None) -> None:
         """A drawn colour bar (:class:`~motionviewer.render.colour_bar.ColourBar`) for the joints'
         values over ``clim``, built on first use."""
-        if getattr(self, "colour_bar", None) is None:
-            from motionviewer.render.colour_bar import ColourBar
-
+        if self.colour_bar is None:
             self.colour_bar = ColourBar(self.renderer)
         self.colour_bar.show(title, clim, step)
 
     def hide_colour_bar(self) -> None:
-        if getattr(self, "colour_bar", None) is not None:
+        if self.colour_bar is not None:
             self.colour_bar.hide()
 
     def set_joint_colors(self, values: npt.ArrayLike, clim: tuple[float, float] | None = None) -> None:
