@@ -22,14 +22,18 @@
 #include <Python.h>
 #include <math.h>
 #include <stdint.h>
+#include <stdlib.h>
 #include <string.h>
 
 typedef struct {
     const double *G, *B;          /* (K, K), (K, D) */
     Py_ssize_t K, D, group, ng, n_keep, r_max, n;
     const int64_t *size, *last, *chain;   /* per subset: |S|, last element, prefixes (n, K) */
-    double *Z, *L, *invd, *gain;  /* (n, D), (n, K), (n), (n, ng) */
+    const int64_t *uncle;         /* per subset: the subset without its second-to-last element */
+    double *Z, *L, *invd, *gain;  /* (n, D) unscaled coordinates, (n, K), (n), (n, ng) */
     double *best;                 /* (ng, r_max + 1) */
+    double *schur, *top, *zbuf;   /* (n), (ng), (D): Schur complements, a size's running maxima, spare */
+    int64_t *topi;                /* (ng): where those maxima are */
     int64_t *arg;                 /* (ng, r_max + 1) */
     double *val, *nval;           /* (n_keep + 1) each */
     int64_t *choice, *alloc;      /* (ng, n_keep + 1), (ng) */
@@ -52,47 +56,102 @@ static inline void axpy(double *restrict z, const double *restrict zq, double c,
     for (Py_ssize_t t = 0; t < d; t++) z[t] -= c * zq[t];
 }
 
-/* whitened coordinates, gains and the per-size maxima of every subset */
+/* whitened coordinates, gains and the per-size maxima of every subset
+ *
+ * Z holds each subset's unscaled coordinate u_S = d_S z_S. Of the sum b[k] - sum_t l_T[t] z_{T_t}
+ * that gives u_T, every term but the last is u_U's, with U = T without its second-to-last element
+ * (same last element k, same first r - 2 prefixes and coefficients), so
+ *
+ *     u_T = u_U - l_T[r-2] z_parent,     z_parent = u_parent / d_parent,
+ *
+ * one multiply-add per column and subset instead of r - 1, with the terms added in the same order
+ * as the explicit sum (the same bits). */
+/* one subset's coordinates and gains: u_T = u_U - c z_P with z_P = ip u_P, then the group sums
+ * of z_T = inv u_T on top of the parent's. The coordinates are stored plane by plane (x of every
+ * group, then y, then z), so every loop runs along contiguous memory and vectorises. */
+static inline void subset_gains(double *restrict u, double *restrict g, const double *restrict uu,
+                                const double *restrict up, const double *restrict gp, double c, double ip,
+                                double inv, Py_ssize_t ng, Py_ssize_t grp)
+{
+    for (Py_ssize_t x = 0; x < ng * grp; x++) u[x] = uu[x] - c * (up[x] * ip);
+    for (Py_ssize_t j = 0; j < ng; j++) { const double z = u[j] * inv; g[j] = gp[j] + z * z; }
+    for (Py_ssize_t t = 1; t < grp; t++) {
+        const double *ut = u + t * ng;
+        for (Py_ssize_t j = 0; j < ng; j++) { const double z = ut[j] * inv; g[j] += z * z; }
+    }
+}
+
+static inline void single_gains(double *restrict u, double *restrict g, double inv, Py_ssize_t ng, Py_ssize_t grp)
+{
+    for (Py_ssize_t j = 0; j < ng; j++) { const double z = u[j] * inv; g[j] = 0.0 + z * z; }
+    for (Py_ssize_t t = 1; t < grp; t++) {
+        const double *ut = u + t * ng;
+        for (Py_ssize_t j = 0; j < ng; j++) { const double z = ut[j] * inv; g[j] += z * z; }
+    }
+}
+
 MV_CLONES static void gains(Job *J)
 {
     const Py_ssize_t K = J->K, D = J->D, ng = J->ng, R1 = J->r_max + 1, grp = J->group;
     double dmax = 0.0;
     for (Py_ssize_t k = 0; k < K; k++) dmax = fmax(dmax, J->G[k * K + k]);
     const double single_floor = TINY * fmax(dmax, TINY);
-    for (Py_ssize_t j = 0; j < ng * R1; j++) { J->best[j] = 0.0; J->arg[j] = -1; }
+    double *top = J->top;
+    int64_t *at = J->topi;
+    Py_ssize_t level = 0;
     for (Py_ssize_t i = 0; i < J->n; i++) {
         const Py_ssize_t r = J->size[i], k = J->last[i];
         const int64_t *ch = J->chain + i * K;         /* ch[0..r-2]: prefixes, ch[r-1] = i */
-        double *l = J->L + i * K, *z = J->Z + i * D, *g = J->gain + i * ng;
+        double *l = J->L + i * K, *u = J->Z + i * D, *g = J->gain + i * ng;
         const double gkk = J->G[k * K + k];
-        double inv;
-        if (r == 1) {
-            inv = gkk > single_floor ? 1.0 / sqrt(gkk) : 0.0;
-        } else {
-            double schur = gkk;
-            for (Py_ssize_t t = 0; t < r - 1; t++) {
-                const Py_ssize_t q = ch[t];
-                const double *lq = J->L + q * K;
-                double v = J->G[J->last[q] * K + k];
-                for (Py_ssize_t s = 0; s < t; s++) v -= lq[s] * l[s];
-                l[t] = v * J->invd[q];
-                schur -= l[t] * l[t];
+        if (r != level) {  /* a new size: flush the last one's maxima, columns of best */
+            for (Py_ssize_t j = 0; j < ng && level > 0; j++) {
+                J->best[j * R1 + level] = top[j];
+                J->arg[j * R1 + level] = at[j];
             }
+            for (Py_ssize_t j = 0; j < ng; j++) { top[j] = -INFINITY; at[j] = -1; }
+            level = r;
+        }
+        double inv, c = 0.0, ip = 0.0;
+        const double *uu = NULL, *up = NULL, *gp = NULL;
+        if (r == 1) {
+            J->schur[i] = gkk;
+            inv = gkk > single_floor ? 1.0 / sqrt(gkk) : 0.0;
+            const double *b = J->B + k * D;
+            for (Py_ssize_t j = 0; j < ng; j++)
+                for (Py_ssize_t t = 0; t < grp; t++) u[t * ng + j] = b[j * grp + t];
+        } else {
+            /* l_T starts as l_U (same prefixes, same last element: the same numbers), then its last
+             * coefficient; the Schur complement likewise continues U's */
+            const Py_ssize_t p = ch[r - 2], q = J->uncle[i];
+            const double *lp = J->L + p * K;
+            memcpy(l, J->L + q * K, (size_t)(r - 2) * sizeof(double));
+            double v = J->G[J->last[p] * K + k];
+            for (Py_ssize_t s = 0; s < r - 2; s++) v -= lp[s] * l[s];
+            c = v * J->invd[p];
+            l[r - 2] = c;
+            const double schur = J->schur[q] - c * c;
+            J->schur[i] = schur;
             inv = schur > 1e-10 * fmax(gkk, TINY) ? 1.0 / sqrt(schur) : 0.0;
+            uu = J->Z + q * D;
+            up = J->Z + p * D;
+            ip = J->invd[p];
+            gp = J->gain + p * ng;
         }
         J->invd[i] = inv;
-        memcpy(z, J->B + k * D, (size_t)D * sizeof(double));
-        for (Py_ssize_t t = 0; t < r - 1; t++) axpy(z, J->Z + ch[t] * D, l[t], D);
-        for (Py_ssize_t d = 0; d < D; d++) z[d] *= inv;
-        const double *gp = r > 1 ? J->gain + ch[r - 2] * ng : NULL;
-        for (Py_ssize_t j = 0; j < ng; j++) {
-            double s = gp ? gp[j] : 0.0;
-            for (Py_ssize_t c = 0; c < grp; c++) s += z[j * grp + c] * z[j * grp + c];
-            g[j] = s;
-            double *b = J->best + j * R1 + r;
-            if (J->arg[j * R1 + r] < 0 || s > *b) { *b = s; J->arg[j * R1 + r] = i; }
+        if (r == 1) single_gains(u, g, inv, ng, grp);
+        else subset_gains(u, g, uu, up, gp, c, ip, inv, ng, grp);
+        for (Py_ssize_t j = 0; j < ng; j++) {  /* the first subset of the largest gain, branch-free */
+            const int better = g[j] > top[j];
+            top[j] = better ? g[j] : top[j];
+            at[j] = better ? (int64_t)i : at[j];
         }
     }
+    for (Py_ssize_t j = 0; j < ng && level > 0; j++) {
+        J->best[j * R1 + level] = top[j];
+        J->arg[j * R1 + level] = at[j];
+    }
+    for (Py_ssize_t j = 0; j < ng; j++) J->best[j * R1] = 0.0, J->arg[j * R1] = -1;
 }
 
 /* the exact allocation (decomposition._allocate_dp): alloc[j] components for group j */
@@ -167,29 +226,282 @@ static void solve(Job *J)
 
 static PyObject *step(PyObject *self, PyObject *args)
 {
-    Py_buffer G, B, size, last, chain, Z, L, invd, gain, best, arg, val, nval, choice, alloc, C;
+    Py_buffer G, B, size, last, chain, uncle, Z, L, invd, gain, best, arg, val, nval, choice, alloc, C, schur, top,
+        topi, zbuf;
     Job J;
-    if (!PyArg_ParseTuple(args, "y*y*nnnnnny*y*y*w*w*w*w*w*w*w*w*w*w*w*d", &G, &B, &J.K, &J.D, &J.group,
-                          &J.n_keep, &J.r_max, &J.n, &size, &last, &chain, &Z, &L, &invd, &gain, &best,
-                          &arg, &val, &nval, &choice, &alloc, &C, &J.ridge))
+    if (!PyArg_ParseTuple(args, "y*y*nnnnnny*y*y*y*w*w*w*w*w*w*w*w*w*w*w*dw*w*w*w*", &G, &B, &J.K, &J.D, &J.group,
+                          &J.n_keep, &J.r_max, &J.n, &size, &last, &chain, &uncle, &Z, &L, &invd, &gain, &best,
+                          &arg, &val, &nval, &choice, &alloc, &C, &J.ridge, &schur, &top, &topi, &zbuf))
         return NULL;
     J.ng = J.D / J.group;
-    J.G = G.buf; J.B = B.buf; J.size = size.buf; J.last = last.buf; J.chain = chain.buf;
+    J.G = G.buf; J.B = B.buf; J.size = size.buf; J.last = last.buf; J.chain = chain.buf; J.uncle = uncle.buf;
     J.Z = Z.buf; J.L = L.buf; J.invd = invd.buf; J.gain = gain.buf; J.best = best.buf; J.arg = arg.buf;
     J.val = val.buf; J.nval = nval.buf; J.choice = choice.buf; J.alloc = alloc.buf; J.C = C.buf;
+    J.schur = schur.buf; J.top = top.buf; J.topi = topi.buf; J.zbuf = zbuf.buf;
     Py_BEGIN_ALLOW_THREADS
     gains(&J);
     allocate(&J);
     solve(&J);
     Py_END_ALLOW_THREADS
-    Py_buffer *all[] = {&G, &B, &size, &last, &chain, &Z, &L, &invd, &gain, &best, &arg, &val, &nval, &choice,
-                        &alloc, &C};
+    Py_buffer *all[] = {&G, &B, &size, &last, &chain, &uncle, &Z, &L, &invd, &gain, &best, &arg, &val, &nval, &choice,
+                        &alloc, &C, &schur, &top, &topi, &zbuf};
     for (size_t t = 0; t < sizeof(all) / sizeof(all[0]); t++) PyBuffer_Release(all[t]);
     Py_RETURN_NONE;
 }
 
+
+/* ------------------------------------------------------------------------------------------------
+ * The exact solver's iterations (decomposition._ExactRun.run) in one call.
+ *
+ * The weights are W = X P, so everything works on A = X^T X (D x D). One iteration: the step at
+ * weights extrapolated along the last change, P + beta (P - P_prev), kept when it lowers the energy
+ * (beta then grows), else the plain step at P (beta halves); the plain step not lowering the energy
+ * is a fixed point. A step is: G = P^T A P, B = (A P)^T, the exact components (gains, allocate,
+ * solve above), the least-squares weights P = C^T (C C^T)^-1 and the energy tr(A) - tr(C A P).
+ * A P is carried along (A (P + beta dP) = A P + beta d(A P)), so A is multiplied once per step.
+ *
+ * Only the common case runs here. Where an iteration needs more (a component whose row of C is
+ * all zero and must be revived from the residual's eigenvectors, a singular C C^T, a non-finite
+ * value) the call returns before committing that iteration, with status 2, and the Python side
+ * takes that one iteration its own way; the state it left is exactly that after the last
+ * committed iteration.
+ * ------------------------------------------------------------------------------------------------ */
+
+typedef struct {
+    const double *A;
+    Py_ssize_t K, D, group, ng, n_keep, r_max, n_max;
+    double tol, xx, tiny_e;
+    const int64_t *ends;
+    Job J;
+    double *G, *Bt, *Px, *APx, *Cn, *Pn, *APn, *CCt, *Lc;
+    int64_t *live;
+} Run;
+
+static const double BETA0 = 0.5, BETA_GROW = 1.5, BETA_MAX = 8.0;
+
+/* most components one group may take in the next step (decomposition._step_cap) */
+static Py_ssize_t step_cap(const Run *R, const double *C)
+{
+    if (R->r_max > 0) return R->r_max;
+    Py_ssize_t most = 0;
+    for (Py_ssize_t j = 0; j < R->ng; j++) {
+        Py_ssize_t used = 0;
+        for (Py_ssize_t k = 0; k < R->K; k++) {
+            const double *c = C + k * R->D + j * R->group;
+            int any = 0;
+            for (Py_ssize_t t = 0; t < R->group; t++) any |= c[t] != 0.0;
+            used += any;
+        }
+        if (used > most) most = used;
+    }
+    return most + 1 < R->K ? most + 1 : R->K;
+}
+
+/* one step at weights P (with AP = A P): Cn, Pn, APn and the energy; 0, or 2 where Python must */
+MV_CLONES static int run_step(Run *R, const double *P, const double *AP, Py_ssize_t cap, double *e_out)
+{
+    const Py_ssize_t K = R->K, D = R->D;
+    double *G = R->G, *Bt = R->Bt;
+    for (Py_ssize_t a = 0; a < K * K; a++) G[a] = 0.0;
+    for (Py_ssize_t d = 0; d < D; d++) {
+        const double *p = P + d * K, *ap = AP + d * K;
+        for (Py_ssize_t a = 0; a < K; a++)
+            for (Py_ssize_t b = 0; b < K; b++) G[a * K + b] += p[a] * ap[b];
+    }
+    for (Py_ssize_t d = 0; d < D; d++)
+        for (Py_ssize_t k = 0; k < K; k++) Bt[k * D + d] = AP[d * K + k];
+    double trace = 0.0;
+    for (Py_ssize_t a = 0; a < K * K; a++) if (!isfinite(G[a])) return 2;
+    for (Py_ssize_t a = 0; a < K * D; a++) if (!isfinite(Bt[a])) return 2;
+    for (Py_ssize_t k = 0; k < K; k++) trace += G[k * K + k];
+    Job *J = &R->J;
+    J->G = G; J->B = Bt; J->C = R->Cn;
+    J->r_max = cap;
+    J->n = R->ends[cap];
+    J->n_keep = R->n_keep < R->ng * cap ? R->n_keep : R->ng * cap;
+    J->ridge = TINY * fmax(trace / (double)K, 1.0);
+    gains(J);
+    allocate(J);
+    solve(J);
+    /* least-squares weights for the live rows of Cn (rows with a non-negligible norm) */
+    const double *C = R->Cn;
+    double *CCt = R->CCt, *Lc = R->Lc, *Pn = R->Pn, *APn = R->APn;
+    for (Py_ssize_t a = 0; a < K; a++)
+        for (Py_ssize_t b = 0; b <= a; b++) {
+            double v = 0.0;
+            for (Py_ssize_t d = 0; d < D; d++) v += C[a * D + d] * C[b * D + d];
+            CCt[a * K + b] = CCt[b * K + a] = v;
+        }
+    double dmax = 0.0;
+    for (Py_ssize_t k = 0; k < K; k++) dmax = fmax(dmax, CCt[k * K + k]);
+    const double floor = TINY * fmax(dmax, TINY);
+    Py_ssize_t nl = 0;
+    for (Py_ssize_t k = 0; k < K; k++) if (CCt[k * K + k] > floor) R->live[nl++] = k;
+    for (Py_ssize_t a = 0; a < nl; a++)                  /* Cholesky of the live block */
+        for (Py_ssize_t b = 0; b <= a; b++) {
+            double v = CCt[R->live[a] * K + R->live[b]];
+            for (Py_ssize_t s = 0; s < b; s++) v -= Lc[a * K + s] * Lc[b * K + s];
+            if (a == b) {
+                if (!(v > 0.0)) return 2;               /* not positive definite: Python's pinv */
+                Lc[a * K + a] = sqrt(v);
+            } else {
+                Lc[a * K + b] = v / Lc[b * K + b];
+            }
+        }
+    for (Py_ssize_t a = 0; a < D * K; a++) Pn[a] = 0.0;
+    double y[16];
+    for (Py_ssize_t d = 0; d < D; d++) {                 /* row d of Pn: (C C^T)^-1 C[:, d] */
+        for (Py_ssize_t a = 0; a < nl; a++) {
+            double v = C[R->live[a] * D + d];
+            for (Py_ssize_t s = 0; s < a; s++) v -= Lc[a * K + s] * y[s];
+            y[a] = v / Lc[a * K + a];
+        }
+        for (Py_ssize_t a = nl - 1; a >= 0; a--) {
+            double v = y[a];
+            for (Py_ssize_t s = a + 1; s < nl; s++) v -= Lc[s * K + a] * y[s];
+            y[a] = v / Lc[a * K + a];
+        }
+        for (Py_ssize_t a = 0; a < nl; a++) Pn[d * K + R->live[a]] = y[a];
+    }
+    /* APn = A Pn, row by row (A symmetric, so its rows are its columns) */
+    for (Py_ssize_t a = 0; a < D * K; a++) APn[a] = 0.0;
+    for (Py_ssize_t d = 0; d < D; d++) {
+        double *out = APn + d * K;
+        const double *arow = R->A + d * D;
+        for (Py_ssize_t e = 0; e < D; e++) {
+            const double v = arow[e];
+            const double *pe = Pn + e * K;
+            for (Py_ssize_t k = 0; k < K; k++) out[k] += v * pe[k];
+        }
+    }
+    double tr = 0.0;
+    for (Py_ssize_t k = 0; k < K; k++)
+        for (Py_ssize_t d = 0; d < D; d++) tr += C[k * D + d] * APn[d * K + k];
+    const double e = R->xx - tr;
+    if (!isfinite(e)) return 2;
+    *e_out = e > 0.0 ? e : 0.0;
+    return 0;
+}
+
+static PyObject *run(PyObject *self, PyObject *args)
+{
+    Py_buffer A, size, last, chain, uncle, ends, C, P, AP, Pp, APp, scal, stuck, energies;
+    Run R;
+    memset(&R, 0, sizeof(R));
+    if (!PyArg_ParseTuple(args, "y*nnnnnnddy*y*y*y*y*w*w*w*w*w*w*w*w*", &A, &R.K, &R.D, &R.group, &R.n_keep,
+                          &R.r_max, &R.n_max, &R.tol, &R.xx, &size, &last, &chain, &uncle, &ends, &C, &P, &AP,
+                          &Pp, &APp, &scal, &stuck, &energies))
+        return NULL;
+    Py_buffer *all[] = {&A, &size, &last, &chain, &uncle, &ends, &C, &P, &AP, &Pp, &APp, &scal, &stuck, &energies};
+    const Py_ssize_t K = R.K, D = R.D;
+    R.ng = D / R.group;
+    R.A = A.buf;
+    R.ends = ends.buf;
+    R.tiny_e = TINY * fmax(R.xx, 1.0);
+    const Py_ssize_t n_all = R.ends[K], ng = R.ng, R1 = K + 1;
+    const Py_ssize_t budget = R.n_keep < ng * K ? R.n_keep : ng * K;
+    /* workspace, sized for the largest cap */
+    const size_t nd = (size_t)(n_all * D + n_all * K + 2 * n_all + n_all * ng + ng * R1 + 2 * (budget + 1) + ng + D
+                               + K * K + K * D + 5 * D * K + K * D + 2 * K * K);
+    const size_t ni = (size_t)(ng * R1 + ng * (budget + 1) + ng + ng + K);
+    double *wd = malloc(nd * sizeof(double));
+    int64_t *wi = malloc(ni * sizeof(int64_t));
+    if (!wd || !wi) {
+        free(wd); free(wi);
+        for (size_t t = 0; t < sizeof(all) / sizeof(all[0]); t++) PyBuffer_Release(all[t]);
+        return PyErr_NoMemory();
+    }
+    Job *J = &R.J;
+    double *q = wd;
+    int64_t *qi = wi;
+    J->K = K; J->D = D; J->group = R.group; J->ng = ng;
+    J->size = size.buf; J->last = last.buf; J->chain = chain.buf; J->uncle = uncle.buf;
+    J->Z = q; q += n_all * D;  J->L = q; q += n_all * K;  J->invd = q; q += n_all;  J->schur = q; q += n_all;
+    J->gain = q; q += n_all * ng;  J->best = q; q += ng * R1;  J->val = q; q += budget + 1;
+    J->nval = q; q += budget + 1;  J->top = q; q += ng;  J->zbuf = q; q += D;
+    R.G = q; q += K * K;  R.Bt = q; q += K * D;  R.Px = q; q += D * K;  R.APx = q; q += D * K;
+    R.Pn = q; q += D * K;  R.APn = q; q += D * K;  q += D * K;  R.Cn = q; q += K * D;
+    R.CCt = q; q += K * K;  R.Lc = q; q += K * K;
+    J->arg = qi; qi += ng * R1;  J->choice = qi; qi += ng * (budget + 1);  J->alloc = qi; qi += ng;
+    J->topi = qi; qi += ng;  R.live = qi; qi += K;
+
+    double *Cs = C.buf, *Ps = P.buf, *APs = AP.buf, *Pps = Pp.buf, *APps = APp.buf, *sc = scal.buf, *en = energies.buf;
+    int64_t *st = stuck.buf;        /* st[0]: 1 when a stuck mask is set; st[1..K]: the mask */
+    double e = sc[0], beta = sc[1];
+    int has_prev = sc[2] != 0.0;
+    Py_ssize_t done = 0;
+    int status = 0;                  /* 0: n_max iterations, 1: converged, 2: Python's turn */
+    const Py_ssize_t DK = D * K, KD = K * D;
+    double *dead = malloc((size_t)K * sizeof(double));
+    if (!dead) { status = -1; goto out; }
+    Py_BEGIN_ALLOW_THREADS
+    while (done < R.n_max) {
+        const Py_ssize_t cap = step_cap(&R, Cs);
+        double bnew = beta, en_new = 0.0;
+        int accepted = 0;
+        if (has_prev && beta > 0.0) {
+            for (Py_ssize_t a = 0; a < DK; a++) {
+                R.Px[a] = Ps[a] + beta * (Ps[a] - Pps[a]);
+                R.APx[a] = APs[a] + beta * (APs[a] - APps[a]);
+            }
+            if (run_step(&R, R.Px, R.APx, cap, &en_new)) { status = 2; break; }
+            if (en_new < e) {
+                accepted = 1;
+                bnew = beta * BETA_GROW < BETA_MAX ? beta * BETA_GROW : BETA_MAX;
+            } else {
+                bnew = beta > 0.05 ? beta / 2 : 0.0;
+            }
+        }
+        int set_stuck = 0, new_stuck = 0;
+        if (!accepted) {
+            int anydead = 0, same = st[0] != 0;
+            for (Py_ssize_t k = 0; k < K; k++) {
+                int dk = 1;
+                for (Py_ssize_t d = 0; d < D; d++) if (Cs[k * D + d] != 0.0) { dk = 0; break; }
+                dead[k] = dk;
+                anydead |= dk;
+                if (st[0] && st[1 + k] != dk) same = 0;
+            }
+            if (anydead && !same) { status = 2; break; }   /* a revival: Python's eigenvectors */
+            if (run_step(&R, Ps, APs, cap, &en_new)) { status = 2; break; }
+            set_stuck = 1;
+            new_stuck = anydead;
+            if (new_stuck)
+                for (Py_ssize_t k = 0; k < K; k++) {
+                    int dk = 1;
+                    for (Py_ssize_t d = 0; d < D; d++) if (R.Cn[k * D + d] != 0.0) { dk = 0; break; }
+                    st[1 + k] = dk;
+                }
+            st[0] = new_stuck;
+            if (en_new >= e) { beta = bnew; status = 1; break; }   /* a fixed point */
+            if (bnew == 0.0) bnew = BETA0 / 5;
+        }
+        (void)set_stuck;
+        const double e_old = e;
+        memcpy(Pps, Ps, (size_t)DK * sizeof(double));
+        memcpy(APps, APs, (size_t)DK * sizeof(double));
+        memcpy(Ps, R.Pn, (size_t)DK * sizeof(double));
+        memcpy(APs, R.APn, (size_t)DK * sizeof(double));
+        memcpy(Cs, R.Cn, (size_t)KD * sizeof(double));
+        e = en_new;
+        beta = bnew;
+        has_prev = 1;
+        en[done++] = e;
+        if (e_old <= R.tiny_e || e_old - e <= R.tol * e_old) { status = 1; break; }
+    }
+    Py_END_ALLOW_THREADS
+    free(dead);
+out:
+    sc[0] = e; sc[1] = beta; sc[2] = has_prev;
+    free(wd); free(wi);
+    for (size_t t = 0; t < sizeof(all) / sizeof(all[0]); t++) PyBuffer_Release(all[t]);
+    if (status < 0) return PyErr_NoMemory();
+    return Py_BuildValue("ni", done, status);
+}
+
 static PyMethodDef methods[] = {
     {"step", step, METH_VARARGS, "Exact sparse component step (see motionviewer.core.decomposition)."},
+    {"run", run, METH_VARARGS, "Iterations of the exact solver (see decomposition._ExactRun)."},
     {NULL, NULL, 0, NULL},
 };
 

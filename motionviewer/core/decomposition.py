@@ -514,28 +514,34 @@ def _allocate_dp(gain, budget):
 def _flat_plan(K):
     """Every non-empty subset of ``range(K)`` in :func:`_subset_plan`'s order, for the compiled step.
 
-    Returns ``(size, last, chain, ends)``: per subset its size, its last element and the flat
+    Returns ``(size, last, chain, uncle, ends)``: per subset its size, its last element, the flat
     indices of its prefixes (``chain[i, t]`` is the prefix of size ``t + 1``; ``chain[i, size - 1]
-    = i``), and ``ends[r]`` the number of subsets of size at most ``r``. Prefixes come first, so the
-    subsets up to a size are a prefix of these arrays.
+    = i``) and of the subset without its second-to-last element (``-1`` for single elements: the
+    kernel's recurrence starts from it), and ``ends[r]`` the number of subsets of size at most
+    ``r``. Prefixes and those smaller subsets come first, so the subsets up to a size are a prefix
+    of these arrays.
     """
     levels, n = _subset_plan(K)
     size = np.empty(n, np.int64)
     last = np.empty(n, np.int64)
     chain = np.zeros((n, K), np.int64)
+    uncle = np.full(n, -1, np.int64)
     ends = np.zeros(K + 1, np.int64)
     prev_off = 0
+    index: dict[tuple[int, ...], int] = {}
     for r, (S, parent, off, k, *_rest) in enumerate(levels, start=1):
         rows = np.arange(off, off + len(S))
         size[rows], last[rows] = r, k
         if r > 1:  # a subset's prefixes are its parent's, then itself
             chain[rows, :r - 1] = chain[prev_off + parent, :r - 1]
+            uncle[rows] = [index[tuple(s[:-2]) + (int(s[-1]),)] for s in S.tolist()]
         chain[rows, r - 1] = rows
+        index.update((tuple(s), int(i)) for s, i in zip(S.tolist(), rows))
         ends[r] = off + len(S)
         prev_off = off
-    for a in (size, last, chain, ends):
+    for a in (size, last, chain, uncle, ends):
         a.flags.writeable = False
-    return size, last, chain, ends
+    return size, last, chain, uncle, ends
 
 
 #: largest K and DP table (groups x budget) the compiled step takes; beyond, the numpy path runs
@@ -546,17 +552,17 @@ def _kernel_components(G, B, n_keep, group, r_max):
     """:func:`exact_components` by the compiled kernel (``_sparse.step``); same arguments."""
     K, D = B.shape
     ng = D // group
-    size, last, chain, ends = _flat_plan(K)
+    size, last, chain, uncle, ends = _flat_plan(K)
     n = int(ends[r_max])
     budget = min(int(n_keep), ng * r_max)
     G = np.ascontiguousarray(G, dtype=np.float64)
     B = np.ascontiguousarray(B, dtype=np.float64)
     C = np.empty((K, D))
     ridge = _TINY * max(float(np.trace(G)) / K, 1.0)
-    _sparse.step(G, B, K, D, group, budget, r_max, n, size, last, chain, np.empty(n * D), np.empty(n * K),
+    _sparse.step(G, B, K, D, group, budget, r_max, n, size, last, chain, uncle, np.empty(n * D), np.empty(n * K),
                  np.empty(n), np.empty(n * ng), np.empty(ng * (r_max + 1)), np.empty(ng * (r_max + 1), np.int64),
                  np.empty(budget + 1), np.empty(budget + 1), np.empty(ng * (budget + 1), np.int64),
-                 np.empty(ng, np.int64), C, ridge)
+                 np.empty(ng, np.int64), C, ridge, np.empty(n), np.empty(ng), np.empty(ng, np.int64), np.empty(D))
     return C
 
 
@@ -720,39 +726,86 @@ class _ExactRun:
         return self._energy(Pn, C), C, Pn
 
     def run(self, n_max):
-        """Up to ``n_max`` more iterations (fewer when converged); returns ``self``."""
-        A, C, P, e, beta = self.A, self.C, self.P, self.e, self.beta
-        for _ in range(n_max):
-            if self.converged:
-                break
-            step = None
-            if self.P_prev is not None and beta > 0:
-                cand = self._step(P + beta * (P - self.P_prev))
-                if cand[0] < e:
-                    step = cand
-                    beta = min(beta * _BETA_GROW, _BETA_MAX)
-                else:
-                    beta = beta / 2 if beta > 0.05 else 0.0
-            if step is None:
-                dead = ~C.any(axis=1)
-                Pr = _revive(A, P, C, dead) if dead.any() and tuple(dead) != self.stuck else P
-                step = self._step(Pr)
-                # a component the step leaves unused even at the residual's direction stays unused
-                self.stuck = tuple(~step[1].any(axis=1)) if dead.any() else None
-                if step[0] >= e:  # an exact block step cannot do better: a fixed point
+        """Up to ``n_max`` more iterations (fewer when converged); returns ``self``.
+
+        The compiled loop (``_sparse.run``) takes the iterations where it can; it hands back an
+        iteration it cannot take (a revival, a singular ``C C^T``, a non-finite value) before
+        committing it, and that one runs here (:meth:`_python_iteration`).
+        """
+        left = int(n_max)
+        while left > 0 and not self.converged:
+            if self._compiled():
+                done, status = self._compiled_run(left)
+                left -= done
+                if status == 1:
                     self.converged = True
+                if status != 2 or left <= 0:
                     break
-                if beta == 0.0:
-                    beta = _BETA0 / 5
-            e_old = e
-            e, C, P_new = step
-            self.P_prev, P = P, P_new
-            self.energies.append(e)
-            self.n_run += 1
-            if e_old <= _TINY * max(self.xx, 1.0) or e_old - e <= self.tol * e_old:
-                self.converged = True
-        self.C, self.P, self.e, self.beta = C, P, e, beta
+            self._python_iteration()
+            left -= 1
         return self
+
+    def _compiled(self):
+        K, D = self.C.shape
+        ng = D // self.group
+        return (_sparse is not None and K <= _KERNEL_MAX_K and self.n_keep > 0
+                and ng * (min(self.n_keep, ng * K) + 1) <= _KERNEL_MAX_TABLE)
+
+    def _compiled_run(self, n_max):
+        K, D = self.C.shape
+        size, last, chain, uncle, ends = _flat_plan(K)
+        C = np.array(self.C, dtype=np.float64, order="C")
+        P = np.array(self.P, dtype=np.float64, order="C")
+        has_prev = self.P_prev is not None
+        P_prev = np.array(self.P_prev, dtype=np.float64, order="C") if has_prev else np.zeros_like(P)
+        AP, AP_prev = self.A @ P, self.A @ P_prev
+        scal = np.array([self.e, self.beta, float(has_prev)])
+        stuck = np.zeros(K + 1, np.int64)
+        if self.stuck is not None:
+            stuck[0], stuck[1:] = 1, self.stuck
+        out = np.empty(n_max)
+        done, status = _sparse.run(self.A, K, D, self.group, self.n_keep, self.r_max or 0, n_max, self.tol,
+                                   self.xx, size, last, chain, uncle, ends, C, P, AP, P_prev, AP_prev, scal,
+                                   stuck, out)
+        self.energies.extend(out[:done].tolist())
+        self.n_run += done
+        self.C, self.P, self.e, self.beta = C, P, float(scal[0]), float(scal[1])
+        if scal[2]:
+            self.P_prev = P_prev
+        self.stuck = tuple(bool(x) for x in stuck[1:]) if stuck[0] else None
+        return done, status
+
+    def _python_iteration(self):
+        """One iteration in numpy (the oracle of the compiled loop, and the path where it cannot go)."""
+        A, C, P, e, beta = self.A, self.C, self.P, self.e, self.beta
+        step = None
+        if self.P_prev is not None and beta > 0:
+            cand = self._step(P + beta * (P - self.P_prev))
+            if cand[0] < e:
+                step = cand
+                beta = min(beta * _BETA_GROW, _BETA_MAX)
+            else:
+                beta = beta / 2 if beta > 0.05 else 0.0
+        if step is None:
+            dead = ~C.any(axis=1)
+            Pr = _revive(A, P, C, dead) if dead.any() and tuple(dead) != self.stuck else P
+            step = self._step(Pr)
+            # a component the step leaves unused even at the residual's direction stays unused
+            self.stuck = tuple(bool(x) for x in ~step[1].any(axis=1)) if dead.any() else None
+            if step[0] >= e:  # an exact block step cannot do better: a fixed point
+                self.converged = True
+                self.beta = beta
+                return
+            if beta == 0.0:
+                beta = _BETA0 / 5
+        e_old = e
+        e, C, P_new = step
+        self.P_prev, P = P, P_new
+        self.energies.append(e)
+        self.n_run += 1
+        if e_old <= _TINY * max(self.xx, 1.0) or e_old - e <= self.tol * e_old:
+            self.converged = True
+        self.C, self.P, self.e, self.beta = C, P, e, beta
 
     def result(self, X):
         """``(W, C)`` with max-normalised weight curves (unused components all zero)."""
