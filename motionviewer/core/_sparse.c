@@ -32,7 +32,8 @@ typedef struct {
     const int64_t *uncle;         /* per subset: the subset without its second-to-last element */
     double *Z, *L, *invd, *gain;  /* (n, D) unscaled coordinates, (n, K), (n), (n, ng) */
     double *best;                 /* (ng, r_max + 1) */
-    double *schur, *top, *zbuf;   /* (n), (ng), (D): Schur complements, a size's running maxima, spare */
+    double *schur, *coef, *top, *zbuf;  /* (n), (n), (ng), (D): Schur complements, recurrence
+                                         * coefficients, a size's running maxima, group sums */
     int64_t *topi;                /* (ng): where those maxima are */
     int64_t *arg;                 /* (ng, r_max + 1) */
     double *val, *nval;           /* (n_keep + 1) each */
@@ -62,90 +63,111 @@ static inline void axpy(double *restrict z, const double *restrict zq, double c,
  * that gives u_T, every term but the last is u_U's, with U = T without its second-to-last element
  * (same last element k, same first r - 2 prefixes and coefficients), so
  *
- *     u_T = u_U - l_T[r-2] z_parent,     z_parent = u_parent / d_parent,
+ *     u_T = u_U - (l_T[r-2] / d_parent) u_parent,
  *
- * one multiply-add per column and subset instead of r - 1, with the terms added in the same order
- * as the explicit sum (the same bits). */
-/* one subset's coordinates and gains: u_T = u_U - c z_P with z_P = ip u_P, then the group sums
- * of z_T = inv u_T on top of the parent's. The coordinates are stored plane by plane (x of every
- * group, then y, then z), so every loop runs along contiguous memory and vectorises. */
-static inline void subset_gains(double *restrict u, double *restrict g, const double *restrict uu,
-                                const double *restrict up, const double *restrict gp, double c, double ip,
-                                double inv, Py_ssize_t ng, Py_ssize_t grp)
+ * one multiply-add per column and subset instead of r - 1. l_T and the Schur complement d_T^2
+ * continue U's the same way. The gain of T on a group is its parent's plus d_T^-2 times the
+ * squares of u_T over the group's columns.
+ *
+ * Two passes: the scalar one (coefficients, Schur complements: a few flops per subset, all
+ * latency) and the vector one (D columns per subset), so each is a tight loop the compiler and
+ * the CPU can pipeline. The coordinates are stored plane by plane (x of every group, then y,
+ * then z), so the group sums run along contiguous memory. */
+static void coefficients(Job *J)
 {
-    for (Py_ssize_t x = 0; x < ng * grp; x++) u[x] = uu[x] - c * (up[x] * ip);
-    for (Py_ssize_t j = 0; j < ng; j++) { const double z = u[j] * inv; g[j] = gp[j] + z * z; }
-    for (Py_ssize_t t = 1; t < grp; t++) {
-        const double *ut = u + t * ng;
-        for (Py_ssize_t j = 0; j < ng; j++) { const double z = ut[j] * inv; g[j] += z * z; }
+    const Py_ssize_t K = J->K;
+    double dmax = 0.0;
+    for (Py_ssize_t k = 0; k < K; k++) dmax = fmax(dmax, J->G[k * K + k]);
+    const double single_floor = TINY * fmax(dmax, TINY);
+    for (Py_ssize_t i = 0; i < J->n; i++) {
+        const Py_ssize_t r = J->size[i], k = J->last[i];
+        const double gkk = J->G[k * K + k];
+        double *l = J->L + i * K;
+        if (r == 1) {
+            J->schur[i] = gkk;
+            J->invd[i] = gkk > single_floor ? 1.0 / sqrt(gkk) : 0.0;
+            J->coef[i] = 0.0;
+            continue;
+        }
+        const Py_ssize_t p = J->chain[i * K + r - 2], q = J->uncle[i];
+        const double *lp = J->L + p * K;
+        const double *lq = J->L + q * K;
+        double v = J->G[J->last[p] * K + k];
+        for (Py_ssize_t s = 0; s < r - 2; s++) {
+            l[s] = lq[s];
+            v -= lp[s] * lq[s];
+        }
+        const double c = v * J->invd[p];
+        l[r - 2] = c;
+        const double schur = J->schur[q] - c * c;
+        J->schur[i] = schur;
+        J->invd[i] = schur > 1e-10 * fmax(gkk, TINY) ? 1.0 / sqrt(schur) : 0.0;
+        J->coef[i] = c * J->invd[p];
     }
 }
 
-static inline void single_gains(double *restrict u, double *restrict g, double inv, Py_ssize_t ng, Py_ssize_t grp)
+/* one subset of size > 1: u_T = u_U - a u_parent plane by plane, its gains and the running maxima
+ * of its size, in one pass over the (padded) groups; grp is a constant in each inlined copy */
+static inline __attribute__((always_inline)) void subset_pass(
+    double *restrict u, double *restrict g, const double *restrict uu, const double *restrict up,
+    const double *restrict gp, double a, double inv2, double *restrict top, int64_t *restrict at, int64_t i,
+    Py_ssize_t ngp, const int grp)
 {
-    for (Py_ssize_t j = 0; j < ng; j++) { const double z = u[j] * inv; g[j] = 0.0 + z * z; }
-    for (Py_ssize_t t = 1; t < grp; t++) {
-        const double *ut = u + t * ng;
-        for (Py_ssize_t j = 0; j < ng; j++) { const double z = ut[j] * inv; g[j] += z * z; }
+#pragma GCC ivdep
+    for (Py_ssize_t j = 0; j < ngp; j++) {
+        double s = 0.0;
+        for (int t = 0; t < grp; t++) {
+            const double v = uu[t * ngp + j] - a * up[t * ngp + j];
+            u[t * ngp + j] = v;
+            s += v * v;
+        }
+        const double x = gp[j] + inv2 * s;
+        g[j] = x;
+        const int better = x > top[j];
+        top[j] = better ? x : top[j];
+        at[j] = better ? i : at[j];
     }
 }
 
 MV_CLONES static void gains(Job *J)
 {
-    const Py_ssize_t K = J->K, D = J->D, ng = J->ng, R1 = J->r_max + 1, grp = J->group;
-    double dmax = 0.0;
-    for (Py_ssize_t k = 0; k < K; k++) dmax = fmax(dmax, J->G[k * K + k]);
-    const double single_floor = TINY * fmax(dmax, TINY);
-    double *top = J->top;
-    int64_t *at = J->topi;
+    const Py_ssize_t K = J->K, ng = J->ng, R1 = J->r_max + 1, grp = J->group;
+    const Py_ssize_t ngp = (ng + 3) & ~(Py_ssize_t)3, row = grp * ngp;   /* padded to whole vectors */
+    coefficients(J);
+    double *restrict top = J->top;
+    int64_t *restrict at = J->topi;
     Py_ssize_t level = 0;
     for (Py_ssize_t i = 0; i < J->n; i++) {
-        const Py_ssize_t r = J->size[i], k = J->last[i];
-        const int64_t *ch = J->chain + i * K;         /* ch[0..r-2]: prefixes, ch[r-1] = i */
-        double *l = J->L + i * K, *u = J->Z + i * D, *g = J->gain + i * ng;
-        const double gkk = J->G[k * K + k];
-        if (r != level) {  /* a new size: flush the last one's maxima, columns of best */
+        const Py_ssize_t r = J->size[i];
+        double *restrict u = J->Z + i * row, *restrict g = J->gain + i * ngp;
+        if (r != level) {  /* a new size: flush the last one's maxima into columns of best */
             for (Py_ssize_t j = 0; j < ng && level > 0; j++) {
                 J->best[j * R1 + level] = top[j];
                 J->arg[j * R1 + level] = at[j];
             }
-            for (Py_ssize_t j = 0; j < ng; j++) { top[j] = -INFINITY; at[j] = -1; }
+            for (Py_ssize_t j = 0; j < ngp; j++) { top[j] = -INFINITY; at[j] = -1; }
             level = r;
         }
-        double inv, c = 0.0, ip = 0.0;
-        const double *uu = NULL, *up = NULL, *gp = NULL;
+        const double inv = J->invd[i], inv2 = inv * inv;
         if (r == 1) {
-            J->schur[i] = gkk;
-            inv = gkk > single_floor ? 1.0 / sqrt(gkk) : 0.0;
-            const double *b = J->B + k * D;
-            for (Py_ssize_t j = 0; j < ng; j++)
-                for (Py_ssize_t t = 0; t < grp; t++) u[t * ng + j] = b[j * grp + t];
-        } else {
-            /* l_T starts as l_U (same prefixes, same last element: the same numbers), then its last
-             * coefficient; the Schur complement likewise continues U's */
-            const Py_ssize_t p = ch[r - 2], q = J->uncle[i];
-            const double *lp = J->L + p * K;
-            memcpy(l, J->L + q * K, (size_t)(r - 2) * sizeof(double));
-            double v = J->G[J->last[p] * K + k];
-            for (Py_ssize_t s = 0; s < r - 2; s++) v -= lp[s] * l[s];
-            c = v * J->invd[p];
-            l[r - 2] = c;
-            const double schur = J->schur[q] - c * c;
-            J->schur[i] = schur;
-            inv = schur > 1e-10 * fmax(gkk, TINY) ? 1.0 / sqrt(schur) : 0.0;
-            uu = J->Z + q * D;
-            up = J->Z + p * D;
-            ip = J->invd[p];
-            gp = J->gain + p * ng;
+            const double *b = J->B + J->last[i] * J->D;
+            for (Py_ssize_t j = 0; j < ngp; j++) {
+                double s = 0.0;
+                for (Py_ssize_t t = 0; t < grp; t++) {
+                    const double v = j < ng ? b[j * grp + t] : 0.0;
+                    u[t * ngp + j] = v;
+                    s += v * v;
+                }
+                const double x = inv2 * s;
+                g[j] = x;
+                if (x > top[j]) { top[j] = x; at[j] = i; }
+            }
+            continue;
         }
-        J->invd[i] = inv;
-        if (r == 1) single_gains(u, g, inv, ng, grp);
-        else subset_gains(u, g, uu, up, gp, c, ip, inv, ng, grp);
-        for (Py_ssize_t j = 0; j < ng; j++) {  /* the first subset of the largest gain, branch-free */
-            const int better = g[j] > top[j];
-            top[j] = better ? g[j] : top[j];
-            at[j] = better ? (int64_t)i : at[j];
-        }
+        const Py_ssize_t p = J->chain[i * K + r - 2];
+        const double *uu = J->Z + J->uncle[i] * row, *up = J->Z + p * row, *gp = J->gain + p * ngp;
+        if (grp == 3) subset_pass(u, g, uu, up, gp, J->coef[i], inv2, top, at, i, ngp, 3);
+        else subset_pass(u, g, uu, up, gp, J->coef[i], inv2, top, at, i, ngp, 1);
     }
     for (Py_ssize_t j = 0; j < ng && level > 0; j++) {
         J->best[j * R1 + level] = top[j];
@@ -237,7 +259,7 @@ static PyObject *step(PyObject *self, PyObject *args)
     J.G = G.buf; J.B = B.buf; J.size = size.buf; J.last = last.buf; J.chain = chain.buf; J.uncle = uncle.buf;
     J.Z = Z.buf; J.L = L.buf; J.invd = invd.buf; J.gain = gain.buf; J.best = best.buf; J.arg = arg.buf;
     J.val = val.buf; J.nval = nval.buf; J.choice = choice.buf; J.alloc = alloc.buf; J.C = C.buf;
-    J.schur = schur.buf; J.top = top.buf; J.topi = topi.buf; J.zbuf = zbuf.buf;
+    J.schur = schur.buf; J.coef = J.schur + J.n; J.top = top.buf; J.topi = topi.buf; J.zbuf = zbuf.buf;
     Py_BEGIN_ALLOW_THREADS
     gains(&J);
     allocate(&J);
@@ -273,7 +295,7 @@ typedef struct {
     double tol, xx, tiny_e;
     const int64_t *ends;
     Job J;
-    double *G, *Bt, *Px, *APx, *Cn, *Pn, *APn, *CCt, *Lc;
+    double *G, *Px, *APx, *Px2, *APx2, *Cn, *Pn, *APn, *CCt, *Lc;
     int64_t *live;
 } Run;
 
@@ -297,25 +319,50 @@ static Py_ssize_t step_cap(const Run *R, const double *C)
     return most + 1 < R->K ? most + 1 : R->K;
 }
 
-/* one step at weights P (with AP = A P): Cn, Pn, APn and the energy; 0, or 2 where Python must */
-MV_CLONES static int run_step(Run *R, const double *P, const double *AP, Py_ssize_t cap, double *e_out)
+/* rows of Y (nl x D) <- (L L^T)^-1 rows: forward then back substitution, along the rows so the
+ * inner loops run over D contiguous columns */
+static inline void chol_solve_rows(const double *Lc, Py_ssize_t K, Py_ssize_t nl, double *Y, Py_ssize_t D)
+{
+    for (Py_ssize_t a = 0; a < nl; a++) {
+        double *ya = Y + a * D;
+        for (Py_ssize_t s = 0; s < a; s++) {
+            const double l = Lc[a * K + s], *ys = Y + s * D;
+            for (Py_ssize_t d = 0; d < D; d++) ya[d] -= l * ys[d];
+        }
+        const double inv = 1.0 / Lc[a * K + a];
+        for (Py_ssize_t d = 0; d < D; d++) ya[d] *= inv;
+    }
+    for (Py_ssize_t a = nl - 1; a >= 0; a--) {
+        double *ya = Y + a * D;
+        for (Py_ssize_t s = a + 1; s < nl; s++) {
+            const double l = Lc[s * K + a], *ys = Y + s * D;
+            for (Py_ssize_t d = 0; d < D; d++) ya[d] -= l * ys[d];
+        }
+        const double inv = 1.0 / Lc[a * K + a];
+        for (Py_ssize_t d = 0; d < D; d++) ya[d] *= inv;
+    }
+}
+
+/* one step at weights P, given transposed (K x D, as B = P^T A = (A P)^T is): Pt and APt = B.
+ * Writes Cn, Pnt = (C C^T)^-1 C (the least-squares weights, transposed), APnt = (C C^T)^-1 C A and
+ * the energy tr(A) - tr(C A P). 0, or 2 where Python must take the iteration. */
+MV_CLONES static int run_step(Run *R, const double *Pt, const double *APt, Py_ssize_t cap, double *e_out)
 {
     const Py_ssize_t K = R->K, D = R->D;
-    double *G = R->G, *Bt = R->Bt;
-    for (Py_ssize_t a = 0; a < K * K; a++) G[a] = 0.0;
-    for (Py_ssize_t d = 0; d < D; d++) {
-        const double *p = P + d * K, *ap = AP + d * K;
-        for (Py_ssize_t a = 0; a < K; a++)
-            for (Py_ssize_t b = 0; b < K; b++) G[a * K + b] += p[a] * ap[b];
-    }
-    for (Py_ssize_t d = 0; d < D; d++)
-        for (Py_ssize_t k = 0; k < K; k++) Bt[k * D + d] = AP[d * K + k];
+    double *G = R->G;
+    for (Py_ssize_t a = 0; a < K; a++)
+        for (Py_ssize_t b = 0; b < K; b++) {
+            const double *pa = Pt + a * D, *qb = APt + b * D;
+            double v = 0.0;
+            for (Py_ssize_t d = 0; d < D; d++) v += pa[d] * qb[d];
+            G[a * K + b] = v;
+        }
     double trace = 0.0;
     for (Py_ssize_t a = 0; a < K * K; a++) if (!isfinite(G[a])) return 2;
-    for (Py_ssize_t a = 0; a < K * D; a++) if (!isfinite(Bt[a])) return 2;
+    for (Py_ssize_t a = 0; a < K * D; a++) if (!isfinite(APt[a])) return 2;
     for (Py_ssize_t k = 0; k < K; k++) trace += G[k * K + k];
     Job *J = &R->J;
-    J->G = G; J->B = Bt; J->C = R->Cn;
+    J->G = G; J->B = APt; J->C = R->Cn;
     J->r_max = cap;
     J->n = R->ends[cap];
     J->n_keep = R->n_keep < R->ng * cap ? R->n_keep : R->ng * cap;
@@ -328,8 +375,9 @@ MV_CLONES static int run_step(Run *R, const double *P, const double *AP, Py_ssiz
     double *CCt = R->CCt, *Lc = R->Lc, *Pn = R->Pn, *APn = R->APn;
     for (Py_ssize_t a = 0; a < K; a++)
         for (Py_ssize_t b = 0; b <= a; b++) {
+            const double *ca = C + a * D, *cb = C + b * D;
             double v = 0.0;
-            for (Py_ssize_t d = 0; d < D; d++) v += C[a * D + d] * C[b * D + d];
+            for (Py_ssize_t d = 0; d < D; d++) v += ca[d] * cb[d];
             CCt[a * K + b] = CCt[b * K + a] = v;
         }
     double dmax = 0.0;
@@ -348,35 +396,31 @@ MV_CLONES static int run_step(Run *R, const double *P, const double *AP, Py_ssiz
                 Lc[a * K + b] = v / Lc[b * K + b];
             }
         }
-    for (Py_ssize_t a = 0; a < D * K; a++) Pn[a] = 0.0;
-    double y[16];
-    for (Py_ssize_t d = 0; d < D; d++) {                 /* row d of Pn: (C C^T)^-1 C[:, d] */
-        for (Py_ssize_t a = 0; a < nl; a++) {
-            double v = C[R->live[a] * D + d];
-            for (Py_ssize_t s = 0; s < a; s++) v -= Lc[a * K + s] * y[s];
-            y[a] = v / Lc[a * K + a];
-        }
-        for (Py_ssize_t a = nl - 1; a >= 0; a--) {
-            double v = y[a];
-            for (Py_ssize_t s = a + 1; s < nl; s++) v -= Lc[s * K + a] * y[s];
-            y[a] = v / Lc[a * K + a];
-        }
-        for (Py_ssize_t a = 0; a < nl; a++) Pn[d * K + R->live[a]] = y[a];
-    }
-    /* APn = A Pn, row by row (A symmetric, so its rows are its columns) */
-    for (Py_ssize_t a = 0; a < D * K; a++) APn[a] = 0.0;
-    for (Py_ssize_t d = 0; d < D; d++) {
-        double *out = APn + d * K;
-        const double *arow = R->A + d * D;
-        for (Py_ssize_t e = 0; e < D; e++) {
-            const double v = arow[e];
-            const double *pe = Pn + e * K;
-            for (Py_ssize_t k = 0; k < K; k++) out[k] += v * pe[k];
+    /* the live rows of C and of C A, packed, then both solved by the factor */
+    double *Yp = R->Px2, *Ya = R->APx2;
+    for (Py_ssize_t a = 0; a < nl; a++) {
+        const double *c = C + R->live[a] * D;
+        double *ya = Ya + a * D;
+        memcpy(Yp + a * D, c, (size_t)D * sizeof(double));
+        for (Py_ssize_t d = 0; d < D; d++) ya[d] = 0.0;
+        for (Py_ssize_t e = 0; e < D; e++) {            /* C is sparse: skip its zeros */
+            const double v = c[e];
+            if (v == 0.0) continue;
+            const double *arow = R->A + e * D;
+            for (Py_ssize_t d = 0; d < D; d++) ya[d] += v * arow[d];
         }
     }
+    chol_solve_rows(Lc, K, nl, Yp, D);
+    chol_solve_rows(Lc, K, nl, Ya, D);
+    for (Py_ssize_t a = 0; a < K * D; a++) Pn[a] = 0.0, APn[a] = 0.0;
     double tr = 0.0;
-    for (Py_ssize_t k = 0; k < K; k++)
-        for (Py_ssize_t d = 0; d < D; d++) tr += C[k * D + d] * APn[d * K + k];
+    for (Py_ssize_t a = 0; a < nl; a++) {
+        const Py_ssize_t k = R->live[a];
+        memcpy(Pn + k * D, Yp + a * D, (size_t)D * sizeof(double));
+        memcpy(APn + k * D, Ya + a * D, (size_t)D * sizeof(double));
+        const double *c = C + k * D, *ya = Ya + a * D;
+        for (Py_ssize_t d = 0; d < D; d++) tr += c[d] * ya[d];
+    }
     const double e = R->xx - tr;
     if (!isfinite(e)) return 2;
     *e_out = e > 0.0 ? e : 0.0;
@@ -398,12 +442,12 @@ static PyObject *run(PyObject *self, PyObject *args)
     R.A = A.buf;
     R.ends = ends.buf;
     R.tiny_e = TINY * fmax(R.xx, 1.0);
-    const Py_ssize_t n_all = R.ends[K], ng = R.ng, R1 = K + 1;
+    const Py_ssize_t n_all = R.ends[K], ng = R.ng, R1 = K + 1, ngp = (ng + 3) & ~(Py_ssize_t)3;
     const Py_ssize_t budget = R.n_keep < ng * K ? R.n_keep : ng * K;
     /* workspace, sized for the largest cap */
-    const size_t nd = (size_t)(n_all * D + n_all * K + 2 * n_all + n_all * ng + ng * R1 + 2 * (budget + 1) + ng + D
+    const size_t nd = (size_t)(n_all * R.group * ngp + n_all * K + 3 * n_all + n_all * ngp + ng * R1 + 2 * (budget + 1) + ngp + D
                                + K * K + K * D + 5 * D * K + K * D + 2 * K * K);
-    const size_t ni = (size_t)(ng * R1 + ng * (budget + 1) + ng + ng + K);
+    const size_t ni = (size_t)(ng * R1 + ng * (budget + 1) + ng + ngp + K);
     double *wd = malloc(nd * sizeof(double));
     int64_t *wi = malloc(ni * sizeof(int64_t));
     if (!wd || !wi) {
@@ -416,14 +460,14 @@ static PyObject *run(PyObject *self, PyObject *args)
     int64_t *qi = wi;
     J->K = K; J->D = D; J->group = R.group; J->ng = ng;
     J->size = size.buf; J->last = last.buf; J->chain = chain.buf; J->uncle = uncle.buf;
-    J->Z = q; q += n_all * D;  J->L = q; q += n_all * K;  J->invd = q; q += n_all;  J->schur = q; q += n_all;
-    J->gain = q; q += n_all * ng;  J->best = q; q += ng * R1;  J->val = q; q += budget + 1;
-    J->nval = q; q += budget + 1;  J->top = q; q += ng;  J->zbuf = q; q += D;
-    R.G = q; q += K * K;  R.Bt = q; q += K * D;  R.Px = q; q += D * K;  R.APx = q; q += D * K;
-    R.Pn = q; q += D * K;  R.APn = q; q += D * K;  q += D * K;  R.Cn = q; q += K * D;
+    J->Z = q; q += n_all * R.group * ngp;  J->L = q; q += n_all * K;  J->invd = q; q += n_all;  J->schur = q; q += n_all;  J->coef = q; q += n_all;
+    J->gain = q; q += n_all * ngp;  J->best = q; q += ng * R1;  J->val = q; q += budget + 1;
+    J->nval = q; q += budget + 1;  J->top = q; q += ngp;  J->zbuf = q; q += D;
+    R.G = q; q += K * K;  R.Px2 = q; q += K * D;  R.Px = q; q += D * K;  R.APx = q; q += D * K;
+    R.Pn = q; q += D * K;  R.APn = q; q += D * K;  R.APx2 = q; q += D * K;  R.Cn = q; q += K * D;
     R.CCt = q; q += K * K;  R.Lc = q; q += K * K;
     J->arg = qi; qi += ng * R1;  J->choice = qi; qi += ng * (budget + 1);  J->alloc = qi; qi += ng;
-    J->topi = qi; qi += ng;  R.live = qi; qi += K;
+    J->topi = qi; qi += ngp;  R.live = qi; qi += K;
 
     double *Cs = C.buf, *Ps = P.buf, *APs = AP.buf, *Pps = Pp.buf, *APps = APp.buf, *sc = scal.buf, *en = energies.buf;
     int64_t *st = stuck.buf;        /* st[0]: 1 when a stuck mask is set; st[1..K]: the mask */

@@ -559,10 +559,12 @@ def _kernel_components(G, B, n_keep, group, r_max):
     B = np.ascontiguousarray(B, dtype=np.float64)
     C = np.empty((K, D))
     ridge = _TINY * max(float(np.trace(G)) / K, 1.0)
-    _sparse.step(G, B, K, D, group, budget, r_max, n, size, last, chain, uncle, np.empty(n * D), np.empty(n * K),
-                 np.empty(n), np.empty(n * ng), np.empty(ng * (r_max + 1)), np.empty(ng * (r_max + 1), np.int64),
-                 np.empty(budget + 1), np.empty(budget + 1), np.empty(ng * (budget + 1), np.int64),
-                 np.empty(ng, np.int64), C, ridge, np.empty(n), np.empty(ng), np.empty(ng, np.int64), np.empty(D))
+    ngp = -(-ng // 4) * 4  # the kernel pads the groups to whole vectors of 4
+    _sparse.step(G, B, K, D, group, budget, r_max, n, size, last, chain, uncle, np.empty(n * group * ngp),
+                 np.empty(n * K), np.empty(n), np.empty(n * ngp), np.empty(ng * (r_max + 1)),
+                 np.empty(ng * (r_max + 1), np.int64), np.empty(budget + 1), np.empty(budget + 1),
+                 np.empty(ng * (budget + 1), np.int64), np.empty(ng, np.int64), C, ridge, np.empty(2 * n),
+                 np.empty(ngp), np.empty(ngp, np.int64), np.empty(D))
     return C
 
 
@@ -754,24 +756,25 @@ class _ExactRun:
     def _compiled_run(self, n_max):
         K, D = self.C.shape
         size, last, chain, uncle, ends = _flat_plan(K)
+        # the loop keeps the weights transposed, (K, D) like C and like B = P^T A = (A P)^T
         C = np.array(self.C, dtype=np.float64, order="C")
-        P = np.array(self.P, dtype=np.float64, order="C")
+        Pt = np.array(self.P.T, dtype=np.float64, order="C")
         has_prev = self.P_prev is not None
-        P_prev = np.array(self.P_prev, dtype=np.float64, order="C") if has_prev else np.zeros_like(P)
-        AP, AP_prev = self.A @ P, self.A @ P_prev
+        Pt_prev = np.array(self.P_prev.T, dtype=np.float64, order="C") if has_prev else np.zeros_like(Pt)
+        APt, APt_prev = Pt @ self.A, Pt_prev @ self.A
         scal = np.array([self.e, self.beta, float(has_prev)])
         stuck = np.zeros(K + 1, np.int64)
         if self.stuck is not None:
             stuck[0], stuck[1:] = 1, self.stuck
         out = np.empty(n_max)
         done, status = _sparse.run(self.A, K, D, self.group, self.n_keep, self.r_max or 0, n_max, self.tol,
-                                   self.xx, size, last, chain, uncle, ends, C, P, AP, P_prev, AP_prev, scal,
-                                   stuck, out)
+                                   self.xx, size, last, chain, uncle, ends, C, Pt, APt, Pt_prev, APt_prev,
+                                   scal, stuck, out)
         self.energies.extend(out[:done].tolist())
         self.n_run += done
-        self.C, self.P, self.e, self.beta = C, P, float(scal[0]), float(scal[1])
+        self.C, self.P, self.e, self.beta = C, Pt.T, float(scal[0]), float(scal[1])
         if scal[2]:
-            self.P_prev = P_prev
+            self.P_prev = Pt_prev.T
         self.stuck = tuple(bool(x) for x in stuck[1:]) if stuck[0] else None
         return done, status
 
