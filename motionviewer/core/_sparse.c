@@ -187,15 +187,19 @@ MV_CLONES static void allocate(Job *J)
     for (Py_ssize_t j = 0; j < ng; j++) {
         const double *gj = J->best + j * R1;
         int64_t *cj = J->choice + j * (budget + 1);
-        for (Py_ssize_t b = 0; b <= budget; b++) {
-            double top = -INFINITY;
-            int64_t arg = 0;
-            for (Py_ssize_t r = 0; r < R1 && r <= b; r++) {
-                const double v = J->val[b - r] + gj[r];
-                if (v > top) { top = v; arg = r; }
+        double *restrict nv = J->nval;
+        const double *restrict vv = J->val;
+        for (Py_ssize_t b = 0; b <= budget; b++) { nv[b] = -INFINITY; cj[b] = 0; }
+        /* r outside, so the inner loop runs along the budget and vectorises; r ascending with a
+         * strict comparison keeps the smaller count on ties, as before */
+        for (Py_ssize_t r = 0; r < R1 && r <= budget; r++) {
+            const double gr = gj[r];
+            for (Py_ssize_t b = r; b <= budget; b++) {
+                const double v = vv[b - r] + gr;
+                const int better = v > nv[b];
+                nv[b] = better ? v : nv[b];
+                cj[b] = better ? (int64_t)r : cj[b];
             }
-            J->nval[b] = top;
-            cj[b] = arg;
         }
         memcpy(J->val, J->nval, (size_t)(budget + 1) * sizeof(double));
     }
