@@ -46,7 +46,7 @@ static const double TINY = 1e-12;
 
 #if defined(__GNUC__) && defined(__x86_64__)
 /* one build for every x86-64: the AVX2 path is chosen at import where the CPU has it */
-#define MV_CLONES __attribute__((target_clones("avx2", "default")))
+#define MV_CLONES __attribute__((target_clones("arch=x86-64-v3", "default")))
 #else
 #define MV_CLONES
 #endif
@@ -106,26 +106,34 @@ static void coefficients(Job *J)
     }
 }
 
-/* one subset of size > 1: u_T = u_U - a u_parent plane by plane, its gains and the running maxima
- * of its size, in one pass over the (padded) groups; grp is a constant in each inlined copy */
+/* one subset of size > 1: u_T = u_U - a u_parent, its gains and the running maxima of its size,
+ * in one pass over the groups. Coordinates are stored in chunks of 4 groups, plane by plane within
+ * a chunk ((j / 4) * grp + t) * 4 + j % 4, so each chunk is grp contiguous vectors: one base
+ * register per array and constant offsets (no spills), and the maxima are updated with masks, not
+ * a branch (which mispredicts). grp is a constant in each inlined copy. */
 static inline __attribute__((always_inline)) void subset_pass(
     double *restrict u, double *restrict g, const double *restrict uu, const double *restrict up,
     const double *restrict gp, double a, double inv2, double *restrict top, int64_t *restrict at, int64_t i,
     Py_ssize_t ngp, const int grp)
 {
-#pragma GCC ivdep
-    for (Py_ssize_t j = 0; j < ngp; j++) {
-        double s = 0.0;
+    for (Py_ssize_t q = 0; q < ngp; q += 4) {
+        double s[4] = {0.0, 0.0, 0.0, 0.0};
         for (int t = 0; t < grp; t++) {
-            const double v = uu[t * ngp + j] - a * up[t * ngp + j];
-            u[t * ngp + j] = v;
-            s += v * v;
+            const Py_ssize_t o = q * grp + t * 4;
+            for (int l = 0; l < 4; l++) {
+                const double v = uu[o + l] - a * up[o + l];
+                u[o + l] = v;
+                s[l] += v * v;
+            }
         }
-        const double x = gp[j] + inv2 * s;
-        g[j] = x;
-        const int better = x > top[j];
-        top[j] = better ? x : top[j];
-        at[j] = better ? i : at[j];
+        for (int l = 0; l < 4; l++) {
+            const double x = gp[q + l] + inv2 * s[l];
+            g[q + l] = x;
+            const double tp = top[q + l];
+            const int64_t m = -(int64_t)(x > tp);          /* all ones where x is larger */
+            top[q + l] = x > tp ? x : tp;
+            at[q + l] = (at[q + l] & ~m) | (i & m);
+        }
     }
 }
 
@@ -155,7 +163,7 @@ MV_CLONES static void gains(Job *J)
                 double s = 0.0;
                 for (Py_ssize_t t = 0; t < grp; t++) {
                     const double v = j < ng ? b[j * grp + t] : 0.0;
-                    u[t * ngp + j] = v;
+                    u[((j >> 2) * grp + t) * 4 + (j & 3)] = v;
                     s += v * v;
                 }
                 const double x = inv2 * s;
