@@ -307,30 +307,38 @@ def _greedy_init(X, K, sparsity, thresholding, weights, restrict):
     is subtracted (the paper's "restricted to a sparse support"); ``False`` subtracts the dense
     component and leaves the sparsity to the global threshold that follows.
     """
+    # The residual R = X - W C is never formed: each step needs only its joint energies (kept per
+    # column and updated by the new component), the block R_j of the chosen joint (three columns,
+    # from X and the components so far) and w^T R = w^T X - (w^T W) C. Same components as
+    # subtracting w c from an (F, 3N) residual every time, to rounding (1e-14 on the real clips),
+    # in two thirds of the time; it runs twice per decomposition.
     F, D = X.shape
     N = D // 3
     W = np.zeros((F, K))
     C = np.zeros((K, D))
-    xx = float(np.einsum("ij,ij->", X, X))
+    col = np.einsum("ij,ij->j", X, X)
+    xx = float(col.sum())
     row_keep = max(1, _n_keep(sparsity, N))
-    R = X.copy()
     for k in range(K):
-        e = np.einsum("ij,ij->j", R, R).reshape(N, 3).sum(axis=1)  # 7x faster than squaring R
+        e = col.reshape(N, 3).sum(axis=1)
         j = int(np.argmax(e))
         if e[j] <= _TINY * max(xx, 1.0):
             break  # the residual is exhausted: the remaining components stay zero
-        u, s, _ = np.linalg.svd(R[:, 3 * j:3 * j + 3], full_matrices=False)
+        Rj = X[:, 3 * j:3 * j + 3] - W[:, :k] @ C[:k, 3 * j:3 * j + 3]
+        u, s, _ = np.linalg.svd(Rj, full_matrices=False)
         w = u[:, 0] * s[0]
         if weights == "nonneg" and w.max() < -w.min():
             w = -w  # the rank-1 factor's sign is arbitrary: take the one the projection keeps
         w, _ = _project(w, weights)
         if not np.any(w):
             break
-        c = (w @ R) / (w @ w)
+        ww = float(w @ w)
+        g = w @ X - (w @ W[:, :k]) @ C[:k]
+        c = g / ww
         if restrict and row_keep < N:
             c = hard_threshold(c[None], row_keep / N, thresholding)[0]
         W[:, k], C[k] = w, c
-        R -= np.outer(w, c)
+        col -= c * (2.0 * g - ww * c)  # ||R_d - w c_d||^2 = ||R_d||^2 - 2 c_d w^T R_d + c_d^2 w^T w
     return W, hard_threshold(C, sparsity, thresholding)
 
 
