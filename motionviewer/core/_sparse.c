@@ -1,22 +1,23 @@
-/* The exact sparse component step: the kernel behind motionviewer.core.decomposition.exact_components.
+/* The exact sparse component step, and the exact solver's iterations around it: the kernels behind
+ * motionviewer.core.decomposition.exact_components and decomposition._ExactRun.
  *
  * For fixed weights (G = W^T W, B = W^T X), the best C with n_keep non-zero groups separates by
- * group: for every subset S of the K components (enumerated by the caller, parents before
- * children) the gain of S on a column b is ||L_S^-1 b_S||^2 with L_S L_S^T = G_SS. Along a chain
- * of prefixes the whitened coordinates follow one recurrence,
+ * group: for every subset S of the K components (enumerated by the caller, sizes in order) the
+ * gain of S on a column b is ||L_S^-1 b_S||^2 with L_S L_S^T = G_SS. Along a chain of prefixes
+ * the whitened coordinates follow one recurrence,
  *
  *     z_S(b) = (b[k] - sum_t l_S[t] z_{S_t}(b)) / d_S,     S = parent + {k}, S_t its prefixes,
  *
- * where l_S = L_parent^-1 G[parent, k] is itself z of the prefixes applied to G's column k and d_S
- * the Schur complement's root. So each subset costs |S| multiply-adds per column (the numpy path
- * multiplies by a full row of L_S^-1, K of them, and pays a call per level). The gains of every
- * size are kept per group (their maximum and its first subset), the budget is shared by an exact
- * dynamic programme over the groups (ties to the smaller count, then to the smaller total, as
- * decomposition._allocate_dp), and each chosen subset's least-squares problem is solved by a
- * Cholesky factorisation.
+ * where l_S = L_parent^-1 G[parent, k] and d_S is the Schur complement's root; all but the last
+ * term of that sum are those of U = S without its second-to-last element (see gains()), so a
+ * subset costs one multiply-add per column (the numpy path multiplies by a full row of L_S^-1, K
+ * of them, and pays a call per level). The gains of every size are kept per group (their maximum
+ * and its first subset), the budget is shared by an exact dynamic programme over the groups (ties
+ * to the smaller count, as decomposition._allocate_dp), and each chosen subset's least-squares
+ * problem is solved by a Cholesky factorisation.
  *
- * Every buffer is allocated by the caller (numpy, after its size is known), so nothing here can
- * run out of memory; the Python side checks every shape before the call.
+ * step() takes its buffers from the caller (numpy, after every shape is checked); run() allocates
+ * one workspace per call and reports MemoryError where that fails.
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>

@@ -5,3 +5,9 @@ def step(*args: object) -> None:
     """The exact component step of :mod:`motionviewer.core.decomposition`, written into the
     buffers it is given (numpy arrays; see ``_kernel_components`` there for their order). The arguments
     are left loose: numpy arrays are buffers, but typeshed says so only from Python 3.12 on."""
+
+def run(*args: object) -> tuple[int, int]:
+    """Up to ``n_max`` iterations of the exact solver (``decomposition._ExactRun._compiled_run``
+    gives the arguments' order), updating its state buffers in place. Returns ``(done, status)``:
+    the iterations committed, and 0 (``n_max`` reached), 1 (converged) or 2 (an iteration the
+    numpy side must take: a revival, a singular ``C C^T`` or a non-finite value)."""
