@@ -767,8 +767,9 @@ class _ExactRun:
         # the loop keeps the weights transposed, (K, D) like C and like B = P^T A = (A P)^T
         C = np.array(self.C, dtype=np.float64, order="C")
         Pt = np.array(self.P.T, dtype=np.float64, order="C")
-        has_prev = self.P_prev is not None
-        Pt_prev = np.array(self.P_prev.T, dtype=np.float64, order="C") if has_prev else np.zeros_like(Pt)
+        P_prev = self.P_prev
+        has_prev = P_prev is not None
+        Pt_prev = np.array(P_prev.T, dtype=np.float64, order="C") if P_prev is not None else np.zeros_like(Pt)
         APt, APt_prev = Pt @ self.A, Pt_prev @ self.A
         scal = np.array([self.e, self.beta, float(has_prev)])
         stuck = np.zeros(K + 1, np.int64)
