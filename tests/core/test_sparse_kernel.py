@@ -82,3 +82,25 @@ def test_real_decomposition_takes_the_same_path(shared_data, clip, monkeypatch):
         assert fast.n_iter == slow.n_iter
         np.testing.assert_allclose(fast.energy, slow.energy, rtol=1e-9)
         np.testing.assert_allclose(fast.reconstruct(), slow.reconstruct(), rtol=1e-7, atol=1e-9)
+
+
+def test_compiled_loop_hands_revivals_to_numpy_and_matches_it(monkeypatch):
+    """Rank-deficient data leaves components unused: the compiled loop hands those iterations
+    (a revival from the residual's eigenvectors) to the numpy iteration, and the whole run is the
+    numpy run's."""
+    rng = np.random.default_rng(4)
+    F, D, rank = 120, 45, 4
+    X = rng.standard_normal((F, rank)) @ rng.standard_normal((rank, D))
+    X -= X.mean(axis=0)
+    handed = []
+    real = dm._ExactRun._python_iteration
+    monkeypatch.setattr(dm._ExactRun, "_python_iteration", lambda self: handed.append(1) or real(self))
+    fast = dm.decompose(X, 10, 0.3)
+    assert handed, "expected at least one iteration handed back (a revival)"
+    with monkeypatch.context() as mp:
+        mp.setattr(dm, "_sparse", None)
+        slow = dm.decompose(X, 10, 0.3)
+    assert fast.n_iter == slow.n_iter
+    # rank-deficient by construction, so rounding differences grow to ~1e-9 along the way
+    np.testing.assert_allclose(fast.energy, slow.energy, rtol=1e-7)
+    np.testing.assert_allclose(fast.reconstruct(), slow.reconstruct(), rtol=1e-6, atol=1e-6)
