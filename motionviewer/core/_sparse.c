@@ -268,6 +268,13 @@ static PyObject *step(PyObject *self, PyObject *args)
                           &J.n_keep, &J.r_max, &J.n, &size, &last, &chain, &uncle, &Z, &L, &invd, &gain, &best,
                           &arg, &val, &nval, &choice, &alloc, &C, &J.ridge, &schur, &top, &topi, &zbuf))
         return NULL;
+    Py_buffer *all[] = {&G, &B, &size, &last, &chain, &uncle, &Z, &L, &invd, &gain, &best, &arg, &val, &nval, &choice,
+                        &alloc, &C, &schur, &top, &topi, &zbuf};
+    if (J.K < 1 || J.K > 16 || J.group < 1 || J.D < J.group || J.D % J.group || J.r_max < 1 || J.r_max > J.K) {
+        for (size_t t = 0; t < sizeof(all) / sizeof(all[0]); t++) PyBuffer_Release(all[t]);
+        PyErr_SetString(PyExc_ValueError, "_sparse.step: K must be 1..16, r_max 1..K, D a multiple of the group");
+        return NULL;
+    }
     J.ng = J.D / J.group;
     J.G = G.buf; J.B = B.buf; J.size = size.buf; J.last = last.buf; J.chain = chain.buf; J.uncle = uncle.buf;
     J.Z = Z.buf; J.L = L.buf; J.invd = invd.buf; J.gain = gain.buf; J.best = best.buf; J.arg = arg.buf;
@@ -278,8 +285,6 @@ static PyObject *step(PyObject *self, PyObject *args)
     allocate(&J);
     solve(&J);
     Py_END_ALLOW_THREADS
-    Py_buffer *all[] = {&G, &B, &size, &last, &chain, &uncle, &Z, &L, &invd, &gain, &best, &arg, &val, &nval, &choice,
-                        &alloc, &C, &schur, &top, &topi, &zbuf};
     for (size_t t = 0; t < sizeof(all) / sizeof(all[0]); t++) PyBuffer_Release(all[t]);
     Py_RETURN_NONE;
 }
@@ -450,6 +455,11 @@ static PyObject *run(PyObject *self, PyObject *args)
                           &Pp, &APp, &scal, &stuck, &energies))
         return NULL;
     Py_buffer *all[] = {&A, &size, &last, &chain, &uncle, &ends, &C, &P, &AP, &Pp, &APp, &scal, &stuck, &energies};
+    if (R.K < 1 || R.K > 16 || R.group < 1 || R.D < R.group || R.D % R.group) {   /* fixed-size buffers below */
+        for (size_t t = 0; t < sizeof(all) / sizeof(all[0]); t++) PyBuffer_Release(all[t]);
+        PyErr_SetString(PyExc_ValueError, "_sparse.run: K must be 1..16 and D a multiple of the group size");
+        return NULL;
+    }
     const Py_ssize_t K = R.K, D = R.D;
     R.ng = D / R.group;
     R.A = A.buf;
@@ -489,8 +499,6 @@ static PyObject *run(PyObject *self, PyObject *args)
     Py_ssize_t done = 0;
     int status = 0;                  /* 0: n_max iterations, 1: converged, 2: Python's turn */
     const Py_ssize_t DK = D * K, KD = K * D;
-    double *dead = malloc((size_t)K * sizeof(double));
-    if (!dead) { status = -1; goto out; }
     Py_BEGIN_ALLOW_THREADS
     while (done < R.n_max) {
         const Py_ssize_t cap = step_cap(&R, Cs);
@@ -509,31 +517,27 @@ static PyObject *run(PyObject *self, PyObject *args)
                 bnew = beta > 0.05 ? beta / 2 : 0.0;
             }
         }
-        int set_stuck = 0, new_stuck = 0;
         if (!accepted) {
             int anydead = 0, same = st[0] != 0;
             for (Py_ssize_t k = 0; k < K; k++) {
                 int dk = 1;
                 for (Py_ssize_t d = 0; d < D; d++) if (Cs[k * D + d] != 0.0) { dk = 0; break; }
-                dead[k] = dk;
                 anydead |= dk;
                 if (st[0] && st[1 + k] != dk) same = 0;
             }
             if (anydead && !same) { status = 2; break; }   /* a revival: Python's eigenvectors */
             if (run_step(&R, Ps, APs, cap, &en_new)) { status = 2; break; }
-            set_stuck = 1;
-            new_stuck = anydead;
-            if (new_stuck)
+            /* a component the step leaves unused even at the residual's direction stays unused */
+            if (anydead)
                 for (Py_ssize_t k = 0; k < K; k++) {
                     int dk = 1;
                     for (Py_ssize_t d = 0; d < D; d++) if (R.Cn[k * D + d] != 0.0) { dk = 0; break; }
                     st[1 + k] = dk;
                 }
-            st[0] = new_stuck;
+            st[0] = anydead;
             if (en_new >= e) { beta = bnew; status = 1; break; }   /* a fixed point */
             if (bnew == 0.0) bnew = BETA0 / 5;
         }
-        (void)set_stuck;
         const double e_old = e;
         memcpy(Pps, Ps, (size_t)DK * sizeof(double));
         memcpy(APps, APs, (size_t)DK * sizeof(double));
@@ -547,12 +551,9 @@ static PyObject *run(PyObject *self, PyObject *args)
         if (e_old <= R.tiny_e || e_old - e <= R.tol * e_old) { status = 1; break; }
     }
     Py_END_ALLOW_THREADS
-    free(dead);
-out:
     sc[0] = e; sc[1] = beta; sc[2] = has_prev;
     free(wd); free(wi);
     for (size_t t = 0; t < sizeof(all) / sizeof(all[0]); t++) PyBuffer_Release(all[t]);
-    if (status < 0) return PyErr_NoMemory();
     return Py_BuildValue("ni", done, status);
 }
 
