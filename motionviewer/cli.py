@@ -33,6 +33,11 @@ __all__ = ["main", "build_parser"]
 _ORDER = ["view", "info", "synth", "decompose", "demo", "data", "convert", "video", "sweep", "batch", "similar"]
 
 
+#: commands whose process runs the method and nothing else (no GUI, no child processes): their
+#: BLAS libraries start with the one thread the method limits them to anyway (see
+#: :mod:`motionviewer.core.blas`: OpenBLAS's second thread costs ~170 ms of CPU at start-up)
+_ONE_BLAS_THREAD = frozenset({"synth", "decompose"})
+
 #: top-level modules of the `gui` extra: a command that imports one without it gets one line
 GUI_MODULES = frozenset({"qtpy", "PySide6", "shiboken6", "pyvista", "pyvistaqt", "pyqtgraph", "vtk", "vtkmodules",
                          "imageio", "imageio_ffmpeg", "matplotlib"})
@@ -162,7 +167,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     # the first word that is not an option is the command (the top-level options take no value);
     # anything else (no command, a mistyped one, --help) gets the parser of every command
-    parser = build_parser(next((a for a in argv if not a.startswith("-")), None))
+    command = next((a for a in argv if not a.startswith("-")), None)
+    if command in _ONE_BLAS_THREAD:
+        from motionviewer.core.blas import one_thread_at_load
+
+        one_thread_at_load()  # before the parser: building it imports numpy
+    parser = build_parser(command)
     args = _parse(parser, argv)
     logging.basicConfig(level=[logging.WARNING, logging.INFO, logging.DEBUG][min(args.verbose, 2)],
                         format="%(levelname)s %(name)s: %(message)s")

@@ -22,7 +22,7 @@ a worker thread) and :meth:`Session.synthesize` is fast once the decomposition i
 
 BLAS threads: the matrices of this method are small, and two BLAS threads make them slower and
 erratic on this kind of machine (DESIGN.md), so a Session limits BLAS to one thread for the
-process (``limit_blas=False`` opts out).
+process (``limit_blas=False`` opts out; see :mod:`motionviewer.core.blas`).
 """
 
 from __future__ import annotations
@@ -36,6 +36,7 @@ from typing import Any, Literal
 import numpy as np
 
 from motionviewer.core import dtw as dtw_mod
+from motionviewer.core.blas import limit_blas_threads  # re-exported: its home before core.blas
 from motionviewer.core.decomposition import BasicMotions, decompose_levels, svd_bound
 from motionviewer.core.errors import MotionViewerError
 from motionviewer.core.contacts import blend_contacts, detect_contacts, lock_feet, plant_references
@@ -66,22 +67,6 @@ log = logging.getLogger(__name__)
 #: both-feet alignment then the default): 2 frames kept the most style (9 pairs with every feature
 #: monotone and >= 0.8 of the gap; 4 frames: 7, 6 frames: 4)
 WARP_SMOOTH_FRAMES = 2
-
-_blas_limited = False
-
-
-def limit_blas_threads() -> None:
-    """Limit BLAS to one thread for the whole process (once)."""
-    global _blas_limited
-    if _blas_limited:
-        return
-    try:
-        from threadpoolctl import threadpool_limits
-
-        threadpool_limits(1, user_api="blas")
-    except Exception:  # pragma: no cover - threadpoolctl is a dependency; never fail over a speed tweak
-        log.debug("could not limit BLAS threads", exc_info=True)
-    _blas_limited = True
 
 
 def _ratio(rmse, bound) -> float:
