@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import os
+import sys
 
 import numpy as np
 import pytest
@@ -245,30 +246,99 @@ def test_a_registered_reader_reads_by_suffix_and_by_sniffing(tmp_path, clean_reg
     assert ".toy" in read_suffixes()
 
 
+_PLUGIN = """
+import os
+
+import numpy as np
+
+from motionviewer.core.io import Reader
+from motionviewer.core.motion import Motion
+
+
+class ReplacingReader(Reader):
+    replace = True  # how a plugin takes over a built-in suffix
+
+
+def _read(path):
+    return Motion(np.zeros((2, 1, 3)), 10.0, ("root",), (-1,), "toy", os.fspath(path), {"format": "toy"})
+
+
+def toy():
+    return Reader("toy", (".toy",), _read, lambda head: head.startswith(b"TOY"), "a test format")
+
+
+def bvh():
+    return ReplacingReader("toy-bvh", (".bvh",), _read)
+"""
+
+
+def _install_plugin(where, monkeypatch, entry_points):
+    """A real distribution ``mvtoyplugin`` on sys.path whose entry_points.txt declares ``entry_points``."""
+    (where / "mvtoyplugin.py").write_text(_PLUGIN)
+    info = where / "mvtoyplugin-1.0.dist-info"
+    info.mkdir()
+    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: mvtoyplugin\nVersion: 1.0\n")
+    (info / "entry_points.txt").write_text(entry_points)
+    monkeypatch.syspath_prepend(str(where))
+    monkeypatch.delitem(sys.modules, "mvtoyplugin", raising=False)
+
+
 def test_plugins_come_from_the_entry_point_group(tmp_path, clean_registry, monkeypatch, caplog):
-    import importlib.metadata as md
-
-    class EP:
-        def __init__(self, name, obj):
-            self.name, self.value, self._obj = name, f"plugin:{name}", obj
-
-        def load(self):
-            if isinstance(self._obj, Exception):
-                raise self._obj
-            return self._obj
-
-    seen = {}
-
-    def fake(group=None):
-        seen["group"] = group
-        return [EP("broken", ImportError("no module named plugin")), EP("toy", lambda: TOY)]
-
-    monkeypatch.setattr(md, "entry_points", fake)
+    _install_plugin(tmp_path, monkeypatch, "[motionviewer.readers]\nbroken = mvtoyplugin_missing:READER\n"
+                                           "toy = mvtoyplugin:toy\n")
     (tmp_path / "a.toy").write_text("x")
     assert load_motion(tmp_path / "a.toy").meta["format"] == "toy"
-    assert seen["group"] == "motionviewer.readers"
     assert "broken" in caplog.text  # logged, and the other readers still work
     assert find_reader("x.bvh").name == "bvh"
+
+
+def test_a_plugin_can_take_over_a_built_in_suffix(tmp_path, clean_registry, monkeypatch):
+    # why the entry points are looked at even for a suffix a built-in reader claims
+    _install_plugin(tmp_path, monkeypatch, "[motionviewer.readers]\nbvh = mvtoyplugin:bvh\n")
+    assert find_reader("x.bvh").name == "toy-bvh"
+
+
+def test_the_quick_look_for_plugins_says_no_only_when_there_are_none(tmp_path, monkeypatch):
+    group = mio.ENTRY_POINT_GROUP
+    site = tmp_path / "site"
+    info = site / "other-1.0.dist-info"
+    info.mkdir(parents=True)
+    (info / "entry_points.txt").write_text("[console_scripts]\nother = other:main\n")
+    (site / "single-1.0.egg-info").write_text("Name: single\n")  # a single-file egg-info: no entry points
+    monkeypatch.setattr(sys, "path", [str(tmp_path / "absent"), str(site)])
+    assert not mio._group_may_be_declared(group)
+    (info / "entry_points.txt").write_text(f"[{group}]\nx = other:reader\n")
+    assert mio._group_may_be_declared(group)
+    (info / "entry_points.txt").unlink()
+    assert not mio._group_may_be_declared(group)
+    egg = tmp_path / "old.egg"
+    (egg / "EGG-INFO").mkdir(parents=True)
+    (egg / "EGG-INFO" / "entry_points.txt").write_text(f"[{group}]\nx = old:reader\n")
+    monkeypatch.setattr(sys, "path", [str(site), str(egg)])
+    assert mio._group_may_be_declared(group)
+    # what it does not read itself (a zip on the path, another finder of distributions) is a "maybe"
+    (tmp_path / "lib.zip").write_bytes(b"PK\x05\x06" + bytes(18))
+    monkeypatch.setattr(sys, "path", [str(site), str(tmp_path / "lib.zip")])
+    assert mio._group_may_be_declared(group)
+
+    class Finder:
+        @staticmethod
+        def find_distributions(context=None):
+            return iter(())
+
+    monkeypatch.setattr(sys, "path", [str(site)])
+    monkeypatch.setattr(sys, "meta_path", [Finder()] + sys.meta_path)
+    assert mio._group_may_be_declared(group)
+
+
+@pytest.mark.parametrize("group", [mio.ENTRY_POINT_GROUP, "console_scripts", "pytest11"])
+def test_the_quick_look_agrees_with_importlib_metadata(group):
+    from importlib.metadata import entry_points
+
+    if not mio._group_may_be_declared(group):
+        assert not list(entry_points(group=group))
+    if list(entry_points(group=group)):
+        assert mio._group_may_be_declared(group)
 
 
 def test_a_plugin_reader_that_raises_a_plain_error_still_gives_one_line(tmp_path, clean_registry):

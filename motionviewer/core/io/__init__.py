@@ -8,9 +8,11 @@ entry-point group, the way napari finds its plugins: in their ``pyproject.toml``
     [project.entry-points."motionviewer.readers"]
     c3d = "mypackage.c3d:READER"      # a Reader, or a function returning one
 
-Entry points are loaded once, on the first look-up; one that fails to load is logged and
-skipped, so a broken plugin cannot stop motionviewer from reading its own formats. A plugin's
-reader replaces a built-in one for the same suffix only if it says ``replace=True``.
+Entry points are loaded once, on the first look-up (a quick look for the group's name in the
+installed distributions' ``entry_points.txt`` first spares the full scan when none has it); one
+that fails to load is logged and skipped, so a broken plugin cannot stop motionviewer from
+reading its own formats. A plugin's reader replaces a built-in one for the same suffix only if it
+says ``replace=True``.
 
 Built-in readers: BVH, CMU ASF/AMC, and everything motionviewer writes: npz, CSV (both with their
 ``.json`` sidecar, when present, in ``meta["sidecar"]``), glTF binary (``.glb``), and plain joint
@@ -27,6 +29,7 @@ from __future__ import annotations
 import inspect
 import logging
 import os
+import sys
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Callable
@@ -121,11 +124,52 @@ def register_reader(reader: Reader, *, replace: bool = False) -> Reader:
     return reader
 
 
+def _group_may_be_declared(group: str) -> bool:
+    """False only when no distribution importlib.metadata would find can declare an entry point in
+    ``group``; True when one may (then :func:`importlib.metadata.entry_points` decides).
+
+    Why: ``entry_points(group=...)`` parses every installed distribution's ``entry_points.txt``
+    into entry points (168 of them here: 7-12 ms of every ``synth``), where looking for the
+    group's name in the raw files takes 1.5 ms. It looks where importlib.metadata looks: the
+    ``*.dist-info`` and ``*.egg-info`` folders (and an ``.egg``'s ``EGG-INFO``) of each
+    :data:`sys.path` folder. Anything it does not read that way (a zip file on the path, a
+    meta-path finder with its own ``find_distributions``, a folder it cannot list) answers True,
+    so the answer is never a wrong "no".
+    """
+    import importlib.machinery
+
+    for finder in sys.meta_path:
+        if finder is not importlib.machinery.PathFinder and getattr(finder, "find_distributions", None):
+            return True
+    needle = group.encode("utf-8")
+    for entry in sys.path:
+        try:
+            root = os.fspath(entry) or "."
+            children = os.listdir(root)
+        except Exception:  # noqa: BLE001 - importlib.metadata reads what it cannot list as a zip (or skips it)
+            if not isinstance(entry, (str, os.PathLike)) or os.path.exists(entry):
+                return True
+            continue  # a path entry that does not exist holds no distribution
+        egg = os.path.basename(root).lower().endswith(".egg")
+        for child in children:
+            low = child.lower()
+            if low.endswith((".dist-info", ".egg-info")) or (egg and low == "egg-info"):
+                try:
+                    with open(os.path.join(root, child, "entry_points.txt"), "rb") as fh:
+                        if needle in fh.read():
+                            return True
+                except OSError:  # no entry_points.txt (or a single-file .egg-info): no entry points
+                    continue
+    return False
+
+
 def _load_plugins() -> None:
     global _plugins_loaded
     if _plugins_loaded:
         return
     _plugins_loaded = True
+    if not _group_may_be_declared(ENTRY_POINT_GROUP):
+        return
     from importlib.metadata import entry_points
 
     for ep in entry_points(group=ENTRY_POINT_GROUP):
