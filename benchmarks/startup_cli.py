@@ -13,6 +13,12 @@ PYTHONPYCACHEPREFIX after one warm-up run of each command) and without it
 (PYTHONDONTWRITEBYTECODE=1, as some sandboxes and CI images set: then every motionviewer module
 is compiled from source on every start, about 100 ms here, while numpy and scipy keep the
 bytecode their wheels installed).
+
+``synth`` starts its BLAS libraries with one thread (motionviewer/core/blas.py: OpenBLAS's second
+thread spins for ~170 ms of CPU at start-up), which the floor's plain command does not: the target
+is against the floor as the issue defines it, and the ratio to the floor run with
+``OPENBLAS_NUM_THREADS=1`` (the same start for both) is printed beside it, so the gain that is
+only the thread's is not mistaken for less work.
 """
 
 from __future__ import annotations
@@ -55,22 +61,26 @@ def environment(cache_dir):
     return env
 
 
-def compare(floor_cmd, synth_cmd, repeat, env):
-    """{"wall": ..., "cpu": ...} of (floor median ms, synth median ms, sorted per-round ratios,
-    ratio of the fastest runs), interleaved so the machine's load moves both alike; and synth's
-    last output. CPU time leaves out the time other processes hold the cores."""
-    for cmd in (floor_cmd, synth_cmd):  # warm-up: fills the bytecode cache and the OS file cache
-        wall([sys.executable] + cmd, env)
-    floor, synth = [], []
+def compare(floors, synth_cmd, repeat, env):
+    """{(floor label, "wall" | "cpu"): (floor median ms, synth median ms, sorted per-round ratios,
+    ratio of the fastest runs)} for each floor of ``floors`` ({label: (command, extra environment)}),
+    all interleaved so the machine's load moves them alike; and synth's last output. CPU time
+    leaves out the time other processes hold the cores."""
+    runs = {label: (cmd, {**env, **extra}) for label, (cmd, extra) in floors.items()}
+    runs["synth"] = (synth_cmd, env)
+    for cmd, e in runs.values():  # warm-up: fills the bytecode cache and the OS file cache
+        wall([sys.executable] + cmd, e)
+    times = {label: [] for label in runs}
     for _ in range(repeat):
-        floor.append(wall([sys.executable] + floor_cmd, env)[0])
-        t, out = wall([sys.executable] + synth_cmd, env)
-        synth.append(t)
+        for label, (cmd, e) in runs.items():
+            t, out = wall([sys.executable] + cmd, e)
+            times[label].append(t)
     figures = {}
-    for i, kind in enumerate(("wall", "cpu")):
-        f, s = [x[i] for x in floor], [x[i] for x in synth]
-        ratios = sorted(a / b for a, b in zip(s, f))
-        figures[kind] = (float(np.median(f)), float(np.median(s)), ratios, min(s) / min(f))
+    for label in floors:
+        for i, kind in enumerate(("wall", "cpu")):
+            f, s = [x[i] for x in times[label]], [x[i] for x in times["synth"]]
+            ratios = sorted(a / b for a, b in zip(s, f))
+            figures[label, kind] = (float(np.median(f)), float(np.median(s)), ratios, min(s) / min(f))
     return figures, out
 
 
@@ -92,17 +102,22 @@ def main():
     a = shared("bandai-walks/dataset-1_walk_normal_001.bvh")
     b = shared("bandai-walks/dataset-1_walk_old_001.bvh")
     floor_cmd = ["-c", "import numpy, scipy.linalg"]
+    floors = {"floor": (floor_cmd, {}), "floor, one BLAS thread": (floor_cmd, {"OPENBLAS_NUM_THREADS": "1"})}
     synth_cmd = ["-m", "motionviewer", "synth", str(a), str(b), "--json"]
     print(f"motionviewer synth on Bandai normal + old (30 fps), fresh process each run, median of {args.repeat}")
     with tempfile.TemporaryDirectory() as cache:
         for label, cache_dir in (("bytecode cached", cache), ("no bytecode cache", None)):
-            figures, out = compare(floor_cmd, synth_cmd, args.repeat, environment(cache_dir))
+            figures, out = compare(floors, synth_cmd, args.repeat, environment(cache_dir))
             print(f" {label}:")
-            for kind, (f, s, ratios, best) in figures.items():
-                row(f"floor, {kind} time", f, "ms")
-                row(f"motionviewer synth --json, {kind} time", s, "ms",
-                    f"ratio {np.median(ratios):.2f} (rounds {ratios[0]:.2f}-{ratios[-1]:.2f}; "
-                    f"of the fastest runs {best:.2f}; target <= 1.3)")
+            for kind in ("wall", "cpu"):
+                notes = []
+                for floor in floors:
+                    f, s, ratios, best = figures[floor, kind]
+                    row(f"{floor}, {kind} time", f, "ms")
+                    notes.append(f"{np.median(ratios):.2f} to the {floor} (rounds {ratios[0]:.2f}-{ratios[-1]:.2f}, "
+                                 f"fastest runs {best:.2f})")
+                row(f"motionviewer synth --json, {kind} time", s, "ms", "ratio " + notes[0] + ", target <= 1.3")
+                row("", s, "ms", "ratio " + notes[1])
             rec = json.loads(out.stdout)
             print("  stages inside the command (ms): " + ", ".join(f"{k} {v:.1f}" for k, v in rec["timings_ms"].items()))
         base = imports(floor_cmd, environment(cache))
