@@ -1,13 +1,14 @@
 """Light stand-ins for the few scipy functions the command line's path needs, so a command does
-not import scipy.ndimage and scipy.optimize.
+not import scipy.ndimage, scipy.optimize and scipy.spatial.
 
 Why (measured by ``benchmarks/startup_cli.py``, after ``import numpy, scipy.linalg``):
 ``scipy.ndimage`` adds 100-250 ms, ``scipy.optimize`` 300-460 ms and ``scipy.spatial.transform``
-about 200 ms to a fresh process, more than the whole computation of ``synth`` on two 30 fps
-clips. Each was imported for one small function: a Gaussian smoothing of a few signals, two 1-D
-binary morphology steps, the matching of k x k components, and Euler angles to matrices when
-reading BVH. Each function here gives scipy's results (tests check it against
-scipy on random inputs, ties included for the assignment).
+75-200 ms to a fresh process, each more than the whole computation of ``synth`` on two 30 fps
+clips. Each was imported for one small function: a Gaussian smoothing of a few signals, two 1-D binary
+morphology steps, the matching of k x k components, Euler angles to matrices when reading BVH,
+and rotation vectors to matrices and matrices to Euler angles when writing it. Each function here
+gives scipy's results (tests check it against scipy on random inputs, ties included for the
+assignment, gimbal lock and its warning for the Euler angles).
 """
 
 from __future__ import annotations
@@ -17,7 +18,8 @@ from typing import Literal
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["gaussian_filter1d", "binary_opening", "binary_closing", "linear_sum_assignment", "euler_matrices"]
+__all__ = ["gaussian_filter1d", "binary_opening", "binary_closing", "linear_sum_assignment", "euler_matrices",
+           "rotvec_matrices", "matrices_euler"]
 
 
 def gaussian_filter1d(x: npt.ArrayLike, sigma: float, axis: int = -1, mode: str = "nearest",
@@ -216,3 +218,147 @@ def euler_matrices(seq: str, angles: npt.ArrayLike, degrees: bool = False) -> np
     for m in mats[1:]:
         out = out @ m
     return out[0] if single else out
+
+
+def rotvec_matrices(rotvec: npt.ArrayLike) -> npt.NDArray[np.float64]:
+    """scipy's ``Rotation.from_rotvec(rotvec).as_matrix()``, in numpy (by the same quaternion).
+
+    Parameters
+    ----------
+    rotvec : ndarray, shape (n, 3) or (3,)
+        Rotation axes scaled by their angles in radians.
+
+    Returns
+    -------
+    ndarray, shape (n, 3, 3), or (3, 3) for one vector
+    """
+    v = np.asarray(rotvec, dtype=np.float64)
+    single = v.ndim == 1
+    v = v.reshape(-1, 3)
+    angle = np.linalg.norm(v, axis=-1, keepdims=True)
+    # sin(angle / 2) / angle, by its Taylor series near 0 as scipy takes it (no 0 / 0)
+    a2 = angle ** 2
+    with np.errstate(invalid="ignore", divide="ignore"):
+        scale = np.where(angle <= 1e-3, 0.5 - a2 / 48 + a2 ** 2 / 3840, np.sin(angle / 2) / angle)
+    out = _quat_matrices(np.concatenate([v * scale, np.cos(angle / 2)], axis=-1))
+    return out[0] if single else out
+
+
+def _quat_matrices(q):
+    """Rotation matrices (n, 3, 3) of unit quaternions (n, 4), scalar last (scipy's ``as_matrix``)."""
+    x, y, z, w = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
+    x2, y2, z2, w2 = x * x, y * y, z * z, w * w
+    xy, zw, xz, yw, yz, xw = x * y, z * w, x * z, y * w, y * z, x * w
+    return np.stack([x2 - y2 - z2 + w2, 2 * (xy - zw), 2 * (xz + yw),
+                     2 * (xy + zw), -x2 + y2 - z2 + w2, 2 * (yz - xw),
+                     2 * (xz - yw), 2 * (yz + xw), -x2 - y2 + z2 + w2], axis=-1).reshape(-1, 3, 3)
+
+
+def _matrix_quats(m):
+    """Unit quaternions (n, 4), scalar last, of rotation matrices (n, 3, 3), as scipy's
+    ``from_matrix`` makes them: the formula of the largest of the diagonal and the trace (the
+    quaternion's sign follows from that choice), after the nearest rotation (SVD) is taken for a
+    matrix that is not orthogonal to 1e-12."""
+    det = np.linalg.det(m)
+    if np.any(det <= 0):
+        i = int(np.nonzero(det <= 0)[0][0])
+        raise ValueError(f"Non-positive determinant (left-handed or null coordinate frame) in rotation matrix {i}: "
+                         f"{m[i]}.")
+    gram = m @ np.swapaxes(m, -1, -2)
+    bad = ~np.all(np.isclose(gram, np.eye(3), atol=1e-12), axis=(-2, -1))
+    if np.any(bad):
+        m = m.copy()
+        u, _, vt = np.linalg.svd(m[bad], full_matrices=False)
+        m[bad] = u @ vt
+    trace = m[:, 0, 0] + m[:, 1, 1] + m[:, 2, 2]
+    choice = np.argmax(np.stack([m[:, 0, 0], m[:, 1, 1], m[:, 2, 2], trace], axis=-1), axis=-1)
+    cases = [
+        (1 - trace + 2 * m[:, 0, 0], m[:, 1, 0] + m[:, 0, 1], m[:, 2, 0] + m[:, 0, 2], m[:, 2, 1] - m[:, 1, 2]),
+        (m[:, 1, 0] + m[:, 0, 1], 1 - trace + 2 * m[:, 1, 1], m[:, 2, 1] + m[:, 1, 2], m[:, 0, 2] - m[:, 2, 0]),
+        (m[:, 2, 0] + m[:, 0, 2], m[:, 2, 1] + m[:, 1, 2], 1 - trace + 2 * m[:, 2, 2], m[:, 1, 0] - m[:, 0, 1]),
+        (m[:, 2, 1] - m[:, 1, 2], m[:, 0, 2] - m[:, 2, 0], m[:, 1, 0] - m[:, 0, 1], 1 + trace),
+    ]
+    q = np.empty((len(m), 4))
+    for k, case in enumerate(cases):
+        q[choice == k] = np.stack(case, axis=-1)[choice == k]
+    return q / np.linalg.norm(q, axis=-1, keepdims=True)
+
+
+def matrices_euler(seq: str, matrices: npt.ArrayLike, degrees: bool = False) -> npt.NDArray[np.float64]:
+    """scipy's ``Rotation.from_matrix(matrices).as_euler(seq, degrees)``, in numpy.
+
+    The angles come from the quaternion as scipy computes them (Bernardes and Viollet's method):
+    the first and third in [-pi, pi], the second in [-pi/2, pi/2] for Tait-Bryan sequences
+    (``"ZXY"``), in [0, pi] for proper Euler ones (``"ZXZ"``); at gimbal lock (the second angle
+    within 1e-7 of its limit) the third angle is 0 and scipy's warning is given.
+
+    Parameters
+    ----------
+    seq : str
+        Three axes, all upper case (intrinsic) or all lower case (extrinsic), no axis twice in a row.
+    matrices : ndarray, shape (n, 3, 3) or (3, 3)
+        Rotation matrices (one that is not orthogonal is replaced by the nearest rotation).
+    degrees : bool
+
+    Returns
+    -------
+    ndarray, shape (n, 3), or (3,) for one matrix
+
+    Raises
+    ------
+    ValueError
+        For a bad ``seq`` or a matrix whose determinant is not positive.
+    """
+    # scipy's checks and messages
+    if len(seq) != 3:
+        raise ValueError(f"Expected 3 axes, got {seq}.")
+    if not (seq.isupper() or seq.islower()) or set(seq.lower()) - set("xyz"):
+        raise ValueError(f"Expected axes from `seq` to be from ['x', 'y', 'z'] or ['X', 'Y', 'Z'], got {seq}")
+    if seq[0] == seq[1] or seq[1] == seq[2]:
+        raise ValueError(f"Expected consecutive axes to be different, got {seq}")
+    m = np.asarray(matrices, dtype=np.float64)
+    single = m.ndim == 2
+    q = _matrix_quats(m.reshape(-1, 3, 3))
+    extrinsic = seq.islower()
+    axes = ["xyz".index(c) for c in seq.lower()]
+    i, j, k = axes if extrinsic else axes[::-1]
+    symmetric = i == k
+    if symmetric:
+        k = 3 - i - j
+    sign = (i - j) * (j - k) * (k - i) // 2  # +1 for a cyclic (i, j, k), -1 otherwise
+    if symmetric:
+        a, b, c, d = q[:, 3], q[:, i], q[:, j], q[:, k] * sign
+    else:
+        a, b, c, d = q[:, 3] - q[:, j], q[:, i] + q[:, k] * sign, q[:, j] + q[:, 3], q[:, k] * sign - q[:, i]
+    angles = _euler_from_abcd(a, b, c, d, extrinsic, symmetric, sign)
+    if degrees:
+        angles = np.rad2deg(angles)
+    return angles[0] if single else angles
+
+
+def _euler_from_abcd(a, b, c, d, extrinsic, symmetric, sign):
+    """The three angles (n, 3) from the permuted quaternion (scipy's ``_get_angles``)."""
+    half_sum, half_diff = np.arctan2(b, a), np.arctan2(d, c)
+    angles = np.zeros((len(a), 3))
+    angles[:, 1] = 2 * np.arctan2(np.hypot(c, d), np.hypot(a, b))
+    first, third = (0, 2) if extrinsic else (2, 0)
+    near_0 = np.abs(angles[:, 1]) <= 1e-7
+    near_pi = np.abs(angles[:, 1] - np.pi) <= 1e-7
+    regular = ~(near_0 | near_pi)
+    if not np.all(regular):
+        import warnings
+
+        warnings.warn("Gimbal lock detected. Setting third angle to zero since it is not possible to uniquely "
+                      "determine all angles.", stacklevel=3)
+    # at gimbal lock one angle takes the whole turn, written into angle 0 (the third stays 0)
+    angles[:, 0] = np.where(near_0, 2 * half_sum, 2 * half_diff * (-1 if extrinsic else 1))
+    angles[:, first] = np.where(regular, half_sum - half_diff, angles[:, first])
+    a3 = np.where(regular, half_sum + half_diff, angles[:, third])
+    if not symmetric:
+        a3 = a3 * sign
+        angles[:, 1] -= np.pi / 2
+    angles[:, third] = a3
+    # into [-pi, pi] as scipy's compiled version does (pi stays pi)
+    angles[angles < -np.pi] += 2 * np.pi
+    angles[angles > np.pi] -= 2 * np.pi
+    return angles

@@ -27,9 +27,11 @@ Design choices, and why
   (for the legs, into the plane of shin and foot, which a straight leg still has); the ankle rolls
   with the shin-foot plane outright; helpers, wrists and the bones whose next bone is absent use
   the minimal swing alone.
-* **Euler angles** come from :class:`scipy.spatial.transform.Rotation`; per frame the one of the
-  two equivalent Tait-Bryan triples nearer the previous frame is kept and then ``np.unwrap`` makes
-  every curve continuous (no 360 degree jumps), so curve editors show smooth curves.
+* **Euler angles** come from scipy's ``Rotation.as_euler`` computation (its numpy twin in
+  :mod:`motionviewer.core.lite`, which spares the command line scipy.spatial); per frame the one
+  of the two equivalent Tait-Bryan triples nearer the previous frame is kept and then
+  ``np.unwrap`` makes every curve continuous (no 360 degree jumps), so curve editors show smooth
+  curves.
 * **Units and axes.** BVH has no unit field and no comments. Files are written in metres by default
   (``unit="m"``, as in Blender, glTF and game engines, so Blender's default import shows a 1.7 m
   figure; ``"cm"`` on request), Y up, facing +Z; :func:`motionviewer.core.io.guess_scale`
@@ -62,11 +64,11 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
-from scipy.spatial.transform import Rotation
-
 from motionviewer.core.errors import MotionViewerError, ParameterError
 from motionviewer.core.io.axes import DEFAULT_FORWARD, DEFAULT_UNIT, DEFAULT_UP, UNIT_SCALE, axes_matrix, check_unit
 from motionviewer.core.io.bvh import BvhData
+# numpy stand-ins for scipy's Rotation: scipy.spatial.transform costs 75-90 ms of a `synth --out` start
+from motionviewer.core.lite import euler_matrices, matrices_euler, rotvec_matrices
 from motionviewer.core.motion import Motion, bone_lengths
 from motionviewer.core.preprocess import set_bone_lengths
 from motionviewer.core.skeleton import CANONICAL_JOINTS, CANONICAL_PARENTS, OPTIONAL_SLOTS
@@ -184,7 +186,7 @@ def _swing(r_parent, d0, d):
         alt[bad] = np.cross(a[flip][bad], _Y)
         axis[flip] = alt
     axis, _ = _unit(axis)
-    return Rotation.from_rotvec(axis * angle[:, None]).as_matrix() @ r_parent
+    return rotvec_matrices(axis * angle[:, None]) @ r_parent
 
 
 def _roll_into_bend_plane(fallback, d, bone1, bone2, signed=False):
@@ -229,7 +231,7 @@ def _roll_into_bend_plane(fallback, d, bone1, bone2, signed=False):
     phi_c = wrap(phi[start_of]) + cs - cs[start_of]
     w = np.clip((sin - _BEND_SIN_LOW) / (_BEND_SIN - _BEND_SIN_LOW), 0.0, 1.0)
     w = np.where(valid, w * w * (3 - 2 * w), 0.0)
-    return Rotation.from_rotvec(d_hat * (w * (phi_c if signed else phi_c / 2.0))[:, None]).as_matrix()
+    return rotvec_matrices(d_hat * (w * (phi_c if signed else phi_c / 2.0))[:, None])
 
 
 def _check_canonical(motion: Motion):
@@ -260,7 +262,7 @@ def _euler_continuous(local, order: str) -> np.ndarray:
     that unwrapping alone cannot), then ``np.unwrap`` removes the 360 degree wraps.
     """
     n_frames, n_joints = local.shape[:2]
-    e = Rotation.from_matrix(local.reshape(-1, 3, 3)).as_euler(order, degrees=True).reshape(n_frames, n_joints, 3)
+    e = matrices_euler(order, local.reshape(-1, 3, 3), degrees=True).reshape(n_frames, n_joints, 3)
     alt = np.stack([e[..., 0] + 180.0, 180.0 - e[..., 1], e[..., 2] + 180.0], axis=-1)
     alt = (alt + 180.0) % 360.0 - 180.0
 
@@ -630,7 +632,7 @@ def transform_bvh(bvh: BvhData, factor: float = 1.0, axes: npt.ArrayLike | None 
         if rot and turn:
             order = "".join(a for _, a in rot)
             cols = [c for c, _ in rot]
-            local = Rotation.from_euler(order, motion[:, cols], degrees=True).as_matrix()
+            local = euler_matrices(order, motion[:, cols], degrees=True)
             motion[:, cols] = _euler_continuous((R @ local @ R.T)[:, None], order)[:, 0]
     offsets = np.asarray(bvh.offsets, dtype=float) @ R.T * factor
     end_sites = [(p, np.asarray(off, dtype=float) @ R.T * factor) for p, off in bvh.end_sites]
