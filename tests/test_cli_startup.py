@@ -40,7 +40,7 @@ def pair(shared_data):
             str(shared_data / "bandai-walks/dataset-1_walk_old_001.bvh")]
 
 
-@pytest.mark.parametrize("out", [None, "x.bvh"])
+@pytest.mark.parametrize("out", [None, "x.bvh", "x.glb"])
 def test_synth_imports_no_heavy_scipy_package(pair, tmp_path, out):
     args = ["synth", *pair, "--json"] + (["--out", str(tmp_path / out)] if out else [])
     rec = _probe(args)

@@ -19,7 +19,7 @@ import numpy as np
 import numpy.typing as npt
 
 __all__ = ["gaussian_filter1d", "binary_opening", "binary_closing", "linear_sum_assignment", "euler_matrices",
-           "rotvec_matrices", "matrices_euler"]
+           "rotvec_matrices", "matrices_euler", "euler_quats"]
 
 
 def gaussian_filter1d(x: npt.ArrayLike, sigma: float, axis: int = -1, mode: str = "nearest",
@@ -243,6 +243,48 @@ def rotvec_matrices(rotvec: npt.ArrayLike) -> npt.NDArray[np.float64]:
     out = _quat_matrices(np.concatenate([v * scale, np.cos(angle / 2)], axis=-1))
     return out[0] if single else out
 
+
+
+def euler_quats(seq: str, angles: npt.ArrayLike, degrees: bool = False) -> npt.NDArray[np.float64]:
+    """scipy's ``Rotation.from_euler(seq, angles, degrees).as_quat()``, in numpy: the product of
+    the axes' quaternions in scipy's order, so each quaternion has scipy's sign too.
+
+    Parameters
+    ----------
+    seq : str
+        1-3 axes, all upper case (intrinsic) or all lower case (extrinsic), as :func:`euler_matrices`.
+    angles : ndarray, shape (n, len(seq)) or (len(seq),)
+    degrees : bool
+
+    Returns
+    -------
+    ndarray, shape (n, 4), or (4,) for one set of angles
+        x, y, z, w (scalar last).
+    """
+    if not seq or len(seq) > 3 or not (seq.isupper() or seq.islower()) or set(seq.lower()) - set("xyz"):
+        raise ValueError(f"expected 1-3 axes from xyz, all upper or all lower case, got {seq!r}")
+    a = np.asarray(angles, dtype=np.float64)
+    single = a.ndim <= 1
+    a = a.reshape(-1, len(seq))
+    if degrees:
+        a = np.deg2rad(a)
+    out = None
+    for k, axis in enumerate(seq.lower()):
+        q = np.zeros((len(a), 4))
+        q[:, 3] = np.cos(a[:, k] / 2)
+        q[:, "xyz".index(axis)] = np.sin(a[:, k] / 2)
+        out = q if out is None else _compose_quats(out, q) if seq.isupper() else _compose_quats(q, out)
+    assert out is not None
+    return out[0] if single else out
+
+
+def _compose_quats(p, q):
+    """Quaternion products ``p q`` (n, 4), scalar last, as scipy composes them."""
+    cross = np.cross(p[:, :3], q[:, :3])
+    return np.stack([p[:, 3] * q[:, 0] + q[:, 3] * p[:, 0] + cross[:, 0],
+                     p[:, 3] * q[:, 1] + q[:, 3] * p[:, 1] + cross[:, 1],
+                     p[:, 3] * q[:, 2] + q[:, 3] * p[:, 2] + cross[:, 2],
+                     p[:, 3] * q[:, 3] - p[:, 0] * q[:, 0] - p[:, 1] * q[:, 1] - p[:, 2] * q[:, 2]], axis=-1)
 
 def _quat_matrices(q):
     """Rotation matrices (n, 3, 3) of unit quaternions (n, 4), scalar last (scipy's ``as_matrix``)."""

@@ -116,3 +116,18 @@ def test_matrices_euler_refuses_what_scipy_refuses():
         with pytest.raises(ValueError) as ours:
             lite.matrices_euler(seq, m)
         assert str(ours.value) == str(theirs.value)
+
+
+def test_euler_quats_are_scipys():
+    from scipy.spatial.transform import Rotation
+
+    rng = np.random.default_rng(6)
+    for seq in ("ZXY", "ZYX", "XYZ", "zxy", "xz", "Y", "z", "ZXZ"):
+        ang = rng.uniform(-720, 720, (500, len(seq)))
+        ang[:20] = 0.0
+        ang[20:40] = 180.0
+        expected = Rotation.from_euler(seq, ang, degrees=True).as_quat()  # the sign included
+        assert np.allclose(lite.euler_quats(seq, ang, degrees=True), expected, rtol=0, atol=1e-15)
+    assert np.allclose(lite.euler_quats("XY", [0.3, 0.2]), Rotation.from_euler("XY", [0.3, 0.2]).as_quat(), atol=1e-15)
+    with pytest.raises(ValueError):
+        lite.euler_quats("Xy", [1.0, 2.0])

@@ -32,10 +32,11 @@ import struct
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from motionviewer.core.errors import MotionFormatError, MotionViewerError
 from motionviewer.core.io.atomic import atomic_path
+# scipy's from_euler quaternions in numpy: scipy.spatial.transform costs 75-90 ms of a `synth --out x.glb`
+from motionviewer.core.lite import euler_quats
 
 if TYPE_CHECKING:  # for annotations only: imported where used, to keep start-up short
     from motionviewer.core.io.bvh import BvhData
@@ -81,13 +82,13 @@ def _local_rotations(bvh):
     """Per joint, the (F, 3, 3) local rotation from its rotation channels (``None`` if it has none),
     and the (F, 3) local translation where it has position channels (``None`` otherwise)."""
     starts = bvh.channel_slices()
-    rots: list[Any] = []  # scipy Rotation, or None
+    rots: list[np.ndarray | None] = []  # (F, 4) quaternions, or None
     trans: list[np.ndarray | None] = []
     for j, chans in enumerate(bvh.channels):
         s = starts[j]
         axes = "".join(c[0].upper() for c in chans if c.lower().endswith("rotation"))
         cols = [s + k for k, c in enumerate(chans) if c.lower().endswith("rotation")]
-        rots.append(Rotation.from_euler(axes, bvh.motion[:, cols], degrees=True) if axes else None)
+        rots.append(euler_quats(axes, bvh.motion[:, cols], degrees=True) if axes else None)
         pos = [(s + k, "xyz".index(c[0].lower())) for k, c in enumerate(chans) if c.lower().endswith("position")]
         if pos:
             t = np.tile(np.asarray(bvh.offsets[j], dtype=float), (bvh.n_frames, 1))
@@ -99,9 +100,8 @@ def _local_rotations(bvh):
     return rots, trans
 
 
-def _quaternions(rot) -> np.ndarray:
-    """(F, 4) x, y, z, w quaternions, each frame's sign chosen nearest the last frame's."""
-    q = rot.as_quat()
+def _quaternions(q) -> np.ndarray:
+    """The (F, 4) x, y, z, w quaternions ``q``, each frame's sign chosen nearest the last frame's."""
     flip = np.concatenate([[False], np.sum(q[1:] * q[:-1], axis=1) < 0])
     sign = np.where(np.logical_xor.accumulate(flip), -1.0, 1.0)
     return q * sign[:, None]
@@ -386,6 +386,8 @@ def read_gltf(path: str | os.PathLike[str], name: str | None = None) -> Motion:
     MotionFormatError
         Naming the file, for a bad container, accessor, skin or animation.
     """
+    from scipy.spatial.transform import Rotation  # reading only: writing needs none of it (see the imports)
+
     from motionviewer.core.motion import Motion
 
     path = os.fspath(path)
