@@ -7,8 +7,9 @@ to one thread, once, with threadpoolctl; a :class:`~motionviewer.core.pipeline.S
 That limit comes after the libraries have started: OpenBLAS starts its worker threads when it is
 loaded (with numpy, and again with scipy.linalg, which ships its own copy), and they spin for a
 while waiting for work, about 170 ms of CPU on every start here and a core held on a 2-core
-machine (``python -c "import numpy, scipy.linalg"`` takes 0.43 s of CPU for 0.27 s of wall time;
-with ``OPENBLAS_NUM_THREADS=1``, 0.26 s for 0.26 s). The command line calls
+machine (benchmarks/startup_cli.py's two floors: ``python -c "import numpy, scipy.linalg"`` takes
+0.41-0.57 s of CPU for 0.29-0.42 s of wall time; with ``OPENBLAS_NUM_THREADS=1`` its CPU time is
+its wall time, 0.27-0.33 s). The command line calls
 :func:`one_thread_at_load` before it imports numpy, so the libraries start with one thread instead;
 :func:`limit_blas_threads` then still applies threadpoolctl's limit (whatever a library made of the
 variable) and takes the variables back out of the environment, so child processes see the user's.
