@@ -711,6 +711,10 @@ class _ExactRun:
     clips (entries, f = 0.1): 1-9x fewer steps than plain alternation (median 2.8x), and lower
     minima on 8 of them, since the longer moves cross support changes that the plain steps only
     creep towards.
+
+    The iterations run compiled where the kernel is built (``_sparse.run``, the same iterations
+    to rounding, tested); :meth:`_python_iteration` is their numpy oracle and takes the ones the
+    compiled loop hands back.
     """
 
     def __init__(self, A, C, energies, n_keep, group, tol, r_max):
