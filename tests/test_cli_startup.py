@@ -46,6 +46,30 @@ def test_synth_imports_no_heavy_scipy_package(pair, tmp_path, out):
     rec = _probe(args)
     assert rec["status"] == 0
     assert [m for m in rec["modules"] if m.startswith(HEAVY_SCIPY)] == []
+    # nor scipy itself: the default decomposition's least squares are numpy's (about 150 ms saved)
+    assert [m for m in rec["modules"] if m == "scipy" or m.startswith("scipy.")] == []
+
+
+def test_scipy_loaded_later_gets_the_one_thread_limit_too():
+    """The IHT step imports scipy.linalg when it first runs, after the process limited BLAS:
+    scipy's own OpenBLAS must be limited as well."""
+    code = """
+import json, numpy as np
+from motionviewer.core.blas import limit_blas_threads
+from motionviewer.core.decomposition import decompose
+limit_blas_threads()
+X = np.random.default_rng(0).standard_normal((80, 30)); X -= X.mean(0)
+decompose(X, 4, 0.3, solver="iht")
+from threadpoolctl import threadpool_info
+import sys
+print(json.dumps({"scipy": "scipy.linalg" in sys.modules,
+                  "threads": [i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"]}))
+"""
+    e = {k: v for k, v in os.environ.items() if k not in ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=e, check=True)
+    rec = json.loads(out.stdout.strip().splitlines()[-1])
+    assert rec["scipy"]
+    assert rec["threads"] and set(rec["threads"]) == {1}
 
 
 def test_synth_starts_blas_with_one_thread_and_gives_the_environment_back(pair):

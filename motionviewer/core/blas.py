@@ -23,7 +23,7 @@ import logging
 import os
 import sys
 
-__all__ = ["BLAS_THREAD_VARIABLES", "one_thread_at_load", "limit_blas_threads"]
+__all__ = ["BLAS_THREAD_VARIABLES", "one_thread_at_load", "limit_blas_threads", "limit_new_libraries"]
 
 log = logging.getLogger(__name__)
 
@@ -78,3 +78,20 @@ def limit_blas_threads() -> None:
         name = _set_at_load.pop()
         if os.environ.get(name) == "1":  # unless something else has changed it since
             del os.environ[name]
+
+
+def limit_new_libraries() -> None:
+    """Apply the one-thread limit again, for BLAS libraries loaded since :func:`limit_blas_threads`.
+
+    A module that imports scipy.linalg only when it first needs it (the decomposition's IHT and
+    non-negative steps) calls this then: scipy ships its own OpenBLAS, which the first limit did
+    not see. Nothing happens where no limit was asked for.
+    """
+    if not _blas_limited:
+        return
+    try:
+        from threadpoolctl import threadpool_limits
+
+        threadpool_limits(1, user_api="blas")
+    except Exception:  # pragma: no cover - as in limit_blas_threads
+        log.debug("could not limit BLAS threads", exc_info=True)

@@ -40,8 +40,6 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from scipy.linalg.lapack import dposv as _dposv, dsyevd as _dsyevd
-
 from motionviewer.core.errors import ParameterError, check_range
 
 try:  # the compiled component step (motionviewer/core/_sparse.c, built by setup.py)
@@ -57,6 +55,27 @@ log = logging.getLogger(__name__)
 THRESHOLDINGS = ("joint", "entry")
 WEIGHTS = ("signed", "nonneg")
 _TINY = 1e-12
+_LAPACK: Any = None
+
+
+def _lapack() -> Any:
+    """scipy's LAPACK wrappers, imported when an IHT or non-negative step first needs them.
+
+    The default exact solver with signed weights never does (its least squares are numpy's and the
+    compiled kernel's), and importing scipy.linalg costs a command about 150 ms of start-up, a
+    third of a whole ``synth`` run. Its BLAS gets the one-thread limit the process asked for.
+    """
+    global _LAPACK
+    if _LAPACK is None:
+        from scipy.linalg import lapack
+
+        from motionviewer.core.blas import limit_new_libraries
+
+        limit_new_libraries()
+        _LAPACK = lapack
+    return _LAPACK
+
+
 #: magnitudes beyond which (or below whose inverse) decompose rescales its input first
 _EXTREME = 1e100
 
@@ -215,7 +234,7 @@ def _largest_eigenvalue(G) -> float:
     """``||G||_2`` of a symmetric positive semi-definite matrix."""
     if G.shape[0] == 1:
         return float(G[0, 0])
-    w, _, info = _dsyevd(G, compute_v=0)
+    w, _, info = _lapack().dsyevd(G, compute_v=0)
     return float(w[-1]) if info == 0 else float(np.linalg.eigvalsh(G)[-1])
 
 
@@ -236,7 +255,7 @@ def _update_weights(X, W, C, weights):
             sub = CCt if all_live else CCt[np.ix_(live, live)]
             CX = (C if all_live else C[live]) @ X.T
             # LAPACK's SPD solver directly: numpy's wrappers cost more than the 10 x 10 solve itself
-            _, sol, info = _dposv(sub, CX)
+            _, sol, info = _lapack().dposv(sub, CX)
             Wl = sol.T if info == 0 else np.linalg.lstsq(sub, CX, rcond=None)[0].T
             scale = np.abs(Wl).max(axis=0)
             ok = scale > _TINY
@@ -640,20 +659,43 @@ def _numpy_components(G, B, n_keep, group, r_max):
     return C.reshape(K, D)
 
 
+def _spd_solve(S, R):
+    """``S^-1 R`` for symmetric ``S`` (K x K, K small): by Cholesky where ``S`` is positive definite, else
+    the pseudo-inverse. The two triangular solves row by row, as the compiled loop does them, so the
+    numpy path stays its oracle where ``S`` is ill-conditioned (numpy has no triangular solver, and
+    LU would round differently)."""
+    try:
+        L = np.linalg.cholesky(S)
+    except np.linalg.LinAlgError:
+        return np.linalg.pinv(S) @ R
+    n = S.shape[0]
+    Y = np.array(R, dtype=np.float64)
+    for a in range(n):
+        if a:
+            Y[a] -= L[a, :a] @ Y[:a]
+        Y[a] /= L[a, a]
+    for a in range(n - 1, -1, -1):
+        if a < n - 1:
+            Y[a] -= L[a + 1:, a] @ Y[a + 1:]
+        Y[a] /= L[a, a]
+    return Y
+
+
 def _ls_weights(C):
-    """``P`` (D, K) with ``X P`` the least-squares weights for ``C`` (``P = C^T (C C^T)^+``)."""
+    """``P`` (D, K) with ``X P`` the least-squares weights for ``C`` (``P = C^T (C C^T)^+``).
+
+    numpy's Cholesky, not scipy's LAPACK: with the compiled loop this runs a few times per
+    decomposition, and the default path then never imports scipy (see :func:`_lapack`).
+    """
     K, D = C.shape
     CCt = C @ C.T
     d = np.diag(CCt)
     live = d > _TINY * max(float(d.max(initial=0.0)), _TINY)  # relative: C carries the data's scale
-    if live.all():  # the common case, without the fancy indexing (this runs once per exact step)
-        _, sol, info = _dposv(CCt, C)
-        return (sol if info == 0 else np.linalg.pinv(CCt) @ C).T
+    if live.all():  # the common case, without the fancy indexing
+        return _spd_solve(CCt, C).T
     P = np.zeros((D, K))
     if live.any():
-        sub = CCt[np.ix_(live, live)]
-        _, sol, info = _dposv(sub, C[live])
-        P[:, live] = (sol if info == 0 else np.linalg.pinv(sub) @ C[live]).T
+        P[:, live] = _spd_solve(CCt[np.ix_(live, live)], C[live]).T
     return P
 
 

@@ -84,23 +84,24 @@ def test_real_decomposition_takes_the_same_path(shared_data, clip, monkeypatch):
         np.testing.assert_allclose(fast.reconstruct(), slow.reconstruct(), rtol=1e-7, atol=1e-9)
 
 
-def test_compiled_loop_hands_revivals_to_numpy_and_matches_it(monkeypatch):
-    """Rank-deficient data leaves components unused: the compiled loop hands those iterations
-    (a revival from the residual's eigenvectors) to the numpy iteration, and the whole run is the
-    numpy run's."""
-    rng = np.random.default_rng(4)
-    F, D, rank = 120, 45, 4
-    X = rng.standard_normal((F, rank)) @ rng.standard_normal((rank, D))
-    X -= X.mean(axis=0)
+@pytest.mark.parametrize("clip", ["bandai-walks/dataset-1_walk_normal_001.bvh", "cmu-142/142_08.bvh"])
+def test_compiled_loop_hands_revivals_to_numpy_and_takes_the_same_path(shared_data, clip, monkeypatch):
+    """At joint f = 0.1 a component falls unused on these clips: the compiled loop hands the
+    iteration that revives it (from the residual's eigenvectors) to the numpy iteration, takes the
+    run back, and the whole run is the numpy run's. (On rank-deficient data the paths are too
+    ill-conditioned to compare: both are valid, and rounding sends them apart.)"""
+    m = map_to_canonical(load_motion(shared_data / clip))
+    m = resample(retarget(m, reference_lengths(m)), 30)
+    X = flatten(split_root(m)[0])[:400]
+    X = fit_normaliser(X).normalise(X)
     handed = []
     real = dm._ExactRun._python_iteration
     monkeypatch.setattr(dm._ExactRun, "_python_iteration", lambda self: handed.append(1) or real(self))
-    fast = dm.decompose(X, 10, 0.3)
+    fast = dm.decompose(X, 10, 0.1)
     assert handed, "expected at least one iteration handed back (a revival)"
     with monkeypatch.context() as mp:
         mp.setattr(dm, "_sparse", None)
-        slow = dm.decompose(X, 10, 0.3)
+        slow = dm.decompose(X, 10, 0.1)
     assert fast.n_iter == slow.n_iter
-    # rank-deficient by construction, so rounding differences grow to ~1e-9 along the way
-    np.testing.assert_allclose(fast.energy, slow.energy, rtol=1e-7)
-    np.testing.assert_allclose(fast.reconstruct(), slow.reconstruct(), rtol=1e-6, atol=1e-6)
+    np.testing.assert_allclose(fast.energy, slow.energy, rtol=1e-9)
+    np.testing.assert_allclose(fast.reconstruct(), slow.reconstruct(), rtol=1e-7, atol=1e-9)
