@@ -72,15 +72,28 @@ print(json.dumps({"scipy": "scipy.linalg" in sys.modules,
     assert rec["threads"] and set(rec["threads"]) == {1}
 
 
-def test_synth_starts_blas_with_one_thread_and_gives_the_environment_back(pair):
+def test_synth_starts_blas_with_one_thread(pair):
     rec = _probe(["synth", *pair, "--json"])
     assert rec["blas_threads"] and set(rec["blas_threads"]) == {1}
     if rec["os_threads"] is not None:
         assert rec["os_threads"] == 1  # no BLAS worker thread was ever started
-    assert rec["env"] == {"OPENBLAS_NUM_THREADS": None, "MKL_NUM_THREADS": None}
+    # kept for the rest of the process: a scipy imported later reads them when it loads
+    assert rec["env"] == {"OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+
+
+def test_synth_on_120_fps_clips_loads_scipy_with_one_blas_thread(shared_data):
+    """Resampling 120 fps takes imports scipy (after the process limited BLAS): its OpenBLAS starts
+    with one thread too (two made synth on two CMU takes 0.3 s slower)."""
+    clips = [str(shared_data / "cmu-142/142_08.bvh"), str(shared_data / "cmu-142/142_02.bvh")]
+    rec = _probe(["synth", *clips, "--json"])
+    assert rec["status"] == 0
+    assert "scipy.interpolate" in rec["modules"]
+    assert rec["blas_threads"] and set(rec["blas_threads"]) == {1}
+    if rec["os_threads"] is not None:
+        assert rec["os_threads"] == 1
 
 
 def test_a_users_blas_setting_is_kept_and_the_method_still_runs_on_one_thread(pair):
     rec = _probe(["synth", *pair, "--json"], {"OPENBLAS_NUM_THREADS": "2"})
     assert set(rec["blas_threads"]) == {1}  # threadpoolctl's limit, as before
-    assert rec["env"] == {"OPENBLAS_NUM_THREADS": "2", "MKL_NUM_THREADS": None}
+    assert rec["env"] == {"OPENBLAS_NUM_THREADS": "2", "MKL_NUM_THREADS": "1"}  # only the unset ones are set

@@ -12,7 +12,11 @@ machine (benchmarks/startup_cli.py's two floors: ``python -c "import numpy, scip
 its wall time, 0.27-0.33 s). The command line calls
 :func:`one_thread_at_load` before it imports numpy, so the libraries start with one thread instead;
 :func:`limit_blas_threads` then still applies threadpoolctl's limit (whatever a library made of the
-variable) and takes the variables back out of the environment, so child processes see the user's.
+variable). The variables stay set for the rest of the process: scipy's own OpenBLAS loads only
+when a stage first imports scipy (a 120 fps clip's resampling, the IHT step), often after that
+limit, and reads them then; without them it started two threads there and made `synth` on two
+CMU takes 0.3 s slower. The command line's only child processes are its own workers (joblib, Dask),
+which limit their BLAS to one thread anyway, and Xvfb.
 
 This module imports nothing heavy (no numpy): the command line imports it before numpy.
 """
@@ -33,7 +37,6 @@ log = logging.getLogger(__name__)
 BLAS_THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "BLIS_NUM_THREADS", "VECLIB_MAXIMUM_THREADS")
 
 _blas_limited = False
-_set_at_load: list[str] = []  # the variables one_thread_at_load put into the environment
 
 
 def one_thread_at_load() -> bool:
@@ -53,17 +56,11 @@ def one_thread_at_load() -> bool:
     for name in BLAS_THREAD_VARIABLES:
         if name not in os.environ:
             os.environ[name] = "1"
-            _set_at_load.append(name)
     return True
 
 
 def limit_blas_threads() -> None:
-    """Limit BLAS to one thread for the whole process (once).
-
-    Also removes the variables :func:`one_thread_at_load` set: the libraries loaded so far have
-    read them, and from here on the process is limited as it would be without them, while child
-    processes get the environment the user gave.
-    """
+    """Limit BLAS to one thread for the whole process (once): every library loaded so far."""
     global _blas_limited
     if _blas_limited:
         return
@@ -74,10 +71,6 @@ def limit_blas_threads() -> None:
     except Exception:  # pragma: no cover - threadpoolctl is a dependency; never fail over a speed tweak
         log.debug("could not limit BLAS threads", exc_info=True)
     _blas_limited = True
-    while _set_at_load:
-        name = _set_at_load.pop()
-        if os.environ.get(name) == "1":  # unless something else has changed it since
-            del os.environ[name]
 
 
 def limit_new_libraries() -> None:
