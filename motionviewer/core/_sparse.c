@@ -31,11 +31,11 @@ typedef struct {
     Py_ssize_t K, D, group, ng, n_keep, r_max, n;
     const int64_t *size, *last, *chain;   /* per subset: |S|, last element, prefixes (n, K) */
     const int64_t *uncle;         /* per subset: the subset without its second-to-last element */
-    double *Z, *L, *invd, *gain;  /* (n, D) unscaled coordinates, (n, K), (n), (n, ng) */
+    double *Z, *L, *invd, *gain;  /* (n, grp * ngp) unscaled coordinates, (n, K), (n), (n, ngp) */
     double *best;                 /* (ng, r_max + 1) */
-    double *schur, *coef, *top, *zbuf;  /* (n), (n), (ng), (D): Schur complements, recurrence
-                                         * coefficients, a size's running maxima, group sums */
-    int64_t *topi;                /* (ng): where those maxima are */
+    double *schur, *coef, *top;   /* (n), (n), (ngp): Schur complements, recurrence coefficients,
+                                   * a size's running maxima (ngp: the groups padded to 4) */
+    int64_t *topi;                /* (ngp): where those maxima are */
     int64_t *arg;                 /* (ng, r_max + 1) */
     double *val, *nval;           /* (n_keep + 1) each */
     int64_t *choice, *alloc;      /* (ng, n_keep + 1), (ng) */
@@ -262,14 +262,14 @@ static void solve(Job *J)
 static PyObject *step(PyObject *self, PyObject *args)
 {
     Py_buffer G, B, size, last, chain, uncle, Z, L, invd, gain, best, arg, val, nval, choice, alloc, C, schur, top,
-        topi, zbuf;
+        topi;
     Job J;
-    if (!PyArg_ParseTuple(args, "y*y*nnnnnny*y*y*y*w*w*w*w*w*w*w*w*w*w*w*dw*w*w*w*", &G, &B, &J.K, &J.D, &J.group,
+    if (!PyArg_ParseTuple(args, "y*y*nnnnnny*y*y*y*w*w*w*w*w*w*w*w*w*w*w*dw*w*w*", &G, &B, &J.K, &J.D, &J.group,
                           &J.n_keep, &J.r_max, &J.n, &size, &last, &chain, &uncle, &Z, &L, &invd, &gain, &best,
-                          &arg, &val, &nval, &choice, &alloc, &C, &J.ridge, &schur, &top, &topi, &zbuf))
+                          &arg, &val, &nval, &choice, &alloc, &C, &J.ridge, &schur, &top, &topi))
         return NULL;
     Py_buffer *all[] = {&G, &B, &size, &last, &chain, &uncle, &Z, &L, &invd, &gain, &best, &arg, &val, &nval, &choice,
-                        &alloc, &C, &schur, &top, &topi, &zbuf};
+                        &alloc, &C, &schur, &top, &topi};
     if (J.K < 1 || J.K > 16 || J.group < 1 || J.D < J.group || J.D % J.group || J.r_max < 1 || J.r_max > J.K) {
         for (size_t t = 0; t < sizeof(all) / sizeof(all[0]); t++) PyBuffer_Release(all[t]);
         PyErr_SetString(PyExc_ValueError, "_sparse.step: K must be 1..16, r_max 1..K, D a multiple of the group");
@@ -279,7 +279,7 @@ static PyObject *step(PyObject *self, PyObject *args)
     J.G = G.buf; J.B = B.buf; J.size = size.buf; J.last = last.buf; J.chain = chain.buf; J.uncle = uncle.buf;
     J.Z = Z.buf; J.L = L.buf; J.invd = invd.buf; J.gain = gain.buf; J.best = best.buf; J.arg = arg.buf;
     J.val = val.buf; J.nval = nval.buf; J.choice = choice.buf; J.alloc = alloc.buf; J.C = C.buf;
-    J.schur = schur.buf; J.coef = J.schur + J.n; J.top = top.buf; J.topi = topi.buf; J.zbuf = zbuf.buf;
+    J.schur = schur.buf; J.coef = J.schur + J.n; J.top = top.buf; J.topi = topi.buf;
     Py_BEGIN_ALLOW_THREADS
     gains(&J);
     allocate(&J);
@@ -313,10 +313,11 @@ typedef struct {
     double tol, xx, tiny_e;
     const int64_t *ends;
     Job J;
-    double *G, *Px, *APx, *Px2, *APx2, *Cn, *Pn, *APn, *CCt, *Lc;
+    double *G, *Px, *APx, *Yp, *Ya, *Cn, *Pn, *APn, *CCt, *Lc;   /* Yp, Ya: live rows being solved */
     int64_t *live;
 } Run;
 
+/* decomposition._BETA0, _BETA_GROW, _BETA_MAX: the numpy iteration must take the same path */
 static const double BETA0 = 0.5, BETA_GROW = 1.5, BETA_MAX = 8.0;
 
 /* most components one group may take in the next step (decomposition._step_cap) */
@@ -415,7 +416,7 @@ MV_CLONES static int run_step(Run *R, const double *Pt, const double *APt, Py_ss
             }
         }
     /* the live rows of C and of C A, packed, then both solved by the factor */
-    double *Yp = R->Px2, *Ya = R->APx2;
+    double *Yp = R->Yp, *Ya = R->Ya;
     for (Py_ssize_t a = 0; a < nl; a++) {
         const double *c = C + R->live[a] * D;
         double *ya = Ya + a * D;
@@ -468,7 +469,7 @@ static PyObject *run(PyObject *self, PyObject *args)
     const Py_ssize_t n_all = R.ends[K], ng = R.ng, R1 = K + 1, ngp = (ng + 3) & ~(Py_ssize_t)3;
     const Py_ssize_t budget = R.n_keep < ng * K ? R.n_keep : ng * K;
     /* workspace, sized for the largest cap */
-    const size_t nd = (size_t)(n_all * R.group * ngp + n_all * K + 3 * n_all + n_all * ngp + ng * R1 + 2 * (budget + 1) + ngp + D
+    const size_t nd = (size_t)(n_all * R.group * ngp + n_all * K + 3 * n_all + n_all * ngp + ng * R1 + 2 * (budget + 1) + ngp
                                + K * K + K * D + 5 * D * K + K * D + 2 * K * K);
     const size_t ni = (size_t)(ng * R1 + ng * (budget + 1) + ng + ngp + K);
     double *wd = malloc(nd * sizeof(double));
@@ -485,9 +486,9 @@ static PyObject *run(PyObject *self, PyObject *args)
     J->size = size.buf; J->last = last.buf; J->chain = chain.buf; J->uncle = uncle.buf;
     J->Z = q; q += n_all * R.group * ngp;  J->L = q; q += n_all * K;  J->invd = q; q += n_all;  J->schur = q; q += n_all;  J->coef = q; q += n_all;
     J->gain = q; q += n_all * ngp;  J->best = q; q += ng * R1;  J->val = q; q += budget + 1;
-    J->nval = q; q += budget + 1;  J->top = q; q += ngp;  J->zbuf = q; q += D;
-    R.G = q; q += K * K;  R.Px2 = q; q += K * D;  R.Px = q; q += D * K;  R.APx = q; q += D * K;
-    R.Pn = q; q += D * K;  R.APn = q; q += D * K;  R.APx2 = q; q += D * K;  R.Cn = q; q += K * D;
+    J->nval = q; q += budget + 1;  J->top = q; q += ngp;
+    R.G = q; q += K * K;  R.Yp = q; q += K * D;  R.Px = q; q += D * K;  R.APx = q; q += D * K;
+    R.Pn = q; q += D * K;  R.APn = q; q += D * K;  R.Ya = q; q += D * K;  R.Cn = q; q += K * D;
     R.CCt = q; q += K * K;  R.Lc = q; q += K * K;
     J->arg = qi; qi += ng * R1;  J->choice = qi; qi += ng * (budget + 1);  J->alloc = qi; qi += ng;
     J->topi = qi; qi += ngp;  R.live = qi; qi += K;

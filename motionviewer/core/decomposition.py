@@ -575,6 +575,12 @@ def _flat_plan(K):
 _KERNEL_MAX_K, _KERNEL_MAX_TABLE = 16, 4_000_000
 
 
+def _kernel_takes(K, ng, n_keep, r_max):
+    """Whether the compiled step (and loop) takes a problem of this size."""
+    return (_sparse is not None and K <= _KERNEL_MAX_K
+            and ng * (min(int(n_keep), ng * r_max) + 1) <= _KERNEL_MAX_TABLE)
+
+
 def _kernel_components(G, B, n_keep, group, r_max):
     """:func:`exact_components` by the compiled kernel (``_sparse.step``); same arguments."""
     K, D = B.shape
@@ -591,7 +597,7 @@ def _kernel_components(G, B, n_keep, group, r_max):
                  np.empty(n * K), np.empty(n), np.empty(n * ngp), np.empty(ng * (r_max + 1)),
                  np.empty(ng * (r_max + 1), np.int64), np.empty(budget + 1), np.empty(budget + 1),
                  np.empty(ng * (budget + 1), np.int64), np.empty(ng, np.int64), C, ridge, np.empty(2 * n),
-                 np.empty(ngp), np.empty(ngp, np.int64), np.empty(D))
+                 np.empty(ngp), np.empty(ngp, np.int64))
     return C
 
 
@@ -621,8 +627,7 @@ def exact_components(G: np.ndarray, B: np.ndarray, n_keep: int, group: int = 1,
     r_max = K if r_max is None else max(1, min(int(r_max), K))
     if n_keep <= 0:
         return np.zeros((K, D))
-    if (_sparse is not None and K <= _KERNEL_MAX_K and ng * (min(int(n_keep), ng * r_max) + 1) <= _KERNEL_MAX_TABLE
-            and np.isfinite(G).all() and np.isfinite(B).all()):
+    if _kernel_takes(K, ng, n_keep, r_max) and np.isfinite(G).all() and np.isfinite(B).all():
         return _kernel_components(G, B, n_keep, group, r_max)
     return _numpy_components(G, B, n_keep, group, r_max)
 
@@ -803,9 +808,7 @@ class _ExactRun:
 
     def _compiled(self):
         K, D = self.C.shape
-        ng = D // self.group
-        return (_sparse is not None and K <= _KERNEL_MAX_K and self.n_keep > 0
-                and ng * (min(self.n_keep, ng * K) + 1) <= _KERNEL_MAX_TABLE)
+        return self.n_keep > 0 and _kernel_takes(K, D // self.group, self.n_keep, K)
 
     def _compiled_run(self, n_max):
         K, D = self.C.shape
