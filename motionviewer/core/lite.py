@@ -189,6 +189,18 @@ def _axis_rotation(axis, theta):
     return np.stack([np.stack(r, axis=-1) for r in rows], axis=-2)
 
 
+def _euler_angles(seq, angles, degrees):
+    """``angles`` as (n, len(seq)) radians and whether one set was given, after checking ``seq``
+    (1-3 axes from xyz, all upper or all lower case) the way :func:`euler_matrices` and
+    :func:`euler_quats` both need."""
+    if not seq or len(seq) > 3 or not (seq.isupper() or seq.islower()) or set(seq.lower()) - set("xyz"):
+        raise ValueError(f"expected 1-3 axes from xyz, all upper or all lower case, got {seq!r}")
+    a = np.asarray(angles, dtype=np.float64)
+    single = a.ndim <= 1
+    a = a.reshape(-1, len(seq))
+    return (np.deg2rad(a) if degrees else a), single
+
+
 def euler_matrices(seq: str, angles: npt.ArrayLike, degrees: bool = False) -> npt.NDArray[np.float64]:
     """scipy's ``Rotation.from_euler(seq, angles, degrees).as_matrix()`` (to rounding), in numpy.
 
@@ -204,13 +216,7 @@ def euler_matrices(seq: str, angles: npt.ArrayLike, degrees: bool = False) -> np
     -------
     ndarray, shape (n, 3, 3), or (3, 3) for one set of angles
     """
-    if not seq or len(seq) > 3 or not (seq.isupper() or seq.islower()) or set(seq.lower()) - set("xyz"):
-        raise ValueError(f"expected 1-3 axes from xyz, all upper or all lower case, got {seq!r}")
-    a = np.asarray(angles, dtype=np.float64)
-    single = a.ndim <= 1
-    a = a.reshape(-1, len(seq))
-    if degrees:
-        a = np.deg2rad(a)
+    a, single = _euler_angles(seq, angles, degrees)
     mats = [_axis_rotation(ax, a[:, k]) for k, ax in enumerate(seq.lower())]
     if seq.islower():
         mats = mats[::-1]
@@ -244,7 +250,6 @@ def rotvec_matrices(rotvec: npt.ArrayLike) -> npt.NDArray[np.float64]:
     return out[0] if single else out
 
 
-
 def euler_quats(seq: str, angles: npt.ArrayLike, degrees: bool = False) -> npt.NDArray[np.float64]:
     """scipy's ``Rotation.from_euler(seq, angles, degrees).as_quat()``, in numpy: the product of
     the axes' quaternions in scipy's order, so each quaternion has scipy's sign too.
@@ -261,13 +266,7 @@ def euler_quats(seq: str, angles: npt.ArrayLike, degrees: bool = False) -> npt.N
     ndarray, shape (n, 4), or (4,) for one set of angles
         x, y, z, w (scalar last).
     """
-    if not seq or len(seq) > 3 or not (seq.isupper() or seq.islower()) or set(seq.lower()) - set("xyz"):
-        raise ValueError(f"expected 1-3 axes from xyz, all upper or all lower case, got {seq!r}")
-    a = np.asarray(angles, dtype=np.float64)
-    single = a.ndim <= 1
-    a = a.reshape(-1, len(seq))
-    if degrees:
-        a = np.deg2rad(a)
+    a, single = _euler_angles(seq, angles, degrees)
     out = None
     for k, axis in enumerate(seq.lower()):
         q = np.zeros((len(a), 4))
@@ -285,6 +284,7 @@ def _compose_quats(p, q):
                      p[:, 3] * q[:, 1] + q[:, 3] * p[:, 1] + cross[:, 1],
                      p[:, 3] * q[:, 2] + q[:, 3] * p[:, 2] + cross[:, 2],
                      p[:, 3] * q[:, 3] - p[:, 0] * q[:, 0] - p[:, 1] * q[:, 1] - p[:, 2] * q[:, 2]], axis=-1)
+
 
 def _quat_matrices(q):
     """Rotation matrices (n, 3, 3) of unit quaternions (n, 4), scalar last (scipy's ``as_matrix``)."""
