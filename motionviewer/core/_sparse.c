@@ -45,6 +45,11 @@ typedef struct {
 
 static const double TINY = 1e-12;
 
+/* fmax(x, y) for a y that is never NaN (a NaN x gives y, as fmax does), inlined: in the functions
+ * built for the baseline CPU, fmax is a call through the PLT, and coefficients() made one per
+ * subset (about a tenth of its time) */
+static inline double max_floor(double x, double y) { return x > y ? x : y; }
+
 #if defined(__GNUC__) && defined(__x86_64__)
 /* one build for every x86-64: the AVX2 path is chosen at import where the CPU has it */
 #define MV_CLONES __attribute__((target_clones("arch=x86-64-v3", "default")))
@@ -102,7 +107,7 @@ static void coefficients(Job *J)
         l[r - 2] = c;
         const double schur = J->schur[q] - c * c;
         J->schur[i] = schur;
-        J->invd[i] = schur > 1e-10 * fmax(gkk, TINY) ? 1.0 / sqrt(schur) : 0.0;
+        J->invd[i] = schur > 1e-10 * max_floor(gkk, TINY) ? 1.0 / sqrt(schur) : 0.0;
         J->coef[i] = c * J->invd[p];
     }
 }
@@ -238,7 +243,7 @@ static void solve(Job *J)
             for (Py_ssize_t b = 0; b <= a; b++) {
                 double v = J->G[S[a] * K + S[b]] + (a == b ? J->ridge : 0.0);
                 for (Py_ssize_t s = 0; s < b; s++) v -= Lc[a * 16 + s] * Lc[b * 16 + s];
-                if (a == b) Lc[a * 16 + a] = sqrt(fmax(v, TINY * J->ridge));
+                if (a == b) Lc[a * 16 + a] = sqrt(max_floor(v, TINY * J->ridge));
                 else Lc[a * 16 + b] = v / Lc[b * 16 + b];
             }
         }
@@ -558,9 +563,178 @@ static PyObject *run(PyObject *self, PyObject *args)
     return Py_BuildValue("ni", done, status);
 }
 
+
+/* ------------------------------------------------------------------------------------------------
+ * The greedy initialisation (decomposition._greedy_init), K components on the residual.
+ *
+ * Each one starts at the joint of largest residual energy. Its weight curve is the leading
+ * left singular vector of that joint's (F, 3) residual block times its singular value, taken as
+ * R v for the leading eigenvector v of the 3 x 3 Gram matrix R^T R (cyclic Jacobi), with the sign
+ * that makes its largest-magnitude entry positive (numpy's path applies the same rule to its SVD:
+ * an SVD's sign depends on the LAPACK build). The residual is never formed: joint energies are
+ * kept per column and updated by each new component, the block comes from X and the components so
+ * far, and w^T R from w^T X (as the numpy path). Numpy takes 0.6-1 ms per initialisation here,
+ * mostly in the call overhead of 10 small operations per component; a decomposition makes two.
+ * ------------------------------------------------------------------------------------------------ */
+
+/* leading eigenvector of a symmetric 3 x 3 matrix (row-major, overwritten) into v */
+static void eig3_top(double *M, double *v)
+{
+    double V[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};
+    for (int sweep = 0; sweep < 50; sweep++) {
+        const double off = M[1] * M[1] + M[2] * M[2] + M[5] * M[5];
+        const double diag = M[0] * M[0] + M[4] * M[4] + M[8] * M[8];
+        if (off <= 1e-36 * diag || off == 0.0) break;
+        for (int p = 0; p < 2; p++)
+            for (int q = p + 1; q < 3; q++) {
+                const double apq = M[p * 3 + q];
+                if (apq == 0.0) continue;
+                const double app = M[p * 3 + p], aqq = M[q * 3 + q];
+                const double theta = (aqq - app) / (2.0 * apq);
+                const double t = (theta >= 0 ? 1.0 : -1.0) / (fabs(theta) + sqrt(theta * theta + 1.0));
+                const double c = 1.0 / sqrt(t * t + 1.0), sn = t * c;
+                for (int k = 0; k < 3; k++) {        /* M <- J^T M J, columns then rows */
+                    const double mkp = M[k * 3 + p], mkq = M[k * 3 + q];
+                    M[k * 3 + p] = c * mkp - sn * mkq;
+                    M[k * 3 + q] = sn * mkp + c * mkq;
+                }
+                for (int k = 0; k < 3; k++) {
+                    const double mpk = M[p * 3 + k], mqk = M[q * 3 + k];
+                    M[p * 3 + k] = c * mpk - sn * mqk;
+                    M[q * 3 + k] = sn * mpk + c * mqk;
+                }
+                for (int k = 0; k < 3; k++) {
+                    const double vkp = V[k * 3 + p], vkq = V[k * 3 + q];
+                    V[k * 3 + p] = c * vkp - sn * vkq;
+                    V[k * 3 + q] = sn * vkp + c * vkq;
+                }
+            }
+    }
+    int top = 0;
+    for (int k = 1; k < 3; k++) if (M[k * 4] > M[top * 4]) top = k;
+    for (int k = 0; k < 3; k++) v[k] = V[k * 3 + top];
+}
+
+/* keep the `keep` largest scores' groups of c (n groups of `grp` entries), zero the rest; ties to
+ * the lower index. score: scratch (n), order: scratch (n) */
+static void keep_top(double *c, Py_ssize_t n, Py_ssize_t grp, Py_ssize_t keep, double *score, int64_t *order)
+{
+    if (keep >= n) return;
+    for (Py_ssize_t j = 0; j < n; j++) {
+        double e = 0.0;
+        for (Py_ssize_t t = 0; t < grp; t++) e += c[j * grp + t] * c[j * grp + t];
+        score[j] = e;
+        order[j] = 0;
+    }
+    for (Py_ssize_t m = 0; m < keep; m++) {   /* keep is a few joints: selection, not a sort */
+        Py_ssize_t best = -1;
+        for (Py_ssize_t j = 0; j < n; j++)
+            if (!order[j] && (best < 0 || score[j] > score[best])) best = j;
+        if (best < 0 || !(score[best] > 0.0)) break;
+        order[best] = 1;
+    }
+    for (Py_ssize_t j = 0; j < n; j++)
+        if (!order[j]) for (Py_ssize_t t = 0; t < grp; t++) c[j * grp + t] = 0.0;
+}
+
+static PyObject *greedy(PyObject *self, PyObject *args)
+{
+    Py_buffer Xb, Wb, Cb;
+    Py_ssize_t F, D, K, keep;
+    int group, nonneg;
+    if (!PyArg_ParseTuple(args, "y*nnnniiw*w*", &Xb, &F, &D, &K, &keep, &group, &nonneg, &Wb, &Cb))
+        return NULL;
+    if (F < 1 || D < 3 || D % 3 || K < 1 || (group != 1 && group != 3) || keep < 0 ||
+        Xb.len < (Py_ssize_t)(F * D * sizeof(double)) || Wb.len < (Py_ssize_t)(F * K * sizeof(double)) ||
+        Cb.len < (Py_ssize_t)(K * D * sizeof(double))) {
+        PyBuffer_Release(&Xb); PyBuffer_Release(&Wb); PyBuffer_Release(&Cb);
+        PyErr_SetString(PyExc_ValueError, "_sparse.greedy: bad shapes");
+        return NULL;
+    }
+    const double *X = Xb.buf;
+    double *W = Wb.buf, *C = Cb.buf;      /* (F, K), (K, D): zero on entry */
+    const Py_ssize_t N = D / 3, ng = D / group;
+    double *col = malloc((size_t)D * sizeof(double)), *R = malloc((size_t)F * 3 * sizeof(double));
+    double *w = malloc((size_t)F * sizeof(double)), *g = malloc((size_t)D * sizeof(double));
+    double *score = malloc((size_t)ng * sizeof(double)), *wW = malloc((size_t)K * sizeof(double));
+    int64_t *order = malloc((size_t)ng * sizeof(int64_t));
+    if (!col || !R || !w || !g || !score || !wW || !order) {
+        free(col); free(R); free(w); free(g); free(score); free(wW); free(order);
+        PyBuffer_Release(&Xb); PyBuffer_Release(&Wb); PyBuffer_Release(&Cb);
+        return PyErr_NoMemory();
+    }
+    Py_ssize_t made = 0;
+    Py_BEGIN_ALLOW_THREADS
+    for (Py_ssize_t d = 0; d < D; d++) col[d] = 0.0;
+    for (Py_ssize_t f = 0; f < F; f++)
+        for (Py_ssize_t d = 0; d < D; d++) col[d] += X[f * D + d] * X[f * D + d];
+    double xx = 0.0;
+    for (Py_ssize_t d = 0; d < D; d++) xx += col[d];
+    for (Py_ssize_t k = 0; k < K; k++) {
+        Py_ssize_t j = 0;
+        double ej = -1.0;
+        for (Py_ssize_t q = 0; q < N; q++) {
+            const double e = col[3 * q] + col[3 * q + 1] + col[3 * q + 2];
+            if (e > ej) ej = e, j = q;
+        }
+        if (ej <= TINY * fmax(xx, 1.0)) break;       /* the residual is exhausted */
+        double M[9] = {0.0};
+        for (Py_ssize_t f = 0; f < F; f++) {
+            double r[3];
+            for (int t = 0; t < 3; t++) {
+                double v = X[f * D + 3 * j + t];
+                for (Py_ssize_t m = 0; m < k; m++) v -= W[f * K + m] * C[m * D + 3 * j + t];
+                r[t] = v;
+                R[f * 3 + t] = v;
+            }
+            for (int a = 0; a < 3; a++)
+                for (int b = 0; b < 3; b++) M[a * 3 + b] += r[a] * r[b];
+        }
+        double v[3];
+        eig3_top(M, v);
+        double big = 0.0;
+        Py_ssize_t at = 0;
+        for (Py_ssize_t f = 0; f < F; f++) {
+            w[f] = R[f * 3] * v[0] + R[f * 3 + 1] * v[1] + R[f * 3 + 2] * v[2];
+            if (fabs(w[f]) > big) big = fabs(w[f]), at = f;
+        }
+        const double sign = w[at] < 0.0 ? -1.0 : 1.0;
+        double scale = 0.0;                        /* the projection P_v: w / max|w|, or max(0, w) / max w */
+        for (Py_ssize_t f = 0; f < F; f++) {
+            w[f] *= sign;
+            if (nonneg && w[f] < 0.0) w[f] = 0.0;
+            if (fabs(w[f]) > scale) scale = fabs(w[f]);
+        }
+        if (!(scale > TINY)) break;
+        double ww = 0.0;
+        for (Py_ssize_t f = 0; f < F; f++) w[f] /= scale, ww += w[f] * w[f];
+        for (Py_ssize_t m = 0; m < k; m++) wW[m] = 0.0;
+        for (Py_ssize_t d = 0; d < D; d++) g[d] = 0.0;
+        for (Py_ssize_t f = 0; f < F; f++) {
+            const double wf = w[f];
+            for (Py_ssize_t m = 0; m < k; m++) wW[m] += wf * W[f * K + m];
+            for (Py_ssize_t d = 0; d < D; d++) g[d] += wf * X[f * D + d];
+        }
+        for (Py_ssize_t m = 0; m < k; m++)
+            for (Py_ssize_t d = 0; d < D; d++) g[d] -= wW[m] * C[m * D + d];
+        double *c = C + k * D;
+        for (Py_ssize_t d = 0; d < D; d++) c[d] = g[d] / ww;
+        if (keep > 0) keep_top(c, ng, group, keep, score, order);
+        for (Py_ssize_t f = 0; f < F; f++) W[f * K + k] = w[f];
+        /* ||R_d - w c_d||^2 = ||R_d||^2 - 2 c_d w^T R_d + c_d^2 w^T w */
+        for (Py_ssize_t d = 0; d < D; d++) col[d] -= c[d] * (2.0 * g[d] - ww * c[d]);
+        made = k + 1;
+    }
+    Py_END_ALLOW_THREADS
+    free(col); free(R); free(w); free(g); free(score); free(wW); free(order);
+    PyBuffer_Release(&Xb); PyBuffer_Release(&Wb); PyBuffer_Release(&Cb);
+    return PyLong_FromSsize_t(made);
+}
+
 static PyMethodDef methods[] = {
     {"step", step, METH_VARARGS, "Exact sparse component step (see motionviewer.core.decomposition)."},
     {"run", run, METH_VARARGS, "Iterations of the exact solver (see decomposition._ExactRun)."},
+    {"greedy", greedy, METH_VARARGS, "The greedy initialisation (see decomposition._greedy_init)."},
     {NULL, NULL, 0, NULL},
 };
 

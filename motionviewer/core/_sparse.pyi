@@ -11,3 +11,8 @@ def run(*args: object) -> tuple[int, int]:
     gives the arguments' order), updating its state buffers in place. Returns ``(done, status)``:
     the iterations committed, and 0 (``n_max`` reached), 1 (converged) or 2 (an iteration the
     numpy side must take: a revival, a singular ``C C^T`` or a non-finite value)."""
+
+def greedy(*args: object) -> int:
+    """The greedy initialisation of ``decomposition._greedy_init`` (its arguments' order is there),
+    written into the zeroed ``W`` (F, K) and ``C`` (K, D) it is given, before the global threshold.
+    Returns how many components it made (fewer than K where the residual runs out)."""

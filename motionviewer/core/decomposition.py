@@ -325,19 +325,34 @@ def _greedy_init(X, K, sparsity, thresholding, weights, restrict):
     ``restrict=True`` limits each new component to the ``f``-sparse support of its own row before it
     is subtracted (the paper's "restricted to a sparse support"); ``False`` subtracts the dense
     component and leaves the sparsity to the global threshold that follows.
+
+    The weight curve of each component is the leading left singular vector of its joint's
+    residual block times its singular value, with the sign that makes its largest-magnitude
+    entry positive: an SVD's own sign depends on the LAPACK build, and a component's sign means
+    nothing (the synthesis matches components up to sign). The compiled kernel takes the whole
+    loop where it is built (``_sparse.greedy``: 0.05-0.1 ms against numpy's 0.6-1 ms, most of it
+    the call overhead of ten small operations per component); this is its numpy oracle.
     """
+    F, D = X.shape
+    N = D // 3
+    row_keep = max(1, _n_keep(sparsity, N))
+    restrict = restrict and row_keep < N
+    if _sparse is not None and hasattr(_sparse, "greedy"):
+        W = np.zeros((F, K))
+        C = np.zeros((K, D))
+        keep = _n_keep(row_keep / N, N if thresholding == "joint" else D) if restrict else 0
+        _sparse.greedy(np.ascontiguousarray(X, dtype=np.float64), F, D, K, keep, 3 if thresholding == "joint" else 1,
+                       int(weights == "nonneg"), W, C)
+        return W, hard_threshold(C, sparsity, thresholding)
     # The residual R = X - W C is never formed: each step needs only its joint energies (kept per
     # column and updated by the new component), the block R_j of the chosen joint (three columns,
     # from X and the components so far) and w^T R = w^T X - (w^T W) C. Same components as
     # subtracting w c from an (F, 3N) residual every time, to rounding (1e-14 on the real clips),
     # in two thirds of the time; it runs twice per decomposition.
-    F, D = X.shape
-    N = D // 3
     W = np.zeros((F, K))
     C = np.zeros((K, D))
     col = np.einsum("ij,ij->j", X, X)
     xx = float(col.sum())
-    row_keep = max(1, _n_keep(sparsity, N))
     for k in range(K):
         e = col.reshape(N, 3).sum(axis=1)
         j = int(np.argmax(e))
@@ -346,15 +361,15 @@ def _greedy_init(X, K, sparsity, thresholding, weights, restrict):
         Rj = X[:, 3 * j:3 * j + 3] - W[:, :k] @ C[:k, 3 * j:3 * j + 3]
         u, s, _ = np.linalg.svd(Rj, full_matrices=False)
         w = u[:, 0] * s[0]
-        if weights == "nonneg" and w.max() < -w.min():
-            w = -w  # the rank-1 factor's sign is arbitrary: take the one the projection keeps
-        w, _ = _project(w, weights)
-        if not np.any(w):
+        if w[int(np.argmax(np.abs(w)))] < 0:
+            w = -w  # the sign an SVD leaves is arbitrary: the largest entry positive (what P_v keeps)
+        w, scale = _project(w, weights)
+        if scale == 0.0:
             break
         ww = float(w @ w)
         g = w @ X - (w @ W[:, :k]) @ C[:k]
         c = g / ww
-        if restrict and row_keep < N:
+        if restrict:
             c = hard_threshold(c[None], row_keep / N, thresholding)[0]
         W[:, k], C[k] = w, c
         col -= c * (2.0 * g - ww * c)  # ||R_d - w c_d||^2 = ||R_d||^2 - 2 c_d w^T R_d + c_d^2 w^T w

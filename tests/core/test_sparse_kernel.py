@@ -105,3 +105,62 @@ def test_compiled_loop_hands_revivals_to_numpy_and_takes_the_same_path(shared_da
     assert fast.n_iter == slow.n_iter
     np.testing.assert_allclose(fast.energy, slow.energy, rtol=1e-9)
     np.testing.assert_allclose(fast.reconstruct(), slow.reconstruct(), rtol=1e-7, atol=1e-9)
+
+
+def _both_inits(X, K, f, thresholding, weights, restrict, monkeypatch):
+    fast = dm._greedy_init(X, K, f, thresholding, weights, restrict)
+    with monkeypatch.context() as mp:
+        mp.setattr(dm, "_sparse", None)
+        slow = dm._greedy_init(X, K, f, thresholding, weights, restrict)
+    return fast, slow
+
+
+def _assert_same_init(fast, slow):
+    (Wf, Cf), (Ws, Cs) = fast, slow
+    np.testing.assert_array_equal(Cf != 0, Cs != 0)
+    np.testing.assert_allclose(Wf, Ws, rtol=0, atol=1e-10)
+    np.testing.assert_allclose(Cf, Cs, rtol=0, atol=1e-10 * max(np.abs(Cs).max(), 1.0))
+
+
+def test_compiled_greedy_init_matches_numpy_on_random_clips(monkeypatch):
+    """``_sparse.greedy`` takes the leading singular pair from the 3 x 3 Gram matrix instead of an
+    SVD: the same components (and the same sign rule), every option of the initialisation."""
+    rng = np.random.default_rng(7)
+    for t in range(60):
+        N = int(rng.integers(2, 25))
+        F = int(rng.integers(2, 80))
+        K = int(rng.integers(1, 13))
+        X = rng.standard_normal((F, 3 * N)) @ np.diag(rng.uniform(0.1, 3.0, 3 * N))
+        if t % 5 == 0:
+            X = rng.standard_normal((F, 2)) @ rng.standard_normal((2, 3 * N))  # rank 2: the residual runs out
+        f = float(rng.choice([0.05, 0.1, 0.3, 0.6, 1.0]))
+        th = "joint" if t % 2 else "entry"
+        w = "nonneg" if t % 3 == 0 else "signed"
+        fast, slow = _both_inits(X, K, f, th, w, bool(t % 4), monkeypatch)
+        _assert_same_init(fast, slow)
+
+
+@pytest.mark.parametrize("clip", ["bandai-walks/dataset-1_walk_proud_001.bvh", "cmu-142/142_09.bvh"])
+def test_compiled_greedy_init_matches_numpy_on_real_clips(shared_data, clip, monkeypatch):
+    m = map_to_canonical(load_motion(shared_data / clip))
+    m = resample(retarget(m, reference_lengths(m)), 30)
+    X = flatten(split_root(m)[0])
+    X = fit_normaliser(X).normalise(X)
+    for f in (0.1, 0.3):
+        for th in ("joint", "entry"):
+            for w in ("signed", "nonneg"):
+                for restrict in (True, False):
+                    fast, slow = _both_inits(X, 10, f, th, w, restrict, monkeypatch)
+                    _assert_same_init(fast, slow)
+                    W = fast[0]
+                    used = np.abs(W).max(axis=0) > 0
+                    # the sign rule: every weight curve's largest-magnitude entry is +1 (its projection's scale)
+                    np.testing.assert_array_equal(W[np.argmax(np.abs(W), axis=0), np.arange(10)][used], 1.0)
+
+
+def test_compiled_greedy_init_rejects_bad_shapes():
+    X = np.zeros((5, 9))
+    with pytest.raises(ValueError):
+        dm._sparse.greedy(X, 5, 9, 3, 0, 2, 0, np.zeros((5, 3)), np.zeros((3, 9)))  # group must be 1 or 3
+    with pytest.raises(ValueError):
+        dm._sparse.greedy(X, 5, 9, 3, 0, 3, 0, np.zeros((5, 2)), np.zeros((3, 9)))  # W too small
