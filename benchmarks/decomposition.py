@@ -17,7 +17,7 @@ import warnings
 
 import numpy as np
 
-from _common import median_ms, row, shared
+from _common import median_ms, paired_ms, row, shared
 from _splocs import fit_at_sparsity, splocs
 from motionviewer.core import decomposition as dm
 from motionviewer.core.decomposition import decompose, svd_bound
@@ -138,12 +138,18 @@ def main(quick=False):
               f"   {'':>23} {times}")
 
 
-def against_splocs(quick=False):
-    """f = 0.3, joint groups: SPLOCS's time and error against ours, with and without the compiled step."""
+def against_splocs(quick=False, rounds=15):
+    """f = 0.3, joint groups: SPLOCS's time and error against ours, with and without the compiled step.
+
+    SPLOCS and ours are timed in turns, ``rounds`` rounds per clip (:func:`_common.paired_ms`),
+    and the verdict is the median of the rounds' ratios: back-to-back medians of 5 moved by up to
+    2x between runs of this benchmark on this machine, the paired ratios by a few per cent.
+    """
     print("\nf = 0.3 against SPLOCS (K = 10, joint fraction 0.3; SPLOCS: 10 iterations x 10 ADMM steps, its "
           "penalty bisected to the fraction;\n ours: the default exact solver, compiled step "
-          f"{'built' if dm._sparse is not None else 'NOT built'}; times are medians of 5 runs)")
-    print(f"  {'clip':<20} {'SPLOCS ms':>9} {'err':>6} {'ours ms':>8} {'err':>6} {'ours/SPLOCS':>11}   "
+          f"{'built' if dm._sparse is not None else 'NOT built'}; SPLOCS and ours timed in turns, {rounds} rounds: "
+          "median ms, and the median of the rounds' ratios with their 10-90% range)")
+    print(f"  {'clip':<20} {'SPLOCS ms':>9} {'err':>6} {'ours ms':>8} {'err':>6} {'ours/SPLOCS':>11} {'10-90%':>11}   "
           f"{'numpy step ms':>13} {'speed-up':>8}")
     names = [f"Bandai {s}" for s in BANDAI] + [f"CMU 142_{c}" for c in ("08", "02", "09")]
     paths = [f"bandai-walks/dataset-1_walk_{s}_001.bvh" for s in BANDAI] + [f"cmu-142/142_{c}.bvh"
@@ -156,18 +162,21 @@ def against_splocs(quick=False):
         X = normalised(shared(rel))[0]
         b = svd_bound(X, 10)
         lam, frac, W, C = fit_at_sparsity(X, 0.3)
-        sp_ms, (W, C) = median_ms(lambda X=X, lam=lam: splocs(X, 10, lam), repeat=5, warmup=1)
+        (sp_t, ours_t), ((W, C), d) = paired_ms([lambda X=X, lam=lam: splocs(X, 10, lam),
+                                                 lambda X=X: decompose(X, 10, 0.3)], rounds=rounds)
         sp_err = np.linalg.norm(X - W @ C) / b
-        ms, d = median_ms(lambda X=X: decompose(X, 10, 0.3), repeat=5, warmup=1)
         dm._sparse = None
         try:
             np_ms, _ = median_ms(lambda X=X: decompose(X, 10, 0.3), repeat=3, warmup=0)
         finally:
             dm._sparse = kernel
+        ms, sp_ms = float(np.median(ours_t)), float(np.median(sp_t))
+        per_round = np.array(ours_t) / np.array(sp_t)
+        r, lo, hi = (float(v) for v in np.percentile(per_round, [50, 10, 90]))
         err = ratio(X, d, b)
-        ratios.append(ms / sp_ms)
-        wins += ms <= sp_ms
-        print(f"  {label:<20} {sp_ms:>9.1f} {sp_err:>5.2f}x {ms:>8.1f} {err:>5.2f}x {ms / sp_ms:>11.2f}   "
+        ratios.append(r)
+        wins += r <= 1.0
+        print(f"  {label:<20} {sp_ms:>9.1f} {sp_err:>5.2f}x {ms:>8.1f} {err:>5.2f}x {r:>11.2f} {lo:>5.2f}-{hi:<5.2f}   "
               f"{np_ms:>13.1f} {np_ms / ms:>7.1f}x")
     print(f"  no slower than SPLOCS on {wins} of {len(ratios)} clips; time ratio {min(ratios):.2f}-{max(ratios):.2f} "
           f"(median {float(np.median(ratios)):.2f}); errors as multiples of the rank-10 SVD bound")
