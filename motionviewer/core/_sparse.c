@@ -343,6 +343,24 @@ static Py_ssize_t step_cap(const Run *R, const double *C)
     return most + 1 < R->K ? most + 1 : R->K;
 }
 
+/* a . b over n entries, in eight interleaved partial sums: a plain loop is one chain of n
+ * dependent additions, bound by their latency (G and C C^T are 155 such sums of 54 per step,
+ * about a tenth of it), while these vectorise into two independent ones */
+static inline __attribute__((always_inline)) double dot(const double *restrict a, const double *restrict b,
+                                                        Py_ssize_t n)
+{
+    double s0[4] = {0.0, 0.0, 0.0, 0.0}, s1[4] = {0.0, 0.0, 0.0, 0.0};
+    Py_ssize_t d = 0;
+    for (; d + 8 <= n; d += 8)
+        for (int l = 0; l < 4; l++) {
+            s0[l] += a[d + l] * b[d + l];
+            s1[l] += a[d + 4 + l] * b[d + 4 + l];
+        }
+    double s = (s0[0] + s1[0]) + (s0[1] + s1[1]) + ((s0[2] + s1[2]) + (s0[3] + s1[3]));
+    for (; d < n; d++) s += a[d] * b[d];
+    return s;
+}
+
 /* rows of Y (nl x D) <- (L L^T)^-1 rows: forward then back substitution, along the rows so the
  * inner loops run over D contiguous columns */
 static inline void chol_solve_rows(const double *Lc, Py_ssize_t K, Py_ssize_t nl, double *Y, Py_ssize_t D)
@@ -375,12 +393,7 @@ MV_CLONES static int run_step(Run *R, const double *Pt, const double *APt, Py_ss
     const Py_ssize_t K = R->K, D = R->D;
     double *G = R->G;
     for (Py_ssize_t a = 0; a < K; a++)
-        for (Py_ssize_t b = 0; b < K; b++) {
-            const double *pa = Pt + a * D, *qb = APt + b * D;
-            double v = 0.0;
-            for (Py_ssize_t d = 0; d < D; d++) v += pa[d] * qb[d];
-            G[a * K + b] = v;
-        }
+        for (Py_ssize_t b = 0; b < K; b++) G[a * K + b] = dot(Pt + a * D, APt + b * D, D);
     double trace = 0.0;
     for (Py_ssize_t a = 0; a < K * K; a++) if (!isfinite(G[a])) return 2;
     for (Py_ssize_t a = 0; a < K * D; a++) if (!isfinite(APt[a])) return 2;
@@ -398,12 +411,7 @@ MV_CLONES static int run_step(Run *R, const double *Pt, const double *APt, Py_ss
     const double *C = R->Cn;
     double *CCt = R->CCt, *Lc = R->Lc, *Pn = R->Pn, *APn = R->APn;
     for (Py_ssize_t a = 0; a < K; a++)
-        for (Py_ssize_t b = 0; b <= a; b++) {
-            const double *ca = C + a * D, *cb = C + b * D;
-            double v = 0.0;
-            for (Py_ssize_t d = 0; d < D; d++) v += ca[d] * cb[d];
-            CCt[a * K + b] = CCt[b * K + a] = v;
-        }
+        for (Py_ssize_t b = 0; b <= a; b++) CCt[a * K + b] = CCt[b * K + a] = dot(C + a * D, C + b * D, D);
     double dmax = 0.0;
     for (Py_ssize_t k = 0; k < K; k++) dmax = fmax(dmax, CCt[k * K + k]);
     const double floor = TINY * fmax(dmax, TINY);
@@ -442,8 +450,7 @@ MV_CLONES static int run_step(Run *R, const double *Pt, const double *APt, Py_ss
         const Py_ssize_t k = R->live[a];
         memcpy(Pn + k * D, Yp + a * D, (size_t)D * sizeof(double));
         memcpy(APn + k * D, Ya + a * D, (size_t)D * sizeof(double));
-        const double *c = C + k * D, *ya = Ya + a * D;
-        for (Py_ssize_t d = 0; d < D; d++) tr += c[d] * ya[d];
+        tr += dot(C + k * D, Ya + a * D, D);
     }
     const double e = R->xx - tr;
     if (!isfinite(e)) return 2;
