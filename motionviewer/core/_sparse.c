@@ -203,19 +203,22 @@ MV_CLONES static void allocate(Job *J)
         int64_t *cj = J->choice + j * (budget + 1);
         double *restrict nv = J->nval;
         const double *restrict vv = J->val;
-        for (Py_ssize_t b = 0; b <= budget; b++) { nv[b] = -INFINITY; cj[b] = 0; }
+        /* the first j + 1 groups reach at most (j + 1) r_max: beyond, every value stays -inf and
+         * the traceback never goes (a fifth of the table at 18 joints) */
+        const Py_ssize_t hi = (j + 1) * (R1 - 1) < budget ? (j + 1) * (R1 - 1) : budget;
+        for (Py_ssize_t b = 0; b <= hi; b++) { nv[b] = -INFINITY; cj[b] = 0; }
         /* r outside, so the inner loop runs along the budget and vectorises; r ascending with a
          * strict comparison keeps the smaller count on ties, as before */
-        for (Py_ssize_t r = 0; r < R1 && r <= budget; r++) {
+        for (Py_ssize_t r = 0; r < R1 && r <= hi; r++) {
             const double gr = gj[r];
-            for (Py_ssize_t b = r; b <= budget; b++) {
+            for (Py_ssize_t b = r; b <= hi; b++) {
                 const double v = vv[b - r] + gr;
                 const int better = v > nv[b];
                 nv[b] = better ? v : nv[b];
                 cj[b] = better ? (int64_t)r : cj[b];
             }
         }
-        memcpy(J->val, J->nval, (size_t)(budget + 1) * sizeof(double));
+        memcpy(J->val, J->nval, (size_t)(hi + 1) * sizeof(double));
     }
     Py_ssize_t rem = 0;
     for (Py_ssize_t b = 1; b <= budget; b++) if (J->val[b] > J->val[rem]) rem = b;
