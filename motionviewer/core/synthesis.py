@@ -9,7 +9,12 @@ prints ``V1`` for clip 2's basis, a typo for ``V2``. Two readings are offered:
     Clip 2's components are first matched to clip 1's (:func:`match_components`) and expressed in
     clip 1's basis, ``Kc2' = C2 V1``, so ``X_syn = W1 ((1 - alpha) C1 + alpha C2) V1 V1^T``.
     ``alpha = 0`` is exactly clip 1's reconstruction ``W1 C1``; ``alpha = 1`` is clip 2's
-    components driven by clip 1's weights (its timing), ``W1 C2 V1 V1^T``.
+    components driven by clip 1's weights (its timing), ``W1 C2 V1 V1^T``. Two choices keep it
+    independent of each component's arbitrary sign (tested): ``V1 V1^T`` projects on clip 1's
+    row space only (an unused component would let the SVD complete ``V1`` with arbitrary
+    directions), and a matched pair with no joint in common (cosine exactly 0, paired because
+    nothing better was left), which no sign makes agree, takes the sign of its weight curves'
+    correlation (both in clip 1's timing).
 ``literal``
     ``Kc2 = U2 S2`` as printed, mixed with ``V1``: sign- and rotation-ambiguous, kept so users can
     compare.
@@ -160,16 +165,33 @@ class Blender:
             if d1.C.shape != d2.C.shape:
                 raise ParameterError("the two clips' decompositions differ in shape (same K and joints needed)")
             order, signs, sim = match_components(d1.C, d2.C)
+            # A pair whose components share no joint (cosine exactly 0: sparse rows on disjoint
+            # joints, paired because nothing better was left) has no sign that makes the
+            # components agree, and the +1 it got made the result depend on each component's
+            # arbitrary sign. Their weight curves (both in clip 1's timing) decide instead: B's
+            # component plays the part in time that A's plays.
+            orthogonal = sim <= 1e-12
+            if orthogonal.any():
+                corr = np.einsum("fk,fk->k", d1.W[:, orthogonal], d2.W[:, order[orthogonal]])
+                signs = signs.copy()
+                signs[orthogonal] = np.where(corr < 0, -1.0, 1.0)
             matching.append({"order": order, "signs": signs, "similarity": sim})
             Ws.append(d1.W)
             Ps.append(d1.C)
             if mode == "exchange" and i != level:
                 Qs.append(d1.C)
                 continue
-            _, Vt1 = core_components(d1.C)
+            Kc1, Vt1 = core_components(d1.C)
             if reading == "consistent":
                 C2m = signs[:, None] * d2.C[order]
-                Qs.append((C2m @ Vt1.T) @ Vt1)
+                # V1 V1^T must project on clip 1's row space only. Where a component is unused
+                # (a zero row, which the exact solver leaves where the budget is worth more on the
+                # others), the SVD completes V1 with arbitrary directions of the null space, and
+                # the exchange came out differently from one LAPACK build (or component sign) to
+                # the next: 33 mm at the second basic motion of Bandai normal vs tired.
+                S1 = np.linalg.norm(Kc1, axis=0)
+                span = Vt1[S1 > 1e-12 * max(float(S1.max(initial=0.0)), 1e-300)]
+                Qs.append((C2m @ span.T) @ span)
             else:
                 Kc2, _ = core_components(d2.C)
                 Qs.append(Kc2 @ Vt1)

@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
-from motionviewer.core.decomposition import decompose, decompose_levels, hard_threshold, joint_energy, svd_bound
+from motionviewer.core.decomposition import (
+    BasicMotions, Decomposition, decompose, decompose_levels, hard_threshold, joint_energy, svd_bound,
+)
 from motionviewer.core.dtw import align, dtw_numpy, warp
 from motionviewer.core.errors import MotionViewerError, ParameterError
 from motionviewer.core.io import load_motion
@@ -221,6 +225,45 @@ def test_match_components_finds_permutation_and_sign():
     assert np.allclose(sim, 1.0)
 
 
+def _flipped(bm, rng):
+    """The same basic motions with every component's sign drawn at random (W and C together)."""
+    levels = []
+    for d in bm.levels:
+        s = rng.choice([-1.0, 1.0], d.C.shape[0])
+        levels.append(dataclasses.replace(d, W=d.W * s, C=d.C * s[:, None]))
+    return dataclasses.replace(bm, levels=levels)
+
+
+def test_consistent_blend_and_exchange_do_not_depend_on_component_signs(bandai_session):
+    """A component's sign is arbitrary (an SVD's, a LAPACK build's): the consistent reading's
+    blend and every exchange must not change with it. It did where a matched pair shares no
+    joint (cosine exactly 0: no sign makes the components agree; their weight curves decide) and
+    where clip 1 has an unused component (the SVD completed V1 with arbitrary null-space
+    directions)."""
+    r = bandai_session.synthesize(Params(levels=3, mode="exchange", level=2))
+    bm1, bm2 = r.basic_motions
+    rng = np.random.default_rng(4)
+    for mode, level in (("blend", 0), ("exchange", 0), ("exchange", 1), ("exchange", 2)):
+        ref = Blender.build(bm1, bm2, mode=mode, level=level)
+        for _ in range(5):
+            other = Blender.build(_flipped(bm1, rng), _flipped(bm2, rng), mode=mode, level=level)
+            np.testing.assert_allclose(other.change(1.0), ref.change(1.0), rtol=0, atol=1e-12)
+
+
+def test_consistent_reading_projects_on_the_row_space_of_a_rank_deficient_clip():
+    rng = np.random.default_rng(8)
+    W1, W2 = rng.standard_normal((40, 4)), rng.standard_normal((40, 4))
+    C1, C2 = rng.standard_normal((4, 12)), rng.standard_normal((4, 12))
+    W1[:, 3], C1[3] = 0.0, 0.0  # an unused component, as the exact solver leaves
+    d = [Decomposition(W, C, 1.0, "joint", "signed", 1, True, np.array([1.0])) for W, C in ((W1, C1), (W2, C2))]
+    bms = [BasicMotions([x], np.zeros((40, 12)), np.ones(1)) for x in d]
+    Q = Blender.build(*bms).Q
+    order, signs, sim = match_components(C1, C2)
+    expected = (signs[:, None] * C2[order]) @ np.linalg.pinv(C1) @ C1
+    np.testing.assert_allclose(Q[:3], expected[:3], atol=1e-12)  # the unused row: its sign is its weights'
+    np.testing.assert_allclose(np.abs(Q[3]), np.abs(expected[3]), atol=1e-12)
+
+
 @pytest.fixture(scope="module")
 def bandai_session(bandai_normal, bandai_old):
     return Session(load_motion(bandai_normal), load_motion(bandai_old))
@@ -238,7 +281,10 @@ def test_alpha_ends(bandai_session):
     # alpha = 1: clip 2's components driven by clip 1's weights, W1 C2 V1 V1^T, with B's mean pose
     r1 = s.synthesize(p.replace(alpha=1.0))
     d1, d2 = bm1.levels[0], bm2.levels[0]
-    order, signs, _ = match_components(d1.C, d2.C)
+    order, signs, sim = match_components(d1.C, d2.C)
+    # a pair with no joint in common: the sign of its weight curves' correlation
+    corr = np.einsum("fk,fk->k", d1.W, d2.W[:, order])
+    signs = np.where(sim <= 1e-12, np.where(corr < 0, -1.0, 1.0), signs)
     _, Vt1 = core_components(d1.C)
     X1 = d1.W @ ((signs[:, None] * d2.C[order]) @ Vt1.T @ Vt1)
     assert np.allclose(r1.before_restoration, prep.to_world(X1, 1.0), atol=1e-12)
