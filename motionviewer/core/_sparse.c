@@ -116,11 +116,12 @@ static void coefficients(Job *J)
  * in one pass over the groups. Coordinates are stored in chunks of 4 groups, plane by plane within
  * a chunk ((j / 4) * grp + t) * 4 + j % 4, so each chunk is grp contiguous vectors: one base
  * register per array and constant offsets (no spills), and the maxima are updated with masks, not
- * a branch (which mispredicts). grp is a constant in each inlined copy. */
+ * a branch (which mispredicts). grp is a constant in each inlined copy, and so is store: 0 for the
+ * largest size, whose coordinates and gains no subset reads (a tenth less time in this pass). */
 static inline __attribute__((always_inline)) void subset_pass(
     double *restrict u, double *restrict g, const double *restrict uu, const double *restrict up,
     const double *restrict gp, double a, double inv2, double *restrict top, int64_t *restrict at, int64_t i,
-    Py_ssize_t ngp, const int grp)
+    Py_ssize_t ngp, const int grp, const int store)
 {
     for (Py_ssize_t q = 0; q < ngp; q += 4) {
         double s[4] = {0.0, 0.0, 0.0, 0.0};
@@ -128,13 +129,13 @@ static inline __attribute__((always_inline)) void subset_pass(
             const Py_ssize_t o = q * grp + t * 4;
             for (int l = 0; l < 4; l++) {
                 const double v = uu[o + l] - a * up[o + l];
-                u[o + l] = v;
+                if (store) u[o + l] = v;
                 s[l] += v * v;
             }
         }
         for (int l = 0; l < 4; l++) {
             const double x = gp[q + l] + inv2 * s[l];
-            g[q + l] = x;
+            if (store) g[q + l] = x;
             const double tp = top[q + l];
             const int64_t m = -(int64_t)(x > tp);          /* all ones where x is larger */
             top[q + l] = x > tp ? x : tp;
@@ -180,8 +181,11 @@ MV_CLONES static void gains(Job *J)
         }
         const Py_ssize_t p = J->chain[i * K + r - 2];
         const double *uu = J->Z + J->uncle[i] * row, *up = J->Z + p * row, *gp = J->gain + p * ngp;
-        if (grp == 3) subset_pass(u, g, uu, up, gp, J->coef[i], inv2, top, at, i, ngp, 3);
-        else subset_pass(u, g, uu, up, gp, J->coef[i], inv2, top, at, i, ngp, 1);
+        if (r == J->r_max) {        /* the largest size is nobody's parent or uncle: nothing stored */
+            if (grp == 3) subset_pass(u, g, uu, up, gp, J->coef[i], inv2, top, at, i, ngp, 3, 0);
+            else subset_pass(u, g, uu, up, gp, J->coef[i], inv2, top, at, i, ngp, 1, 0);
+        } else if (grp == 3) subset_pass(u, g, uu, up, gp, J->coef[i], inv2, top, at, i, ngp, 3, 1);
+        else subset_pass(u, g, uu, up, gp, J->coef[i], inv2, top, at, i, ngp, 1, 1);
     }
     for (Py_ssize_t j = 0; j < ng && level > 0; j++) {
         J->best[j * R1 + level] = top[j];
