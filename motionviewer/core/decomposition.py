@@ -6,8 +6,9 @@ METHOD.md (SPLOCS with the group-lasso component step replaced by L2/L0 iterativ
 thresholding); the readings chosen where the paper is unclear:
 
 * **Initialisation**, K times on the residual: the joint of largest residual energy; a rank-1 SVD
-  of its (n_frames, 3) block gives the weight column; the component is ``w^T R / (w^T w)`` restricted
-  to the ``f``-sparse support; subtract.
+  of its (n_frames, 3) block gives the weight column (its sign: the largest entry positive, since
+  an SVD's depends on the LAPACK build); the component is ``w^T R / (w^T w)`` restricted to the
+  ``f``-sparse support; subtract.
 * **Weights**, per component: the least-squares column given the others, then the projection
   ``P_v``. ``signed`` (default) is ``w / max|w|``: with mean-subtracted motion it reaches the rank-K
   SVD bound at f = 1, while SPLOCS's non-negative ``max(0, w) / max(w)`` (``nonneg``) stalls above it.
