@@ -630,25 +630,25 @@ static void eig3_top(double *M, double *v)
 }
 
 /* keep the `keep` largest scores' groups of c (n groups of `grp` entries), zero the rest; ties to
- * the lower index. score: scratch (n), order: scratch (n) */
-static void keep_top(double *c, Py_ssize_t n, Py_ssize_t grp, Py_ssize_t keep, double *score, int64_t *order)
+ * the lower index. score, kept: scratch (n) */
+static void keep_top(double *c, Py_ssize_t n, Py_ssize_t grp, Py_ssize_t keep, double *score, int64_t *kept)
 {
     if (keep >= n) return;
     for (Py_ssize_t j = 0; j < n; j++) {
         double e = 0.0;
         for (Py_ssize_t t = 0; t < grp; t++) e += c[j * grp + t] * c[j * grp + t];
         score[j] = e;
-        order[j] = 0;
+        kept[j] = 0;
     }
     for (Py_ssize_t m = 0; m < keep; m++) {   /* keep is a few joints: selection, not a sort */
         Py_ssize_t best = -1;
         for (Py_ssize_t j = 0; j < n; j++)
-            if (!order[j] && (best < 0 || score[j] > score[best])) best = j;
+            if (!kept[j] && (best < 0 || score[j] > score[best])) best = j;
         if (best < 0 || !(score[best] > 0.0)) break;
-        order[best] = 1;
+        kept[best] = 1;
     }
     for (Py_ssize_t j = 0; j < n; j++)
-        if (!order[j]) for (Py_ssize_t t = 0; t < grp; t++) c[j * grp + t] = 0.0;
+        if (!kept[j]) for (Py_ssize_t t = 0; t < grp; t++) c[j * grp + t] = 0.0;
 }
 
 static PyObject *greedy(PyObject *self, PyObject *args)
@@ -671,9 +671,9 @@ static PyObject *greedy(PyObject *self, PyObject *args)
     double *col = malloc((size_t)D * sizeof(double)), *R = malloc((size_t)F * 3 * sizeof(double));
     double *w = malloc((size_t)F * sizeof(double)), *g = malloc((size_t)D * sizeof(double));
     double *score = malloc((size_t)ng * sizeof(double)), *wW = malloc((size_t)K * sizeof(double));
-    int64_t *order = malloc((size_t)ng * sizeof(int64_t));
-    if (!col || !R || !w || !g || !score || !wW || !order) {
-        free(col); free(R); free(w); free(g); free(score); free(wW); free(order);
+    int64_t *kept = malloc((size_t)ng * sizeof(int64_t));
+    if (!col || !R || !w || !g || !score || !wW || !kept) {
+        free(col); free(R); free(w); free(g); free(score); free(wW); free(kept);
         PyBuffer_Release(&Xb); PyBuffer_Release(&Wb); PyBuffer_Release(&Cb);
         return PyErr_NoMemory();
     }
@@ -733,14 +733,14 @@ static PyObject *greedy(PyObject *self, PyObject *args)
             for (Py_ssize_t d = 0; d < D; d++) g[d] -= wW[m] * C[m * D + d];
         double *c = C + k * D;
         for (Py_ssize_t d = 0; d < D; d++) c[d] = g[d] / ww;
-        if (keep > 0) keep_top(c, ng, group, keep, score, order);
+        if (keep > 0) keep_top(c, ng, group, keep, score, kept);
         for (Py_ssize_t f = 0; f < F; f++) W[f * K + k] = w[f];
         /* ||R_d - w c_d||^2 = ||R_d||^2 - 2 c_d w^T R_d + c_d^2 w^T w */
         for (Py_ssize_t d = 0; d < D; d++) col[d] -= c[d] * (2.0 * g[d] - ww * c[d]);
         made = k + 1;
     }
     Py_END_ALLOW_THREADS
-    free(col); free(R); free(w); free(g); free(score); free(wW); free(order);
+    free(col); free(R); free(w); free(g); free(score); free(wW); free(kept);
     PyBuffer_Release(&Xb); PyBuffer_Release(&Wb); PyBuffer_Release(&Cb);
     return PyLong_FromSsize_t(made);
 }

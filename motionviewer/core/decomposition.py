@@ -331,14 +331,15 @@ def _greedy_init(X, K, sparsity, thresholding, weights, restrict):
     residual block times its singular value, with the sign that makes its largest-magnitude
     entry positive: an SVD's own sign depends on the LAPACK build, and a component's sign means
     nothing (the synthesis matches components up to sign). The compiled kernel takes the whole
-    loop where it is built (``_sparse.greedy``: 0.05-0.1 ms against numpy's 0.6-1 ms, most of it
-    the call overhead of ten small operations per component); this is its numpy oracle.
+    loop where it is built (``_sparse.greedy``: about 0.13 ms on a Bandai walk against numpy's
+    0.6-1 ms, most of that the call overhead of ten small operations per component); this is its
+    numpy oracle.
     """
     F, D = X.shape
     N = D // 3
     row_keep = max(1, _n_keep(sparsity, N))
     restrict = restrict and row_keep < N
-    if _sparse is not None and hasattr(_sparse, "greedy"):
+    if _sparse is not None and hasattr(_sparse, "greedy"):  # (a build from before the entry: numpy)
         W = np.zeros((F, K))
         C = np.zeros((K, D))
         keep = _n_keep(row_keep / N, N if thresholding == "joint" else D) if restrict else 0
