@@ -392,6 +392,63 @@ static inline void chol_solve_rows(const double *Lc, Py_ssize_t K, Py_ssize_t nl
     }
 }
 
+/* the least-squares weights of C (K x D), transposed: Pn = (C C^T)^-1 C over the rows of C with a
+ * non-negligible norm, the other rows zero (decomposition._ls_weights). Where A is given also
+ * APn = Pn A and tr(C A P) into *tr_out. 0, or 2 where the live block is not positive definite
+ * (the caller's pseudo-inverse). CCt, Lc: (K, K); live: (K); Yp, Ya: (K, D) scratch. */
+static inline __attribute__((always_inline)) int ls_weights(const double *C, Py_ssize_t K, Py_ssize_t D,
+                                                            const double *A, double *CCt, double *Lc, int64_t *live,
+                                                            double *Yp, double *Ya, double *Pn, double *APn,
+                                                            double *tr_out)
+{
+    for (Py_ssize_t a = 0; a < K; a++)
+        for (Py_ssize_t b = 0; b <= a; b++) CCt[a * K + b] = CCt[b * K + a] = dot(C + a * D, C + b * D, D);
+    double dmax = 0.0;
+    for (Py_ssize_t k = 0; k < K; k++) dmax = fmax(dmax, CCt[k * K + k]);
+    const double floor = TINY * fmax(dmax, TINY);
+    Py_ssize_t nl = 0;
+    for (Py_ssize_t k = 0; k < K; k++) if (CCt[k * K + k] > floor) live[nl++] = k;
+    for (Py_ssize_t a = 0; a < nl; a++)                  /* Cholesky of the live block */
+        for (Py_ssize_t b = 0; b <= a; b++) {
+            double v = CCt[live[a] * K + live[b]];
+            for (Py_ssize_t s = 0; s < b; s++) v -= Lc[a * K + s] * Lc[b * K + s];
+            if (a == b) {
+                if (!(v > 0.0)) return 2;               /* not positive definite: Python's pinv */
+                Lc[a * K + a] = sqrt(v);
+            } else {
+                Lc[a * K + b] = v / Lc[b * K + b];
+            }
+        }
+    /* the live rows of C and of C A, packed, then both solved by the factor */
+    for (Py_ssize_t a = 0; a < nl; a++) {
+        const double *c = C + live[a] * D;
+        memcpy(Yp + a * D, c, (size_t)D * sizeof(double));
+        if (!A) continue;
+        double *ya = Ya + a * D;
+        for (Py_ssize_t d = 0; d < D; d++) ya[d] = 0.0;
+        for (Py_ssize_t e = 0; e < D; e++) {            /* C is sparse: skip its zeros */
+            const double v = c[e];
+            if (v == 0.0) continue;
+            const double *arow = A + e * D;
+            for (Py_ssize_t d = 0; d < D; d++) ya[d] += v * arow[d];
+        }
+    }
+    chol_solve_rows(Lc, K, nl, Yp, D);
+    if (A) chol_solve_rows(Lc, K, nl, Ya, D);
+    for (Py_ssize_t a = 0; a < K * D; a++) Pn[a] = 0.0;
+    if (A) for (Py_ssize_t a = 0; a < K * D; a++) APn[a] = 0.0;
+    double tr = 0.0;
+    for (Py_ssize_t a = 0; a < nl; a++) {
+        const Py_ssize_t k = live[a];
+        memcpy(Pn + k * D, Yp + a * D, (size_t)D * sizeof(double));
+        if (!A) continue;
+        memcpy(APn + k * D, Ya + a * D, (size_t)D * sizeof(double));
+        tr += dot(C + k * D, Ya + a * D, D);
+    }
+    if (tr_out) *tr_out = tr;
+    return 0;
+}
+
 /* one step at weights P, given transposed (K x D, as B = P^T A = (A P)^T is): Pt and APt = B.
  * Writes Cn, Pnt = (C C^T)^-1 C (the least-squares weights, transposed), APnt = (C C^T)^-1 C A and
  * the energy tr(A) - tr(C A P). 0, or 2 where Python must take the iteration. */
@@ -414,51 +471,8 @@ MV_CLONES static int run_step(Run *R, const double *Pt, const double *APt, Py_ss
     gains(J);
     allocate(J);
     solve(J);
-    /* least-squares weights for the live rows of Cn (rows with a non-negligible norm) */
-    const double *C = R->Cn;
-    double *CCt = R->CCt, *Lc = R->Lc, *Pn = R->Pn, *APn = R->APn;
-    for (Py_ssize_t a = 0; a < K; a++)
-        for (Py_ssize_t b = 0; b <= a; b++) CCt[a * K + b] = CCt[b * K + a] = dot(C + a * D, C + b * D, D);
-    double dmax = 0.0;
-    for (Py_ssize_t k = 0; k < K; k++) dmax = fmax(dmax, CCt[k * K + k]);
-    const double floor = TINY * fmax(dmax, TINY);
-    Py_ssize_t nl = 0;
-    for (Py_ssize_t k = 0; k < K; k++) if (CCt[k * K + k] > floor) R->live[nl++] = k;
-    for (Py_ssize_t a = 0; a < nl; a++)                  /* Cholesky of the live block */
-        for (Py_ssize_t b = 0; b <= a; b++) {
-            double v = CCt[R->live[a] * K + R->live[b]];
-            for (Py_ssize_t s = 0; s < b; s++) v -= Lc[a * K + s] * Lc[b * K + s];
-            if (a == b) {
-                if (!(v > 0.0)) return 2;               /* not positive definite: Python's pinv */
-                Lc[a * K + a] = sqrt(v);
-            } else {
-                Lc[a * K + b] = v / Lc[b * K + b];
-            }
-        }
-    /* the live rows of C and of C A, packed, then both solved by the factor */
-    double *Yp = R->Yp, *Ya = R->Ya;
-    for (Py_ssize_t a = 0; a < nl; a++) {
-        const double *c = C + R->live[a] * D;
-        double *ya = Ya + a * D;
-        memcpy(Yp + a * D, c, (size_t)D * sizeof(double));
-        for (Py_ssize_t d = 0; d < D; d++) ya[d] = 0.0;
-        for (Py_ssize_t e = 0; e < D; e++) {            /* C is sparse: skip its zeros */
-            const double v = c[e];
-            if (v == 0.0) continue;
-            const double *arow = R->A + e * D;
-            for (Py_ssize_t d = 0; d < D; d++) ya[d] += v * arow[d];
-        }
-    }
-    chol_solve_rows(Lc, K, nl, Yp, D);
-    chol_solve_rows(Lc, K, nl, Ya, D);
-    for (Py_ssize_t a = 0; a < K * D; a++) Pn[a] = 0.0, APn[a] = 0.0;
     double tr = 0.0;
-    for (Py_ssize_t a = 0; a < nl; a++) {
-        const Py_ssize_t k = R->live[a];
-        memcpy(Pn + k * D, Yp + a * D, (size_t)D * sizeof(double));
-        memcpy(APn + k * D, Ya + a * D, (size_t)D * sizeof(double));
-        tr += dot(C + k * D, Ya + a * D, D);
-    }
+    if (ls_weights(R->Cn, K, D, R->A, R->CCt, R->Lc, R->live, R->Yp, R->Ya, R->Pn, R->APn, &tr)) return 2;
     const double e = R->xx - tr;
     if (!isfinite(e)) return 2;
     *e_out = e > 0.0 ? e : 0.0;
@@ -745,10 +759,47 @@ static PyObject *greedy(PyObject *self, PyObject *args)
     return PyLong_FromSsize_t(made);
 }
 
+
+/* decomposition._ls_weights for the iterations the compiled loop hands back, with the loop's own
+ * arithmetic (the numpy version loops over rows in Python: 0.1 ms a call, five calls in a
+ * decomposition at f = 0.1) */
+MV_CLONES static int lsq_impl(const double *C, Py_ssize_t K, Py_ssize_t D, double *Pt, double *work, int64_t *live)
+{
+    double *CCt = work, *Lc = work + K * K, *Yp = work + 2 * K * K;
+    return ls_weights(C, K, D, NULL, CCt, Lc, live, Yp, NULL, Pt, NULL, NULL);
+}
+
+static PyObject *lsq(PyObject *self, PyObject *args)
+{
+    Py_buffer Cb, Pb;
+    Py_ssize_t K, D;
+    if (!PyArg_ParseTuple(args, "y*nnw*", &Cb, &K, &D, &Pb)) return NULL;
+    if (K < 1 || K > 16 || D < 1 || Cb.len < (Py_ssize_t)(K * D * sizeof(double)) ||
+        Pb.len < (Py_ssize_t)(K * D * sizeof(double))) {
+        PyBuffer_Release(&Cb); PyBuffer_Release(&Pb);
+        PyErr_SetString(PyExc_ValueError, "_sparse.lsq: K must be 1..16, buffers (K, D)");
+        return NULL;
+    }
+    double *work = malloc((size_t)(2 * K * K + K * D) * sizeof(double));
+    int64_t live[16];
+    if (!work) {
+        PyBuffer_Release(&Cb); PyBuffer_Release(&Pb);
+        return PyErr_NoMemory();
+    }
+    int status;
+    Py_BEGIN_ALLOW_THREADS
+    status = lsq_impl(Cb.buf, K, D, Pb.buf, work, live);
+    Py_END_ALLOW_THREADS
+    free(work);
+    PyBuffer_Release(&Cb); PyBuffer_Release(&Pb);
+    return PyBool_FromLong(status == 0);
+}
+
 static PyMethodDef methods[] = {
     {"step", step, METH_VARARGS, "Exact sparse component step (see motionviewer.core.decomposition)."},
     {"run", run, METH_VARARGS, "Iterations of the exact solver (see decomposition._ExactRun)."},
     {"greedy", greedy, METH_VARARGS, "The greedy initialisation (see decomposition._greedy_init)."},
+    {"lsq", lsq, METH_VARARGS, "Least-squares weights of the components (see decomposition._ls_weights)."},
     {NULL, NULL, 0, NULL},
 };
 

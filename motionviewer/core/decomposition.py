@@ -710,6 +710,12 @@ def _ls_weights(C):
     decomposition, and the default path then never imports scipy (see :func:`_lapack`).
     """
     K, D = C.shape
+    if _sparse is not None and hasattr(_sparse, "lsq") and K <= _KERNEL_MAX_K:
+        # the compiled loop's own arithmetic, for the iterations it hands back (this one's rows
+        # are a Python loop: 0.1 ms a call); False where the live block is not positive definite
+        Pt = np.empty((K, D))
+        if _sparse.lsq(np.ascontiguousarray(C, dtype=np.float64), K, D, Pt):
+            return Pt.T
     CCt = C @ C.T
     d = np.diag(CCt)
     live = d > _TINY * max(float(d.max(initial=0.0)), _TINY)  # relative: C carries the data's scale

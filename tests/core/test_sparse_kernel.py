@@ -164,3 +164,28 @@ def test_compiled_greedy_init_rejects_bad_shapes():
         dm._sparse.greedy(X, 5, 9, 3, 0, 2, 0, np.zeros((5, 3)), np.zeros((3, 9)))  # group must be 1 or 3
     with pytest.raises(ValueError):
         dm._sparse.greedy(X, 5, 9, 3, 0, 3, 0, np.zeros((5, 2)), np.zeros((3, 9)))  # W too small
+
+
+def test_compiled_least_squares_weights_match_numpy(monkeypatch):
+    """``_sparse.lsq`` (the compiled loop's arithmetic, for the iterations it hands back) against
+    the numpy rows: unused rows stay zero, and a block that is not positive definite falls back
+    to the pseudo-inverse (``lsq`` says False)."""
+    rng = np.random.default_rng(12)
+    for t in range(200):
+        K = int(rng.integers(1, 17))
+        D = int(rng.integers(2 * K, 2 * K + 50))  # as in a decomposition: more coordinates than components
+        C = rng.standard_normal((K, D)) * (rng.random((K, D)) < 0.4)
+        if t % 4 == 0:
+            C[int(rng.integers(K))] = 0.0  # an unused component
+        fast = dm._ls_weights(C)
+        with monkeypatch.context() as mp:
+            mp.setattr(dm, "_sparse", None)
+            slow = dm._ls_weights(C)
+        np.testing.assert_allclose(fast, slow, rtol=1e-9, atol=1e-12 * max(np.abs(slow).max(), 1.0))
+    C = np.ones((3, 6))  # rank 1, every row live: not positive definite
+    assert not dm._sparse.lsq(C, 3, 6, np.empty((3, 6)))
+    with monkeypatch.context() as mp:
+        mp.setattr(dm, "_sparse", None)
+        np.testing.assert_allclose(dm._ls_weights(C), np.linalg.pinv(C), atol=1e-12)
+    with pytest.raises(ValueError):
+        dm._sparse.lsq(np.zeros((17, 3)), 17, 3, np.empty((17, 3)))
