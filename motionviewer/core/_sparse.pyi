@@ -16,3 +16,8 @@ def greedy(*args: object) -> int:
     """The greedy initialisation of ``decomposition._greedy_init`` (its arguments' order is there),
     written into the zeroed ``W`` (F, K) and ``C`` (K, D) it is given, before the global threshold.
     Returns how many components it made (fewer than K where the residual runs out)."""
+
+def lsq(*args: object) -> bool:
+    """The least-squares weights of ``decomposition._ls_weights`` with the compiled loop's own
+    arithmetic, written transposed, (K, D), into the buffer given. False where the block of used
+    components is not positive definite (the caller's pseudo-inverse then)."""
