@@ -143,7 +143,7 @@ def against_splocs(quick=False, rounds=15):
 
     SPLOCS and ours are timed in turns, ``rounds`` rounds per clip (:func:`_common.paired_ms`),
     and the verdict is the median of the rounds' ratios: back-to-back medians of 5 moved by up to
-    2x between runs of this benchmark on this machine, the paired ratios by a few per cent.
+    2x between runs of this benchmark on this machine, the paired ratios by about 10%.
     """
     print("\nf = 0.3 against SPLOCS (K = 10, joint fraction 0.3; SPLOCS: 10 iterations x 10 ADMM steps, its "
           "penalty bisected to the fraction;\n ours: the default exact solver, compiled step "

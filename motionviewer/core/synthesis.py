@@ -168,8 +168,9 @@ class Blender:
             # A pair whose components share no joint (cosine exactly 0: sparse rows on disjoint
             # joints, paired because nothing better was left) has no sign that makes the
             # components agree, and the +1 it got made the result depend on each component's
-            # arbitrary sign. Their weight curves (both in clip 1's timing) decide instead: B's
-            # component plays the part in time that A's plays.
+            # arbitrary sign (33 mm at the second basic motion of Bandai normal vs tired). Their
+            # weight curves (both in clip 1's timing) decide instead: B's component plays the
+            # part in time that A's plays.
             orthogonal = sim <= 1e-12
             if orthogonal.any():
                 corr = np.einsum("fk,fk->k", d1.W[:, orthogonal], d2.W[:, order[orthogonal]])
@@ -186,9 +187,8 @@ class Blender:
                 C2m = signs[:, None] * d2.C[order]
                 # V1 V1^T must project on clip 1's row space only. Where a component is unused
                 # (a zero row, which the exact solver leaves where the budget is worth more on the
-                # others), the SVD completes V1 with arbitrary directions of the null space, and
-                # the exchange came out differently from one LAPACK build (or component sign) to
-                # the next: 33 mm at the second basic motion of Bandai normal vs tired.
+                # others), the SVD completes V1 with arbitrary directions of the null space, which
+                # differ from one LAPACK build (or component sign) to the next.
                 S1 = np.linalg.norm(Kc1, axis=0)
                 span = Vt1[S1 > 1e-12 * max(float(S1.max(initial=0.0)), 1e-300)]
                 Qs.append((C2m @ span.T) @ span)
