@@ -1,6 +1,7 @@
 """What ``synth`` loads at start-up (issue 14, item 5; the figures are benchmarks/startup_cli.py's):
 none of the scipy sub-packages it once imported for one small function, and BLAS libraries that
-start with one thread (motionviewer/core/blas.py), the environment given back afterwards."""
+start with one thread (motionviewer/core/blas.py), the thread variables kept for the whole command
+(a scipy loaded later reads them)."""
 
 from __future__ import annotations
 

@@ -47,7 +47,7 @@ static const double TINY = 1e-12;
 
 /* fmax(x, y) for a y that is never NaN (a NaN x gives y, as fmax does), inlined: in the functions
  * built for the baseline CPU, fmax is a call through the PLT, and coefficients() made one per
- * subset (about a tenth of its time) */
+ * subset (the gains pass, kernel alone: 29.0 -> 28.0 us) */
 static inline double max_floor(double x, double y) { return x > y ? x : y; }
 
 #if defined(__GNUC__) && defined(__x86_64__)
@@ -56,12 +56,6 @@ static inline double max_floor(double x, double y) { return x > y ? x : y; }
 #else
 #define MV_CLONES
 #endif
-
-/* z -= c * zq over d entries (rows of Z never overlap) */
-static inline void axpy(double *restrict z, const double *restrict zq, double c, Py_ssize_t d)
-{
-    for (Py_ssize_t t = 0; t < d; t++) z[t] -= c * zq[t];
-}
 
 /* whitened coordinates, gains and the per-size maxima of every subset
  *
@@ -76,9 +70,8 @@ static inline void axpy(double *restrict z, const double *restrict zq, double c,
  * squares of u_T over the group's columns.
  *
  * Two passes: the scalar one (coefficients, Schur complements: a few flops per subset, all
- * latency) and the vector one (D columns per subset), so each is a tight loop the compiler and
- * the CPU can pipeline. The coordinates are stored plane by plane (x of every group, then y,
- * then z), so the group sums run along contiguous memory. */
+ * latency) and the vector one (D columns per subset, subset_pass below, which gives the layout),
+ * so each is a tight loop the compiler and the CPU can pipeline. */
 static void coefficients(Job *J)
 {
     const Py_ssize_t K = J->K;
@@ -329,6 +322,13 @@ typedef struct {
     int64_t *live;
 } Run;
 
+/* whether a component's row of C (D entries) is all zero: an unused component */
+static inline int row_unused(const double *c, Py_ssize_t D)
+{
+    for (Py_ssize_t d = 0; d < D; d++) if (c[d] != 0.0) return 0;
+    return 1;
+}
+
 /* decomposition._BETA0, _BETA_GROW, _BETA_MAX: the numpy iteration must take the same path */
 static const double BETA0 = 0.5, BETA_GROW = 1.5, BETA_MAX = 8.0;
 
@@ -351,8 +351,8 @@ static Py_ssize_t step_cap(const Run *R, const double *C)
 }
 
 /* a . b over n entries, in eight interleaved partial sums: a plain loop is one chain of n
- * dependent additions, bound by their latency (G and C C^T are 155 such sums of 54 per step,
- * about a tenth of it), while these vectorise into two independent ones */
+ * dependent additions, bound by their latency (G and C C^T are 155 such sums of 54 per step),
+ * while these vectorise into two independent ones (3-5% off a Bandai decomposition) */
 static inline __attribute__((always_inline)) double dot(const double *restrict a, const double *restrict b,
                                                         Py_ssize_t n)
 {
@@ -554,8 +554,7 @@ static PyObject *run(PyObject *self, PyObject *args)
         if (!accepted) {
             int anydead = 0, same = st[0] != 0;
             for (Py_ssize_t k = 0; k < K; k++) {
-                int dk = 1;
-                for (Py_ssize_t d = 0; d < D; d++) if (Cs[k * D + d] != 0.0) { dk = 0; break; }
+                const int dk = row_unused(Cs + k * D, D);
                 anydead |= dk;
                 if (st[0] && st[1 + k] != dk) same = 0;
             }
@@ -563,11 +562,7 @@ static PyObject *run(PyObject *self, PyObject *args)
             if (run_step(&R, Ps, APs, cap, &en_new)) { status = 2; break; }
             /* a component the step leaves unused even at the residual's direction stays unused */
             if (anydead)
-                for (Py_ssize_t k = 0; k < K; k++) {
-                    int dk = 1;
-                    for (Py_ssize_t d = 0; d < D; d++) if (R.Cn[k * D + d] != 0.0) { dk = 0; break; }
-                    st[1 + k] = dk;
-                }
+                for (Py_ssize_t k = 0; k < K; k++) st[1 + k] = row_unused(R.Cn + k * D, D);
             st[0] = anydead;
             if (en_new >= e) { beta = bnew; status = 1; break; }   /* a fixed point */
             if (bnew == 0.0) bnew = BETA0 / 5;

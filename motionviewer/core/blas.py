@@ -59,17 +59,21 @@ def one_thread_at_load() -> bool:
     return True
 
 
-def limit_blas_threads() -> None:
-    """Limit BLAS to one thread for the whole process (once): every library loaded so far."""
-    global _blas_limited
-    if _blas_limited:
-        return
+def _limit_loaded_libraries() -> None:
     try:
         from threadpoolctl import threadpool_limits
 
         threadpool_limits(1, user_api="blas")
     except Exception:  # pragma: no cover - threadpoolctl is a dependency; never fail over a speed tweak
         log.debug("could not limit BLAS threads", exc_info=True)
+
+
+def limit_blas_threads() -> None:
+    """Limit BLAS to one thread for the whole process (once): every library loaded so far."""
+    global _blas_limited
+    if _blas_limited:
+        return
+    _limit_loaded_libraries()
     _blas_limited = True
 
 
@@ -80,11 +84,5 @@ def limit_new_libraries() -> None:
     non-negative steps) calls this then: scipy ships its own OpenBLAS, which the first limit did
     not see. Nothing happens where no limit was asked for.
     """
-    if not _blas_limited:
-        return
-    try:
-        from threadpoolctl import threadpool_limits
-
-        threadpool_limits(1, user_api="blas")
-    except Exception:  # pragma: no cover - as in limit_blas_threads
-        log.debug("could not limit BLAS threads", exc_info=True)
+    if _blas_limited:
+        _limit_loaded_libraries()

@@ -339,7 +339,7 @@ def _greedy_init(X, K, sparsity, thresholding, weights, restrict):
     N = D // 3
     row_keep = max(1, _n_keep(sparsity, N))
     restrict = restrict and row_keep < N
-    if _sparse is not None and hasattr(_sparse, "greedy"):  # (a build from before the entry: numpy)
+    if _sparse is not None:
         W = np.zeros((F, K))
         C = np.zeros((K, D))
         keep = _n_keep(row_keep / N, N if thresholding == "joint" else D) if restrict else 0
@@ -710,7 +710,7 @@ def _ls_weights(C):
     decomposition, and the default path then never imports scipy (see :func:`_lapack`).
     """
     K, D = C.shape
-    if _sparse is not None and hasattr(_sparse, "lsq") and K <= _KERNEL_MAX_K:
+    if _sparse is not None and K <= _KERNEL_MAX_K:
         # the compiled loop's own arithmetic, for the iterations it hands back (this one's rows
         # are a Python loop: 0.1 ms a call); False where the live block is not positive definite
         Pt = np.empty((K, D))
