@@ -41,6 +41,10 @@ typedef struct {
     int64_t *choice, *alloc;      /* (ng, n_keep + 1), (ng) */
     double *C;                    /* (K, D) out */
     double ridge;
+    /* optional (NULL: every group at every size, in order): the group in each lane (ngp; -1 for
+     * padding) and, per size (r_max + 1), how many chunks of 4 lanes are computed; the lanes are
+     * ordered so that each size's groups come first (run_components) */
+    const int64_t *lane, *chunks;
 } Job;
 
 static const double TINY = 1e-12;
@@ -137,32 +141,51 @@ static inline __attribute__((always_inline)) void subset_pass(
     }
 }
 
-MV_CLONES static void gains(Job *J)
+/* a size's maxima into its column of best: every group, or those of the lanes computed at it */
+static inline void flush(Job *J, Py_ssize_t level, const double *top, const int64_t *at, Py_ssize_t ngp)
+{
+    if (level <= 0) return;
+    const Py_ssize_t R1 = J->r_max + 1;
+    if (!J->lane) {
+        for (Py_ssize_t j = 0; j < J->ng; j++) {
+            J->best[j * R1 + level] = top[j];
+            J->arg[j * R1 + level] = at[j];
+        }
+        return;
+    }
+    for (Py_ssize_t l = 0; l < 4 * J->chunks[level] && l < ngp; l++) {
+        const int64_t j = J->lane[l];
+        if (j < 0) continue;
+        J->best[j * R1 + level] = top[l];
+        J->arg[j * R1 + level] = at[l];
+    }
+}
+
+/* the vector pass over the subsets, after coefficients() */
+MV_CLONES static void gains_pass(Job *J)
 {
     const Py_ssize_t K = J->K, ng = J->ng, R1 = J->r_max + 1, grp = J->group;
     const Py_ssize_t ngp = (ng + 3) & ~(Py_ssize_t)3, row = grp * ngp;   /* padded to whole vectors */
-    coefficients(J);
     double *restrict top = J->top;
     int64_t *restrict at = J->topi;
-    Py_ssize_t level = 0;
+    Py_ssize_t level = 0, width = ngp;
     for (Py_ssize_t i = 0; i < J->n; i++) {
         const Py_ssize_t r = J->size[i];
         double *restrict u = J->Z + i * row, *restrict g = J->gain + i * ngp;
         if (r != level) {  /* a new size: flush the last one's maxima into columns of best */
-            for (Py_ssize_t j = 0; j < ng && level > 0; j++) {
-                J->best[j * R1 + level] = top[j];
-                J->arg[j * R1 + level] = at[j];
-            }
+            flush(J, level, top, at, ngp);
             for (Py_ssize_t j = 0; j < ngp; j++) { top[j] = -INFINITY; at[j] = -1; }
             level = r;
+            width = J->chunks ? 4 * J->chunks[r] : ngp;
         }
         const double inv = J->invd[i], inv2 = inv * inv;
         if (r == 1) {
             const double *b = J->B + J->last[i] * J->D;
             for (Py_ssize_t j = 0; j < ngp; j++) {
+                const Py_ssize_t gj = J->lane ? J->lane[j] : (j < ng ? j : -1);
                 double s = 0.0;
                 for (Py_ssize_t t = 0; t < grp; t++) {
-                    const double v = j < ng ? b[j * grp + t] : 0.0;
+                    const double v = gj >= 0 ? b[gj * grp + t] : 0.0;
                     u[((j >> 2) * grp + t) * 4 + (j & 3)] = v;
                     s += v * v;
                 }
@@ -175,16 +198,19 @@ MV_CLONES static void gains(Job *J)
         const Py_ssize_t p = J->chain[i * K + r - 2];
         const double *uu = J->Z + J->uncle[i] * row, *up = J->Z + p * row, *gp = J->gain + p * ngp;
         if (r == J->r_max) {        /* the largest size is nobody's parent or uncle: nothing stored */
-            if (grp == 3) subset_pass(u, g, uu, up, gp, J->coef[i], inv2, top, at, i, ngp, 3, 0);
-            else subset_pass(u, g, uu, up, gp, J->coef[i], inv2, top, at, i, ngp, 1, 0);
-        } else if (grp == 3) subset_pass(u, g, uu, up, gp, J->coef[i], inv2, top, at, i, ngp, 3, 1);
-        else subset_pass(u, g, uu, up, gp, J->coef[i], inv2, top, at, i, ngp, 1, 1);
+            if (grp == 3) subset_pass(u, g, uu, up, gp, J->coef[i], inv2, top, at, i, width, 3, 0);
+            else subset_pass(u, g, uu, up, gp, J->coef[i], inv2, top, at, i, width, 1, 0);
+        } else if (grp == 3) subset_pass(u, g, uu, up, gp, J->coef[i], inv2, top, at, i, width, 3, 1);
+        else subset_pass(u, g, uu, up, gp, J->coef[i], inv2, top, at, i, width, 1, 1);
     }
-    for (Py_ssize_t j = 0; j < ng && level > 0; j++) {
-        J->best[j * R1 + level] = top[j];
-        J->arg[j * R1 + level] = at[j];
-    }
+    flush(J, level, top, at, ngp);
     for (Py_ssize_t j = 0; j < ng; j++) J->best[j * R1] = 0.0, J->arg[j * R1] = -1;
+}
+
+static void gains(Job *J)
+{
+    coefficients(J);
+    gains_pass(J);
 }
 
 /* the exact allocation (decomposition._allocate_dp): alloc[j] components for group j */
@@ -284,6 +310,7 @@ static PyObject *step(PyObject *self, PyObject *args)
     J.G = G.buf; J.B = B.buf; J.size = size.buf; J.last = last.buf; J.chain = chain.buf; J.uncle = uncle.buf;
     J.Z = Z.buf; J.L = L.buf; J.invd = invd.buf; J.gain = gain.buf; J.best = best.buf; J.arg = arg.buf;
     J.val = val.buf; J.nval = nval.buf; J.choice = choice.buf; J.alloc = alloc.buf; J.C = C.buf;
+    J.lane = NULL; J.chunks = NULL;
     J.schur = schur.buf; J.coef = J.schur + J.n; J.top = top.buf; J.topi = topi.buf;
     Py_BEGIN_ALLOW_THREADS
     gains(&J);
@@ -320,6 +347,10 @@ typedef struct {
     Job J;
     double *G, *Px, *APx, *Yp, *Ya, *Cn, *Pn, *APn, *CCt, *Lc;   /* Yp, Ya: live rows being solved */
     int64_t *live;
+    double *ub;                   /* (ng): a bound of each group's gains (full_gains) */
+    int64_t *usedg, *capg, *lane, *chunks, *upto, *wary;   /* (ng), (ng), (ngp), (K + 1), (ng), (ng) */
+    int certify;                  /* 0: every group to the global cap (the plain search, for tests) */
+    Py_ssize_t n_steps, n_refined;   /* component steps, and those where a bound was taken */
 } Run;
 
 /* whether a component's row of C (D entries) is all zero: an unused component */
@@ -332,10 +363,10 @@ static inline int row_unused(const double *c, Py_ssize_t D)
 /* decomposition._BETA0, _BETA_GROW, _BETA_MAX: the numpy iteration must take the same path */
 static const double BETA0 = 0.5, BETA_GROW = 1.5, BETA_MAX = 8.0;
 
-/* most components one group may take in the next step (decomposition._step_cap) */
-static Py_ssize_t step_cap(const Run *R, const double *C)
+/* most components one group may take in the next step (decomposition._step_cap); how many each
+ * group uses now into R->usedg */
+static Py_ssize_t step_cap(Run *R, const double *C)
 {
-    if (R->r_max > 0) return R->r_max;
     Py_ssize_t most = 0;
     for (Py_ssize_t j = 0; j < R->ng; j++) {
         Py_ssize_t used = 0;
@@ -345,8 +376,10 @@ static Py_ssize_t step_cap(const Run *R, const double *C)
             for (Py_ssize_t t = 0; t < R->group; t++) any |= c[t] != 0.0;
             used += any;
         }
+        R->usedg[j] = used;
         if (used > most) most = used;
     }
+    if (R->r_max > 0) return R->r_max;
     return most + 1 < R->K ? most + 1 : R->K;
 }
 
@@ -449,6 +482,176 @@ static inline __attribute__((always_inline)) int ls_weights(const double *C, Py_
     return 0;
 }
 
+/* each group's gain with all K components, ||P_W x||^2 over its columns (W = X P), into R->ub,
+ * raised by a margin: every subset's gain is a projection onto a subspace of span W, so this
+ * bounds them all. 0 (no bound) where G is too ill-conditioned for that to hold to rounding: a
+ * pivot of G's Cholesky factor below 1e-6 of its diagonal entry, or a component neither unused
+ * (its row of G exactly zero, as its weights are) nor above the kernel's floor. Then every
+ * subset's Schur complements are above the floor at which gains() drops a component, and its
+ * gains are the projections to about 1e-10 (condition number below 1e6 or so). */
+MV_CLONES static int full_gains(Run *R)
+{
+    const Py_ssize_t K = R->K, D = R->D, grp = R->group;
+    const double *G = R->G, *B = R->J.B;
+    double Lf[16 * 16];
+    int64_t idx[16];
+    double dmax = 0.0;
+    for (Py_ssize_t k = 0; k < K; k++) dmax = fmax(dmax, G[k * K + k]);
+    const double single_floor = TINY * fmax(dmax, TINY);
+    Py_ssize_t nl = 0;
+    for (Py_ssize_t k = 0; k < K; k++) {
+        const double gkk = G[k * K + k];
+        if (gkk == 0.0) continue;                       /* an unused component: no gain anywhere */
+        if (!(gkk > single_floor)) return 0;
+        double d = gkk;
+        for (Py_ssize_t a = 0; a < nl; a++) {
+            double v = G[k * K + idx[a]];
+            for (Py_ssize_t s2 = 0; s2 < a; s2++) v -= Lf[nl * 16 + s2] * Lf[a * 16 + s2];
+            v /= Lf[a * 16 + a];
+            Lf[nl * 16 + a] = v;
+            d -= v * v;
+        }
+        if (!(d > 1e-6 * gkk)) return 0;
+        Lf[nl * 16 + nl] = sqrt(d);
+        idx[nl++] = k;
+    }
+    /* the whitened rows L^-1 B[idx], all columns at once (Yp: scratch), then their squares per group */
+    double *Y = R->Yp;
+    for (Py_ssize_t a = 0; a < nl; a++) {
+        double *ya = Y + a * D;
+        memcpy(ya, B + idx[a] * D, (size_t)D * sizeof(double));
+        for (Py_ssize_t s2 = 0; s2 < a; s2++) {
+            const double l = Lf[a * 16 + s2], *ys = Y + s2 * D;
+            for (Py_ssize_t d = 0; d < D; d++) ya[d] -= l * ys[d];
+        }
+        const double inv = 1.0 / Lf[a * 16 + a];
+        for (Py_ssize_t d = 0; d < D; d++) ya[d] *= inv;
+    }
+    double most = 0.0;
+    for (Py_ssize_t j = 0; j < R->ng; j++) {
+        double g = 0.0;
+        for (Py_ssize_t a = 0; a < nl; a++)
+            for (Py_ssize_t t = 0; t < grp; t++) g += Y[a * D + j * grp + t] * Y[a * D + j * grp + t];
+        if (!isfinite(g)) return 0;
+        R->ub[j] = g;
+        most = fmax(most, g);
+    }
+    for (Py_ssize_t j = 0; j < R->ng; j++) R->ub[j] = R->ub[j] * (1.0 + 1e-6) + 1e-12 * most;
+    return 1;
+}
+
+/* the exact components (gains, allocate, solve) with each group's larger sizes computed only
+ * where the allocation may need them.
+ *
+ * A group's gains are computed up to its own cap: one more component than it uses now, or two
+ * for WARY_STEPS steps after the programme last took its bound (the global cap, one more than the
+ * most any group uses, stays the limit). Beyond, its entries of the programme's table are the
+ * bound full_gains() gives. The table is then an upper bound of the exact one, equal to it
+ * wherever computed, so an optimal allocation of it that takes no group beyond what was computed
+ * for it is an optimal allocation of the exact table, of the same value (and the same one: the
+ * table's exact entries are the same numbers, and ties go the same way). Where one does take a
+ * bound, that group's chunk is computed to the global cap (chunk_pass) and the programme runs
+ * again. The groups are ordered in the lanes by their caps, so each size computes a leading run
+ * of chunks of 4 groups. Why this policy (simulated on the recorded steps, pass cost counted as
+ * chunks x subsets plus the coefficients): two more for every group costs 0.69-0.84 of the plain
+ * search on the Bandai walks at f = 0.3, this one 0.60-0.76; one more for every group is as
+ * cheap there but takes a bound 3.4 times a step on CMU 142_08 (2.4x the plain search), where
+ * the programme's last unit of budget is worth little. WARY_STEPS = 10 and 100 timed about the
+ * same as 30. */
+static const int64_t WARY_STEPS = 30;
+
+/* the sizes from `from` up for the groups of one chunk of lanes (c), after gains_pass() left them
+ * at from - 1: the coordinates of that size were stored, as every size but the largest */
+MV_CLONES static void chunk_pass(Job *J, Py_ssize_t c, Py_ssize_t from, const int64_t *ends)
+{
+    const Py_ssize_t K = J->K, grp = J->group, ngp = (J->ng + 3) & ~(Py_ssize_t)3, row = grp * ngp;
+    const Py_ssize_t R1 = J->r_max + 1, ou = c * 4 * grp, og = c * 4;
+    double *restrict top = J->top + og;
+    int64_t *restrict at = J->topi + og;
+    Py_ssize_t level = 0;
+    for (Py_ssize_t i = ends[from - 1]; i <= J->n; i++) {
+        const Py_ssize_t r = i < J->n ? J->size[i] : 0;
+        if (r != level) {
+            for (Py_ssize_t l = 0; l < 4 && level > 0; l++) {
+                const int64_t j = J->lane[og + l];
+                if (j >= 0) J->best[j * R1 + level] = top[l], J->arg[j * R1 + level] = at[l];
+            }
+            for (Py_ssize_t l = 0; l < 4; l++) { top[l] = -INFINITY; at[l] = -1; }
+            level = r;
+        }
+        if (i == J->n) break;
+        const Py_ssize_t p = J->chain[i * K + r - 2];
+        double *u = J->Z + i * row + ou, *g = J->gain + i * ngp + og;
+        const double *uu = J->Z + J->uncle[i] * row + ou, *up = J->Z + p * row + ou, *gp = J->gain + p * ngp + og;
+        const double inv2 = J->invd[i] * J->invd[i];
+        if (r == J->r_max) {
+            if (grp == 3) subset_pass(u, g, uu, up, gp, J->coef[i], inv2, top, at, i, 4, 3, 0);
+            else subset_pass(u, g, uu, up, gp, J->coef[i], inv2, top, at, i, 4, 1, 0);
+        } else if (grp == 3) subset_pass(u, g, uu, up, gp, J->coef[i], inv2, top, at, i, 4, 3, 1);
+        else subset_pass(u, g, uu, up, gp, J->coef[i], inv2, top, at, i, 4, 1, 1);
+    }
+}
+
+static void run_components(Run *R, Py_ssize_t cap)
+{
+    Job *J = &R->J;
+    const Py_ssize_t ng = R->ng, ngp = (ng + 3) & ~(Py_ssize_t)3, R1 = cap + 1;
+    int64_t *capg = R->capg, *lane = R->lane, *chunks = R->chunks, *upto = R->upto;
+    const int bound = R->certify && cap > 1 && full_gains(R);
+    R->n_steps++;
+    for (Py_ssize_t j = 0; j < ng; j++) {
+        const Py_ssize_t c = R->usedg[j] + 1 + (R->wary[j] > 0);
+        capg[j] = bound && c < cap ? c : cap;
+        if (R->wary[j] > 0) R->wary[j]--;
+    }
+    Py_ssize_t l = 0;
+    for (Py_ssize_t c = cap; c >= 0; c--)             /* by cap, descending; stable */
+        for (Py_ssize_t j = 0; j < ng; j++) if (capg[j] == c) lane[l++] = j;
+    for (; l < ngp; l++) lane[l] = -1;
+    chunks[0] = ngp / 4;
+    for (Py_ssize_t r = 1; r <= cap; r++) {
+        Py_ssize_t m = 0;
+        for (Py_ssize_t j = 0; j < ng; j++) m += capg[j] >= r;
+        chunks[r] = (m + 3) / 4;
+    }
+    for (l = 0; l < ng; l++) {                         /* the largest size each lane is computed at */
+        Py_ssize_t u = 0;
+        for (Py_ssize_t r = 1; r <= cap; r++) if (l / 4 < chunks[r]) u = r;
+        upto[lane[l]] = u;
+    }
+    J->lane = lane; J->chunks = chunks;
+    coefficients(J);
+    gains_pass(J);
+    int refined = 0;
+    for (;;) {
+        int relaxed = 0;
+        for (Py_ssize_t j = 0; j < ng; j++) {
+            double *bj = J->best + j * R1;
+            for (Py_ssize_t r = upto[j] + 1; r <= cap; r++) {
+                bj[r] = fmax(R->ub[j], bj[upto[j]]);
+                J->arg[j * R1 + r] = -1;
+                relaxed = 1;
+            }
+        }
+        allocate(J);
+        if (!relaxed) break;
+        int ok = 1;
+        for (Py_ssize_t c = 0; c < ngp / 4; c++) {     /* a chunk whose bound was taken: its exact sizes */
+            int need = 0;
+            for (l = 4 * c; l < 4 * c + 4; l++) need |= lane[l] >= 0 && J->alloc[lane[l]] > upto[lane[l]];
+            if (!need) continue;
+            chunk_pass(J, c, upto[lane[4 * c]] + 1, R->ends);
+            for (l = 4 * c; l < 4 * c + 4; l++)
+                if (lane[l] >= 0) upto[lane[l]] = cap, R->wary[lane[l]] = WARY_STEPS;
+            ok = 0;
+        }
+        if (ok) break;
+        if (!refined) R->n_refined++, refined = 1;
+    }
+    J->lane = NULL; J->chunks = NULL;
+    solve(J);
+}
+
 /* one step at weights P, given transposed (K x D, as B = P^T A = (A P)^T is): Pt and APt = B.
  * Writes Cn, Pnt = (C C^T)^-1 C (the least-squares weights, transposed), APnt = (C C^T)^-1 C A and
  * the energy tr(A) - tr(C A P). 0, or 2 where Python must take the iteration. */
@@ -468,9 +671,7 @@ MV_CLONES static int run_step(Run *R, const double *Pt, const double *APt, Py_ss
     J->n = R->ends[cap];
     J->n_keep = R->n_keep < R->ng * cap ? R->n_keep : R->ng * cap;
     J->ridge = TINY * fmax(trace / (double)K, 1.0);
-    gains(J);
-    allocate(J);
-    solve(J);
+    run_components(R, cap);
     double tr = 0.0;
     if (ls_weights(R->Cn, K, D, R->A, R->CCt, R->Lc, R->live, R->Yp, R->Ya, R->Pn, R->APn, &tr)) return 2;
     const double e = R->xx - tr;
@@ -484,9 +685,9 @@ static PyObject *run(PyObject *self, PyObject *args)
     Py_buffer A, size, last, chain, uncle, ends, C, P, AP, Pp, APp, scal, stuck, energies;
     Run R;
     memset(&R, 0, sizeof(R));
-    if (!PyArg_ParseTuple(args, "y*nnnnnnddy*y*y*y*y*w*w*w*w*w*w*w*w*", &A, &R.K, &R.D, &R.group, &R.n_keep,
+    if (!PyArg_ParseTuple(args, "y*nnnnnnddy*y*y*y*y*w*w*w*w*w*w*w*w*i", &A, &R.K, &R.D, &R.group, &R.n_keep,
                           &R.r_max, &R.n_max, &R.tol, &R.xx, &size, &last, &chain, &uncle, &ends, &C, &P, &AP,
-                          &Pp, &APp, &scal, &stuck, &energies))
+                          &Pp, &APp, &scal, &stuck, &energies, &R.certify))
         return NULL;
     Py_buffer *all[] = {&A, &size, &last, &chain, &uncle, &ends, &C, &P, &AP, &Pp, &APp, &scal, &stuck, &energies};
     if (R.K < 1 || R.K > 16 || R.group < 1 || R.D < R.group || R.D % R.group) {   /* fixed-size buffers below */
@@ -503,8 +704,8 @@ static PyObject *run(PyObject *self, PyObject *args)
     const Py_ssize_t budget = R.n_keep < ng * K ? R.n_keep : ng * K;
     /* workspace, sized for the largest cap */
     const size_t nd = (size_t)(n_all * R.group * ngp + n_all * K + 3 * n_all + n_all * ngp + ng * R1 + 2 * (budget + 1) + ngp
-                               + K * K + K * D + 5 * D * K + K * D + 2 * K * K);
-    const size_t ni = (size_t)(ng * R1 + ng * (budget + 1) + ng + ngp + K);
+                               + K * K + K * D + 5 * D * K + K * D + 2 * K * K + ng);
+    const size_t ni = (size_t)(ng * R1 + ng * (budget + 1) + ng + ngp + K + 4 * ng + ngp + K + 1);
     double *wd = malloc(nd * sizeof(double));
     int64_t *wi = malloc(ni * sizeof(int64_t));
     if (!wd || !wi) {
@@ -522,9 +723,13 @@ static PyObject *run(PyObject *self, PyObject *args)
     J->nval = q; q += budget + 1;  J->top = q; q += ngp;
     R.G = q; q += K * K;  R.Yp = q; q += K * D;  R.Px = q; q += D * K;  R.APx = q; q += D * K;
     R.Pn = q; q += D * K;  R.APn = q; q += D * K;  R.Ya = q; q += D * K;  R.Cn = q; q += K * D;
-    R.CCt = q; q += K * K;  R.Lc = q; q += K * K;
+    R.CCt = q; q += K * K;  R.Lc = q; q += K * K;  R.ub = q; q += ng;
     J->arg = qi; qi += ng * R1;  J->choice = qi; qi += ng * (budget + 1);  J->alloc = qi; qi += ng;
     J->topi = qi; qi += ngp;  R.live = qi; qi += K;
+    R.usedg = qi; qi += ng;  R.capg = qi; qi += ng;  R.upto = qi; qi += ng;  R.lane = qi; qi += ngp;
+    R.chunks = qi; qi += K + 1;  R.wary = qi; qi += ng;
+    for (Py_ssize_t j = 0; j < ng; j++) R.wary[j] = 0;
+    J->lane = NULL; J->chunks = NULL;
 
     double *Cs = C.buf, *Ps = P.buf, *APs = AP.buf, *Pps = Pp.buf, *APps = APp.buf, *sc = scal.buf, *en = energies.buf;
     int64_t *st = stuck.buf;        /* st[0]: 1 when a stuck mask is set; st[1..K]: the mask */
@@ -583,7 +788,7 @@ static PyObject *run(PyObject *self, PyObject *args)
     sc[0] = e; sc[1] = beta; sc[2] = has_prev;
     free(wd); free(wi);
     for (size_t t = 0; t < sizeof(all) / sizeof(all[0]); t++) PyBuffer_Release(all[t]);
-    return Py_BuildValue("ni", done, status);
+    return Py_BuildValue("ninn", done, status, R.n_steps, R.n_refined);
 }
 
 

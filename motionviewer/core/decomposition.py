@@ -730,6 +730,16 @@ def _ls_weights(C):
 #: first extrapolation length of the exact solver, and its growth after each success
 _BETA0, _BETA_GROW, _BETA_MAX = 0.5, 1.5, 8.0
 
+#: whether the compiled loop computes each group's larger subsets only where the allocation may
+#: take them (``run_components`` in ``_sparse.c``). Each group is searched up to one component
+#: more than it uses (two, for 30 steps after the programme last took its bound); beyond, the
+#: programme sees an upper bound of the group's gains (its projection on all K weight curves), and
+#: an allocation that takes no bound is the exact one. Where one takes a bound, that group is
+#: computed to the global cap and the programme runs again. The steps are the same to the bit as
+#: without it (tested); on the Bandai walks at f = 0.3 it computes 0.6-0.8 of the group chunks
+#: of the plain search. False: the plain search, for that comparison.
+_CERTIFY = True
+
 
 def _step_cap(C, group, r_max):
     """Most components one group may take in the next exact step.
@@ -796,6 +806,7 @@ class _ExactRun:
         energies[-1] = min(energies[-1], self.e)
         self.P_prev, self.beta, self.stuck = None, _BETA0, None
         self.converged, self.n_run = False, 0
+        self.kernel_steps = self.kernel_refined = 0  # the compiled loop's component steps (see _CERTIFY)
 
     def _energy(self, P, C):
         # ||X - X P C||^2 = tr(A) - tr(P C A) for the projector P C (A symmetric); vdot, as einsum's
@@ -848,9 +859,11 @@ class _ExactRun:
         if self.stuck is not None:
             stuck[0], stuck[1:] = 1, self.stuck
         out = np.empty(n_max)
-        done, status = _sparse.run(self.A, K, D, self.group, self.n_keep, self.r_max or 0, n_max, self.tol,
-                                   self.xx, size, last, chain, uncle, ends, C, Pt, APt, Pt_prev, APt_prev,
-                                   scal, stuck, out)
+        done, status, steps, refined = _sparse.run(self.A, K, D, self.group, self.n_keep, self.r_max or 0, n_max,
+                                                   self.tol, self.xx, size, last, chain, uncle, ends, C, Pt, APt,
+                                                   Pt_prev, APt_prev, scal, stuck, out, int(_CERTIFY))
+        self.kernel_steps += steps
+        self.kernel_refined += refined
         self.energies.extend(out[:done].tolist())
         self.n_run += done
         self.C, self.P, self.e, self.beta = C, Pt.T, float(scal[0]), float(scal[1])

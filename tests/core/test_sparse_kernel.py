@@ -189,3 +189,72 @@ def test_compiled_least_squares_weights_match_numpy(monkeypatch):
         np.testing.assert_allclose(dm._ls_weights(C), np.linalg.pinv(C), atol=1e-12)
     with pytest.raises(ValueError):
         dm._sparse.lsq(np.zeros((17, 3)), 17, 3, np.empty((17, 3)))
+
+
+def _decompose_counted(X, monkeypatch, certify, **kw):
+    """``decompose`` with ``_CERTIFY`` set, and the compiled loop's (steps, refined) summed."""
+    stats = [0, 0]
+    real = dm._ExactRun._compiled_run
+
+    def counted(self, n_max):
+        before = (self.kernel_steps, self.kernel_refined)
+        out = real(self, n_max)
+        stats[0] += self.kernel_steps - before[0]
+        stats[1] += self.kernel_refined - before[1]
+        return out
+
+    with monkeypatch.context() as mp:
+        mp.setattr(dm, "_CERTIFY", certify)
+        mp.setattr(dm._ExactRun, "_compiled_run", counted)
+        d = dm.decompose(X, **kw)
+    return d, stats
+
+
+def _assert_bitwise(a, b):
+    assert a.n_iter == b.n_iter and a.converged == b.converged
+    np.testing.assert_array_equal(a.energy, b.energy)
+    np.testing.assert_array_equal(a.W, b.W)
+    np.testing.assert_array_equal(a.C, b.C)
+
+
+@pytest.mark.parametrize("clip", ["bandai-walks/dataset-1_walk_proud_001.bvh", "cmu-142/142_08.bvh"])
+def test_certified_search_takes_the_plain_search_path_to_the_bit(shared_data, clip, monkeypatch):
+    """Searching each group's larger subsets only where the allocation may take them (``_CERTIFY``)
+    gives the same decomposition as searching every group to the global cap, to the bit; and on
+    CMU 142_08 at f = 0.3 the programme does take a bound on some steps, so the refinement (a
+    chunk computed to the cap, the programme run again) is part of what is compared."""
+    m = map_to_canonical(load_motion(shared_data / clip))
+    m = resample(retarget(m, reference_lengths(m)), 30)
+    X = flatten(split_root(m)[0])
+    X = fit_normaliser(X).normalise(X)
+    refined = 0
+    for f, th in ((0.3, "joint"), (0.1, "joint"), (0.1, "entry")):
+        fast, (steps, ref) = _decompose_counted(X, monkeypatch, True, n_components=10, sparsity=f, thresholding=th)
+        plain, (steps0, ref0) = _decompose_counted(X, monkeypatch, False, n_components=10, sparsity=f,
+                                                   thresholding=th)
+        _assert_bitwise(fast, plain)
+        assert steps == steps0 > 0 and ref0 == 0
+        refined += ref
+    if clip.startswith("cmu"):
+        assert refined > 0, "expected the programme to take a bound on some step"
+
+
+def test_certified_search_takes_the_plain_search_path_on_random_clips(monkeypatch):
+    """Random clips of every shape the kernel takes, rank-deficient ones (fewer frames than
+    components: an ill-conditioned G, where no bound is used) and unused components included."""
+    rng = np.random.default_rng(21)
+    refined = steps_all = 0
+    for t in range(40):
+        K = int(rng.integers(2, 11))
+        N = int(rng.integers(2, 22))
+        F = int(rng.integers(K // 2 + 2, 70)) if t % 5 == 0 else int(rng.integers(K + 5, 120))
+        rank = int(rng.integers(1, K + 3))
+        X = rng.standard_normal((F, rank)) @ rng.standard_normal((rank, 3 * N)) + 0.1 * rng.standard_normal((F, 3 * N))
+        f = float(rng.choice([0.1, 0.2, 0.3, 0.5]))
+        th = "joint" if t % 3 else "entry"
+        fast, (steps, ref) = _decompose_counted(X, monkeypatch, True, n_components=K, sparsity=f, thresholding=th)
+        plain, _ = _decompose_counted(X, monkeypatch, False, n_components=K, sparsity=f, thresholding=th)
+        _assert_bitwise(fast, plain)
+        refined += ref
+        steps_all += steps
+    assert steps_all > 0 and refined > 0
