@@ -31,7 +31,10 @@ typedef struct {
     Py_ssize_t K, D, group, ng, n_keep, r_max, n;
     const int64_t *size, *last, *chain;   /* per subset: |S|, last element, prefixes (n, K) */
     const int64_t *uncle;         /* per subset: the subset without its second-to-last element */
-    double *Z, *L, *invd, *gain;  /* (n, grp * ngp) unscaled coordinates, (n, K), (n), (n, ngp) */
+    const int64_t *grand;         /* per subset: the subset without its third-to-last element */
+    double *Z, *invd, *gain;      /* (n, grp * ngp) unscaled coordinates, (n), (n, ngp) */
+    double *V, *lc;               /* (n) each: G[a, k] less the inner product of the rows of L, and
+                                   * the last entry of the subset's row of L (coefficients()) */
     double *best;                 /* (ng, r_max + 1) */
     double *schur, *coef, *top;   /* (n), (n), (ngp): Schur complements, recurrence coefficients,
                                    * a size's running maxima (ngp: the groups padded to 4) */
@@ -73,6 +76,15 @@ static inline double max_floor(double x, double y) { return x > y ? x : y; }
  * continue U's the same way. The gain of T on a group is its parent's plus d_T^-2 times the
  * squares of u_T over the group's columns.
  *
+ * T's new coefficient is l_T[r-2] = v_T / d_parent with v_T = G[a, k] - sum_{s < r-2} l_p[s] l_q[s]
+ * (a its second-to-last element, p = T without k, q = U). The rows l_p and l_q agree with those
+ * of T' = T without its third-to-last element (its own p' and q') in every entry but their last,
+ * which are p's and q's own new coefficients, so v_T = v_T' - l_p[r-3] l_q[r-3]: the same
+ * sequential sum, stopped one term earlier and continued, hence the same value to the bit, in
+ * one multiply-add where it took r - 2 plus a copy of the row (this pass 5.1 -> 3.2-3.5 us a step
+ * on the Bandai walks, one timed build). Only v and the last coefficient are kept per subset, not
+ * rows of L.
+ *
  * Two passes: the scalar one (coefficients, Schur complements: a few flops per subset, all
  * latency) and the vector one (D columns per subset, subset_pass below, which gives the layout),
  * so each is a tight loop the compiler and the CPU can pipeline. */
@@ -85,7 +97,6 @@ static void coefficients(Job *J)
     for (Py_ssize_t i = 0; i < J->n; i++) {
         const Py_ssize_t r = J->size[i], k = J->last[i];
         const double gkk = J->G[k * K + k];
-        double *l = J->L + i * K;
         if (r == 1) {
             J->schur[i] = gkk;
             J->invd[i] = gkk > single_floor ? 1.0 / sqrt(gkk) : 0.0;
@@ -93,15 +104,10 @@ static void coefficients(Job *J)
             continue;
         }
         const Py_ssize_t p = J->chain[i * K + r - 2], q = J->uncle[i];
-        const double *lp = J->L + p * K;
-        const double *lq = J->L + q * K;
-        double v = J->G[J->last[p] * K + k];
-        for (Py_ssize_t s = 0; s < r - 2; s++) {
-            l[s] = lq[s];
-            v -= lp[s] * lq[s];
-        }
+        const double v = r == 2 ? J->G[J->last[p] * K + k] : J->V[J->grand[i]] - J->lc[p] * J->lc[q];
+        J->V[i] = v;
         const double c = v * J->invd[p];
-        l[r - 2] = c;
+        J->lc[i] = c;
         const double schur = J->schur[q] - c * c;
         J->schur[i] = schur;
         J->invd[i] = schur > 1e-10 * max_floor(gkk, TINY) ? 1.0 / sqrt(schur) : 0.0;
@@ -292,23 +298,25 @@ static void solve(Job *J)
 
 static PyObject *step(PyObject *self, PyObject *args)
 {
-    Py_buffer G, B, size, last, chain, uncle, Z, L, invd, gain, best, arg, val, nval, choice, alloc, C, schur, top,
-        topi;
+    Py_buffer G, B, size, last, chain, uncle, grand, Z, L, invd, gain, best, arg, val, nval, choice, alloc, C, schur,
+        top, topi;
     Job J;
-    if (!PyArg_ParseTuple(args, "y*y*nnnnnny*y*y*y*w*w*w*w*w*w*w*w*w*w*w*dw*w*w*", &G, &B, &J.K, &J.D, &J.group,
-                          &J.n_keep, &J.r_max, &J.n, &size, &last, &chain, &uncle, &Z, &L, &invd, &gain, &best,
+    if (!PyArg_ParseTuple(args, "y*y*nnnnnny*y*y*y*y*w*w*w*w*w*w*w*w*w*w*w*dw*w*w*", &G, &B, &J.K, &J.D, &J.group,
+                          &J.n_keep, &J.r_max, &J.n, &size, &last, &chain, &uncle, &grand, &Z, &L, &invd, &gain, &best,
                           &arg, &val, &nval, &choice, &alloc, &C, &J.ridge, &schur, &top, &topi))
         return NULL;
-    Py_buffer *all[] = {&G, &B, &size, &last, &chain, &uncle, &Z, &L, &invd, &gain, &best, &arg, &val, &nval, &choice,
+    Py_buffer *all[] = {&G, &B, &size, &last, &chain, &uncle, &grand, &Z, &L, &invd, &gain, &best, &arg, &val, &nval, &choice,
                         &alloc, &C, &schur, &top, &topi};
-    if (J.K < 1 || J.K > 16 || J.group < 1 || J.D < J.group || J.D % J.group || J.r_max < 1 || J.r_max > J.K) {
+    if (J.K < 1 || J.K > 16 || J.group < 1 || J.D < J.group || J.D % J.group || J.r_max < 1 || J.r_max > J.K ||
+        J.n < 1 || L.len < (Py_ssize_t)(2 * J.n * sizeof(double))) {
         for (size_t t = 0; t < sizeof(all) / sizeof(all[0]); t++) PyBuffer_Release(all[t]);
-        PyErr_SetString(PyExc_ValueError, "_sparse.step: K must be 1..16, r_max 1..K, D a multiple of the group");
+        PyErr_SetString(PyExc_ValueError, "_sparse.step: K must be 1..16, r_max 1..K, D a multiple of the group, L 2 n");
         return NULL;
     }
     J.ng = J.D / J.group;
     J.G = G.buf; J.B = B.buf; J.size = size.buf; J.last = last.buf; J.chain = chain.buf; J.uncle = uncle.buf;
-    J.Z = Z.buf; J.L = L.buf; J.invd = invd.buf; J.gain = gain.buf; J.best = best.buf; J.arg = arg.buf;
+    J.grand = grand.buf;
+    J.Z = Z.buf; J.V = L.buf; J.lc = J.V + J.n; J.invd = invd.buf; J.gain = gain.buf; J.best = best.buf; J.arg = arg.buf;
     J.val = val.buf; J.nval = nval.buf; J.choice = choice.buf; J.alloc = alloc.buf; J.C = C.buf;
     J.lane = NULL; J.chunks = NULL;
     J.schur = schur.buf; J.coef = J.schur + J.n; J.top = top.buf; J.topi = topi.buf;
@@ -401,24 +409,48 @@ static inline __attribute__((always_inline)) double dot(const double *restrict a
     return s;
 }
 
-/* rows of Y (nl x D) <- (L L^T)^-1 rows: forward then back substitution, along the rows so the
- * inner loops run over D contiguous columns */
-static inline void chol_solve_rows(const double *Lc, Py_ssize_t K, Py_ssize_t nl, double *Y, Py_ssize_t D)
+/* y -= l[0] r[0] + ... + l[m-1] r[m-1] over D entries, the terms taken in that order, so each
+ * entry is the same as after m separate passes of y -= l[t] r[t] (same roundings, to the bit)
+ * with one load and store of y instead of m (m <= 4) */
+static inline __attribute__((always_inline)) void sub_rows(double *restrict y, const double *l,
+                                                           const double *const *r, int m, Py_ssize_t D)
 {
+    const double *restrict r0 = r[0], *restrict r1 = r[m > 1 ? 1 : 0], *restrict r2 = r[m > 2 ? 2 : 0],
+                 *restrict r3 = r[m > 3 ? 3 : 0];
+    switch (m) {
+    case 4: for (Py_ssize_t d = 0; d < D; d++) { double t = y[d]; t -= l[0] * r0[d]; t -= l[1] * r1[d];
+                                                 t -= l[2] * r2[d]; t -= l[3] * r3[d]; y[d] = t; } break;
+    case 3: for (Py_ssize_t d = 0; d < D; d++) { double t = y[d]; t -= l[0] * r0[d]; t -= l[1] * r1[d];
+                                                 t -= l[2] * r2[d]; y[d] = t; } break;
+    case 2: for (Py_ssize_t d = 0; d < D; d++) { double t = y[d]; t -= l[0] * r0[d]; t -= l[1] * r1[d];
+                                                 y[d] = t; } break;
+    default: for (Py_ssize_t d = 0; d < D; d++) y[d] -= l[0] * r0[d];
+    }
+}
+
+/* rows of Y (nl x D) <- (L L^T)^-1 rows: forward then back substitution, along the rows so the
+ * inner loops run over D contiguous columns, four earlier rows a pass (sub_rows) */
+static inline __attribute__((always_inline)) void chol_solve_rows(const double *Lc, Py_ssize_t K, Py_ssize_t nl,
+                                                                  double *Y, Py_ssize_t D)
+{
+    double l[4];
+    const double *r[4];
     for (Py_ssize_t a = 0; a < nl; a++) {
         double *ya = Y + a * D;
-        for (Py_ssize_t s = 0; s < a; s++) {
-            const double l = Lc[a * K + s], *ys = Y + s * D;
-            for (Py_ssize_t d = 0; d < D; d++) ya[d] -= l * ys[d];
+        for (Py_ssize_t s = 0; s < a; s += 4) {
+            const int m = a - s < 4 ? (int)(a - s) : 4;
+            for (int t = 0; t < m; t++) l[t] = Lc[a * K + s + t], r[t] = Y + (s + t) * D;
+            sub_rows(ya, l, r, m, D);
         }
         const double inv = 1.0 / Lc[a * K + a];
         for (Py_ssize_t d = 0; d < D; d++) ya[d] *= inv;
     }
     for (Py_ssize_t a = nl - 1; a >= 0; a--) {
         double *ya = Y + a * D;
-        for (Py_ssize_t s = a + 1; s < nl; s++) {
-            const double l = Lc[s * K + a], *ys = Y + s * D;
-            for (Py_ssize_t d = 0; d < D; d++) ya[d] -= l * ys[d];
+        for (Py_ssize_t s = a + 1; s < nl; s += 4) {
+            const int m = nl - s < 4 ? (int)(nl - s) : 4;
+            for (int t = 0; t < m; t++) l[t] = Lc[(s + t) * K + a], r[t] = Y + (s + t) * D;
+            sub_rows(ya, l, r, m, D);
         }
         const double inv = 1.0 / Lc[a * K + a];
         for (Py_ssize_t d = 0; d < D; d++) ya[d] *= inv;
@@ -459,11 +491,12 @@ static inline __attribute__((always_inline)) int ls_weights(const double *C, Py_
         if (!A) continue;
         double *ya = Ya + a * D;
         for (Py_ssize_t d = 0; d < D; d++) ya[d] = 0.0;
-        for (Py_ssize_t e = 0; e < D; e++) {            /* C is sparse: skip its zeros */
-            const double v = c[e];
-            if (v == 0.0) continue;
-            const double *arow = A + e * D;
-            for (Py_ssize_t d = 0; d < D; d++) ya[d] += v * arow[d];
+        double l[4];
+        const double *r[4];
+        int m = 0;
+        for (Py_ssize_t e = 0; e <= D; e++) {           /* C is sparse: skip its zeros */
+            if (e < D && c[e] != 0.0) l[m] = -c[e], r[m++] = A + e * D;   /* ya += v a_e as ya -= (-v) a_e */
+            if (m == 4 || (e == D && m > 0)) sub_rows(ya, l, r, m, D), m = 0;
         }
     }
     chol_solve_rows(Lc, K, nl, Yp, D);
@@ -682,14 +715,14 @@ MV_CLONES static int run_step(Run *R, const double *Pt, const double *APt, Py_ss
 
 static PyObject *run(PyObject *self, PyObject *args)
 {
-    Py_buffer A, size, last, chain, uncle, ends, C, P, AP, Pp, APp, scal, stuck, energies;
+    Py_buffer A, size, last, chain, uncle, grand, ends, C, P, AP, Pp, APp, scal, stuck, energies;
     Run R;
     memset(&R, 0, sizeof(R));
-    if (!PyArg_ParseTuple(args, "y*nnnnnnddy*y*y*y*y*w*w*w*w*w*w*w*w*i", &A, &R.K, &R.D, &R.group, &R.n_keep,
-                          &R.r_max, &R.n_max, &R.tol, &R.xx, &size, &last, &chain, &uncle, &ends, &C, &P, &AP,
+    if (!PyArg_ParseTuple(args, "y*nnnnnnddy*y*y*y*y*y*w*w*w*w*w*w*w*w*i", &A, &R.K, &R.D, &R.group, &R.n_keep,
+                          &R.r_max, &R.n_max, &R.tol, &R.xx, &size, &last, &chain, &uncle, &grand, &ends, &C, &P, &AP,
                           &Pp, &APp, &scal, &stuck, &energies, &R.certify))
         return NULL;
-    Py_buffer *all[] = {&A, &size, &last, &chain, &uncle, &ends, &C, &P, &AP, &Pp, &APp, &scal, &stuck, &energies};
+    Py_buffer *all[] = {&A, &size, &last, &chain, &uncle, &grand, &ends, &C, &P, &AP, &Pp, &APp, &scal, &stuck, &energies};
     if (R.K < 1 || R.K > 16 || R.group < 1 || R.D < R.group || R.D % R.group) {   /* fixed-size buffers below */
         for (size_t t = 0; t < sizeof(all) / sizeof(all[0]); t++) PyBuffer_Release(all[t]);
         PyErr_SetString(PyExc_ValueError, "_sparse.run: K must be 1..16 and D a multiple of the group size");
@@ -703,7 +736,7 @@ static PyObject *run(PyObject *self, PyObject *args)
     const Py_ssize_t n_all = R.ends[K], ng = R.ng, R1 = K + 1, ngp = (ng + 3) & ~(Py_ssize_t)3;
     const Py_ssize_t budget = R.n_keep < ng * K ? R.n_keep : ng * K;
     /* workspace, sized for the largest cap */
-    const size_t nd = (size_t)(n_all * R.group * ngp + n_all * K + 3 * n_all + n_all * ngp + ng * R1 + 2 * (budget + 1) + ngp
+    const size_t nd = (size_t)(n_all * R.group * ngp + 2 * n_all + 3 * n_all + n_all * ngp + ng * R1 + 2 * (budget + 1) + ngp
                                + K * K + K * D + 5 * D * K + K * D + 2 * K * K + ng);
     const size_t ni = (size_t)(ng * R1 + ng * (budget + 1) + ng + ngp + K + 4 * ng + ngp + K + 1);
     double *wd = malloc(nd * sizeof(double));
@@ -717,8 +750,8 @@ static PyObject *run(PyObject *self, PyObject *args)
     double *q = wd;
     int64_t *qi = wi;
     J->K = K; J->D = D; J->group = R.group; J->ng = ng;
-    J->size = size.buf; J->last = last.buf; J->chain = chain.buf; J->uncle = uncle.buf;
-    J->Z = q; q += n_all * R.group * ngp;  J->L = q; q += n_all * K;  J->invd = q; q += n_all;  J->schur = q; q += n_all;  J->coef = q; q += n_all;
+    J->size = size.buf; J->last = last.buf; J->chain = chain.buf; J->uncle = uncle.buf;  J->grand = grand.buf;
+    J->Z = q; q += n_all * R.group * ngp;  J->V = q; q += n_all;  J->lc = q; q += n_all;  J->invd = q; q += n_all;  J->schur = q; q += n_all;  J->coef = q; q += n_all;
     J->gain = q; q += n_all * ngp;  J->best = q; q += ng * R1;  J->val = q; q += budget + 1;
     J->nval = q; q += budget + 1;  J->top = q; q += ngp;
     R.G = q; q += K * K;  R.Yp = q; q += K * D;  R.Px = q; q += D * K;  R.APx = q; q += D * K;

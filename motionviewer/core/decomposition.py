@@ -558,11 +558,12 @@ def _allocate_dp(gain, budget):
 def _flat_plan(K):
     """Every non-empty subset of ``range(K)`` in :func:`_subset_plan`'s order, for the compiled step.
 
-    Returns ``(size, last, chain, uncle, ends)``: per subset its size, its last element, the flat
-    indices of its prefixes (``chain[i, t]`` is the prefix of size ``t + 1``; ``chain[i, size - 1]
-    = i``) and of the subset without its second-to-last element (``-1`` for single elements: the
-    kernel's recurrence starts from it), and ``ends[r]`` the number of subsets of size at most
-    ``r``. Prefixes and those smaller subsets come first, so the subsets up to a size are a prefix
+    Returns ``(size, last, chain, uncle, grand, ends)``: per subset its size, its last element, the
+    flat indices of its prefixes (``chain[i, t]`` is the prefix of size ``t + 1``; ``chain[i, size -
+    1] = i``), of the subset without its second-to-last element (``-1`` for single elements: the
+    kernel's recurrence starts from it) and of the subset without its third-to-last element (``-1``
+    below size 3: the kernel's coefficients continue its sum), and ``ends[r]`` the number of subsets
+    of size at most ``r``. Prefixes and those smaller subsets come first, so the subsets up to a size are a prefix
     of these arrays.
     """
     levels, n = _subset_plan(K)
@@ -570,6 +571,7 @@ def _flat_plan(K):
     last = np.empty(n, np.int64)
     chain = np.zeros((n, K), np.int64)
     uncle = np.full(n, -1, np.int64)
+    grand = np.full(n, -1, np.int64)
     ends = np.zeros(K + 1, np.int64)
     prev_off = 0
     index: dict[tuple[int, ...], int] = {}
@@ -579,13 +581,15 @@ def _flat_plan(K):
         if r > 1:  # a subset's prefixes are its parent's, then itself
             chain[rows, :r - 1] = chain[prev_off + parent, :r - 1]
             uncle[rows] = [index[tuple(s[:-2]) + (int(s[-1]),)] for s in S.tolist()]
+        if r > 2:
+            grand[rows] = [index[tuple(s[:-3]) + (int(s[-2]), int(s[-1]))] for s in S.tolist()]
         chain[rows, r - 1] = rows
         index.update((tuple(s), int(i)) for s, i in zip(S.tolist(), rows))
         ends[r] = off + len(S)
         prev_off = off
-    for a in (size, last, chain, uncle, ends):
+    for a in (size, last, chain, uncle, grand, ends):
         a.flags.writeable = False
-    return size, last, chain, uncle, ends
+    return size, last, chain, uncle, grand, ends
 
 
 #: largest K and DP table (groups x budget) the compiled step takes; beyond, the numpy path runs
@@ -602,7 +606,7 @@ def _kernel_components(G, B, n_keep, group, r_max):
     """:func:`exact_components` by the compiled kernel (``_sparse.step``); same arguments."""
     K, D = B.shape
     ng = D // group
-    size, last, chain, uncle, ends = _flat_plan(K)
+    size, last, chain, uncle, grand, ends = _flat_plan(K)
     n = int(ends[r_max])
     budget = min(int(n_keep), ng * r_max)
     G = np.ascontiguousarray(G, dtype=np.float64)
@@ -610,8 +614,8 @@ def _kernel_components(G, B, n_keep, group, r_max):
     C = np.empty((K, D))
     ridge = _TINY * max(float(np.trace(G)) / K, 1.0)
     ngp = -(-ng // 4) * 4  # the kernel pads the groups to whole vectors of 4
-    _sparse.step(G, B, K, D, group, budget, r_max, n, size, last, chain, uncle, np.empty(n * group * ngp),
-                 np.empty(n * K), np.empty(n), np.empty(n * ngp), np.empty(ng * (r_max + 1)),
+    _sparse.step(G, B, K, D, group, budget, r_max, n, size, last, chain, uncle, grand, np.empty(n * group * ngp),
+                 np.empty(2 * n), np.empty(n), np.empty(n * ngp), np.empty(ng * (r_max + 1)),
                  np.empty(ng * (r_max + 1), np.int64), np.empty(budget + 1), np.empty(budget + 1),
                  np.empty(ng * (budget + 1), np.int64), np.empty(ng, np.int64), C, ridge, np.empty(2 * n),
                  np.empty(ngp), np.empty(ngp, np.int64))
@@ -846,7 +850,7 @@ class _ExactRun:
 
     def _compiled_run(self, n_max):
         K, D = self.C.shape
-        size, last, chain, uncle, ends = _flat_plan(K)
+        size, last, chain, uncle, grand, ends = _flat_plan(K)
         # the loop keeps the weights transposed, (K, D) like C and like B = P^T A = (A P)^T
         C = np.array(self.C, dtype=np.float64, order="C")
         Pt = np.array(self.P.T, dtype=np.float64, order="C")
@@ -860,7 +864,7 @@ class _ExactRun:
             stuck[0], stuck[1:] = 1, self.stuck
         out = np.empty(n_max)
         done, status, steps, refined = _sparse.run(self.A, K, D, self.group, self.n_keep, self.r_max or 0, n_max,
-                                                   self.tol, self.xx, size, last, chain, uncle, ends, C, Pt, APt,
+                                                   self.tol, self.xx, size, last, chain, uncle, grand, ends, C, Pt, APt,
                                                    Pt_prev, APt_prev, scal, stuck, out, int(_CERTIFY))
         self.kernel_steps += steps
         self.kernel_refined += refined
