@@ -240,20 +240,27 @@ def test_certified_search_takes_the_plain_search_path_to_the_bit(shared_data, cl
 
 
 def test_certified_search_takes_the_plain_search_path_on_random_clips(monkeypatch):
-    """Random clips of every shape the kernel takes, rank-deficient ones (fewer frames than
-    components: an ill-conditioned G, where no bound is used) and unused components included."""
+    """Random clips of every shape the kernel takes: K from 1 to EXACT_MAX_K, rank-deficient clips
+    (fewer frames than components: an ill-conditioned G, where no bound is used), unused
+    components, a joint that never moves, two identical joints (exact ties between groups) and a
+    fixed ``r_max``."""
     rng = np.random.default_rng(21)
     refined = steps_all = 0
-    for t in range(40):
-        K = int(rng.integers(2, 11))
-        N = int(rng.integers(2, 22))
+    for t in range(60):
+        K = int(rng.integers(1, dm.EXACT_MAX_K + 1))
+        N = int(rng.integers(3, 22))
         F = int(rng.integers(K // 2 + 2, 70)) if t % 5 == 0 else int(rng.integers(K + 5, 120))
         rank = int(rng.integers(1, K + 3))
         X = rng.standard_normal((F, rank)) @ rng.standard_normal((rank, 3 * N)) + 0.1 * rng.standard_normal((F, 3 * N))
-        f = float(rng.choice([0.1, 0.2, 0.3, 0.5]))
-        th = "joint" if t % 3 else "entry"
-        fast, (steps, ref) = _decompose_counted(X, monkeypatch, True, n_components=K, sparsity=f, thresholding=th)
-        plain, _ = _decompose_counted(X, monkeypatch, False, n_components=K, sparsity=f, thresholding=th)
+        if t % 6 == 0:
+            X[:, :3] = 0.0
+        if t % 7 == 0:
+            X[:, 3:6] = X[:, 6:9]
+        f = float(rng.choice([0.05, 0.1, 0.2, 0.3, 0.5]))
+        kw = dict(n_components=K, sparsity=f, thresholding="joint" if t % 3 else "entry", solver="exact",
+                  r_max=int(rng.integers(1, K + 1)) if t % 4 == 0 else None)
+        fast, (steps, ref) = _decompose_counted(X, monkeypatch, True, **kw)
+        plain, _ = _decompose_counted(X, monkeypatch, False, **kw)
         _assert_bitwise(fast, plain)
         refined += ref
         steps_all += steps
