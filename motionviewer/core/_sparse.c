@@ -147,48 +147,46 @@ static inline __attribute__((always_inline)) void subset_pass(
     }
 }
 
-/* a size's maxima into its column of best: every group, or those of the lanes computed at it */
-static inline void flush(Job *J, Py_ssize_t level, const double *top, const int64_t *at, Py_ssize_t ngp)
+/* a size's maxima into its column of best, for `width` lanes from lane l0 (top and at start there) */
+static inline void flush(Job *J, Py_ssize_t level, const double *top, const int64_t *at, Py_ssize_t l0,
+                         Py_ssize_t width)
 {
-    if (level <= 0) return;
     const Py_ssize_t R1 = J->r_max + 1;
-    if (!J->lane) {
-        for (Py_ssize_t j = 0; j < J->ng; j++) {
-            J->best[j * R1 + level] = top[j];
-            J->arg[j * R1 + level] = at[j];
-        }
-        return;
-    }
-    for (Py_ssize_t l = 0; l < 4 * J->chunks[level] && l < ngp; l++) {
-        const int64_t j = J->lane[l];
+    for (Py_ssize_t l = 0; l < width; l++) {
+        const Py_ssize_t L = l0 + l, j = J->lane ? J->lane[L] : (L < J->ng ? L : -1);
         if (j < 0) continue;
         J->best[j * R1 + level] = top[l];
         J->arg[j * R1 + level] = at[l];
     }
 }
 
-/* the vector pass over the subsets, after coefficients() */
-MV_CLONES static void gains_pass(Job *J)
+/* the vector pass, after coefficients(), over the subsets from i0 on and the lanes from chunk c0:
+ * nch chunks at every size, or (nch = 0) J->chunks[r] of them, or every chunk where J->chunks is
+ * NULL. From i0 = 0 it is the whole pass; run_components() also takes one chunk on from a size
+ * it stopped at (the coordinates of that size were stored, as those of every size but the
+ * largest). */
+MV_CLONES static void gains_pass(Job *J, Py_ssize_t i0, Py_ssize_t c0, Py_ssize_t nch)
 {
     const Py_ssize_t K = J->K, ng = J->ng, R1 = J->r_max + 1, grp = J->group;
     const Py_ssize_t ngp = (ng + 3) & ~(Py_ssize_t)3, row = grp * ngp;   /* padded to whole vectors */
-    double *restrict top = J->top;
-    int64_t *restrict at = J->topi;
-    Py_ssize_t level = 0, width = ngp;
-    for (Py_ssize_t i = 0; i < J->n; i++) {
+    const Py_ssize_t ou = c0 * 4 * grp, l0 = c0 * 4;                      /* the first lane's offsets */
+    double *restrict top = J->top + l0;
+    int64_t *restrict at = J->topi + l0;
+    Py_ssize_t level = 0, width = 0;
+    for (Py_ssize_t i = i0; i < J->n; i++) {
         const Py_ssize_t r = J->size[i];
-        double *restrict u = J->Z + i * row, *restrict g = J->gain + i * ngp;
+        double *restrict u = J->Z + i * row + ou, *restrict g = J->gain + i * ngp + l0;
         if (r != level) {  /* a new size: flush the last one's maxima into columns of best */
-            flush(J, level, top, at, ngp);
-            for (Py_ssize_t j = 0; j < ngp; j++) { top[j] = -INFINITY; at[j] = -1; }
+            if (level > 0) flush(J, level, top, at, l0, width);
+            width = nch ? 4 * nch : J->chunks ? 4 * J->chunks[r] : ngp;
+            for (Py_ssize_t j = 0; j < width; j++) { top[j] = -INFINITY; at[j] = -1; }
             level = r;
-            width = J->chunks ? 4 * J->chunks[r] : ngp;
         }
         const double inv = J->invd[i], inv2 = inv * inv;
         if (r == 1) {
             const double *b = J->B + J->last[i] * J->D;
-            for (Py_ssize_t j = 0; j < ngp; j++) {
-                const Py_ssize_t gj = J->lane ? J->lane[j] : (j < ng ? j : -1);
+            for (Py_ssize_t j = 0; j < width; j++) {
+                const Py_ssize_t L = l0 + j, gj = J->lane ? J->lane[L] : (L < ng ? L : -1);
                 double s = 0.0;
                 for (Py_ssize_t t = 0; t < grp; t++) {
                     const double v = gj >= 0 ? b[gj * grp + t] : 0.0;
@@ -202,21 +200,22 @@ MV_CLONES static void gains_pass(Job *J)
             continue;
         }
         const Py_ssize_t p = J->chain[i * K + r - 2];
-        const double *uu = J->Z + J->uncle[i] * row, *up = J->Z + p * row, *gp = J->gain + p * ngp;
+        const double *uu = J->Z + J->uncle[i] * row + ou, *up = J->Z + p * row + ou, *gp = J->gain + p * ngp + l0;
         if (r == J->r_max) {        /* the largest size is nobody's parent or uncle: nothing stored */
             if (grp == 3) subset_pass(u, g, uu, up, gp, J->coef[i], inv2, top, at, i, width, 3, 0);
             else subset_pass(u, g, uu, up, gp, J->coef[i], inv2, top, at, i, width, 1, 0);
         } else if (grp == 3) subset_pass(u, g, uu, up, gp, J->coef[i], inv2, top, at, i, width, 3, 1);
         else subset_pass(u, g, uu, up, gp, J->coef[i], inv2, top, at, i, width, 1, 1);
     }
-    flush(J, level, top, at, ngp);
-    for (Py_ssize_t j = 0; j < ng; j++) J->best[j * R1] = 0.0, J->arg[j * R1] = -1;
+    if (level > 0) flush(J, level, top, at, l0, width);
+    if (i0 == 0)
+        for (Py_ssize_t j = 0; j < ng; j++) J->best[j * R1] = 0.0, J->arg[j * R1] = -1;
 }
 
 static void gains(Job *J)
 {
     coefficients(J);
-    gains_pass(J);
+    gains_pass(J, 0, 0, 0);
 }
 
 /* the exact allocation (decomposition._allocate_dp): alloc[j] components for group j */
@@ -583,7 +582,7 @@ MV_CLONES static int full_gains(Run *R)
  * wherever computed, so an optimal allocation of it that takes no group beyond what was computed
  * for it is an optimal allocation of the exact table, of the same value (and the same one: the
  * table's exact entries are the same numbers, and ties go the same way). Where one does take a
- * bound, that group's chunk is computed to the global cap (chunk_pass) and the programme runs
+ * bound, that group's chunk is computed to the global cap (gains_pass from there) and the programme runs
  * again. The groups are ordered in the lanes by their caps, so each size computes a leading run
  * of chunks of 4 groups. Why this policy (simulated on the recorded steps, pass cost counted as
  * chunks x subsets plus the coefficients): two more for every group costs 0.69-0.84 of the plain
@@ -592,38 +591,6 @@ MV_CLONES static int full_gains(Run *R)
  * the programme's last unit of budget is worth little. WARY_STEPS = 10 and 100 timed about the
  * same as 30. */
 static const int64_t WARY_STEPS = 30;
-
-/* the sizes from `from` up for the groups of one chunk of lanes (c), after gains_pass() left them
- * at from - 1: the coordinates of that size were stored, as every size but the largest */
-MV_CLONES static void chunk_pass(Job *J, Py_ssize_t c, Py_ssize_t from, const int64_t *ends)
-{
-    const Py_ssize_t K = J->K, grp = J->group, ngp = (J->ng + 3) & ~(Py_ssize_t)3, row = grp * ngp;
-    const Py_ssize_t R1 = J->r_max + 1, ou = c * 4 * grp, og = c * 4;
-    double *restrict top = J->top + og;
-    int64_t *restrict at = J->topi + og;
-    Py_ssize_t level = 0;
-    for (Py_ssize_t i = ends[from - 1]; i <= J->n; i++) {
-        const Py_ssize_t r = i < J->n ? J->size[i] : 0;
-        if (r != level) {
-            for (Py_ssize_t l = 0; l < 4 && level > 0; l++) {
-                const int64_t j = J->lane[og + l];
-                if (j >= 0) J->best[j * R1 + level] = top[l], J->arg[j * R1 + level] = at[l];
-            }
-            for (Py_ssize_t l = 0; l < 4; l++) { top[l] = -INFINITY; at[l] = -1; }
-            level = r;
-        }
-        if (i == J->n) break;
-        const Py_ssize_t p = J->chain[i * K + r - 2];
-        double *u = J->Z + i * row + ou, *g = J->gain + i * ngp + og;
-        const double *uu = J->Z + J->uncle[i] * row + ou, *up = J->Z + p * row + ou, *gp = J->gain + p * ngp + og;
-        const double inv2 = J->invd[i] * J->invd[i];
-        if (r == J->r_max) {
-            if (grp == 3) subset_pass(u, g, uu, up, gp, J->coef[i], inv2, top, at, i, 4, 3, 0);
-            else subset_pass(u, g, uu, up, gp, J->coef[i], inv2, top, at, i, 4, 1, 0);
-        } else if (grp == 3) subset_pass(u, g, uu, up, gp, J->coef[i], inv2, top, at, i, 4, 3, 1);
-        else subset_pass(u, g, uu, up, gp, J->coef[i], inv2, top, at, i, 4, 1, 1);
-    }
-}
 
 static void run_components(Run *R, Py_ssize_t cap)
 {
@@ -654,7 +621,7 @@ static void run_components(Run *R, Py_ssize_t cap)
     }
     J->lane = lane; J->chunks = chunks;
     coefficients(J);
-    gains_pass(J);
+    gains_pass(J, 0, 0, 0);
     int refined = 0;
     for (;;) {
         int relaxed = 0;
@@ -673,7 +640,7 @@ static void run_components(Run *R, Py_ssize_t cap)
             int need = 0;
             for (l = 4 * c; l < 4 * c + 4; l++) need |= lane[l] >= 0 && J->alloc[lane[l]] > upto[lane[l]];
             if (!need) continue;
-            chunk_pass(J, c, upto[lane[4 * c]] + 1, R->ends);
+            gains_pass(J, R->ends[upto[lane[4 * c]]], c, 1);   /* its sizes above upto, exactly */
             for (l = 4 * c; l < 4 * c + 4; l++)
                 if (lane[l] >= 0) upto[lane[l]] = cap, R->wary[lane[l]] = WARY_STEPS;
             ok = 0;

@@ -563,8 +563,8 @@ def _flat_plan(K):
     1] = i``), of the subset without its second-to-last element (``-1`` for single elements: the
     kernel's recurrence starts from it) and of the subset without its third-to-last element (``-1``
     below size 3: the kernel's coefficients continue its sum), and ``ends[r]`` the number of subsets
-    of size at most ``r``. Prefixes and those smaller subsets come first, so the subsets up to a size are a prefix
-    of these arrays.
+    of size at most ``r``. Prefixes and those smaller subsets come first, so the subsets up to a
+    size are a prefix of these arrays.
     """
     levels, n = _subset_plan(K)
     size = np.empty(n, np.int64)
