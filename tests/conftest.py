@@ -65,6 +65,40 @@ def shared_data(tmp_path_factory) -> Path:
     pytest.skip(msg)
 
 
+def _pins() -> dict[str, str]:
+    """``{distribution: version}`` of the ``dev`` extra's exact pins in pyproject.toml."""
+    import re
+    import tomllib
+
+    dev = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))["project"]["optional-dependencies"]["dev"]
+    return {m.group(1).lower(): m.group(2) for m in (re.fullmatch(r"([A-Za-z0-9_.-]+)==(\S+)", d) for d in dev) if m}
+
+
+def require_pinned(dist: str) -> None:
+    """Skip the calling test unless ``dist`` is installed at the ``dev`` extra's pinned version.
+
+    A checker's verdict depends on its version: a test gated on whatever release is newest breaks
+    every fresh clone the day a new one appears (issue 24). ``.ci/run`` installs the pins
+    (``pip install -e ".[dev]"``), so there these tests always run.
+    """
+    from importlib import metadata
+
+    pin = _pins()[dist.lower()]
+    try:
+        have = metadata.version(dist)
+    except metadata.PackageNotFoundError:
+        pytest.skip(f"{dist} is not installed; it runs at its pin {dist}=={pin} (pip install -e '.[dev]')")
+    if have != pin:
+        pytest.skip(f"{dist} {have} is installed, not the pinned {pin}: its verdict would not be the project's "
+                    "(pip install -e '.[dev]')")
+
+
+@pytest.fixture
+def pinned():
+    """``pinned("mypy")`` skips the test unless the ``dev`` extra's pin of it is installed."""
+    return require_pinned
+
+
 @pytest.fixture(scope="session")
 def bandai_normal(shared_data):
     return shared_data / "bandai-walks" / "dataset-1_walk_normal_001.bvh"

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import ast
 import os
-import shutil
 import subprocess
 from pathlib import Path
 
@@ -14,8 +13,8 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 
 
-@pytest.mark.skipif(shutil.which("lint-imports") is None, reason="import-linter is not installed")
-def test_import_contracts_hold():
+def test_import_contracts_hold(pinned):
+    pinned("import-linter")
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     proc = subprocess.run(["lint-imports", "--config", str(ROOT / ".importlinter")], cwd=ROOT, env=env,
                           capture_output=True, text=True, timeout=300)

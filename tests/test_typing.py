@@ -10,7 +10,6 @@ functions are called across the package).
 from __future__ import annotations
 
 import ast
-import importlib.util
 import os
 import subprocess
 import sys
@@ -102,11 +101,29 @@ def test_every_module_is_checked() -> None:
     assert PENDING <= rels, f"PENDING names files that do not exist: {sorted(PENDING - rels)}"
 
 
-@pytest.mark.skipif(importlib.util.find_spec("mypy") is None, reason="mypy is not installed (pip install -e '.[test]')")
-def test_mypy_passes() -> None:
+def test_mypy_passes(pinned) -> None:
+    pinned("mypy")
     # the same check as .ci/run's mypy step, with the same cache (so CI's step runs warm, under a
     # second, after this): a change that breaks it fails the test suite before it reaches main
     cache = os.environ.get("MYPY_CACHE_DIR") or str(Path.home() / ".cache" / "motionviewer-ci" / "mypy")
     run = subprocess.run([sys.executable, "-m", "mypy", "--cache-dir", cache, "motionviewer"], cwd=ROOT,
                          capture_output=True, text=True)
     assert run.returncode == 0, f"mypy found problems (python3 -m mypy motionviewer):\n{run.stdout}{run.stderr}"
+
+
+def test_gating_tools_are_pinned() -> None:
+    # every checker .ci/run gates on is an exact pin in the dev extra, and no other extra pulls an
+    # unpinned copy of one into the test environment (mypy>=1.10 in `test` broke fresh clones)
+    import re
+    import tomllib
+
+    extras = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))["project"]["optional-dependencies"]
+    assert all(re.fullmatch(r"[A-Za-z0-9_.-]+==\S+", d) for d in extras["dev"]), extras["dev"]
+    names = {re.split(r"[=<>\[; ]", d)[0].lower() for d in extras["dev"]}
+    assert {"mypy", "import-linter", "pdoc"} <= names
+    for extra, deps in extras.items():
+        if extra != "dev":
+            loose = [d for d in deps if re.split(r"[=<>\[; ]", d)[0].lower() in names - {"pdoc"}]
+            assert not loose, f"the {extra} extra pulls a gating checker unpinned: {loose}"
+    ci = (ROOT / ".ci" / "run").read_text(encoding="utf-8")
+    assert '".[dev]"' in ci, ".ci/run must install the pinned checkers"

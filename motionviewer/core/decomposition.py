@@ -149,7 +149,10 @@ class BasicMotions:
 
     def reconstruct(self) -> np.ndarray:
         """``sum_i W_i C_i``, shape (n_frames, 3 N)."""
-        return sum(d.reconstruct() for d in self.levels)
+        total = np.zeros_like(self.residual)
+        for d in self.levels:
+            total += d.reconstruct()
+        return total
 
     @property
     def n_iter(self) -> int:
@@ -1031,11 +1034,12 @@ def decompose(X: np.ndarray, n_components: int = 10, sparsity: float = 0.1, *, t
     opts = (sparsity, thresholding, weights, step, tol)
     if init == "best":
         race = min(RACE_ITERATIONS, int(max_iter))
-        runs = []
+        runs: list[tuple[list[float], np.ndarray, np.ndarray, int, bool]] = []
         for restrict in (True, False):
             W, C = _greedy_init(X, K, sparsity, thresholding, weights, restrict)
             energies = [_energy(xx, W.T @ W, W.T @ X, C)]
-            runs.append((energies, *_iterate(X, xx, W, C, energies, race, *opts)))
+            W, C, n_run, done = _iterate(X, xx, W, C, energies, race, *opts)
+            runs.append((energies, W, C, int(n_run), bool(done)))
         energies, W, C, n_iter, converged = min(runs, key=lambda r: r[0][-1])
     else:
         W, C = _greedy_init(X, K, sparsity, thresholding, weights, init == "greedy")
