@@ -149,7 +149,7 @@ def _carry(c, corr):
 
 def contact_correction(res: npt.NDArray[np.float64], ref: npt.NDArray[np.float64], ref_contact: npt.NDArray[np.bool_],
                        contact: npt.NDArray[np.bool_], hover: float = 0.01,
-                       max_shift: float = 0.06) -> npt.NDArray[np.float64]:
+                       max_shift: float = 0.06, follow: float | None = None) -> npt.NDArray[np.float64]:
     """How far foot joints must move to be planted, per frame, shape of ``res``.
 
     Inside each contact interval the joint is held at one ground-plane point plus the small drift
@@ -175,6 +175,10 @@ def contact_correction(res: npt.NDArray[np.float64], ref: npt.NDArray[np.float64
         Metres above the planted height a planted foot may stay.
     max_shift : float
         Largest correction (metres) of one contact; a contact that needs more is scaled down.
+    follow : float, optional
+        Follow this fraction of the reference's own ground-plane motion on *every* planted frame
+        (not only on ``ref_contact``): ``1 - alpha`` makes ``alpha = 0`` the reference exactly
+        whatever frames are planted, and ``alpha = 1`` holds the foot still.
     """
     c = np.asarray(contact, bool)
     res = np.asarray(res, dtype=float)
@@ -188,19 +192,21 @@ def contact_correction(res: npt.NDArray[np.float64], ref: npt.NDArray[np.float64
         lab_c = (np.cumsum(c & ~np.concatenate([[False], c[:-1]])) - 1)[c]  # interval of each contact frame
         n = int(lab_c[-1]) + 1
         # A's own drift within each interval, over the frames where A is planted
-        rc = np.asarray(ref_contact, bool)[c].astype(float)
+        rc = np.asarray(ref_contact, bool)[c].astype(float) if follow is None else np.ones(int(c.sum()))
         xz_ref = ref[c][..., [0, 2]].reshape(len(lab_c), -1)
         xz_res = res[c][..., [0, 2]].reshape(len(lab_c), -1)
         cnt = np.maximum(np.bincount(lab_c, weights=rc, minlength=n), 1)
         mean_ref = np.stack([np.bincount(lab_c, weights=xz_ref[:, k] * rc, minlength=n)
                              for k in range(xz_ref.shape[1])], axis=1) / cnt[:, None]
-        drift = rc[:, None] * (xz_ref - mean_ref[lab_c])
+        drift = rc[:, None] * (xz_ref - mean_ref[lab_c]) * (1.0 if follow is None else float(follow))
         size = np.bincount(lab_c, minlength=n)
         anchor = np.stack([np.bincount(lab_c, weights=(xz_res - drift)[:, k], minlength=n)
                            for k in range(xz_res.shape[1])], axis=1) / size[:, None]
         cc = np.empty((len(lab_c), J, 3))
         cc[..., [0, 2]] = (anchor[lab_c] + drift - xz_res).reshape(len(lab_c), J, 2)
         cc[..., 1] = np.minimum(0.0, ref[c][..., 1] + hover - res[c][..., 1])
+        if follow is not None:  # the pull-down too fades out toward the reference itself
+            cc[..., 1] *= 1.0 - float(follow)
         shift = np.zeros(n)
         np.maximum.at(shift, lab_c, np.linalg.norm(cc[..., [0, 2]], axis=2).max(axis=1))
         cc *= np.minimum(1.0, max_shift / np.maximum(shift, 1e-12))[lab_c, None, None]
@@ -237,7 +243,8 @@ def plant_references(reference: npt.NDArray[np.float64], reference_contacts: npt
 def lock_feet(positions: npt.NDArray[np.float64], joint_names: Sequence[str], lengths: npt.NDArray[np.float64],
               contacts: npt.NDArray[np.bool_], floor: Mapping[str, float],
               references: Mapping[str, FootReference],
-              plant: bool = True) -> npt.NDArray[np.float64]:
+              plant: bool = True, follow: float | None = None, low: float | None = None,
+              max_shift: float = 0.06) -> npt.NDArray[np.float64]:
     """Plant contact feet, keep feet above the floor, re-solve the knees.
 
     Parameters
@@ -255,9 +262,17 @@ def lock_feet(positions: npt.NDArray[np.float64], joint_names: Sequence[str], le
         :func:`plant_references` of A (and B in A's timing): where A's own foot is planted the
         result's follows its small drift, so at ``alpha = 0`` the result is A exactly.
     plant : bool
-        False: no planting at all, feet are only kept out of the floor. Measured, pulling a
-        hovering contact foot down, or pinning it, made it slide more at the stance ends than
-        the stride-matched root leaves it (benchmarks/style_transfer.py).
+        False: no planting at all, feet are only kept out of the floor.
+    follow : float, optional
+        Passed to :func:`contact_correction`: the share of A's own foot motion a planted foot
+        keeps (the pipeline gives ``1 - alpha``).
+    low : float, optional
+        Also plant every frame where the result's ankle or toe is within ``low`` metres of the
+        floor: a foot that is that low is on the ground whatever the contacts blended from A and
+        B say (two walks whose stances do not quite coincide in time leave the blended foot low
+        and moving between them, which is what skating is).
+    max_shift : float
+        Passed to :func:`contact_correction`.
 
     Returns
     -------
@@ -273,7 +288,11 @@ def lock_feet(positions: npt.NDArray[np.float64], joint_names: Sequence[str], le
         js, ref, ref_c = references[side]
         targets = pos[:, js].copy()
         if plant:
-            targets += contact_correction(pos[:, js], ref, ref_c, np.asarray(contacts[:, c], bool))
+            planted = np.asarray(contacts[:, c], bool)
+            if low is not None:
+                planted = planted | np.any([pos[:, j, 1] - floor.get("toe" if j == toe else "ankle", -np.inf) < low
+                                            for j in js], axis=0)
+            targets += contact_correction(pos[:, js], ref, ref_c, planted, max_shift=max_shift, follow=follow)
         for i, j in enumerate(js):
             kind = "toe" if j == toe else "ankle"
             targets[:, i, 1] = np.maximum(targets[:, i, 1], floor.get(kind, -np.inf))

@@ -22,7 +22,10 @@ import numpy.typing as npt
 
 from motionviewer.core.motion import bone_lengths
 
-__all__ = ["rmse_mm", "bone_error_mm", "foot_skate_mm", "displacement_mm"]
+__all__ = ["rmse_mm", "bone_error_mm", "foot_skate_mm", "skating_mm", "SKATE_HEIGHT", "displacement_mm"]
+
+#: the height scale ``H`` of :func:`skating_mm` (metres): full weight on the floor, none from 2 H up
+SKATE_HEIGHT = 0.03
 
 
 def rmse_mm(X: npt.ArrayLike, Y: npt.ArrayLike, std: float = 1.0) -> float:
@@ -78,6 +81,52 @@ def foot_skate_mm(positions: npt.ArrayLike, joint_names: Sequence[str], fps: flo
     if not slides:
         return 0.0
     return float(np.mean(np.concatenate(slides)) * 1000.0)
+
+
+def skating_mm(positions: npt.ArrayLike, joint_names: Sequence[str], fps: float,
+               floor: Mapping[str, float] | None = None, height: float = SKATE_HEIGHT) -> float:
+    """Foot skating with no contact threshold: horizontal speed weighted by nearness to the floor.
+
+    Each foot joint (ankles and toes) moves ``v`` per frame horizontally, in mm per frame at
+    30 fps (a clip at another rate is scaled to it); the frame's weight is
+    ``w = clip(2 - 2^(h / H), 0, 1)`` with ``h`` the joint's height above the floor and
+    ``H`` = :data:`SKATE_HEIGHT`: 1 on the floor, 0.59 at 1 cm, 0 from 3 cm up. The figure is the
+    weighted mean ``sum(w v) / sum(w)`` over both feet's joints and every frame: how fast a foot
+    slides while it is on or near the floor. No hard contact threshold means no contact detector
+    to fool: a foot that hovers a centimetre while it slides still counts.
+
+    Parameters
+    ----------
+    positions : ndarray, shape (n_frames, n_joints, 3)
+        World positions, Y up, metres.
+    joint_names : sequence of str
+    fps : float
+    floor : dict, optional
+        ``{"ankle": h, "toe": h}`` (:func:`floor_heights`); the clip's own by default (a result is
+        measured on A's floor, which it stands on).
+    height : float
+        ``H`` in metres.
+
+    Returns
+    -------
+    float
+        mm per frame at 30 fps; 0 where no foot joint ever nears the floor.
+    """
+    pos = np.asarray(positions, dtype=float)
+    if pos.shape[0] < 2:
+        return 0.0
+    floor = floor_heights(pos, joint_names) if floor is None else floor
+    num = den = 0.0
+    for kind, js in _foot_joints(joint_names).items():
+        if not js or kind not in floor:
+            continue
+        p = pos[:, js]
+        v = np.linalg.norm(np.diff(p[:, :, [0, 2]], axis=0), axis=2) * (fps / 30.0)
+        h = 0.5 * (p[1:, :, 1] + p[:-1, :, 1]) - floor[kind]
+        w = np.clip(2.0 - np.exp2(np.maximum(h, 0.0) / height), 0.0, 1.0)
+        num += float(np.sum(w * v))
+        den += float(np.sum(w))
+    return num / den * 1000.0 if den > 0 else 0.0
 
 
 def displacement_mm(a: npt.ArrayLike, b: npt.ArrayLike) -> tuple[float, float]:

@@ -29,7 +29,7 @@ from typing import Any, Iterable, Mapping
 from motionviewer.core.errors import ParameterError, check_range
 
 __all__ = ["Spec", "TABLE", "SPECS", "STAGES", "Params", "PARAM_RANGES", "stage_of", "invalidated", "solver_used",
-           "exchange_alpha", "LEVEL_BASE"]
+           "exchange_alpha", "LEVEL_BASE", "parse_carry"]
 
 #: stages of the method in order; a change of a parameter re-runs its stage and every later one
 STAGES = ("prepare", "decompose", "blend", "alpha")
@@ -98,6 +98,10 @@ class Spec:
             if value not in self.choices:
                 raise ParameterError(f"{self.name} must be one of {', '.join(self.choices)}, got {value!r}")
             return value
+        if self.type is str:
+            if not isinstance(value, str):
+                raise ParameterError(f"{self.name} must be text, got {value!r}")
+            return value
         if self.type is bool:
             if not isinstance(value, bool) and type(value).__name__ != "bool_":
                 raise ParameterError(f"{self.name} must be true or false, got {value!r}")
@@ -112,7 +116,7 @@ class Spec:
 # its options from this table. tests/core/test_params.py checks that the two agree.
 _MODES = ("blend", "exchange")
 _READINGS = ("consistent", "literal")
-_SYNTHESES = ("delta", "paper", "interpolate")
+_SYNTHESES = ("difference", "interpolate", "paper")
 _FEET = ("lock", "floor", "off")
 THRESHOLDINGS = ("joint", "entry")
 WEIGHTS = ("signed", "nonneg")
@@ -133,24 +137,31 @@ TABLE: tuple[Spec, ...] = (
     Spec("alpha", float, 0.5, "blend amount: 0 is clip A, 1 clip B's style in A's timing (in exchange mode: "
          "how far the chosen basic motion moves; 1 in exchange mode unless given)", "alpha", 0.0, 1.0,
          flags=("--alpha",), label="alpha", widget="slider"),
-    Spec("k", int, 10, "components per basic motion (re-runs the decomposition)", "decompose", 1, 100,
+    Spec("k", int, 3, "sparse components per basic motion (groups of bones moving together; re-runs the decomposition)", "decompose", 1, 100,
          flags=("-k",), label="k (components)", widget="spin"),
-    Spec("f", float, 0.1, "sparsity: fraction of C non-zero", "decompose", 0.0, 1.0, flags=("-f",),
+    Spec("f", float, 0.4, "sparsity: the fraction of the bones each component may move (re-runs the decomposition)", "decompose", 0.0, 1.0, flags=("-f",),
          label="f (sparsity)", widget="slider"),
-    Spec("levels", int, 1, "number of basic motions m (levels of the residual chain)", "decompose", 1, 10,
+    Spec("levels", int, 7, "number of basic motions m: the style is split into this many, each a decomposition of what the previous ones left", "decompose", 1, 10,
          flags=("--levels", "-m"), label="m (basic motions)", widget="spin"),
     Spec("level", int, 1, "the basic motion exchanged in exchange mode, 1 (the first, largest) to --levels",
          "blend", 1, 10, flags=("--level",), label="exchanged motion", widget="spin"),
     Spec("reading", str, "consistent", "reading of eq. 5: B's components in A's basis, or Kc2 = U2 S2",
          "blend", choices=_READINGS, labels=("consistent (B in A's basis)", "literal (Kc2 = U2 S2)"),
          flags=("--reading",), label="reading", widget="combo"),
-    Spec("synthesis", str, "interpolate", "interpolate: A's bones turned toward warped B's by alpha, on A's path "
-         "with B's stride (the default, see docs/method.md); paper: the paper's reconstruction-only synthesis; "
-         "delta: the components' style change added to A's own motion", "blend", choices=_SYNTHESES,
-         labels=("components' change on A (delta)", "reconstruction (the paper's)", "bones toward B (interpolate)"),
+    Spec("synthesis", str, "difference", "difference: the style is the sparse basic motions of B's difference "
+         "from A (bones, pelvis height and stride), A plus alpha times the carried ones (the default, see "
+         "docs/method.md); interpolate: A's bones turned toward warped B's by alpha, never reading the "
+         "decomposition (the baseline); paper: the paper's reconstruction-only synthesis", "blend",
+         choices=_SYNTHESES, labels=("style's basic motions (difference)", "bones toward B (interpolate, baseline)",
+                                     "reconstruction (the paper's)"),
          flags=("--synthesis",), label="synthesis", widget="combo"),
-    Spec("feet", str, "floor", "floor: keep feet out of the floor with IK (the default); lock: also plant ground "
-         "contacts (pinned, pulled down where they hover); off: as the blend leaves them", "blend",
+    Spec("carry", str, "all", "the basic motions of the style the result carries in blend mode: all, none, or "
+         "numbers like 1,3 (difference synthesis; exchange mode carries --level alone)", "blend",
+         flags=("--carry",)),
+    Spec("feet", str, "lock", "lock: plant the feet (the default): every frame a foot is on or within 3 cm of the "
+         "floor it is held still (the share 1 - alpha of A's own foot motion kept, so alpha = 0 is A) and the legs "
+         "are solved by IK, the correction faded over the swing; floor: only keep feet out of the floor; off: as "
+         "the blend leaves them", "blend",
          choices=_FEET, labels=("planted (IK)", "kept out of the floor", "as blended"), flags=("--feet",),
          label="feet", widget="combo"),
     Spec("thresholding", str, "joint", "threshold whole joint groups or single entries", "decompose",
@@ -192,6 +203,32 @@ def solver_used(params: Params) -> str:
     if params.solver == "exact" or (params.solver == "auto" and params.k <= EXACT_MAX_K):
         return "exact"
     return "iht"
+
+
+def parse_carry(carry: str, levels: int) -> tuple[int, ...]:
+    """The carried basic motions (1-based) from ``"all"`` or ``"1,3"``, sorted.
+
+    Raises
+    ------
+    ParameterError
+        For a level outside ``1..levels`` or text that is not a list of levels.
+    """
+    text = str(carry).strip().lower()
+    if text in ("all", ""):
+        return tuple(range(1, levels + 1))
+    if text == "none":
+        return ()
+    out = set()
+    for part in text.split(","):
+        part = part.strip()
+        if not part.isdigit():
+            raise ParameterError(f"carry must be 'all', 'none' or basic-motion numbers like '1,3', got {carry!r}")
+        i = int(part)
+        if not 1 <= i <= levels:
+            raise ParameterError(f"carry names basic motion {i}, but there are {levels} (--levels {levels}); "
+                                 f"basic motions are numbered 1 to {levels}")
+        out.add(i)
+    return tuple(sorted(out))
 
 
 def stage_of(name: str) -> str:
@@ -249,6 +286,7 @@ class Params:
     level: int = _d("level")
     reading: str = _d("reading")
     synthesis: str = _d("synthesis")
+    carry: str = _d("carry")
     feet: str = _d("feet")
     thresholding: str = _d("thresholding")
     weights: str = _d("weights")
@@ -295,6 +333,8 @@ class Params:
                 if isinstance(level, int) and level > levels else
                 f"level (the exchanged basic motion, 1 = the first) must be an integer in [1, {levels}], "
                 f"got {level!r}") from None
+        carried = parse_carry(changes["carry"], levels)
+        changes["carry"] = "all" if len(carried) == levels else ",".join(map(str, carried)) or "none"
         if changes["solver"] == "exact" and changes["k"] > EXACT_MAX_K:
             raise ParameterError(f"solver 'exact' needs k <= {EXACT_MAX_K} (it tries every subset of the k "
                                  f"components), got k = {changes['k']}; use solver 'auto' or 'iht'")
@@ -313,6 +353,13 @@ class Params:
     def as_record(self) -> dict:
         """The fields for a JSON sidecar or the settings, marked with :data:`LEVEL_BASE`."""
         return {**dataclasses.asdict(self), "level_base": LEVEL_BASE}
+
+    @property
+    def carried(self) -> tuple[int, ...]:
+        """The basic motions (1-based) the result carries: ``level`` alone in exchange mode, else ``carry``."""
+        if self.mode == "exchange":
+            return (int(self.level),)
+        return parse_carry(self.carry, int(self.levels))
 
     @property
     def level_index(self) -> int:

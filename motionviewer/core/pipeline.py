@@ -38,11 +38,12 @@ import numpy as np
 from motionviewer.core import dtw as dtw_mod
 from motionviewer.core.blas import limit_blas_threads  # re-exported: its home before core.blas
 from motionviewer.core.decomposition import BasicMotions, decompose_levels, svd_bound
+from motionviewer.core.difference import CANCEL_LIMIT, StyleDifference, rebuild_rep, style_rep
 from motionviewer.core.errors import MotionViewerError
 from motionviewer.core.contacts import blend_contacts, detect_contacts, lock_feet, plant_references
 from motionviewer.core.metrics import (
     bone_error_mm, displacement_mm, floor_heights, floor_penetration_mm, foot_skate_mm, jitter_mm, pose_distance_mm,
-    rmse_mm,
+    rmse_mm, skating_mm,
 )
 from motionviewer.core.style import features_of_positions, style_block
 from motionviewer.core.motion import Motion
@@ -54,7 +55,7 @@ from motionviewer.core.preprocess import (
 from motionviewer.core.skeleton import CANONICAL_JOINTS, map_to_canonical
 from motionviewer.core.synthesis import (
     Blender, DirectionSlerp, blend_trajectory, bone_directions,
-    build_from_directions, restore_bone_lengths, trajectory_steps,
+    build_from_directions, restore_bone_lengths, trajectory_steps, walk_steps,
 )
 
 __all__ = ["Params", "Session", "Prepared", "Result", "ClipDecomposition", "decompose_clip", "canonical_clip",
@@ -67,6 +68,13 @@ log = logging.getLogger(__name__)
 #: both-feet alignment then the default): 2 frames kept the most style (9 pairs with every feature
 #: monotone and >= 0.8 of the gap; 4 frames: 7, 6 frames: 4)
 WARP_SMOOTH_FRAMES = 2
+
+
+#: how ``feet="lock"`` plants (:func:`motionviewer.core.contacts.lock_feet`): every frame where a
+#: foot joint is within the skating measure's height scale of the floor (3 cm: the height at which
+#: :func:`~motionviewer.core.metrics.skating_mm` stops counting a foot) is planted, and one contact
+#: may move the foot up to 12 cm (a blended stance spans both clips' stances)
+PLANT = {"low": 0.03, "max_shift": 0.12}
 
 
 def _ratio(rmse, bound) -> float:
@@ -258,7 +266,9 @@ class Session:
         self._blend: dict[tuple[Any, ...], Any] = {}  # Blender, and the directions form's tuple
         self._decomp_metrics: dict[tuple[Any, ...], dict[str, Any]] = {}
         self._feet: dict[tuple[Any, ...], Any] = {}
-        self._residual: dict[tuple[Any, ...], Any] = {}
+        self._difference: dict[tuple[Any, ...], StyleDifference] = {}
+        self._difference_ms: dict[tuple[Any, ...], float] = {}
+        self._explained: dict[tuple[Any, ...], dict[str, Any] | None] = {}
         # A's and B's style features, or False where a joint they need is absent
         self._styles: dict[tuple[Any, ...], tuple[dict[str, float], dict[str, float]] | Literal[False]] = {}
 
@@ -320,8 +330,38 @@ class Session:
 
     def has_decomposition(self, params: Params) -> bool:
         """True when :meth:`decompose` for ``params`` would return at once."""
+        params = params.validate()
+        key = params._decomp_key()
         with self._lock:
-            return params.validate()._decomp_key() in self._decomp
+            return key in self._decomp and (params.synthesis != "difference" or key in self._difference)
+
+    def style_difference(self, params: Params | None = None) -> StyleDifference:
+        """The A-to-B difference and its basic motions (:mod:`motionviewer.core.difference`; cached
+        on k, f, levels, the options and the preparation).
+
+        The difference is taken in :func:`~motionviewer.core.difference.style_rep`: A's bones and
+        warped B's on A's lengths, the pelvis height and each frame's step, in the walker's frame.
+        """
+        params = (params or Params()).validate()
+        key = params._decomp_key()
+        with self._lock:
+            if key in self._difference:
+                return self._difference[key]
+        prep = self.prepared(params)
+        t0 = time.perf_counter()
+        idx = dtw_mod.smooth_index(prep.alignment.index_b, WARP_SMOOTH_FRAMES)
+        rep_a = style_rep(prep.local_a, trajectory_steps(prep.traj_a), prep.parents, prep.lengths)
+        rep_b = style_rep(dtw_mod.warp(prep.local_b, idx), trajectory_steps(prep.traj_b.resampled(idx)), prep.parents,
+                          prep.lengths)
+        sd = StyleDifference.build(rep_a, rep_b, params.levels, params.k, params.f, thresholding=params.thresholding,
+                                   weights=params.weights, solver=params.solver, step=params.step, init=params.init,
+                                   max_iter=params.max_iter, tol=params.tol)
+        elapsed = (time.perf_counter() - t0) * 1e3
+        with self._lock:
+            if key not in self._difference:
+                self._difference[key] = sd
+                self._difference_ms[key] = elapsed
+            return self._difference[key]
 
     def decompose(self, params: Params | None = None) -> tuple[BasicMotions, BasicMotions]:
         """Basic motions of A and of warped B (cached on k, f, levels and the options).
@@ -332,6 +372,8 @@ class Session:
         """
         params = (params or Params()).validate()
         key = params._decomp_key()
+        if params.synthesis == "difference":
+            self.style_difference(params)
         with self._lock:
             if key in self._decomp:
                 return self._decomp[key]
@@ -393,40 +435,35 @@ class Session:
             self._feet.setdefault(key, out)
             return self._feet[key]
 
-    def _residual_change(self, params: Params, bms) -> np.ndarray:
-        """``R_B - R_A``: what the basic motions leave out of warped B minus what they leave out of A, (F1, 3N)."""
-        key = params._decomp_key()
-        with self._lock:
-            if key in self._residual:
-                return self._residual[key]
-        prep = self.prepared(params)
-        bm1, bm2 = bms
-        d = (prep.X2 - bm2.reconstruct()) - (prep.X1 - bm1.reconstruct())
-        with self._lock:
-            self._residual.setdefault(key, d)
-            return self._residual[key]
-
     def _form(self, params: Params, prep: Prepared, bms, bl: Blender):
-        """The synthesised motion in normalised space, and the alpha its mean pose moves by.
-
-        See :mod:`motionviewer.core.synthesis` for the three forms.
+        """The synthesised motion in normalised space, and the alpha its mean pose moves by
+        (the ``paper`` and ``interpolate`` forms; see :mod:`motionviewer.core.synthesis`).
         """
         alpha = params.alpha
         mean_alpha = alpha if params.mode == "blend" else 0.0
         if params.synthesis == "paper":
             return bl(alpha), mean_alpha
-        if params.synthesis == "interpolate" and params.mode == "blend":
-            return prep.X1 + alpha * (prep.X2 - prep.X1), alpha
-        # delta, and an exchange in either non-paper form: A plus the change of the moved basic motions
-        Xs = prep.X1 + bl.change(alpha)
         if params.mode == "blend":
-            Xs = Xs + alpha * self._residual_change(params, bms)
-        return Xs, mean_alpha
+            return prep.X1 + alpha * (prep.X2 - prep.X1), alpha
+        # an exchange in the interpolate form: A plus the change of the exchanged basic motion
+        return prep.X1 + bl.change(alpha), mean_alpha
+
+    def _carried(self, params: Params) -> tuple[np.ndarray, np.ndarray]:
+        """A's style representation and the carried basic motions' sum, both (F1, 3N) (cached per blend)."""
+        key = params._blend_key() + ("difference",)
+        with self._lock:
+            if key in self._blend:
+                return self._blend[key]
+        sd = self.style_difference(params)
+        out = (sd.rep_a, sd.carried(params.carried))
+        with self._lock:
+            self._blend.setdefault(key, out)
+            return self._blend[key]
 
     def _directions(self, params: Params, prep: Prepared, bms, bl: Blender):
         """Bone directions and root path of A and of the ``alpha = 1`` target (cached per blend).
 
-        The delta and interpolate forms turn A's bones toward the target's by ``alpha``
+        The interpolate form turns A's bones toward the target's by ``alpha``
         (:func:`motionviewer.core.synthesis.blend_in_directions`), so bones keep their lengths.
         """
         key = params._blend_key() + ("directions",)
@@ -482,20 +519,26 @@ class Session:
         t0 = time.perf_counter()
         bl = self.blender(params)
         feet = self._feet_data(params) if params.feet != "off" else None
-        if params.synthesis != "paper":
+        if params.synthesis == "interpolate":
             self._directions(params, prep, bms, bl)
+        elif params.synthesis == "difference":
+            self._carried(params)
         timings["blend_setup"] = (time.perf_counter() - t0) * 1e3
         t0 = time.perf_counter()
         if params.synthesis == "paper":
             Xs, mean_alpha = self._form(params, prep, bms, bl)
             before = prep.to_world(Xs, mean_alpha)
+        elif params.synthesis == "difference":
+            rep_a, carried = self._carried(params)
+            local, steps = rebuild_rep(rep_a + params.alpha * carried, prep.parents, prep.lengths)
+            before = join_root(local, walk_steps(prep.traj_a, steps))
         else:
             slerp, ra, r1, steps_a, steps_b = self._directions(params, prep, bms, bl)
             local = build_from_directions(ra + params.alpha * (r1 - ra), slerp(params.alpha), prep.parents, prep.lengths)
             before = join_root(local, blend_trajectory(prep.traj_a, steps_a, steps_b, params.alpha))
         timings["blend"] = (time.perf_counter() - t0) * 1e3
         t0 = time.perf_counter()
-        # the delta and interpolate forms build every bone with A's length: restoring is the identity
+        # the difference and interpolate forms build every bone with A's length: restoring is the identity
         after = restore_bone_lengths(before, prep.parents, prep.lengths) if params.synthesis == "paper" else before
         timings["restore"] = (time.perf_counter() - t0) * 1e3
         t0 = time.perf_counter()
@@ -504,7 +547,8 @@ class Session:
         if feet is not None:
             floor, ca, cb, refs = feet
             contacts = blend_contacts(ca, cb, params.alpha)
-            after = lock_feet(after, prep.joint_names, prep.lengths, contacts, floor, refs, plant=params.feet == "lock")
+            after = lock_feet(after, prep.joint_names, prep.lengths, contacts, floor, refs, plant=params.feet == "lock",
+                              **(PLANT if params.feet == "lock" else {}), follow=1.0 - params.alpha)
         timings["feet"] = (time.perf_counter() - t0) * 1e3
         t0 = time.perf_counter()
         metrics = self._result_metrics(params, prep, bl, before, restored, after, contacts)
@@ -530,6 +574,78 @@ class Session:
         if not ab:
             return None
         return style_block(ab[0], ab[1], features_of_positions(positions, prep.joint_names, params.fps))
+
+    def _skating_ab(self, params: Params, prep: Prepared) -> tuple[float, float]:
+        """:func:`~motionviewer.core.metrics.skating_mm` of A and of B (its own motion and floor), cached."""
+        key = params._prep_key() + ("skating",)
+        with self._lock:
+            if key in self._feet:
+                return self._feet[key]
+        names, fps = prep.joint_names, params.fps
+        out = (skating_mm(prep.a.positions, names, fps), skating_mm(prep.b.positions, names, fps))
+        with self._lock:
+            return self._feet.setdefault(key, out)
+
+    def style_components(self, params: Params | None = None) -> dict[str, Any] | None:
+        """What each basic motion of the style carries (the ``style_components`` block; difference form).
+
+        Returns
+        -------
+        dict or None
+            ``{"levels": [{"level": 1, "energy_share": ..., "feature_shares": {feature: share of
+            its A-to-B gap that A plus this level alone covers at alpha = 1}, "joints": [...],
+            "components": [{"joints": [...], "energy_share": ...}, ...]}, ...], "captured": share
+            of the difference's energy all levels reproduce, "carried": the carried levels,
+            "captured_carried": the same for those, "cancellation": sum of the components' energies
+            over the energy of their sum, "cancelling": whether that exceeds CANCEL_LIMIT,
+            "note": a sentence where they cancel, else None}``; energies are shares of ``||D||^2``
+            (:mod:`motionviewer.core.difference`). None for the other forms, or where a joint
+            the gait features need is absent (then ``feature_shares`` is empty, the rest stays).
+        """
+        params = (params or Params()).validate()
+        if params.synthesis != "difference":
+            return None
+        key = params._decomp_key()
+        with self._lock:
+            block = self._explained.get(key)
+        if block is None:
+            block = self._explain(params)
+            with self._lock:
+                self._explained.setdefault(key, block)
+        carried = params.carried
+        sd = self.style_difference(params)
+        return {**block, "carried": list(carried), "captured_carried": sd.captured(carried)}
+
+    def _explain(self, params: Params) -> dict[str, Any]:
+        from motionviewer.core.style import gap_share
+
+        prep = self.prepared(params)
+        sd = self.style_difference(params)
+        names = prep.joint_names
+        ab = self._style(params, prep, prep.a.positions)  # fills the A/B feature cache
+        f_a = f_b = None
+        if ab is not None:
+            f_a, f_b = ab["a"], ab["b"]
+        comps = sd.components(names)
+        levels = []
+        for i, (share, rows) in enumerate(zip(sd.basic_motions.energy_share, comps), start=1):
+            shares: dict[str, float | None] = {}
+            if f_a is not None:
+                local, steps = rebuild_rep(sd.rep_a + sd.level_parts[i - 1], prep.parents, prep.lengths)
+                world = join_root(local, walk_steps(prep.traj_a, steps))
+                f_out = features_of_positions(world, names, params.fps)
+                shares = {k: (None if v is None else round(v, 4)) for k, v in gap_share(f_a, f_b, f_out).items()}
+            joints = [n for n in names if any(n in c["joints"] for c in rows)]
+            levels.append({"level": i, "energy_share": float(share), "feature_shares": shares, "joints": joints,
+                           "components": [{"joints": c["joints"], "energy_share": round(c["energy_share"], 5)}
+                                          for c in rows]})
+        cancel = sd.cancellation()
+        cancelling = cancel > CANCEL_LIMIT
+        note = (f"the components cancel each other (their energies add up to {cancel:.1f}x the energy of their sum, "
+                f"over {CANCEL_LIMIT:g}x): single components and levels mean little here; lower k or levels"
+                if cancelling else None)
+        return {"levels": levels, "captured": sd.captured(), "cancellation": cancel, "cancelling": cancelling,
+                "note": note, "decompose_ms": self._difference_ms.get(params._decomp_key())}
 
     def _result_metrics(self, params, prep, bl, before, restored, after, contacts) -> dict:
         with self._lock:
@@ -558,6 +674,9 @@ class Session:
             "n_frames": prep.n_frames, "fps": fps,
             "matching": [{"order": m["order"].tolist(), "similarity": [round(float(s), 4) for s in m["similarity"]]}
                          for m in bl.matching],
+            "skating_mm": skating_mm(after, names, fps, floor),
+            "skating_a_mm": self._skating_ab(params, prep)[0], "skating_b_mm": self._skating_ab(params, prep)[1],
+            "style_components": self.style_components(params),
         })
         return metrics
 

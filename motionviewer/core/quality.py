@@ -7,7 +7,8 @@ of ``alpha`` values and returns, per alpha, the numbers the style benchmark
 * ``distance_to_a_mm``: mean joint distance from A with each clip's root ground position
   removed (pose, not place: a walker whose stride grows toward B's walks further);
 * ``gap_share``: per gait feature (:mod:`motionviewer.core.style`), the share of the A->B gap;
-* ``foot_skate_mm``, ``floor_penetration_mm`` (below A's floor), ``jitter_mm``,
+* ``foot_skate_mm``, ``skating_mm`` (:func:`~motionviewer.core.metrics.skating_mm` on A's floor),
+  ``floor_penetration_mm`` (below A's floor), ``jitter_mm``,
   ``restore_max_mm`` (what bone-length restoration moved);
 * ``peak_offset_l`` / ``peak_offset_r``: the largest distance (frames) from one of the result's
   swing peaks to A's nearest, per foot (peaks within 3 frames of the ends left out);
@@ -26,7 +27,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from motionviewer.core.metrics import (
-    displacement_mm, floor_heights, floor_penetration_mm, foot_skate_mm, jitter_mm, peak_offsets, pose_distance_mm, swing_peaks,
+    displacement_mm, floor_heights, floor_penetration_mm, foot_skate_mm, jitter_mm, peak_offsets, pose_distance_mm, skating_mm,
+    swing_peaks,
 )
 from motionviewer.core.style import features_of_positions, gap_share
 from motionviewer.core.synthesis import restore_bone_lengths
@@ -60,6 +62,7 @@ def _row(prep, positions, f_a, f_b, floor, peaks_a, fps) -> dict:
         "distance_to_b_mm": pose_distance_mm(positions, prep.b_warped.positions),
         "features": f_out, "gap_share": gap_share(f_a, f_b, f_out),
         "foot_skate_mm": foot_skate_mm(positions, names, fps),
+        "skating_mm": skating_mm(positions, names, fps, floor),
         "floor_penetration_mm": floor_penetration_mm(positions, names, floor),
         "jitter_mm": jitter_mm(positions), **offs,
     }
@@ -116,6 +119,8 @@ def measure(session: Session, params: Params, alphas: Sequence[float] = ALPHAS,
         rows.append(row)
     ref = {"foot_skate_a_mm": foot_skate_mm(prep.a.positions, names, fps),
            "foot_skate_b_mm": foot_skate_mm(prep.b.positions, names, fps),  # B's own, in its own world
+           "skating_a_mm": skating_mm(prep.a.positions, names, fps),
+           "skating_b_mm": skating_mm(prep.b.positions, names, fps),
            "jitter_a_mm": jitter_mm(prep.a.positions),
            "jitter_b_warped_mm": jitter_mm(prep.b_warped.positions)}
     return {"a": f_a, "b": f_b, "reference": ref, "rows": rows}

@@ -58,10 +58,10 @@ if TYPE_CHECKING:
 
 __all__ = ["core_components", "match_components", "Blender", "READINGS", "MODES", "SYNTHESES", "FEET",
            "restore_bone_lengths", "bone_directions", "slerp_directions", "build_from_directions",
-           "blend_in_directions", "trajectory_steps", "blend_trajectory", "DirectionSlerp"]
+           "blend_in_directions", "trajectory_steps", "blend_trajectory", "walk_steps", "DirectionSlerp"]
 
 READINGS = ("consistent", "literal")
-SYNTHESES = ("delta", "paper", "interpolate")
+SYNTHESES = ("difference", "interpolate", "paper")
 FEET = ("lock", "floor", "off")
 MODES = ("blend", "exchange")
 
@@ -352,11 +352,19 @@ def blend_trajectory(trajectory_a: RootTrajectory, steps_a: npt.NDArray[np.float
     -------
     RootTrajectory
     """
+    return walk_steps(trajectory_a, steps_a + alpha * (steps_b - steps_a))
+
+
+def walk_steps(trajectory: RootTrajectory, steps: npt.NDArray[np.float64]) -> RootTrajectory:
+    """A path with ``trajectory``'s start and heading, walked with ``steps`` (n_frames, 2).
+
+    ``steps`` are (left, forward) metres per frame in the walker's frame (:func:`trajectory_steps`);
+    ``walk_steps(t, trajectory_steps(t))`` is ``t`` again.
+    """
     from motionviewer.core.preprocess import RootTrajectory
 
-    steps = steps_a + alpha * (steps_b - steps_a)
-    world = _yaw2(steps, trajectory_a.cos, trajectory_a.sin)
-    return RootTrajectory(trajectory_a.xz[0] + np.cumsum(world, axis=0), trajectory_a.heading)
+    world = _yaw2(np.asarray(steps, dtype=float), trajectory.cos, trajectory.sin)
+    return RootTrajectory(trajectory.xz[0] + np.cumsum(world, axis=0), trajectory.heading)
 
 
 def restore_bone_lengths(positions: npt.NDArray[np.float64], parents: Sequence[int],
