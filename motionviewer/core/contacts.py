@@ -28,7 +28,8 @@ import numpy.typing as npt
 from motionviewer.core.lite import binary_closing, binary_opening  # scipy.ndimage costs 0.1-0.25 s of start-up
 
 __all__ = ["detect_contacts", "blend_contacts", "contact_correction", "plant_references", "lock_feet", "two_bone_ik",
-           "SIDES", "FootReference"]
+           "SIDES", "FootReference", "plant_corrections", "plant_feet", "foot_slides", "blend_slides", "PLANT_HOLD", "PLANT_FADE",
+           "PLANT_SMOOTH"]
 
 SIDES = ("l", "r")
 
@@ -370,3 +371,235 @@ def two_bone_ik(hip: npt.NDArray[np.float64], knee: npt.NDArray[np.float64], tar
     fallback = np.cross(e, np.array([1.0, 0.0, 0.0]))
     pole = np.where(n[:, None] > 1e-6, pole / np.maximum(n, 1e-12)[:, None], fallback)
     return hip + a[:, None] * e + h[:, None] * pole, hip + d[:, None] * e
+
+
+#: how strongly a foot on the floor is held still, against how smoothly its correction changes
+#: (:func:`plant_corrections`): a frame on the floor costs ``PLANT_HOLD`` times more per metre of
+#: slide than a metre of change of the correction
+PLANT_HOLD = 1000.0
+#: weight of the correction's curvature (second difference) against the slide and the fade
+PLANT_SMOOTH = 1.0
+#: frames over which a correction fades back to nothing in the air: ``sqrt(1 / data weight)``
+PLANT_FADE = 10.0
+
+
+def _floor_weight(h, height):
+    return np.clip(2.0 - np.exp2(np.maximum(h, 0.0) / height), 0.0, 1.0)
+
+
+def plant_corrections(paths: npt.NDArray[np.float64], heights: npt.NDArray[np.float64],
+                      height: float = 0.03, target: npt.NDArray[np.float64] | None = None) -> npt.NDArray[np.float64]:
+    """Ground-plane corrections that hold a foot still wherever it is near the floor (footskate clean-up).
+
+    The correction ``y`` of one foot's ground-plane path ``r`` minimises
+    ``sum_t y_t^2 / PLANT_FADE^2 + sum_t [PLANT_HOLD w_t |dr_t + dy_t|^2 + |d2y_t|^2]``: the
+    corrected foot's slide ``dr + dy`` costs in proportion to ``w``, its nearness to the floor
+    (``clip(2 - 2^(h / height), 0, 1)``, the weight of the skating measure
+    :func:`motionviewer.core.metrics.skating_mm`, from the lower of the foot's joints), and the
+    correction itself bends smoothly (its second difference) and fades out over some ``PLANT_FADE``
+    frames of swing.
+    This is the classic clean-up (Kovar, Schreiner and Gleicher 2002: hold each planted foot,
+    solve the legs by IK, blend the correction over the neighbouring frames) with no hard contact
+    threshold: there are no contacts to misdetect, a foot is held as much as it is down. One
+    tridiagonal solve per foot, all its joints and both axes at once.
+
+    Parameters
+    ----------
+    paths : ndarray, shape (n_frames, n_joints_of_foot, 2)
+        The foot joints' ground-plane (x, z) paths, metres.
+    heights : ndarray, shape (n_frames,)
+        The foot's height above the floor (its lowest joint), metres.
+    height : float
+        ``H`` of the weight, metres.
+    target : ndarray, shape (n_frames - 1, n_joints_of_foot, 2), optional
+        The slide each step should have where the foot is down (default none: held still); the
+        cost is then ``w_t |dr_t + dy_t - target_t|^2``. Where ``dr`` already is ``target`` the
+        correction is zero.
+
+    Returns
+    -------
+    ndarray, shape like ``paths``
+        ``y``: add it to the paths.
+    """
+    from scipy.linalg import solve_banded  # scipy.linalg is loaded by the decomposition anyway
+
+    r = np.asarray(paths, dtype=float)
+    F = r.shape[0]
+    if F < 4:
+        return np.zeros_like(r)
+    h = np.asarray(heights, dtype=float)
+    hold = PLANT_HOLD * _floor_weight(0.5 * (h[1:] + h[:-1]), height)  # one weight per step, like the measure's
+    # the normal equations (I / FADE^2 + D1' diag(hold) D1 + D2' D2) y = -D1' diag(hold) D1 r, in
+    # banded form: D1 the first difference (the slide), D2 the second (the correction's curvature:
+    # a first-difference penalty let the correction kink where the hold begins, which is jitter)
+    ab = np.zeros((5, F))
+    ab[2] = 1.0 / PLANT_FADE ** 2
+    ab[2, :-1] += hold
+    ab[2, 1:] += hold
+    ab[1, 1:] -= hold  # upper diagonal (row 1 of the banded layout holds offset +1)
+    ab[3, :-1] -= hold
+    coef = (1.0, -2.0, 1.0)
+    for p_ in range(3):
+        for q in range(3):
+            k = q - p_
+            if k < 0:
+                continue
+            cp = PLANT_SMOOTH * coef[p_] * coef[q]
+            # rows r = 0..F-3 touch (r + p, r + q)
+            i = np.arange(F - 2) + p_
+            np.add.at(ab[2 - k], i + k, cp)
+            if k > 0:
+                np.add.at(ab[2 + k], i, cp)
+    dr = np.diff(r.reshape(F, -1), axis=0)  # (F-1, J*2)
+    if target is not None:
+        dr = dr - np.asarray(target, dtype=float).reshape(F - 1, -1)
+    v = hold[:, None] * dr
+    b = np.zeros((F, v.shape[1]))
+    b[:-1] += v
+    b[1:] -= v
+    return solve_banded((2, 2), ab, b).reshape(r.shape)
+
+
+def plant_feet(positions: npt.NDArray[np.float64], joint_names: Sequence[str], lengths: npt.NDArray[np.float64],
+               floor: Mapping[str, float], slides: Mapping[str, npt.NDArray[np.float64]] | None = None,
+               height: float = 0.03) -> npt.NDArray[np.float64]:
+    """Hold feet still where they are down, keep them out of the floor, re-solve the legs by IK.
+
+    Parameters
+    ----------
+    positions : ndarray, shape (n_frames, n_joints, 3)
+        World positions with the right bone lengths (the result).
+    joint_names : sequence of str
+    lengths : ndarray, shape (n_joints,)
+    floor : dict
+        ``{"ankle": h, "toe": h}`` (:func:`motionviewer.core.metrics.floor_heights` of A).
+    slides : dict, optional
+        Per side (``"l"``, ``"r"``), the most (n_frames - 1, n_foot_joints, 2) each step of that
+        foot's ankle (and toe) may slide where the foot is down (:func:`blend_slides`): a step
+        that slides more is brought to it, one that slides less is left as it is; default: held
+        still.
+    height : float
+        ``H`` of the floor weight, metres.
+
+    Returns
+    -------
+    ndarray, shape (n_frames, n_joints, 3)
+        A copy; only the knees, ankles and toes move.
+    """
+    pos = np.array(positions, dtype=float)
+    names = list(joint_names)
+    for side in SIDES:
+        hip, knee, ankle, toe = (_idx(names, f"{side}_{k}") for k in ("hip", "knee", "ankle", "toe"))
+        if hip is None or knee is None or ankle is None:
+            continue
+        js = [ankle] + ([toe] if toe is not None else [])
+        kinds = ["ankle"] + (["toe"] if toe is not None else [])
+        above = np.min([pos[:, j, 1] - floor.get(k, pos[:, j, 1].min()) for j, k in zip(js, kinds)], axis=0)
+        targets = pos[:, js].copy()
+        target = None if slides is None else slides.get(side)
+        if target is not None:
+            # where the result's foot already slides less than the target, it is left as it is:
+            # the target is a most, not a motion to add
+            dr = np.diff(pos[:, js][..., [0, 2]], axis=0)
+            less = np.linalg.norm(dr, axis=-1) <= np.linalg.norm(target, axis=-1)
+            target = np.where(less[..., None], dr, target)
+        targets[..., [0, 2]] += plant_corrections(pos[:, js][..., [0, 2]], above, height, target)
+        for i, k in enumerate(kinds):
+            targets[:, i, 1] = np.maximum(targets[:, i, 1], floor.get(k, -np.inf))
+        # the leg swings about the hip toward the target, keeping the hip-to-ankle distance (so the
+        # knee keeps its flexion, which is style); only where that would put the ankle under the
+        # floor is the ankle raised to it and the knee bent. The raise is continuous (zero where
+        # the swung ankle is just on the floor): switching between the swung and the unswung
+        # target (lock_feet's _place_leg) made the knees jump, 5-8x A's jitter there
+        h_, a_ = pos[:, hip], pos[:, ankle]
+        v = targets[:, 0] - h_
+        reach = np.linalg.norm(a_ - h_, axis=1)
+        swung = h_ + v * (reach / np.maximum(np.linalg.norm(v, axis=1), 1e-9))[:, None]
+        swung[:, 1] = np.maximum(swung[:, 1], floor.get("ankle", -np.inf))
+        moved = np.flatnonzero(np.linalg.norm(swung - a_, axis=1) >= 1e-9)
+        if len(moved):
+            pos[moved, knee], pos[moved, ankle] = two_bone_ik(h_[moved], pos[moved, knee], swung[moved],
+                                                              lengths[knee], lengths[ankle])
+        if toe is not None:
+            pos[:, toe] = _place_toe(pos[:, ankle], targets[:, 1], pos[:, toe] - positions[:, ankle], lengths[toe],
+                                     floor.get("toe", -np.inf))
+    return pos
+
+
+def _turn(v, cos, sin):
+    """Rotate ground-plane vectors (F, J, 2) ``(x, z)`` about +Y per frame (as ``preprocess._rotate_yaw``)."""
+    c, s_ = cos[:, None], sin[:, None]
+    return np.stack([c * v[..., 0] + s_ * v[..., 1], c * v[..., 1] - s_ * v[..., 0]], axis=-1)
+
+
+def foot_slides(positions: npt.NDArray[np.float64], joint_names: Sequence[str], heading: npt.NDArray[np.float64],
+                floor: Mapping[str, float], height: float = 0.03) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """How a clip's own feet slide, per step, in the walker's frame, and how much they are down.
+
+    Parameters
+    ----------
+    positions : ndarray, shape (n_frames, n_joints, 3)
+        World positions (a clip's own world: its feet slide only as much as the capture did).
+    joint_names : sequence of str
+    heading : ndarray, shape (n_frames,)
+        The walker's heading per frame (radians; :class:`~motionviewer.core.preprocess.RootTrajectory`).
+    floor : dict
+        The clip's own floor (:func:`motionviewer.core.metrics.floor_heights`).
+    height : float
+
+    Returns
+    -------
+    dict
+        ``{side: (slides (n_frames - 1, n_foot_joints, 2) in the walker's frame, weights (n_frames - 1,))}``:
+        the foot joints' ground-plane steps and the foot's nearness-to-the-floor weight per step.
+    """
+    pos = np.asarray(positions, dtype=float)
+    names = list(joint_names)
+    cos, sin = np.cos(heading[:-1]), np.sin(heading[:-1])
+    out = {}
+    for side in SIDES:
+        js = [(j, k) for k in ("ankle", "toe") if (j := _idx(names, f"{side}_{k}")) is not None]
+        if not js:
+            continue
+        p = pos[:, [j for j, _ in js]]
+        above = np.min([p[:, i, 1] - floor.get(k, p[:, i, 1].min()) for i, (_, k) in enumerate(js)], axis=0)
+        w = _floor_weight(0.5 * (above[1:] + above[:-1]), height)
+        out[side] = (_turn(np.diff(p[..., [0, 2]], axis=0), cos, -sin), w)
+    return out
+
+
+def blend_slides(slides_a: Mapping[str, tuple[np.ndarray, np.ndarray]], slides_b: Mapping[str, tuple[np.ndarray, np.ndarray]],
+                 alpha: float, heading: npt.NDArray[np.float64], eps: float = 1e-3) -> dict[str, np.ndarray]:
+    """The slide a result's planted feet should have: A's and B's own, each as much as its foot is down.
+
+    Per step, ``((1 - alpha) w_A s_A + alpha w_B s_B) / ((1 - alpha) w_A + alpha w_B)`` (``w`` the
+    nearness-to-the-floor weights plus ``eps``, so a step where neither foot is down takes the plain
+    blend): where A's foot stands and B's swings (two walks' stances never quite coincide), the
+    result's foot follows A's, which barely moves, rather than half of B's swing. At ``alpha = 0``
+    it is A's own slide, so the clean-up leaves A as it is; at 1, B's own (B's feet slide as its
+    capture did, no more).
+
+    Parameters
+    ----------
+    slides_a, slides_b : dict
+        :func:`foot_slides` of A and of B in A's timing, per side.
+    alpha : float
+    heading : ndarray, shape (n_frames,)
+        The result's heading (A's), to turn the slides into the world.
+
+    Returns
+    -------
+    dict
+        ``{side: (n_frames - 1, n_foot_joints, 2)}`` world slides, for :func:`plant_feet`.
+    """
+    cos, sin = np.cos(heading[:-1]), np.sin(heading[:-1])
+    out = {}
+    for side, (sa, wa) in slides_a.items():
+        if side not in slides_b:
+            continue
+        sb, wb = slides_b[side]
+        ca = (1.0 - alpha) * (wa + eps)
+        cb = alpha * (wb + eps)
+        g = (ca[:, None, None] * sa + cb[:, None, None] * sb) / (ca + cb)[:, None, None]
+        out[side] = _turn(g, cos, sin)
+    return out

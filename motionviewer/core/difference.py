@@ -36,6 +36,7 @@ the energy of their sum and no single component means anything on its own;
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -43,12 +44,19 @@ import numpy as np
 import numpy.typing as npt
 
 from motionviewer.core.decomposition import BasicMotions, decompose_levels
+from motionviewer.core.lite import gaussian_filter1d
 from motionviewer.core.params import parse_carry
 
-__all__ = ["ROOT_WEIGHT", "CANCEL_LIMIT", "style_rep", "rebuild_rep", "StyleDifference", "parse_carry"]
+__all__ = ["ROOT_WEIGHT", "CANCEL_LIMIT", "WEIGHT_SMOOTH", "style_rep", "rebuild_rep", "StyleDifference", "parse_carry"]
 
 #: weight of the root's group (height and step) inside the decomposition, see the module docstring
 ROOT_WEIGHT = 10.0
+#: Gaussian width (frames at 30 fps) of the low-pass on the style's weight curves. B in A's timing
+#: carries B's capture noise and the warp's stair steps (B's own jitter is up to 2.3x A's on the
+#: Bandai walks), which the difference would otherwise hand on to the result; a Gaussian of one
+#: frame at 30 fps passes the gait (its stride at about 1 Hz and harmonics to 5 Hz) and stops the
+#: frame-to-frame shake. Applied to ``W``, so ``W C`` is still what the result adds.
+WEIGHT_SMOOTH = 1.0
 #: sum of the components' energies over the energy of their sum above which they cancel
 CANCEL_LIMIT = 3.0
 
@@ -150,7 +158,7 @@ class StyleDifference:
 
     @classmethod
     def build(cls, rep_a: npt.NDArray[np.float64], rep_b: npt.NDArray[np.float64], levels: int, k: int, f: float,
-              **options: object) -> "StyleDifference":
+              smooth: float = 0.0, **options: object) -> "StyleDifference":
         """Decompose ``rep_b - rep_a`` into ``levels`` basic motions of ``k`` components at sparsity ``f``.
 
         Parameters
@@ -159,6 +167,8 @@ class StyleDifference:
             :func:`style_rep` of A and of B in A's timing.
         levels, k : int
         f : float
+        smooth : float
+            Gaussian width (frames) the weight curves are low-passed with; 0 keeps them as solved.
         **options
             Passed to :func:`~motionviewer.core.decomposition.decompose_levels` (thresholding,
             solver...).
@@ -169,6 +179,10 @@ class StyleDifference:
         if scale < 1e-12:
             scale = 1.0  # identical clips: every level is zero, every alpha gives A
         bm = decompose_levels(D / scale, levels, k, f, **options)
+        if smooth > 0:
+            # the weight curves low-passed (a Gaussian of ``smooth`` frames): see WEIGHT_SMOOTH
+            bm = BasicMotions([dataclasses.replace(d, W=gaussian_filter1d(d.W, smooth, axis=0)) for d in bm.levels],
+                              bm.residual, bm.energy_share)
         parts = [scale * d.reconstruct() for d in bm.levels]
         return cls(rep_a, D, bm, scale, parts)
 

@@ -38,9 +38,11 @@ import numpy as np
 from motionviewer.core import dtw as dtw_mod
 from motionviewer.core.blas import limit_blas_threads  # re-exported: its home before core.blas
 from motionviewer.core.decomposition import BasicMotions, decompose_levels, svd_bound
-from motionviewer.core.difference import CANCEL_LIMIT, StyleDifference, rebuild_rep, style_rep
+from motionviewer.core.difference import CANCEL_LIMIT, WEIGHT_SMOOTH, StyleDifference, rebuild_rep, style_rep
 from motionviewer.core.errors import MotionViewerError
-from motionviewer.core.contacts import blend_contacts, detect_contacts, lock_feet, plant_references
+from motionviewer.core.contacts import (
+    blend_contacts, blend_slides, detect_contacts, foot_slides, lock_feet, plant_feet, plant_references,
+)
 from motionviewer.core.metrics import (
     bone_error_mm, displacement_mm, floor_heights, floor_penetration_mm, foot_skate_mm, jitter_mm, pose_distance_mm,
     rmse_mm, skating_mm,
@@ -68,13 +70,6 @@ log = logging.getLogger(__name__)
 #: both-feet alignment then the default): 2 frames kept the most style (9 pairs with every feature
 #: monotone and >= 0.8 of the gap; 4 frames: 7, 6 frames: 4)
 WARP_SMOOTH_FRAMES = 2
-
-
-#: how ``feet="lock"`` plants (:func:`motionviewer.core.contacts.lock_feet`): every frame where a
-#: foot joint is within the skating measure's height scale of the floor (3 cm: the height at which
-#: :func:`~motionviewer.core.metrics.skating_mm` stops counting a foot) is planted, and one contact
-#: may move the foot up to 12 cm (a blended stance spans both clips' stances)
-PLANT = {"low": 0.03, "max_shift": 0.12}
 
 
 def _ratio(rmse, bound) -> float:
@@ -353,7 +348,8 @@ class Session:
         rep_a = style_rep(prep.local_a, trajectory_steps(prep.traj_a), prep.parents, prep.lengths)
         rep_b = style_rep(dtw_mod.warp(prep.local_b, idx), trajectory_steps(prep.traj_b.resampled(idx)), prep.parents,
                           prep.lengths)
-        sd = StyleDifference.build(rep_a, rep_b, params.levels, params.k, params.f, thresholding=params.thresholding,
+        sd = StyleDifference.build(rep_a, rep_b, params.levels, params.k, params.f,
+                                   smooth=WEIGHT_SMOOTH * params.fps / 30.0, thresholding=params.thresholding,
                                    weights=params.weights, solver=params.solver, step=params.step, init=params.init,
                                    max_iter=params.max_iter, tol=params.tol)
         elapsed = (time.perf_counter() - t0) * 1e3
@@ -547,8 +543,12 @@ class Session:
         if feet is not None:
             floor, ca, cb, refs = feet
             contacts = blend_contacts(ca, cb, params.alpha)
-            after = lock_feet(after, prep.joint_names, prep.lengths, contacts, floor, refs, plant=params.feet == "lock",
-                              **(PLANT if params.feet == "lock" else {}), follow=1.0 - params.alpha)
+            if params.feet == "lock":
+                sa, sb = self._slides(params, prep)
+                after = plant_feet(after, prep.joint_names, prep.lengths, floor,
+                                   blend_slides(sa, sb, params.alpha, prep.traj_a.heading))
+            else:
+                after = lock_feet(after, prep.joint_names, prep.lengths, contacts, floor, refs, plant=False)
         timings["feet"] = (time.perf_counter() - t0) * 1e3
         t0 = time.perf_counter()
         metrics = self._result_metrics(params, prep, bl, before, restored, after, contacts)
@@ -574,6 +574,21 @@ class Session:
         if not ab:
             return None
         return style_block(ab[0], ab[1], features_of_positions(positions, prep.joint_names, params.fps))
+
+    def _slides(self, params: Params, prep: Prepared):
+        """:func:`~motionviewer.core.contacts.foot_slides` of A and of B in A's timing (cached with the preparation)."""
+        key = params._prep_key() + ("slides",)
+        with self._lock:
+            if key in self._feet:
+                return self._feet[key]
+        names = prep.joint_names
+        idx = dtw_mod.smooth_index(prep.alignment.index_b, WARP_SMOOTH_FRAMES)
+        sa = foot_slides(prep.a.positions, names, prep.traj_a.heading, floor_heights(prep.a.positions, names))
+        # B's feet in B's own world at the warped times: they slide only as much as B's capture does
+        sb = foot_slides(dtw_mod.warp(prep.b.positions, idx), names, prep.traj_b.resampled(idx).heading,
+                         floor_heights(prep.b.positions, names))
+        with self._lock:
+            return self._feet.setdefault(key, (sa, sb))
 
     def _skating_ab(self, params: Params, prep: Prepared) -> tuple[float, float]:
         """:func:`~motionviewer.core.metrics.skating_mm` of A and of B (its own motion and floor), cached."""
