@@ -9,4 +9,6 @@ from setuptools import Extension, setup
 setup(ext_modules=[Extension("motionviewer.core._dtw", ["motionviewer/core/_dtw.c"], optional=True,
                              extra_compile_args=["-O3"]),
                    Extension("motionviewer.core._sparse", ["motionviewer/core/_sparse.c"], optional=True,
+                             extra_compile_args=["-O3"]),
+                   Extension("motionviewer.core._plant", ["motionviewer/core/_plant.c"], optional=True,
                              extra_compile_args=["-O3"])])

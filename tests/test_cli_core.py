@@ -31,10 +31,10 @@ def test_info_json(capsys, bandai_normal, cmu_happy):
 
 def test_synth_json_and_outputs(capsys, tmp_path, bandai_normal, bandai_old):
     out = tmp_path / "walk.npz"
-    d = run_json(capsys, "synth", str(bandai_normal), str(bandai_old), "-k", "8", "-f", "0.2", "--alpha", "0.3",
+    d = run_json(capsys, "synth", str(bandai_normal), str(bandai_old), "-k", "8", "-f", "0.2", "--levels", "1", "--alpha", "0.3",
                  "--out", str(out))
     assert SYNTH_KEYS <= set(d)
-    assert d["params"]["k"] == 8 and d["params"]["f"] == 0.2 and d["params"]["alpha"] == 0.3
+    assert d["params"]["k"] == 8 and d["params"]["f"] == 0.2 and d["params"]["levels"] == 1 and d["params"]["alpha"] == 0.3
     assert d["ratio_to_svd_bound"] >= 1 and d["bone_error_after_mm"] < 1e-6
     assert set(d["timings_ms"]) >= {"load", "prepare", "decompose", "blend", "restore", "total"}
     with np.load(out) as z:

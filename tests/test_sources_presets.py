@@ -103,7 +103,7 @@ def test_the_presets_file_has_the_papers_experiment_and_valid_entries():
     ("[presets.x]\na = 'demo:neutral'\nb = 'demo:old'\nlevels = 2\nlevel = 3\n", ["level (the exchanged basic motion) must be in [1, 2]", "raise --levels"]),
     ("[presets.x]\na = 'demo:neutral'\nb = 'demo:old'\nspeed = 2\n", ["unknown parameters speed", "the parameters are mode, alpha"]),
     ("[presets.x\n", ["not valid TOML"]),
-    ("[presets.x]\na = 'demo:neutral'\nb = 'demo:old'\nsynthesis = 'magic'\n", ["synthesis must be one of delta"]),
+    ("[presets.x]\na = 'demo:neutral'\nb = 'demo:old'\nsynthesis = 'magic'\n", ["synthesis must be one of difference"]),
 ])
 def test_bad_presets_files_are_clear_errors(tmp_path, text, words):
     path = tmp_path / "demos.toml"

@@ -71,7 +71,8 @@ def test_fps_resamples_the_timeline(result):
 def test_panels_and_captions(result):
     motions, captions = synthesis_panels(result)
     assert [m.n_frames for m in motions] == [result.prepared.n_frames] * 3
-    assert "alpha=0.5" in captions[2] and "k=10" in captions[2] and "f=0.1" in captions[2]
+    p = result.params
+    assert "alpha=0.5" in captions[2] and f"k={p.k}" in captions[2] and f"f={p.f:g}" in captions[2]
     assert short_names("dataset-1_walk_normal_001", "dataset-1_walk_old_001") == ("normal_001", "old_001")
     _, own = synthesis_panels(result, b_timing="own")
     assert "timing" not in own[1]
@@ -128,7 +129,9 @@ def test_caption_names_the_synthesis_and_feet():
     from motionviewer.core.pipeline import Params
     from motionviewer.export.video import params_caption
 
-    assert params_caption(Params()).endswith(" interpolate")
+    assert params_caption(Params()).endswith(" difference")
+    assert params_caption(Params(carry="1,2")).endswith(" difference carry=1,2")
+    assert params_caption(Params(synthesis="interpolate", feet="floor")).endswith(" interpolate feet=floor")
     assert params_caption(Params(synthesis="paper", feet="off")).endswith(" paper feet=off")
 
 

@@ -239,7 +239,7 @@ def test_undo_and_redo_of_parameter_changes(model):
     model.update(k=8)
     model.update(mode="exchange")
     assert model.undo() and model.params.mode == "blend" and model.params.k == 8
-    assert model.undo() and model.params.k == 10 and model.params.alpha == 0.7
+    assert model.undo() and model.params.k == start.k and model.params.alpha == 0.7
     assert model.undo() and model.params == start  # the whole drag is one step
     assert not model.can_undo and model.can_redo
     assert model.result.params == start  # what is shown follows

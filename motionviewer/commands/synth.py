@@ -59,10 +59,33 @@ def print_metrics(rec: Mapping[str, Any], out: TextIO | None = None) -> None:
         shares = [f"{k} {v:.2f}" for k, v in style["gap_share"].items() if v is not None]
         print("  style (share of the A->B gap)  " + (", ".join(shares) if shares else "A and B do not differ clearly"),
               file=out)
+    if rec.get("skating_mm") is not None:
+        print(f"  skating          {rec['skating_mm']:.2f} mm/frame near the floor (clip A {rec['skating_a_mm']:.2f}, "
+              f"clip B {rec['skating_b_mm']:.2f}; speed weighted by nearness to the floor, at 30 fps)", file=out)
+    print_style_components(rec.get("style_components"), out)
     print(f"  DTW cost         {rec['dtw_cost']:.4g}", file=out)
     print(f"  iterations       {rec['n_iter']} ({'converged' if rec['converged'] else 'hit the cap'})", file=out)
     t = rec["timings_ms"]
     print("  timings (ms)     " + ", ".join(f"{k} {v:.1f}" for k, v in t.items()), file=out)
+
+
+def print_style_components(sc: Mapping[str, Any] | None, out: TextIO | None = None, most: int = 4) -> None:
+    """One line per basic motion of the style (``style_components``; the difference synthesis only)."""
+    out = sys.stdout if out is None else out
+    if not sc:
+        return
+    carried = sc["carried"]
+    said = "all" if len(carried) == len(sc["levels"]) else (", ".join(map(str, carried)) or "none")
+    print(f"  style's basic motions  {100 * sc['captured']:.1f}% of the A->B difference in {len(sc['levels'])}; "
+          f"carried: {said} ({100 * sc['captured_carried']:.1f}%)", file=out)
+    for lv in sc["levels"]:
+        moved = sorted(((v, k) for k, v in lv["feature_shares"].items() if v is not None), key=lambda x: -abs(x[0]))
+        feats = ", ".join(f"{k} {v:.2f}" for v, k in moved[:most]) or "no clear gait feature"
+        mark = "*" if lv["level"] in carried else " "
+        print(f"   {mark}{lv['level']:>2d} {100 * lv['energy_share']:5.1f}%  {feats}  |  {len(lv['components'])} "
+              f"components on {', '.join(lv['joints']) or 'no joint'}", file=out)
+    if sc.get("note"):
+        print(f"  note             {sc['note']}", file=out)
 
 
 def run(args: argparse.Namespace) -> int:

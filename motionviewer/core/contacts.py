@@ -29,7 +29,7 @@ from motionviewer.core.lite import binary_closing, binary_opening  # scipy.ndima
 
 __all__ = ["detect_contacts", "blend_contacts", "contact_correction", "plant_references", "lock_feet", "two_bone_ik",
            "SIDES", "FootReference", "plant_corrections", "plant_feet", "foot_slides", "blend_slides", "PLANT_HOLD", "PLANT_FADE",
-           "PLANT_SMOOTH"]
+           "PLANT_SMOOTH", "PLANT_MOST", "solve_pentadiagonal"]
 
 SIDES = ("l", "r")
 
@@ -379,8 +379,10 @@ def two_bone_ik(hip: npt.NDArray[np.float64], knee: npt.NDArray[np.float64], tar
 PLANT_HOLD = 1000.0
 #: weight of the correction's curvature (second difference) against the slide and the fade
 PLANT_SMOOTH = 1.0
+#: the largest ground-plane move of a planted foot joint (metres)
+PLANT_MOST = 0.05
 #: frames over which a correction fades back to nothing in the air: ``sqrt(1 / data weight)``
-PLANT_FADE = 10.0
+PLANT_FADE = 5.0
 
 
 def _floor_weight(h, height):
@@ -421,7 +423,6 @@ def plant_corrections(paths: npt.NDArray[np.float64], heights: npt.NDArray[np.fl
     ndarray, shape like ``paths``
         ``y``: add it to the paths.
     """
-    from scipy.linalg import solve_banded  # scipy.linalg is loaded by the decomposition anyway
 
     r = np.asarray(paths, dtype=float)
     F = r.shape[0]
@@ -429,27 +430,17 @@ def plant_corrections(paths: npt.NDArray[np.float64], heights: npt.NDArray[np.fl
         return np.zeros_like(r)
     h = np.asarray(heights, dtype=float)
     hold = PLANT_HOLD * _floor_weight(0.5 * (h[1:] + h[:-1]), height)  # one weight per step, like the measure's
-    # the normal equations (I / FADE^2 + D1' diag(hold) D1 + D2' D2) y = -D1' diag(hold) D1 r, in
-    # banded form: D1 the first difference (the slide), D2 the second (the correction's curvature:
-    # a first-difference penalty let the correction kink where the hold begins, which is jitter)
-    ab = np.zeros((5, F))
-    ab[2] = 1.0 / PLANT_FADE ** 2
-    ab[2, :-1] += hold
-    ab[2, 1:] += hold
-    ab[1, 1:] -= hold  # upper diagonal (row 1 of the banded layout holds offset +1)
-    ab[3, :-1] -= hold
-    coef = (1.0, -2.0, 1.0)
-    for p_ in range(3):
-        for q in range(3):
-            k = q - p_
-            if k < 0:
-                continue
-            cp = PLANT_SMOOTH * coef[p_] * coef[q]
-            # rows r = 0..F-3 touch (r + p, r + q)
-            i = np.arange(F - 2) + p_
-            np.add.at(ab[2 - k], i + k, cp)
-            if k > 0:
-                np.add.at(ab[2 + k], i, cp)
+    # the normal equations (I / FADE^2 + D1' diag(hold) D1 + SMOOTH D2' D2) y = -D1' diag(hold) (D1 r - target):
+    # D1 the first difference (the slide), D2 the second (the correction's curvature: a
+    # first-difference penalty let the correction kink where the hold begins, which is jitter)
+    d0 = np.full(F, 1.0 / PLANT_FADE ** 2)
+    d0[:-1] += hold
+    d0[1:] += hold
+    o1 = -hold.copy()
+    sm = PLANT_SMOOTH
+    d0 += sm * np.convolve(np.ones(F - 2), [1.0, 4.0, 1.0])  # D2' D2: 1, 5, 6, ..., 6, 5, 1
+    o1 += sm * np.convolve(np.ones(F - 2), [-2.0, -2.0])      # -2, -4, ..., -4, -2
+    o2 = np.full(F - 2, sm)
     dr = np.diff(r.reshape(F, -1), axis=0)  # (F-1, J*2)
     if target is not None:
         dr = dr - np.asarray(target, dtype=float).reshape(F - 1, -1)
@@ -457,7 +448,70 @@ def plant_corrections(paths: npt.NDArray[np.float64], heights: npt.NDArray[np.fl
     b = np.zeros((F, v.shape[1]))
     b[:-1] += v
     b[1:] -= v
-    return solve_banded((2, 2), ab, b).reshape(r.shape)
+    return solve_pentadiagonal(d0, o1, o2, b).reshape(r.shape)
+
+
+
+def solve_pentadiagonal(d0: npt.NDArray[np.float64], o1: npt.NDArray[np.float64], o2: npt.NDArray[np.float64],
+                        b: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+    """Solve ``A x = b`` for a symmetric positive-definite pentadiagonal ``A`` (LDL^T, no pivoting).
+
+    Parameters
+    ----------
+    d0 : ndarray, shape (n,)
+        The diagonal.
+    o1 : ndarray, shape (n - 1,)
+        The first off-diagonal (``A[i, i + 1]``).
+    o2 : ndarray, shape (n - 2,)
+        The second (``A[i, i + 2]``).
+    b : ndarray, shape (n, r)
+
+    Returns
+    -------
+    ndarray, shape (n, r)
+
+    Notes
+    -----
+    The compiled kernel (``core/_plant.c``) where it was built; else the same factorisation one
+    frame at a time in Python (a few ms for a few hundred frames, the same result).
+    """
+    n = len(d0)
+    x = np.array(b, dtype=np.float64, order="C")
+    if x.ndim == 1:
+        x = x[:, None]
+    D, l1, l2 = np.empty(n), np.empty(max(n - 1, 1)), np.empty(max(n - 2, 1))
+    d0c, o1c, o2c = (np.ascontiguousarray(a, dtype=np.float64) for a in (d0, o1, o2))
+    kernel = _plant_kernel()
+    if kernel is not None:
+        kernel.penta(d0c, o1c if n > 1 else np.zeros(1), o2c if n > 2 else np.zeros(1), x, D, l1, l2, n, x.shape[1])
+        return x.reshape(np.shape(b))
+    return _penta_python(d0c, o1c, o2c, x, D, l1, l2).reshape(np.shape(b))
+
+
+def _plant_kernel():
+    try:
+        from motionviewer.core import _plant
+    except ImportError:
+        return None
+    return _plant
+
+
+def _penta_python(d0c, o1c, o2c, x, D, l1, l2):
+    """The kernel's factorisation and solve, one frame at a time (the path without a compiler)."""
+    n = len(d0c)
+    for j in range(n):
+        dj = d0c[j] - (l1[j - 1] ** 2 * D[j - 1] if j >= 1 else 0.0) - (l2[j - 2] ** 2 * D[j - 2] if j >= 2 else 0.0)
+        D[j] = dj
+        if j + 1 < n:
+            l1[j] = (o1c[j] - (l2[j - 1] * l1[j - 1] * D[j - 1] if j >= 1 else 0.0)) / dj
+        if j + 2 < n:
+            l2[j] = o2c[j] / dj
+    for i in range(1, n):
+        x[i] -= l1[i - 1] * x[i - 1] + (l2[i - 2] * x[i - 2] if i >= 2 else 0.0)
+    x /= D[:, None]
+    for i in range(n - 2, -1, -1):
+        x[i] -= l1[i] * x[i + 1] + (l2[i] * x[i + 2] if i + 2 < n else 0.0)
+    return x
 
 
 def plant_feet(positions: npt.NDArray[np.float64], joint_names: Sequence[str], lengths: npt.NDArray[np.float64],
@@ -498,12 +552,18 @@ def plant_feet(positions: npt.NDArray[np.float64], joint_names: Sequence[str], l
         targets = pos[:, js].copy()
         target = None if slides is None else slides.get(side)
         if target is not None:
-            # where the result's foot already slides less than the target, it is left as it is:
-            # the target is a most, not a motion to add
+            # the target is a speed limit, not a motion to add: a step that slides more than A's
+            # and B's own is slowed to it in its own direction (B's slide turned into A's frame
+            # has another direction, and followed it pushed the stance feet sideways: the step
+            # width of CMU 142_08 vs 142_09 went to -1.9 of its gap), one that slides less is left
             dr = np.diff(pos[:, js][..., [0, 2]], axis=0)
-            less = np.linalg.norm(dr, axis=-1) <= np.linalg.norm(target, axis=-1)
-            target = np.where(less[..., None], dr, target)
-        targets[..., [0, 2]] += plant_corrections(pos[:, js][..., [0, 2]], above, height, target)
+            n = np.linalg.norm(dr, axis=-1, keepdims=True)
+            target = dr * np.minimum(1.0, np.linalg.norm(target, axis=-1, keepdims=True) / np.maximum(n, 1e-12))
+        y = plant_corrections(pos[:, js][..., [0, 2]], above, height, target)
+        # a foot is moved at most PLANT_MOST: a clip whose foot never leaves the floor in its own
+        # world (CMU 142_09's left foot) would otherwise drag the result's stance foot 20 cm
+        n = np.linalg.norm(y, axis=-1, keepdims=True)
+        targets[..., [0, 2]] += y * np.minimum(1.0, PLANT_MOST / np.maximum(n, 1e-12))
         for i, k in enumerate(kinds):
             targets[:, i, 1] = np.maximum(targets[:, i, 1], floor.get(k, -np.inf))
         # the leg swings about the hip toward the target, keeping the hip-to-ankle distance (so the

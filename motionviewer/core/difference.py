@@ -53,10 +53,13 @@ __all__ = ["ROOT_WEIGHT", "CANCEL_LIMIT", "WEIGHT_SMOOTH", "style_rep", "rebuild
 ROOT_WEIGHT = 10.0
 #: Gaussian width (frames at 30 fps) of the low-pass on the style's weight curves. B in A's timing
 #: carries B's capture noise and the warp's stair steps (B's own jitter is up to 2.3x A's on the
-#: Bandai walks), which the difference would otherwise hand on to the result; a Gaussian of one
-#: frame at 30 fps passes the gait (its stride at about 1 Hz and harmonics to 5 Hz) and stops the
-#: frame-to-frame shake. Applied to ``W``, so ``W C`` is still what the result adds.
-WEIGHT_SMOOTH = 1.0
+#: Bandai walks), which the difference would otherwise hand on to the result (1.7-1.8x A's jitter
+#: unsmoothed, on Bandai normal vs angry). A Gaussian of 0.75 frame at 30 fps (its gain is 0.5 at
+#: 7.5 Hz) passes the gait, a stride at about 1 Hz with harmonics to 5 Hz, and stops most of the
+#: frame-to-frame shake: measured over the 13 benchmark pairs, 1 frame kept jitter at 1.23x A's
+#: but cost the knees' ranges (6 pairs under 0.8 of their gap), 0.5 frame 1.41x, 0.75 frame 1.31x.
+#: Applied to ``W``, so ``W C`` is still what the result adds.
+WEIGHT_SMOOTH = 0.75
 #: sum of the components' energies over the energy of their sum above which they cancel
 CANCEL_LIMIT = 3.0
 
@@ -131,6 +134,61 @@ def rebuild_rep(rep: npt.NDArray[np.float64], parents: Sequence[int], lengths: n
     return build_from_directions(root_pos, d, parents, lengths), rw[:, [0, 2]]
 
 
+#: share of a level's input energy a non-cancelling fit may leave beyond the best fit's
+CANCEL_SLACK = 0.05
+#: initialisations tried for a level whose components cancel (the decomposition's own choices)
+_INITS = ("best", "greedy", "greedy-dense")
+
+
+def _cancel(d) -> float:
+    """Sum of one level's component energies over the energy of their sum."""
+    parts = float(np.sum(np.sum(d.W ** 2, axis=0) * np.sum(d.C ** 2, axis=1)))
+    R = d.reconstruct()
+    total = float(np.einsum("ij,ij->", R, R))
+    return parts / total if total > 1e-300 else 1.0
+
+
+def _levels(X, levels, k, f, options, smooth=0.0) -> BasicMotions:
+    """The chain of basic motions, each level's fit taken among equally good ones that does not cancel.
+
+    An unregularised sparse fit is free to write a small difference as the sum of large opposite
+    components (their weight curves nearly collinear): the residual is a hair smaller, and each
+    component alone means nothing (measured: up to 60x the energy of their sum at k = 3). Where a
+    level's components cancel (:data:`CANCEL_LIMIT`), the decomposition's other initialisations
+    are tried, and fewer components, and a fit that does not cancel is kept if it leaves at most :data:`CANCEL_SLACK` more
+    of the level's input than the best fit (measured on Bandai normal vs tired, k = 3, f = 0.4: the
+    best fit's components summed to 18x the energy of their sum; the dense-start fit, 1.0x, left
+    2.4% more, which the next levels take up).
+    """
+    R = np.asarray(X, dtype=float)
+    total = float(np.einsum("ij,ij->", R, R))
+    out, shares = [], []
+    init = options.pop("init", "best") if "init" in options else "best"
+    def fit(kk, i):
+        d = decompose_levels(R, 1, kk, f, init=i, **options).levels[0]
+        W = gaussian_filter1d(d.W, smooth, axis=0) if smooth > 0 else d.W
+        if kk < k:  # fewer components, the rest left unused (k is the most a level may use)
+            W = np.hstack([W, np.zeros((W.shape[0], k - kk))])
+            d = dataclasses.replace(d, C=np.vstack([d.C, np.zeros((k - kk, d.C.shape[1]))]))
+        return dataclasses.replace(d, W=W)
+
+    for _ in range(levels):
+        before = float(np.einsum("ij,ij->", R, R))
+        fits = [fit(k, init)]
+        if _cancel(fits[0]) > CANCEL_LIMIT:
+            fits += [fit(k, i) for i in _INITS if i != init] + [fit(kk, init) for kk in range(k - 1, 0, -1)]
+        left = [float(np.sum((R - d.reconstruct()) ** 2)) for d in fits]
+        best = min(left)
+        ok = [i for i, e in enumerate(left) if e <= best + CANCEL_SLACK * max(before, 1e-300)]
+        pick = min(ok, key=lambda i: (_cancel(fits[i]) > CANCEL_LIMIT, left[i]))
+        d = fits[pick]
+        R = R - d.reconstruct()
+        after = float(np.einsum("ij,ij->", R, R))
+        out.append(d)
+        shares.append((before - after) / total if total > 0 else 0.0)
+    return BasicMotions(out, R, np.array(shares))
+
+
 @dataclass(frozen=True, eq=False)
 class StyleDifference:
     """The A-to-B difference and its basic motions, with everything ``alpha`` does not change.
@@ -178,11 +236,9 @@ class StyleDifference:
         scale = float(np.sqrt(np.mean(D * D)))
         if scale < 1e-12:
             scale = 1.0  # identical clips: every level is zero, every alpha gives A
-        bm = decompose_levels(D / scale, levels, k, f, **options)
-        if smooth > 0:
-            # the weight curves low-passed (a Gaussian of ``smooth`` frames): see WEIGHT_SMOOTH
-            bm = BasicMotions([dataclasses.replace(d, W=gaussian_filter1d(d.W, smooth, axis=0)) for d in bm.levels],
-                              bm.residual, bm.energy_share)
+        # the weight curves are low-passed (a Gaussian of ``smooth`` frames, see WEIGHT_SMOOTH) level
+        # by level, so that each level fits what the smoothed ones before it left
+        bm = _levels(D / scale, levels, k, f, options, smooth)
         parts = [scale * d.reconstruct() for d in bm.levels]
         return cls(rep_a, D, bm, scale, parts)
 

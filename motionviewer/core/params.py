@@ -137,7 +137,7 @@ TABLE: tuple[Spec, ...] = (
     Spec("alpha", float, 0.5, "blend amount: 0 is clip A, 1 clip B's style in A's timing (in exchange mode: "
          "how far the chosen basic motion moves; 1 in exchange mode unless given)", "alpha", 0.0, 1.0,
          flags=("--alpha",), label="alpha", widget="slider"),
-    Spec("k", int, 3, "sparse components per basic motion (groups of bones moving together; re-runs the decomposition)", "decompose", 1, 100,
+    Spec("k", int, 4, "sparse components per basic motion (groups of bones moving together; re-runs the decomposition)", "decompose", 1, 100,
          flags=("-k",), label="k (components)", widget="spin"),
     Spec("f", float, 0.4, "sparsity: the fraction of the bones each component may move (re-runs the decomposition)", "decompose", 0.0, 1.0, flags=("-f",),
          label="f (sparsity)", widget="slider"),

@@ -444,6 +444,17 @@ class Session:
         # an exchange in the interpolate form: A plus the change of the exchanged basic motion
         return prep.X1 + bl.change(alpha), mean_alpha
 
+    def _carried_share(self, params: Params) -> float:
+        """How far toward B the carried part of the style goes, 0 to 1, for the feet: the share of the
+        difference's energy the carried levels reproduce over what all of them do (1 in the other
+        forms' blend, and for every level carried; 0 with none). The feet follow A's and B's own
+        slides in that proportion times alpha, so a result that carries nothing is A, feet included."""
+        if params.synthesis != "difference":
+            return 1.0 if params.mode == "blend" else 0.0
+        sd = self.style_difference(params)
+        whole = sd.captured()
+        return float(np.clip(sd.captured(params.carried) / whole, 0.0, 1.0)) if whole > 0 else 0.0
+
     def _carried(self, params: Params) -> tuple[np.ndarray, np.ndarray]:
         """A's style representation and the carried basic motions' sum, both (F1, 3N) (cached per blend)."""
         key = params._blend_key() + ("difference",)
@@ -542,11 +553,12 @@ class Session:
         contacts = None
         if feet is not None:
             floor, ca, cb, refs = feet
-            contacts = blend_contacts(ca, cb, params.alpha)
+            toward_b = params.alpha * self._carried_share(params)
+            contacts = blend_contacts(ca, cb, toward_b)
             if params.feet == "lock":
                 sa, sb = self._slides(params, prep)
                 after = plant_feet(after, prep.joint_names, prep.lengths, floor,
-                                   blend_slides(sa, sb, params.alpha, prep.traj_a.heading))
+                                   blend_slides(sa, sb, toward_b, prep.traj_a.heading))
             else:
                 after = lock_feet(after, prep.joint_names, prep.lengths, contacts, floor, refs, plant=False)
         timings["feet"] = (time.perf_counter() - t0) * 1e3

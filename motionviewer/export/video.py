@@ -81,8 +81,8 @@ def parse_size(text: str) -> tuple[int, int]:
 
 
 def params_caption(params: Params) -> str:
-    """One line naming the parameters that shaped a result, e.g. ``blend alpha=0.5 k=10 f=0.1 interpolate``
-    (the feet named where they are not the default, kept above the floor)."""
+    """One line naming the parameters that shaped a result, e.g. ``blend alpha=0.5 k=4 f=0.4 m=7 difference``
+    (the feet named where they are not the default, planted; the carried basic motions where not all)."""
     p = params
     head = f"{p.mode} alpha={p.alpha:g}"
     if p.mode == "exchange":
@@ -91,7 +91,9 @@ def params_caption(params: Params) -> str:
     if p.reading != "consistent":
         tail += f" {p.reading}"
     # every output names the form of the result and what was done to the feet
-    tail += f" {getattr(p, 'synthesis', 'paper')}" + ("" if getattr(p, "feet", "off") == "floor" else f" feet={p.feet}")
+    tail += f" {getattr(p, 'synthesis', 'paper')}" + ("" if getattr(p, "feet", "off") == "lock" else f" feet={p.feet}")
+    if getattr(p, "carry", "all") != "all" and p.mode == "blend":
+        tail += f" carry={p.carry}"
     return head + tail
 
 

@@ -48,7 +48,7 @@ from motionviewer.core.pipeline import Params, Session
 
 PAIRS = ((0, 0), (1, 2), (3, 4), (5, 6), (7, 8))
 # the paper's own exchange (reconstruction-only, left-ankle DTW with pinned ends, no foot locking)
-PAPER = Params(k=10, f=0.1, mode="exchange", synthesis="paper", feet="off", dtw_feature="height", dtw_open=False)
+PAPER = Params(k=10, f=0.1, levels=1, mode="exchange", synthesis="paper", feet="off", dtw_feature="height", dtw_open=False)
 
 
 def knee_flexion(positions, names, side="l"):

@@ -272,7 +272,7 @@ def bandai_session(bandai_normal, bandai_old):
 def test_alpha_ends(bandai_session):
     """The paper's reconstruction-only synthesis (eq. 5 as METHOD.md reads it)."""
     s = bandai_session
-    p = Params(alpha=0.0, synthesis="paper", feet="off")
+    p = Params(alpha=0.0, synthesis="paper", feet="off", k=10, f=0.1, levels=1)
     r0 = s.synthesize(p)
     bm1, bm2 = r0.basic_motions
     prep = r0.prepared
@@ -307,7 +307,7 @@ def test_identical_clips_every_alpha_same(bandai_normal):
 
 def test_literal_reading_and_exchange(bandai_session):
     s = bandai_session
-    paper = dict(synthesis="paper", feet="off")
+    paper = dict(synthesis="paper", feet="off", k=10, f=0.1, levels=1)
     lit = s.synthesize(Params(reading="literal", alpha=0.0, **paper))
     con = s.synthesize(Params(alpha=0.0, **paper))
     assert np.allclose(lit.motion.positions, con.motion.positions, atol=1e-9)  # alpha=0 agrees
@@ -338,7 +338,7 @@ def test_params_validation_states_range():
 
 def test_session_caches_and_metrics(bandai_session):
     s = bandai_session
-    p = Params(k=8, f=0.2)
+    p = Params(k=8, f=0.2, levels=1)  # rank 8 of 54: the SVD bound is not zero
     assert not s.has_decomposition(p)
     r = s.synthesize(p)
     assert s.has_decomposition(p.replace(alpha=0.9))

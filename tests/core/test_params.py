@@ -48,7 +48,7 @@ def test_the_tables_choices_are_the_methods_own():
     ({"levels": 3, "level": 0}, ["1 = the first", "[1, 3]", "got 0"]),
     ({"alpha": 1.5}, ["alpha must be in [0.0, 1.0]"]),
     ({"k": 101}, ["k must be in [1, 100]"]),
-    ({"synthesis": "magic"}, ["synthesis must be one of delta, paper, interpolate"]),
+    ({"synthesis": "magic"}, ["synthesis must be one of difference, interpolate, paper"]),
     ({"dtw_open": "yes"}, ["dtw_open must be true or false"]),
     ({"solver": "exact", "k": 20}, ["needs k <= 12"]),
 ])
@@ -101,11 +101,11 @@ def test_cli_options_are_made_from_the_table():
         assert any(a.dest == s.name for a in parser._actions), s.name
     text = " ".join(parser.format_help().split())
     assert "1 (the first, largest) to --levels" in text and "0-based" not in text
-    args = parser.parse_args(["--mode", "exchange", "--levels", "3", "--level", "3", "--synthesis", "delta",
+    args = parser.parse_args(["--mode", "exchange", "--levels", "3", "--level", "3", "--synthesis", "interpolate",
                               "--feet", "lock", "--no-dtw-open", "--dtw-feature", "feet"])
     p = params_from_args(args)
     assert (p.mode, p.alpha, p.level, p.level_index, p.synthesis, p.feet, p.dtw_open, p.dtw_feature) == \
-        ("exchange", 1.0, 3, 2, "delta", "lock", False, "feet")
+        ("exchange", 1.0, 3, 2, "interpolate", "lock", False, "feet")
     decompose_only = argparse.ArgumentParser()
     add_method_options(decompose_only, synthesis=False)
     dests = {a.dest for a in decompose_only._actions}

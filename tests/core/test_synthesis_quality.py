@@ -56,15 +56,15 @@ def test_alpha_zero_is_clip_a(bandai_measures, cmu_measures, limp_measure):
         assert m["rows"][0]["distance_to_a_mm"] <= 1.0, name
 
 
-def test_delta_form_alpha_zero_is_clip_a_too():
+def test_interpolate_baseline_alpha_zero_is_clip_a_too():
     s = Session(open_motion("demo:neutral"), open_motion("demo:old"))
-    r = s.synthesize(Params(synthesis="delta", alpha=0.0))
+    r = s.synthesize(Params(synthesis="interpolate", alpha=0.0))
     np.testing.assert_allclose(r.motion.positions, r.prepared.a.positions, atol=1e-6)
 
 
 def test_paper_reading_is_still_the_reconstruction():
     s = Session(open_motion("demo:neutral"), open_motion("demo:old"))
-    r = s.synthesize(Params(synthesis="paper", feet="off", alpha=0.0))
+    r = s.synthesize(Params(synthesis="paper", feet="off", alpha=0.0, k=10, f=0.1, levels=1))
     assert r.metrics["distance_to_a_mm"] > 5.0  # A's sparse reconstruction, as the paper writes it
     assert r.metrics["synthesis"] == "paper"
 
