@@ -187,7 +187,7 @@ def test_glb_whose_accessor_points_outside_is_refused(synth_glb, tmp_path):
     import struct
 
     doc, binary = parse_glb((synth_glb / "w.glb").read_bytes())
-    doc["accessors"][0]["count"] = 10 ** 9
+    doc["accessors"][0]["count"] = 900_000  # within the frame limit, beyond the view
     js = json.dumps(doc).encode()
     js += b" " * (-len(js) % 4)
     data = struct.pack("<4sII", b"glTF", 2, 28 + len(js) + len(binary)) + struct.pack("<I4s", len(js), b"JSON") + js

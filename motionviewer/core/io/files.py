@@ -15,18 +15,20 @@ import os
 import sys
 import re
 import stat
-from typing import Any
+from typing import Any, Callable
 
 from motionviewer.core.errors import MotionFormatError
 
 __all__ = ["read_file_bytes", "decode_text", "split_lines", "check_regular_file", "read_text_file",
            "load_json_file", "loads_json", "load_toml_file", "loads_toml", "memory_budget",
-           "MAX_DEPTH", "MAX_CONFIG_BYTES"]
+           "MAX_DEPTH", "MAX_CONFIG_BYTES", "HEAD_BYTES"]
 
 #: deepest nesting accepted in a JSON or TOML file; the files motionviewer writes are 3 deep
 MAX_DEPTH = 64
 #: size cap of the small configuration files (sidecars, mappings, presets, settings)
 MAX_CONFIG_BYTES = 16 * 2**20
+#: bytes of a file's start a reader may check before the rest is read (the NUL check of text files)
+HEAD_BYTES = 4096
 #: longest integer literal accepted in JSON (a 5,000-digit number is no parameter)
 MAX_INT_DIGITS = 30
 _LINE_END = re.compile(r"\r\n|\r|\n")
@@ -74,7 +76,8 @@ def _size(n) -> str:
     return str(n)
 
 
-def read_file_bytes(path: str | os.PathLike[str], kind: str = "motion", limit: int | None = None) -> bytes:
+def read_file_bytes(path: str | os.PathLike[str], kind: str = "motion", limit: int | None = None,
+                    check_head: Callable[[bytes], None] | None = None) -> bytes:
     """The bytes of a file, with every way of failing turned into a MotionFormatError.
 
     Parameters
@@ -84,11 +87,22 @@ def read_file_bytes(path: str | os.PathLike[str], kind: str = "motion", limit: i
         Format name for the messages ("BVH", "ASF" ...).
     limit : int, optional
         Largest size accepted, in bytes (checked from ``stat`` and while reading).
+    check_head : callable, optional
+        Called on the first :data:`HEAD_BYTES` bytes before the rest is read; the
+        :class:`MotionFormatError` it raises (a wrong magic number) is given the path, so a
+        1 GB file that is not of the kind is refused after 4 KiB, not read whole.
     """
     check_regular_file(path, kind, limit)
     try:
         with open(path, "rb") as fh:
-            data = fh.read() if limit is None else fh.read(limit + 1)
+            data = fh.read(HEAD_BYTES)
+            if check_head is not None:
+                try:
+                    check_head(data)
+                except MotionFormatError as exc:
+                    raise MotionFormatError(exc.message, path, exc.line, exc.expected) from None
+            if len(data) == HEAD_BYTES:
+                data += fh.read() if limit is None else fh.read(limit + 1 - len(data))
     except IsADirectoryError:
         raise MotionFormatError(f"is a directory, not a {kind} file", path) from None
     except PermissionError:
@@ -120,7 +134,7 @@ def decode_text(raw: bytes, path: str | os.PathLike[str] | None, kind: str = "BV
     MotionFormatError
         For binary data (a NUL byte in the first 4 KiB) or bytes that are not UTF-8, with the line.
     """
-    nul = raw.find(b"\x00", 0, 4096)
+    nul = raw.find(b"\x00", 0, HEAD_BYTES)
     if nul >= 0:
         line = raw[:nul].count(b"\n") + 1
         raise MotionFormatError(f"is a binary file (NUL byte at offset {nul}), not {kind} text", path, line, expected)

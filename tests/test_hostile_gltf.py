@@ -1,0 +1,255 @@
+"""Hostile inputs, part three (issue 22): the glTF reader. Every index, offset, stride, count,
+magnitude and the node graph is checked before a byte is decoded; each hostile file gives one
+line and exit 2 within seconds (a negative byteStride was a SIGSEGV, a cycle a hang)."""
+
+from __future__ import annotations
+
+import json
+import os
+import struct
+import subprocess
+import sys
+import tracemalloc
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from motionviewer.cli import main
+from motionviewer.core.errors import MotionFormatError
+from motionviewer.core.io import load_motion
+from motionviewer.core.io.gltf import MAX_JSON_BYTES, parse_glb
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def glb_bytes(doc, binary=b""):
+    js = json.dumps(doc).encode() if isinstance(doc, dict) else doc
+    js += b" " * (-len(js) % 4)
+    binary += b"\0" * (-len(binary) % 4)
+    out = struct.pack("<I4s", len(js), b"JSON") + js + struct.pack("<I4s", len(binary), b"BIN\0") + binary
+    return struct.pack("<4sII", b"glTF", 2, 12 + len(out)) + out
+
+
+def chain(n_joints=3, n_frames=4, extra_nodes=()):
+    """A skin of ``n_joints`` nodes in a chain, one rotation channel on the root: (doc, binary)."""
+    times = np.arange(n_frames, dtype=np.float32) / 30
+    quats = np.tile(np.array([0, 0, 0, 1], np.float32), (n_frames, 1))
+    binary = times.tobytes() + quats.tobytes()
+    nodes = [{"name": f"j{i}", "translation": [0.0, 0.1, 0.0], **({"children": [i + 1]} if i + 1 < n_joints else {})}
+             for i in range(n_joints)]
+    nodes += list(extra_nodes)
+    doc = {"asset": {"version": "2.0"}, "nodes": nodes, "skins": [{"joints": list(range(n_joints))}],
+           "accessors": [{"bufferView": 0, "componentType": 5126, "count": n_frames, "type": "SCALAR"},
+                         {"bufferView": 1, "componentType": 5126, "count": n_frames, "type": "VEC4"}],
+           "bufferViews": [{"buffer": 0, "byteOffset": 0, "byteLength": times.nbytes},
+                           {"buffer": 0, "byteOffset": times.nbytes, "byteLength": quats.nbytes}],
+           "buffers": [{"byteLength": len(binary)}],
+           "animations": [{"samplers": [{"input": 0, "output": 1, "interpolation": "LINEAR"}],
+                           "channels": [{"sampler": 0, "target": {"node": 0, "path": "rotation"}}]}]}
+    return doc, binary
+
+
+def write(tmp_path, doc, binary=b"", name="h.glb"):
+    p = tmp_path / name
+    p.write_bytes(glb_bytes(doc, binary))
+    return p
+
+
+def refused(path, fragment):
+    with pytest.raises(MotionFormatError) as exc:
+        load_motion(path)
+    text = str(exc.value)
+    assert "\n" not in text and str(path) in text and fragment in text, text
+    return text
+
+
+def test_the_builder_makes_a_readable_file(tmp_path):
+    m = load_motion(write(tmp_path, *chain()))
+    assert m.joint_names == ("j0", "j1", "j2") and m.parents == (-1, 0, 1) and m.n_frames == 4 and m.fps == 30
+    assert np.allclose(m.positions[0, 2], [0, 0.3, 0])
+
+
+def test_negative_byte_stride_is_one_line_not_a_segfault(tmp_path):
+    """The case that crashed `info` with SIGSEGV: a view of stride -4096 and 10^6 elements."""
+    doc, binary = chain()
+    doc["bufferViews"][0]["byteStride"] = -4096
+    doc["accessors"][0]["count"] = 10 ** 6
+    p = write(tmp_path, doc, binary)
+    r = subprocess.run([sys.executable, "-m", "motionviewer", "info", str(p)], capture_output=True, text=True,
+                       timeout=120, env={**os.environ, "PYTHONPATH": str(ROOT)})
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
+    assert "byteStride is -4096" in r.stderr
+
+
+@pytest.mark.parametrize("view,acc,fragment", [
+    ({"byteStride": 1}, {}, "byteStride is 1"),       # overlapping elements: 50 MB decoded as 1.7 GB
+    ({"byteStride": 2.5}, {}, "byteStride is 2.5"),
+    ({"byteStride": 4096}, {}, "byteStride is 4096"),
+    ({}, {"byteOffset": -4}, "byteOffset is -4"),      # read the neighbouring view
+    ({"byteOffset": -8}, {}, "byteOffset is -8"),
+    ({}, {"count": 0}, "count is 0"),
+    ({}, {"count": 5_000_000}, "count is 5000000"),    # beyond npz's frame limit
+    ({}, {"count": 5}, "outside its buffer view"),
+    ({"byteLength": 10 ** 9}, {}, "outside the binary chunk"),
+    ({"buffer": 1}, {}, "in buffer 1"),
+    ({}, {"bufferView": 9}, "bufferView is 9"),
+    ({}, {"bufferView": True}, "bufferView is True"),
+    ({}, {"componentType": [5126]}, "componentType is [5126]"),
+    ({}, {"type": "VEC3"}, "accessor 0 is 'VEC3'"),
+    ({}, {"sparse": {}}, "sparse"),
+])
+def test_every_accessor_field_is_checked_before_use(tmp_path, view, acc, fragment):
+    doc, binary = chain()
+    doc["bufferViews"][0].update(view)
+    doc["accessors"][0].update(acc)
+    refused(write(tmp_path, doc, binary), fragment)
+
+
+def test_a_cycle_of_non_joint_ancestors_is_refused_not_a_hang(tmp_path):
+    doc, binary = chain(extra_nodes=[{"name": "x", "children": [4]}, {"name": "y", "children": [3]}])
+    refused(write(tmp_path, doc, binary), "cycle of nodes")
+    doc, binary = chain()
+    doc["nodes"][2]["children"] = [0]  # the joints themselves
+    refused(write(tmp_path, doc, binary), "cycle of nodes")
+
+
+def test_node_graph_faults(tmp_path):
+    doc, binary = chain(extra_nodes=[{"name": "x", "children": [2]}])
+    refused(write(tmp_path, doc, binary), "node 2 is a child of node 3 and of node 1")
+    doc, binary = chain()
+    doc["nodes"][1]["children"] = [1]
+    refused(write(tmp_path, doc, binary), "node 1 is a child of node 1")
+    doc["nodes"][1]["children"] = [7]
+    refused(write(tmp_path, doc, binary), "a child of node 1 is 7")
+    doc, binary = chain()
+    doc["skins"][0]["joints"] = [0, 1, 2, 1]
+    refused(write(tmp_path, doc, binary), "lists node 1 twice")
+    doc["skins"][0]["joints"] = [0, "1"]
+    refused(write(tmp_path, doc, binary), "a skin joint is '1'")
+
+
+def test_a_deep_chain_listed_children_first_reads_in_linear_time(tmp_path):
+    """100,000 nodes in a chain, the last 1,000 (npz's joint limit) the skin's, listed children
+    first: the old depth sort walked every chain to the root (O(n^2), hours)."""
+    n_nodes, n_joints = 100_000, 1_000
+    doc, binary = chain(n_joints=1, n_frames=2)
+    doc["nodes"] = [{"name": f"n{i}", **({"children": [i + 1]} if i + 1 < n_nodes else {})} for i in range(n_nodes)]
+    first = n_nodes - n_joints
+    doc["skins"][0]["joints"] = list(range(n_nodes - 1, first - 1, -1))
+    doc["animations"][0]["channels"][0]["target"]["node"] = first
+    m = load_motion(write(tmp_path, doc, binary))
+    assert m.n_joints == n_joints and m.joint_names[0] == f"n{first}" and m.parents[1:4] == (0, 1, 2)
+
+
+def test_joint_limits_are_npz_s(tmp_path):
+    doc, binary = chain()
+    doc["skins"][0]["joints"] = list(range(100_000))
+    refused(write(tmp_path, doc, binary), "the skin has 100000 joints")
+
+
+@pytest.mark.parametrize("key,value,fragment", [
+    ("translation", [1e308, 0, 0], "translation is [1e+308, 0, 0]"),
+    ("translation", [0, 0], "translation is [0, 0]"),
+    ("translation", "up", "translation is 'up'"),
+    ("rotation", [0, 0, 0, True], "rotation is [0, 0, 0, True]"),
+    ("name", 7, "name is 7"),
+])
+def test_node_values_are_checked(tmp_path, key, value, fragment):
+    doc, binary = chain()
+    doc["nodes"][1][key] = value
+    refused(write(tmp_path, doc, binary), fragment)
+
+
+def test_accessor_values_beyond_the_magnitude_cap(tmp_path):
+    doc, binary = chain()
+    times = np.arange(4, dtype=np.float32) / 30
+    quats = np.tile(np.array([0, 0, 3e38, 1], np.float32), (4, 1))
+    refused(write(tmp_path, doc, times.tobytes() + quats.tobytes()), "magnitude of 3e+38")
+
+
+def test_duplicate_joint_names_are_refused_where_npz_would_refuse_them(tmp_path):
+    doc, binary = chain()
+    doc["nodes"][2]["name"] = "j0"
+    refused(write(tmp_path, doc, binary), "joint name 'j0' appears twice")
+
+
+@pytest.mark.parametrize("where", ["animations", "bufferViews", "accessors", "nodes", "skins", "channels",
+                                   "samplers", "target", "children"])
+def test_parts_that_are_not_objects_are_one_line(tmp_path, where):
+    doc, binary = chain()
+    if where in ("channels", "samplers"):
+        doc["animations"][0][where] = [1, 2]
+    elif where == "target":
+        doc["animations"][0]["channels"][0]["target"] = 5
+    elif where == "children":
+        doc["nodes"][0]["children"] = {"a": 1}
+    else:
+        doc[where] = [1, "x"]
+    p = write(tmp_path, doc, binary)
+    refused(p, "")
+
+
+def test_channel_faults(tmp_path):
+    doc, binary = chain()
+    doc["animations"][0]["channels"].append(dict(doc["animations"][0]["channels"][0]))
+    refused(write(tmp_path, doc, binary), "two channels animate node 0's rotation")
+    doc, binary = chain()
+    doc["animations"][0]["samplers"][0]["interpolation"] = "CUBICSPLINE"
+    refused(write(tmp_path, doc, binary), "interpolation is 'CUBICSPLINE'")
+    doc["animations"][0]["samplers"][0]["interpolation"] = "LINEAR"
+    doc["animations"][0]["channels"][0]["sampler"] = 3
+    refused(write(tmp_path, doc, binary), "sampler is 3")
+    doc["animations"][0]["channels"][0]["target"]["node"] = 2.0
+    refused(write(tmp_path, doc, binary), "target node is 2.0")
+
+
+def test_deeply_nested_json_chunk_is_one_line(tmp_path):
+    deep = b'{"asset": ' + b"[" * 100_000 + b"]" * 100_000 + b"}"
+    refused(write(tmp_path, deep), "nested more than 64 levels")
+    refused(write(tmp_path, b'{"a": 1e400}'), "beyond the range of a float")
+    refused(write(tmp_path, b'{"a": "\xff"}'), "not UTF-8")
+    big = tmp_path / "big.glb"
+    big.write_bytes(struct.pack("<4sII", b"glTF", 2, 20 + MAX_JSON_BYTES + 4) + struct.pack("<I4s", MAX_JSON_BYTES + 4, b"JSON")
+                    + b" " * (MAX_JSON_BYTES + 4))
+    refused(big, "JSON chunk of")
+
+
+@pytest.mark.parametrize("kind", ["fifo", "dev_zero"])
+def test_a_fifo_or_device_as_glb_is_refused_before_opening(tmp_path, kind):
+    p = tmp_path / "x.glb"
+    if kind == "fifo":
+        os.mkfifo(p)
+    else:
+        p.symlink_to("/dev/zero")
+    refused(p, "not a regular file")
+
+
+def test_a_large_file_that_is_not_glb_is_refused_from_its_first_bytes(tmp_path):
+    p = tmp_path / "big.glb"
+    with open(p, "wb") as fh:  # sparse: 900 MB on paper, nothing on disk
+        fh.write(b"PK\x03\x04")
+        fh.truncate(900 * 2**20)
+    tracemalloc.start()
+    try:
+        refused(p, "not a glTF binary")
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert peak < 50 * 2**20, f"{peak / 2**20:.0f} MiB allocated to refuse it"
+
+
+def test_hostile_glb_through_the_cli_is_exit_2(tmp_path, capsys):
+    doc, binary = chain(extra_nodes=[{"name": "x", "children": [4]}, {"name": "y", "children": [3]}])
+    p = write(tmp_path, doc, binary)
+    for cmd in (["info", p], ["convert", p, tmp_path / "o.npz"]):
+        rc = main([str(a) for a in cmd])
+        err = capsys.readouterr().err
+        assert rc == 2 and len(err.strip().splitlines()) == 1 and "cycle" in err, err
+    assert not (tmp_path / "o.npz").exists()
+
+
+def test_parse_glb_keeps_its_interface(tmp_path):
+    doc, binary = chain()
+    d, b = parse_glb(glb_bytes(doc, binary))
+    assert d["nodes"][0]["name"] == "j0" and b[:len(binary)] == binary
