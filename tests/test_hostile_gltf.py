@@ -253,3 +253,112 @@ def test_parse_glb_keeps_its_interface(tmp_path):
     doc, binary = chain()
     d, b = parse_glb(glb_bytes(doc, binary))
     assert d["nodes"][0]["name"] == "j0" and b[:len(binary)] == binary
+
+
+# ---- the other readers of the same round: .npy, joint layouts, plugins --------------------
+
+def npy(tmp_path, shape=(4, 22, 3), name="a.npy"):
+    p = tmp_path / name
+    np.save(p, np.random.default_rng(0).normal(size=shape))
+    return p
+
+
+@pytest.mark.parametrize("kind", ["fifo", "dev_zero"])
+def test_a_fifo_or_device_as_npy_is_refused(tmp_path, kind):
+    p = tmp_path / "x.npy"
+    if kind == "fifo":
+        os.mkfifo(p)
+    else:
+        p.symlink_to("/dev/zero")
+    with pytest.raises(MotionFormatError, match="not a regular file"):
+        load_motion(p, joints="humanml3d")
+
+
+@pytest.mark.parametrize("header", [
+    b"{'descr': '<f8', 'fortran_order': False, 'shape': (4, 22, 3), ",  # tokenize.TokenError
+    b"{'descr': '<f8', 'fortran_order': False, 'shape': (4, 22, 3)) }",  # SyntaxError
+    b"{'descr': [('a', '<f8')] * 99999, 'fortran_order': False, 'shape': (1,) }",
+    b"\xff\xfe",
+])
+def test_a_malformed_npy_header_is_one_line(tmp_path, header):
+    head = header + b" " * (-(len(header) + 11) % 64) + b"\n"
+    p = tmp_path / "bad.npy"
+    p.write_bytes(b"\x93NUMPY\x01\x00" + struct.pack("<H", len(head)) + head + b"\0" * 64)
+    refused_npy = pytest.raises(MotionFormatError, match="not a .npy array|dtype")
+    with refused_npy as exc:
+        load_motion(p, joints="humanml3d")
+    assert "\n" not in str(exc.value)
+
+
+def test_npy_frame_and_joint_limits_are_npz_s_before_reading(tmp_path):
+    p = tmp_path / "long.npy"
+    with open(p, "wb") as fh:  # the header of 2,000,000 frames, no data: refused from the header
+        np.lib.format.write_array_header_1_0(fh, {"descr": "<f4", "fortran_order": False, "shape": (2_000_000, 2, 3)})
+    with pytest.raises(MotionFormatError, match="2000000 frames of 2 joints is beyond the limits"):
+        load_motion(p, joints="humanml3d")
+
+
+@pytest.mark.parametrize("kind", ["fifo", "dev_zero"])
+def test_a_fifo_or_device_as_layout_is_refused(tmp_path, kind):
+    arr = npy(tmp_path)
+    lay = tmp_path / "a.toml"  # beside the array, found on its own
+    if kind == "fifo":
+        os.mkfifo(lay)
+    else:
+        lay.symlink_to("/dev/zero")
+    with pytest.raises(MotionFormatError, match="not a regular file"):
+        load_motion(arr)
+    with pytest.raises(MotionFormatError, match="not a regular file"):
+        load_motion(arr, joints=str(lay))
+
+
+def test_a_layout_with_a_huge_dotted_key_is_refused_at_once(tmp_path):
+    arr = npy(tmp_path)
+    lay = tmp_path / "lay.toml"
+    lay.write_text(".".join(["a"] * 100_000) + " = 1\n")
+    with pytest.raises(MotionFormatError, match="nested more than 64 levels"):
+        load_motion(arr, joints=str(lay))
+
+
+def test_layout_faults_are_one_line(tmp_path):
+    arr = npy(tmp_path, (4, 2, 3))
+    lay = tmp_path / "lay.toml"
+    for text, fragment in [('joints = ["a", "a"]\nparents = [-1, 0]\n', "joint name 'a' appears twice"),
+                           ('joints = ["a", "b"]\nparents = [-1, 5]\n', "has parent 5"),
+                           ('joints = ["a", "b"]\nparents = [-1, 0]\nfps = inf\n', "fps is inf"),
+                           ('joints = ["a", "b"]\nparents = [-1, 0]\n"\\u001b[2J" = 1\n', "unknown keys '\\x1b[2J'"),
+                           ("joints = [" + ", ".join(f'"j{i}"' for i in range(1001)) + "]\nparents = []\n",
+                            "the layout has 1001 joints")]:
+        lay.write_text(text)
+        with pytest.raises(MotionFormatError) as exc:
+            load_motion(arr, joints=str(lay))
+        assert fragment in str(exc.value) and "\n" not in str(exc.value), str(exc.value)
+
+
+@pytest.mark.parametrize("exc", [RuntimeError("boom"), AttributeError("no attribute 'x'"), RecursionError(),
+                                 ZeroDivisionError("division by zero"), AssertionError()])
+def test_a_plugin_that_raises_anything_gives_one_line(tmp_path, exc, monkeypatch):
+    from motionviewer.core import io as mio
+
+    def bad(path):
+        raise exc
+
+    monkeypatch.setattr(mio, "_READERS", list(mio._READERS))
+    mio.register_reader(mio.Reader("bad", (".bad",), bad))
+    (tmp_path / "a.bad").write_text("x")
+    with pytest.raises(MotionFormatError) as got:
+        load_motion(tmp_path / "a.bad")
+    assert str(got.value).startswith(f"{tmp_path / 'a.bad'}: not a readable bad file: ") and "\n" not in str(got.value)
+
+
+def test_a_plugin_cannot_swallow_an_interrupt(tmp_path, monkeypatch):
+    from motionviewer.core import io as mio
+
+    def bad(path):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(mio, "_READERS", list(mio._READERS))
+    mio.register_reader(mio.Reader("bad", (".bad",), bad))
+    (tmp_path / "a.bad").write_text("x")
+    with pytest.raises(KeyboardInterrupt):
+        load_motion(tmp_path / "a.bad")

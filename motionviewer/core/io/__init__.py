@@ -210,7 +210,7 @@ def find_reader(path: str | os.PathLike[str]) -> Reader:
         if ext in r.suffixes:
             return r
     head = b""
-    if os.path.isfile(path):
+    if os.path.isfile(path):  # a regular file: a FIFO would block this open
         try:
             with open(path, "rb") as fh:
                 head = fh.read(SNIFF_BYTES)
@@ -392,9 +392,12 @@ def load_motion(path: str | os.PathLike[str], *, scale: float | None = None,
         motion = reader.read(path, **given)
     except MotionViewerError:
         raise
-    except (ValueError, TypeError, KeyError, IndexError, OverflowError, MemoryError) as exc:
-        # a reader (a plugin's, above all) that let a plain exception through: still one line
-        raise MotionFormatError(f"not a readable {reader.name} file: {exc}", path) from None
+    except Exception as exc:  # noqa: BLE001 - KeyboardInterrupt and SystemExit are not Exceptions
+        # a reader (a plugin's, above all) that let any exception through (RuntimeError,
+        # AttributeError, RecursionError were tracebacks): still one line naming the file
+        log.debug("the %s reader failed on %s", reader.name, path, exc_info=True)
+        first = str(exc).splitlines()[0][:300] if str(exc).strip() else type(exc).__name__
+        raise MotionFormatError(f"not a readable {reader.name} file: {first}", path) from None
     if not isinstance(motion, Motion):
         raise MotionFormatError(f"the {reader.name} reader returned {type(motion).__name__}, not a Motion", path)
     return motion

@@ -25,13 +25,14 @@ Keys given beside ``layout`` override the built-in layout's. Built-in layouts:
 from __future__ import annotations
 
 import os
-import sys
+import tokenize
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from motionviewer.core.errors import MotionFormatError, ParameterError
-from motionviewer.core.io.positions import MAX_VALUES, _make_motion, check_motion_arrays
+from motionviewer.core.io.files import check_regular_file, load_toml_file
+from motionviewer.core.io.positions import MAX_FRAMES, MAX_JOINTS, MAX_VALUES, _make_motion, check_motion_arrays
 
 if TYPE_CHECKING:  # for annotations only: imported where used, to keep start-up short
     from motionviewer.core.motion import Motion
@@ -57,7 +58,7 @@ def _layout_file(path):
     """The layout file for the array at ``path``, or ``None``."""
     folder, base = os.path.split(os.path.abspath(path))
     for cand in (os.path.join(folder, os.path.splitext(base)[0] + ".toml"), os.path.join(folder, "joints.toml")):
-        if os.path.isfile(cand):
+        if os.path.lexists(cand):  # a FIFO or device there is refused by the reader, not skipped
             return cand
     return None
 
@@ -78,11 +79,6 @@ def load_layout(spec: str | None, array_path: str | os.PathLike[str] | None = No
     MotionFormatError
         When there is no layout, or it is malformed.
     """
-    if sys.version_info >= (3, 11):
-        import tomllib
-    else:  # Python 3.10, which pyproject.toml supports: the same parser, from PyPI
-        import tomli as tomllib
-
     if spec is None:
         if array_path is None:
             raise ParameterError("a joint layout needs a layout name or file, or the array's path to look beside")
@@ -95,17 +91,15 @@ def load_layout(spec: str | None, array_path: str | os.PathLike[str] | None = No
     spec = os.fspath(spec)
     if spec.lower() in LAYOUTS:
         return dict(LAYOUTS[spec.lower()])
-    try:
-        with open(spec, "rb") as fh:
-            data = tomllib.load(fh)
-    except OSError as exc:
-        raise MotionFormatError(f"cannot read the joint layout: {exc.strerror or exc}", spec, None,
-                                f"a layout name ({', '.join(sorted(LAYOUTS))}) or a TOML file") from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise MotionFormatError(f"joint layout is not valid TOML: {exc}", spec) from None
+    if not os.path.lexists(spec):
+        raise MotionFormatError("no such joint layout", spec, None,
+                                f"a layout name ({', '.join(sorted(LAYOUTS))}) or a TOML file")
+    # the front door of every small file: regular files only (a FIFO blocked open for ever), a size
+    # cap, and keys of at most 64 dotted parts (one of 100,000 parts took tomllib minutes)
+    data = load_toml_file(spec, "joint layout (TOML)")
     unknown = [k for k in data if k not in _KEYS]
     if unknown:
-        raise MotionFormatError(f"unknown keys {', '.join(unknown)}", spec, None, ", ".join(_KEYS))
+        raise MotionFormatError(f"unknown keys {', '.join(map(repr, unknown[:5]))}", spec, None, ", ".join(_KEYS))
     base = {"fps": 30.0, "unit": "m", "up": "y", "forward": "+z"}
     if "layout" in data:
         name = str(data["layout"]).lower()
@@ -120,14 +114,17 @@ def _checked_layout(lay: dict, spec) -> dict:
     joints, parents = lay.get("joints"), lay.get("parents")
     if not isinstance(joints, list) or not all(isinstance(n, str) and n for n in joints):
         raise MotionFormatError("joints must be a list of names", spec)
+    if len(joints) > MAX_JOINTS:
+        raise MotionFormatError(f"the layout has {len(joints)} joints", spec, None, f"at most {MAX_JOINTS}")
     if not isinstance(parents, list) or len(parents) != len(joints):
         raise MotionFormatError(f"parents must be a list of {len(joints)} entries, one a joint", spec)
+    where = {n: i for i, n in reversed(list(enumerate(joints)))}  # a dict: list.index was O(joints^2)
     idx = []
     for p in parents:
         if isinstance(p, str):
-            if p not in joints:
+            if p not in where:
                 raise MotionFormatError(f"parent {p!r} is not a joint", spec)
-            idx.append(joints.index(p))
+            idx.append(where[p])
         elif isinstance(p, int) and not isinstance(p, bool):
             idx.append(p)
         else:
@@ -138,17 +135,27 @@ def _checked_layout(lay: dict, spec) -> dict:
     return {**lay, "parents": idx, "fps": float(fps)}
 
 
-def _npy_header(path):
+def _read_npy_array(path, check):
+    """The array of the ``.npy`` at ``path``, ``check(shape, dtype)`` called on its header before
+    the data is read, from one open of a regular file."""
+    check_regular_file(path, "npy")  # a FIFO blocked the header reader's open, /dev/zero streamed
     try:
         with open(path, "rb") as fh:
             version = np.lib.format.read_magic(fh)
             reader = np.lib.format.read_array_header_1_0 if version == (1, 0) else np.lib.format.read_array_header_2_0
             shape, _, dtype = reader(fh)
+            check(shape, dtype)
+            fh.seek(0)
+            return np.lib.format.read_array(fh, allow_pickle=False)
+    except MotionFormatError:
+        raise
     except OSError as exc:
         raise MotionFormatError(f"cannot read: {exc.strerror or exc}", path) from None
-    except (ValueError, EOFError) as exc:
-        raise MotionFormatError(f"not a .npy array: {exc}", path) from None
-    return shape, dtype
+    except (ValueError, EOFError, SyntaxError, MemoryError, TypeError, tokenize.TokenError) as exc:
+        # numpy parses the header with the tokenizer and ast.literal_eval: a malformed one raised
+        # tokenize.TokenError (a traceback), others SyntaxError or ValueError
+        first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise MotionFormatError(f"not a .npy array: {first[:200]}", path) from None
 
 
 def read_npy(path: str | os.PathLike[str], *, joints: str | None = None, scale: float | None = None,
@@ -175,21 +182,24 @@ def read_npy(path: str | os.PathLike[str], *, joints: str | None = None, scale: 
         Naming the file: a bad header, dtype, shape or value, or a layout that does not fit.
     """
     path = os.fspath(path)
-    shape, dtype = _npy_header(path)
-    if dtype.kind not in "fiu":
-        raise MotionFormatError(f"array has dtype {dtype}", path, None, "real numbers")
-    if int(np.prod(shape, dtype=np.float64)) > MAX_VALUES:
-        raise MotionFormatError(f"array of shape {shape} is too large", path, None, f"at most {MAX_VALUES} values")
-    if len(shape) != 3 or shape[2] != 3:
-        raise MotionFormatError(f"array has shape {shape}", path, None, "(frames, joints, 3)")
-    lay = load_layout(joints, path)
-    if len(lay["joints"]) != shape[1]:
-        raise MotionFormatError(f"array has {shape[1]} joints, its layout {len(lay['joints'])}", path, None,
-                                "the layout's joint count")
-    try:
-        pos = np.load(path, allow_pickle=False)
-    except (OSError, ValueError, EOFError) as exc:
-        raise MotionFormatError(f"not a readable .npy: {exc}", path) from None
+    lay: dict[str, Any] = {}
+
+    def check(shape, dtype):
+        if dtype.kind not in "fiu":
+            raise MotionFormatError(f"array has dtype {dtype}", path, None, "real numbers")
+        if int(np.prod(shape, dtype=np.float64)) > MAX_VALUES:
+            raise MotionFormatError(f"array of shape {shape} is too large", path, None, f"at most {MAX_VALUES} values")
+        if len(shape) != 3 or shape[2] != 3:
+            raise MotionFormatError(f"array has shape {shape}", path, None, "(frames, joints, 3)")
+        if shape[0] > MAX_FRAMES or shape[1] > MAX_JOINTS:  # npz's limits, before the data is read
+            raise MotionFormatError(f"{shape[0]} frames of {shape[1]} joints is beyond the limits", path, None,
+                                    f"at most {MAX_FRAMES} frames and {MAX_JOINTS} joints")
+        lay.update(load_layout(joints, path))
+        if len(lay["joints"]) != shape[1]:
+            raise MotionFormatError(f"array has {shape[1]} joints, its layout {len(lay['joints'])}", path, None,
+                                    "the layout's joint count")
+
+    pos = _read_npy_array(path, check)
     check_motion_arrays(path, pos, lay["fps"], lay["joints"], lay["parents"])
     frame = {"unit": str(lay.get("unit", "m")), "up": str(lay.get("up", "y")), "forward": str(lay.get("forward", "+z"))}
     if scale is not None:
