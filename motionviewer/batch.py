@@ -25,16 +25,21 @@ worker reads each A once per chunk.
 
 from __future__ import annotations
 
+import collections
 import contextlib
 import csv
 import fnmatch
 import functools
 import glob
 import hashlib
+import io
 import json
 import logging
 import os
 import re
+import signal
+import stat
+import threading
 import time
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from typing import TYPE_CHECKING, Any, TextIO
@@ -44,9 +49,10 @@ import numpy.typing as npt
 from tqdm import tqdm
 
 from motionviewer.core import dtw as dtw_mod, dtw_kernel
-from motionviewer.core.errors import MotionViewerError
+from motionviewer.core.errors import MotionFormatError, MotionViewerError
 from motionviewer.core.io import SUFFIXES
 from motionviewer.core.io.atomic import atomic_path
+from motionviewer.core.io.files import check_regular_file, loads_json, read_text_file
 from motionviewer.core.io.export import result_record, save_motion, to_jsonable
 from motionviewer.core.pipeline import Params, Session, canonical_clip
 from motionviewer.core.preprocess import flatten, reference_lengths, resample, retarget, split_root
@@ -59,12 +65,22 @@ if TYPE_CHECKING:  # for annotations only (imported where used, to keep start-up
 
 __all__ = ["expand_clips", "make_pairs", "read_pairs_csv", "flatten_record", "run_pair", "run_pairs",
            "execute", "chunked", "ResultStore", "run_batch", "open_cached", "FIRST_COLUMNS", "pose_signal",
-           "style_distance", "style_distances", "rank_similar"]
+           "style_distance", "style_distances", "rank_similar", "usable_cpus", "PairTimeout", "DEFAULT_PAIR_TIMEOUT"]
 
 log = logging.getLogger(__name__)
 
 #: columns every results table starts with
 FIRST_COLUMNS = ("a", "b", "status", "error")
+#: seconds one pair may take (``--pair-timeout``): a real pair takes well under a second to a few
+#: seconds, so this only stops a hostile or pathological clip from holding a whole dataset
+DEFAULT_PAIR_TIMEOUT = 300.0
+#: a pairs file larger than this is not read (10 million pairs of 100-character paths)
+MAX_PAIRS_BYTES = 2**31
+#: a journal row longer than this is no row of ours (a row is 1-3 KB)
+MAX_ROW_BYTES = 2**20
+#: seconds a worker may take beyond its pairs' limits before it is stopped from outside (its own
+#: start-up: importing the method takes about a second, more on a loaded machine)
+_GRACE_SECONDS = 60.0
 
 _GLOB = re.compile(r"[*?\[]")
 
@@ -146,11 +162,13 @@ def read_pairs_csv(path: str | os.PathLike[str]) -> list[tuple[str, str]]:
     Relative file paths are taken from the current folder. Raises :class:`MotionViewerError` for an
     unreadable file or a row without two fields.
     """
+    # a regular file of bounded size (a FIFO blocked, /dev/zero filled the memory), one line per fault
+    text = read_text_file(path, "pairs (CSV)", MAX_PAIRS_BYTES)
+    reader = csv.reader(io.StringIO(text, newline=""))
     try:
-        with open(path, newline="", encoding="utf-8") as fh:
-            rows = [r for r in csv.reader(fh) if r and any(x.strip() for x in r)]
-    except (OSError, UnicodeDecodeError) as exc:
-        raise MotionViewerError(f"{path}: cannot read the pairs file: {getattr(exc, 'strerror', None) or exc}") from None
+        rows = [r for r in reader if r and any(x.strip() for x in r)]
+    except csv.Error as exc:  # e.g. a field over csv's field size limit
+        raise MotionViewerError(f"{path}:{reader.line_num}: not a readable pairs file: {exc}") from None
     if rows and [x.strip().lower() for x in rows[0][:2]] == ["a", "b"]:
         rows = rows[1:]
     pairs = []
@@ -230,8 +248,37 @@ def _result_file(save_dir, a, b, fmt):
     return os.path.join(save_dir, f"{stem(a)}__{stem(b)}_{tag}.{fmt}")
 
 
+class PairTimeout(MotionViewerError):
+    """A pair (or a ``similar`` clip) ran longer than its time limit."""
+
+
+@contextlib.contextmanager
+def time_limit(seconds: float | None, what: str) -> Iterator[None]:
+    """Raise :class:`PairTimeout` in the block after ``seconds`` (SIGALRM; only in a process's
+    main thread, which runs the pairs of ``--jobs 1`` and of each local worker; elsewhere, as in
+    a Dask worker's threads, no limit). A timer already running (pytest-timeout's) is put back."""
+    if not seconds or threading.current_thread() is not threading.main_thread() or not hasattr(signal, "setitimer"):
+        yield
+        return
+
+    def on_alarm(signum, frame):
+        raise PairTimeout(f"{what} took longer than the {seconds:g} s time limit (--pair-timeout)")
+
+    old_handler = signal.signal(signal.SIGALRM, on_alarm)
+    old_left, _ = signal.setitimer(signal.ITIMER_REAL, seconds)
+    start = time.monotonic()
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, old_handler)
+        if old_left:
+            signal.setitimer(signal.ITIMER_REAL, max(1e-3, old_left - (time.monotonic() - start)))
+
+
 def run_pair(a: str, b: str, params: Mapping[str, Any] | None = None, user_mapping: dict[str, str] | None = None,
-             save_dir: str | os.PathLike[str] | None = None, save_format: str = "npz") -> dict[str, Any]:
+             save_dir: str | os.PathLike[str] | None = None, save_format: str = "npz",
+             timeout: float | None = None) -> dict[str, Any]:
     """Run the whole method on clips ``a`` and ``b``; one flat row, never an exception.
 
     Parameters
@@ -246,6 +293,8 @@ def run_pair(a: str, b: str, params: Mapping[str, Any] | None = None, user_mappi
         Also write the synthesised motion there (``<a>__<b>_<hash>.<save_format>`` and its JSON
         sidecar); the row's ``out`` column names it.
     save_format : {"npz", "bvh", "csv"}
+    timeout : float, optional
+        Seconds the pair may take (see :func:`time_limit`); past it the row is an error.
 
     Returns
     -------
@@ -255,14 +304,15 @@ def run_pair(a: str, b: str, params: Mapping[str, Any] | None = None, user_mappi
     """
     t_start = time.perf_counter()
     try:
-        ma, mb = open_cached(a), open_cached(b)
-        t_load = (time.perf_counter() - t_start) * 1e3
-        result = Session(ma, mb, user_mapping=user_mapping).synthesize(Params(**(params or {})).validate())
-        rec = result_record(result, {"a": a, "b": b})
-        rec["timings_ms"] = {"load": t_load, **rec["timings_ms"]}
-        if save_dir:
-            rec["out"] = save_motion(result.motion, _result_file(save_dir, a, b, save_format), sidecar=rec)
-        rec["timings_ms"]["total"] = (time.perf_counter() - t_start) * 1e3
+        with time_limit(timeout, "the pair"):
+            ma, mb = open_cached(a), open_cached(b)
+            t_load = (time.perf_counter() - t_start) * 1e3
+            result = Session(ma, mb, user_mapping=user_mapping).synthesize(Params(**(params or {})).validate())
+            rec = result_record(result, {"a": a, "b": b})
+            rec["timings_ms"] = {"load": t_load, **rec["timings_ms"]}
+            if save_dir:
+                rec["out"] = save_motion(result.motion, _result_file(save_dir, a, b, save_format), sidecar=rec)
+            rec["timings_ms"]["total"] = (time.perf_counter() - t_start) * 1e3
     except Exception as exc:  # noqa: BLE001 - one bad pair is a row with its error, never a stopped run
         log.debug("pair %s, %s failed", a, b, exc_info=True)
         return {"a": a, "b": b, "status": "error", "error": _error_text(exc)}
@@ -271,9 +321,9 @@ def run_pair(a: str, b: str, params: Mapping[str, Any] | None = None, user_mappi
 
 def run_pairs(chunk: Sequence[tuple[str, str]], params: Mapping[str, Any] | None = None,
               user_mapping: dict[str, str] | None = None, save_dir: str | os.PathLike[str] | None = None,
-              save_format: str = "npz") -> list[dict[str, Any]]:
+              save_format: str = "npz", timeout: float | None = None) -> list[dict[str, Any]]:
     """:func:`run_pair` over a chunk of ``(a, b)`` pairs (the unit of work sent to a worker)."""
-    return [run_pair(a, b, params, user_mapping, save_dir, save_format) for a, b in chunk]
+    return [run_pair(a, b, params, user_mapping, save_dir, save_format, timeout) for a, b in chunk]
 
 
 # -- where it runs -----------------------------------------------------------------------------
@@ -302,10 +352,14 @@ def _dask_client(scheduler, n_workers):
         with cluster, Client(cluster) as client:
             yield client
         return
+    if not re.fullmatch(r"(tcp|tls)://[^\s/]+|[^\s/:]+:\d+", scheduler):
+        # ucx://, inproc:// ... raised TypeError deep in distributed; a clear line instead
+        raise MotionViewerError(f"--scheduler {scheduler!r}: give 'local' or a scheduler address "
+                                "(tcp://host:8786, tls://host:8786 or host:8786)")
     try:
         client = Client(scheduler, timeout="5s")
-    except (OSError, TimeoutError, ValueError) as exc:
-        raise MotionViewerError(f"cannot reach the Dask scheduler at {scheduler}: {exc}") from None
+    except Exception as exc:  # noqa: BLE001 - whatever the far end does, one line (it is not ours)
+        raise MotionViewerError(f"cannot reach the Dask scheduler at {scheduler}: {_error_text(exc)}") from None
     with client:
         yield client
 
@@ -348,8 +402,9 @@ def execute(func: Callable[..., Any], chunks: Sequence[Any], *, jobs: int = 1, s
         A module-level function (it is pickled by reference to the workers).
     chunks : list
     jobs : int
-        Local processes (joblib's loky backend when > 1; in this process when 1); with
-        ``scheduler="local"``, the number of Dask workers.
+        Local processes (pebble's process pool when > 1, see :func:`_local_map`; in this process
+        when 1); with ``scheduler="local"``, the number of Dask workers. Clamped to
+        :func:`usable_cpus`.
     scheduler : str, optional
         ``"local"`` for a small local Dask cluster, or a Dask scheduler address
         (``tcp://host:8786``): the cluster's workers must reach the same files and datasets.
@@ -357,22 +412,89 @@ def execute(func: Callable[..., Any], chunks: Sequence[Any], *, jobs: int = 1, s
     Yields
     ------
     (chunk, result)
-        In completion order. A chunk whose worker died yields the exception as its result.
+        In completion order. A chunk whose worker died yields the exception as its result (on
+        local workers, a chunk of one item: see :func:`_local_map`); ``kwargs["timeout"]``, when
+        given, is also the per-item limit local workers are held to from outside.
     """
+    jobs = max(1, min(jobs, usable_cpus()))
     if scheduler:
-        with _dask_client(scheduler, max(1, jobs)) as client:
-            yield from _dask_map(client, func, chunks, kwargs)
+        try:
+            with _dask_client(scheduler, jobs) as client:
+                yield from _dask_map(client, func, chunks, kwargs)
+        except MotionViewerError:
+            raise
+        except Exception as exc:  # noqa: BLE001 - a scheduler that answers nonsense: one line, not a traceback
+            raise MotionViewerError(f"the Dask scheduler at {scheduler} failed: {_error_text(exc)}") from None
         return
     if jobs == 1:
         for c in chunks:
             yield c, func(c, **kwargs)
         return
-    from joblib import Parallel, delayed  # only for --jobs > 1: joblib costs about 0.3 s of start-up
+    yield from _local_map(func, chunks, jobs, kwargs.get("timeout"), kwargs)
 
-    tasks = (delayed(func)(c, **kwargs) for c in chunks)
-    # joblib yields results only, in completion order: each result carries its own pair names
-    for res in Parallel(n_jobs=jobs, return_as="generator_unordered")(tasks):
-        yield None, res
+
+def usable_cpus() -> int:
+    """CPUs this process may run on (its affinity mask where the system tells it): ``--jobs`` is
+    clamped to it, since more workers than CPUs only thrash (``--jobs 100000`` forked a
+    thousand processes)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):
+        return max(1, os.cpu_count() or 1)
+
+
+def _lost(exc, timeout) -> str:
+    """Why a worker gave no result, for the rows of the pairs it held."""
+    import pebble
+
+    if isinstance(exc, pebble.ProcessExpired):
+        code = exc.exitcode
+        how = f"killed by {signal.Signals(-code).name}" if code is not None and code < 0 and -code in signal.valid_signals() else f"exit status {code}"
+        return f"the worker running it died ({how})"
+    return f"the worker running it was stopped after the {timeout:g} s time limit (--pair-timeout)"
+
+
+def _local_map(func, chunks, jobs, timeout, kwargs):
+    """``execute`` on ``jobs`` local worker processes (pebble's ProcessPool).
+
+    Why pebble, not joblib's loky (used before): when a worker dies (a segfault in a reader, the
+    OOM killer) loky breaks the whole pool and every pending result is lost (a batch of 12 pairs
+    wrote 0 rows); pebble fails only the task that worker held, starts a new worker, and stops a
+    task past its time limit. A chunk that dies or overruns is run again one item at a time, so
+    that only the item that kills its worker is lost (as an error row saying how).
+    """
+    import multiprocessing
+    from concurrent.futures import FIRST_COMPLETED, wait
+    from concurrent.futures import TimeoutError as FutureTimeout
+
+    import pebble  # only for --jobs > 1
+
+    todo = collections.deque(chunks)
+    running: dict[Any, Any] = {}
+    # forkserver: workers forked from a clean server, not from this process and its threads
+    pool = pebble.ProcessPool(max_workers=jobs, context=multiprocessing.get_context("forkserver"))
+    try:
+        while todo or running:
+            while todo and len(running) < 4 * jobs:  # a few in flight: no future per chunk of a huge run
+                c = todo.popleft()
+                limit = None if timeout is None else timeout * len(c) + _GRACE_SECONDS
+                running[pool.schedule(func, args=(c,), kwargs=kwargs, timeout=limit)] = c
+            done, _ = wait(list(running), return_when=FIRST_COMPLETED)
+            for fut in done:
+                c = running.pop(fut)
+                try:
+                    res = fut.result()
+                except (pebble.ProcessExpired, FutureTimeout) as exc:
+                    if len(c) > 1:  # which item did it? each again on its own
+                        todo.extendleft([x] for x in reversed(c))
+                        continue
+                    res = MotionViewerError(_lost(exc, timeout))
+                except Exception as exc:  # noqa: BLE001 - a chunk that failed otherwise fails alone
+                    res = exc
+                yield c, res
+    finally:
+        pool.stop()
+        pool.join()
 
 
 # -- where results go --------------------------------------------------------------------------
@@ -415,19 +537,38 @@ class ResultStore:
                 raise MotionViewerError(f"{self.out}: Parquet tables need pyarrow: pip install "
                                         "'motionviewer[parquet]' (or write a .csv)") from None
         self.journal = self.out + ".part.jsonl"
-        self.rows = {}
-        if resume:
-            for row in self._read_table() + self._read_journal():
-                self.rows[(row.get("a"), row.get("b"))] = row
-        elif os.path.exists(self.journal):
-            os.unlink(self.journal)
-        if params:
-            self._check_params(params)
-        self._fh: TextIO | None = None  # the journal, opened at the first row
+        # the journal, opened and locked first: one writer per table (two runs on one --out both
+        # exited 0 and the table kept 15 of their 30 rows)
+        self._fh: TextIO | None = _open_locked(self.journal, self.out)
+        try:
+            self.rows = {}
+            if resume:
+                for row in self._read_table() + self._read_journal():
+                    self.rows[(row.get("a"), row.get("b"))] = row
+            else:
+                self._fh.truncate(0)
+            if params:
+                self._check_params(params)
+        except BaseException:
+            self._release(remove_empty=True)
+            raise
+
+    def _release(self, remove_empty: bool = False) -> None:
+        """Close the journal (which unlocks it); first remove it if it is empty and asked to (a run
+        refused at its start leaves nothing behind). Removed while still locked, so that a run
+        waiting on the old file sees it is gone (see :func:`_open_locked`)."""
+        if self._fh is None:
+            return
+        if remove_empty and os.fstat(self._fh.fileno()).st_size == 0:
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(self.journal)
+        self._fh.close()
+        self._fh = None
 
     def _read_table(self):
-        if not os.path.exists(self.out):
+        if not os.path.lexists(self.out):
             return []
+        check_regular_file(self.out, "results table")  # a FIFO as --out blocked the read for ever
         try:
             if self.format == "csv":
                 with open(self.out, newline="", encoding="utf-8") as fh:
@@ -440,13 +581,28 @@ class ResultStore:
                                     "move it away or pass --no-resume") from None
 
     def _read_journal(self):
+        """The rows of the journal (already open and locked). A line that is not JSON is one a
+        crash cut short, and skipped; one that is JSON but not a row of ours (``[1, 2]``, 100,000
+        levels deep, a 1e400) is refused, naming the line."""
+        assert self._fh is not None
         rows = []
-        if os.path.exists(self.journal):
-            with open(self.journal, encoding="utf-8") as fh:
-                for line in fh:
-                    with contextlib.suppress(json.JSONDecodeError):  # a line cut by a crash
-                        rows.append(json.loads(line))
+        self._fh.seek(0)
+        for n, line in enumerate(iter(functools.partial(self._fh.readline, MAX_ROW_BYTES + 1), ""), 1):
+            if len(line) > MAX_ROW_BYTES:
+                self._bad_journal(n, f"a line of more than {MAX_ROW_BYTES} characters")
+            try:
+                row = loads_json(line, None, "JSON")
+            except MotionFormatError as exc:
+                if exc.message.startswith("not valid JSON"):
+                    continue  # a line cut by a crash
+                self._bad_journal(n, exc.message)
+            if not isinstance(row, dict) or not isinstance(row.get("a"), str) or not isinstance(row.get("b"), str):
+                self._bad_journal(n, "not a row (an object with clips a and b)")
+            rows.append(row)
         return rows
+
+    def _bad_journal(self, n, why):
+        raise MotionViewerError(f"{self.journal}:{n}: {why}; move the journal away or pass --no-resume")
 
     def _check_params(self, params):
         flat = flatten_record({"params": params})
@@ -468,7 +624,7 @@ class ResultStore:
         row = to_jsonable(row)
         self.rows[(row["a"], row["b"])] = row
         if self._fh is None:
-            self._fh = open(self.journal, "a", encoding="utf-8")  # noqa: SIM115 - kept open for the run
+            raise MotionViewerError(f"{self.out}: the results table is closed")
         self._fh.write(json.dumps(row) + "\n")
         self._fh.flush()
 
@@ -479,10 +635,10 @@ class ResultStore:
         return list(cols)
 
     def close(self) -> None:
-        """Write the table (atomically) and remove the journal."""
-        if self._fh is not None:
-            self._fh.close()
-            self._fh = None
+        """Write the table (atomically) and remove the journal (still locked: see :meth:`_release`)."""
+        if self._fh is None:
+            return
+        self._fh.flush()
         cols = self.columns()
         rows = [self.rows[k] for k in sorted(self.rows, key=lambda k: (str(k[0]), str(k[1])))]
         with atomic_path(self.out) as tmp:
@@ -495,6 +651,52 @@ class ResultStore:
                 _write_parquet(tmp, rows, cols)
         with contextlib.suppress(FileNotFoundError):
             os.unlink(self.journal)
+        self._release()
+
+
+def _open_locked(journal: str, out: str) -> TextIO:
+    """The journal opened for appending (created if need be) and locked for this run alone.
+
+    Raises
+    ------
+    MotionViewerError
+        When it is not a regular file (a FIFO blocked the run for ever) or another run holds it.
+    """
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - Windows: no advisory locks through fcntl; unlocked
+        fcntl = None  # type: ignore[assignment]
+    while True:
+        try:  # non-blocking open: a FIFO there must not wait for a writer
+            fd = os.open(journal, os.O_RDWR | os.O_CREAT | os.O_APPEND | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0),
+                         0o644)
+        except OSError as exc:
+            raise MotionViewerError(f"{journal}: cannot open the run's journal: {exc.strerror or exc}") from None
+        try:
+            st = os.fstat(fd)
+            if not stat.S_ISREG(st.st_mode):
+                raise MotionViewerError(f"{journal}: the run's journal is not a regular file (a pipe, socket or "
+                                        "device); move it away")
+            os.set_blocking(fd, True)
+            if fcntl is not None:
+                try:
+                    fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                except BlockingIOError:
+                    raise MotionViewerError(f"{out}: another batch run is writing this table; wait for it to "
+                                            "finish or choose another --out") from None
+                try:  # the run we waited on may have removed the file we opened: lock the new one
+                    now = os.stat(journal)
+                    same = (now.st_dev, now.st_ino) == (st.st_dev, st.st_ino)
+                except FileNotFoundError:
+                    same = False
+                if not same:
+                    os.close(fd)
+                    continue
+            return open(fd, "a+", encoding="utf-8", closefd=True)  # noqa: SIM115 - kept open (and locked) for the run
+        except BaseException:
+            with contextlib.suppress(OSError):
+                os.close(fd)
+            raise
 
 
 def _write_parquet(path, rows, cols):
@@ -516,7 +718,8 @@ def _write_parquet(path, rows, cols):
 def run_batch(pairs: Sequence[tuple[str, str]], out: str | os.PathLike[str], *,
               params: Mapping[str, Any] | None = None, user_mapping: dict[str, str] | None = None, jobs: int = 1,
               scheduler: str | None = None, save_dir: str | os.PathLike[str] | None = None, save_format: str = "npz",
-              resume: bool = True, progress: bool = True) -> dict[str, Any]:
+              resume: bool = True, progress: bool = True,
+              pair_timeout: float | None = DEFAULT_PAIR_TIMEOUT) -> dict[str, Any]:
     """Run every pair, writing one row each to ``out``; resumable.
 
     Parameters
@@ -534,6 +737,8 @@ def run_batch(pairs: Sequence[tuple[str, str]], out: str | os.PathLike[str], *,
         Skip the pairs already ``ok`` in ``out`` (False starts the table again).
     progress : bool
         A tqdm progress bar on stderr.
+    pair_timeout : float, optional
+        Seconds one pair may take; past it the pair is an error row (None: no limit).
 
     Returns
     -------
@@ -551,7 +756,8 @@ def run_batch(pairs: Sequence[tuple[str, str]], out: str | os.PathLike[str], *,
     n_ok = n_err = 0
     bar = tqdm(total=len(todo), unit="pair", disable=not progress, dynamic_ncols=True)
     try:
-        kw = {"params": params, "user_mapping": user_mapping, "save_dir": save_dir, "save_format": save_format}
+        kw = {"params": params, "user_mapping": user_mapping, "save_dir": save_dir, "save_format": save_format,
+              "timeout": pair_timeout}
         for chunk, result in execute(run_pairs, chunks, jobs=jobs, scheduler=scheduler, **kw):
             if isinstance(result, BaseException):
                 result = [{"a": a, "b": b, "status": "error", "error": f"worker failed: {_error_text(result)}"}
@@ -600,7 +806,7 @@ def pose_signal(motion: Motion, joints: Sequence[str], lengths: npt.NDArray[np.f
 
 
 def style_distance(query: str, clip: str, user_mapping: dict[str, str] | None = None,
-                   window: int | None = None) -> dict[str, Any]:
+                   window: int | None = None, timeout: float | None = None) -> dict[str, Any]:
     """DTW style distance of ``clip`` to ``query`` (both specs); never raises.
 
     Both clips are mapped to the canonical skeleton, kept to their common joints, retargeted to
@@ -617,15 +823,16 @@ def style_distance(query: str, clip: str, user_mapping: dict[str, str] | None = 
         ``n_joints``.
     """
     try:
-        user_key = tuple(sorted(user_mapping.items())) if user_mapping else None
-        q = _canonical_cached(query, user_key)
-        c = _canonical_cached(clip, user_key)
-        joints = [n for n in CANONICAL_JOINTS if n in q.joint_names and n in c.joint_names]
-        lengths = reference_lengths(q.subset(joints))
-        sq, sc = pose_signal(q, joints, lengths), pose_signal(c, joints, lengths)
-        # the cost-only kernel needs no direction matrix: O(F) memory, about twice as fast
-        cost = dtw_kernel.dtw_cost(sq, sc, window) if dtw_kernel.available() else dtw_mod.align(sq, sc, window).cost
-        dist = 1000.0 * float(np.sqrt(cost / ((len(sq) + len(sc)) * len(joints))))
+        with time_limit(timeout, "the clip"):
+            user_key = tuple(sorted(user_mapping.items())) if user_mapping else None
+            q = _canonical_cached(query, user_key)
+            c = _canonical_cached(clip, user_key)
+            joints = [n for n in CANONICAL_JOINTS if n in q.joint_names and n in c.joint_names]
+            lengths = reference_lengths(q.subset(joints))
+            sq, sc = pose_signal(q, joints, lengths), pose_signal(c, joints, lengths)
+            # the cost-only kernel needs no direction matrix: O(F) memory, about twice as fast
+            cost = dtw_kernel.dtw_cost(sq, sc, window) if dtw_kernel.available() else dtw_mod.align(sq, sc, window).cost
+            dist = 1000.0 * float(np.sqrt(cost / ((len(sq) + len(sc)) * len(joints))))
     except Exception as exc:  # noqa: BLE001 - one bad clip is an error entry, never a stopped search
         log.debug("similar %s, %s failed", query, clip, exc_info=True)
         return {"clip": clip, "status": "error", "error": _error_text(exc)}
@@ -634,15 +841,15 @@ def style_distance(query: str, clip: str, user_mapping: dict[str, str] | None = 
 
 
 def style_distances(chunk: Sequence[str], query: str, user_mapping: dict[str, str] | None = None,
-                    window: int | None = None) -> list[dict[str, Any]]:
+                    window: int | None = None, timeout: float | None = None) -> list[dict[str, Any]]:
     """:func:`style_distance` of each clip of ``chunk`` to ``query`` (the unit of work sent to a worker)."""
-    return [style_distance(query, c, user_mapping, window) for c in chunk]
+    return [style_distance(query, c, user_mapping, window, timeout) for c in chunk]
 
 
 def rank_similar(query: str, clips: Sequence[str], *, top: int | None = None,
                  user_mapping: dict[str, str] | None = None, window: int | None = None, jobs: int = 1,
-                 scheduler: str | None = None,
-                 progress: bool = True) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
+                 scheduler: str | None = None, progress: bool = True,
+                 timeout: float | None = DEFAULT_PAIR_TIMEOUT) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
     """Rank ``clips`` by :func:`style_distance` to ``query``, nearest first.
 
     Returns
@@ -650,13 +857,24 @@ def rank_similar(query: str, clips: Sequence[str], *, top: int | None = None,
     (list of dict, list of dict)
         The ``top`` nearest (all when None), each with its ``rank`` (1-based); and the clips that
         failed, with their errors. The query itself is left out of ``clips``.
+
+    Raises
+    ------
+    MotionViewerError
+        When the query itself cannot be read or mapped (it was every candidate "skipped", exit 0).
     """
     clips = [c for c in dict.fromkeys(clips) if c != query]
     if not clips:
         raise MotionViewerError("no clip to compare with the query")
+    try:
+        with time_limit(timeout, "the query"):
+            _canonical_cached(query, tuple(sorted(user_mapping.items())) if user_mapping else None)
+    except MotionViewerError as exc:
+        text = str(exc)
+        raise MotionViewerError(text if query in text else f"the query {query}: {text}") from None
     rows = []
     with tqdm(total=len(clips), unit="clip", disable=not progress, dynamic_ncols=True) as bar:
-        kw = {"query": query, "user_mapping": user_mapping, "window": window}
+        kw = {"query": query, "user_mapping": user_mapping, "window": window, "timeout": timeout}
         for chunk, result in execute(style_distances, chunked(clips, max(jobs, 1)), jobs=jobs, scheduler=scheduler, **kw):
             if isinstance(result, BaseException):
                 result = [{"clip": c, "status": "error", "error": f"worker failed: {_error_text(result)}"} for c in chunk]

@@ -19,6 +19,9 @@ def add_execution_options(p: argparse.ArgumentParser) -> None:
     g.add_argument("--scheduler", metavar="local|ADDRESS",
                    help="run on Dask: 'local' starts a small local cluster, an address (tcp://host:8786) uses "
                         "a running one whose workers see the same files")
+    g.add_argument("--pair-timeout", type=float, default=None, metavar="S",
+                   help="seconds one pair (for similar: one clip) may take before it is an error row "
+                        "(default 300; 0: no limit)")
     g.add_argument("--no-progress", dest="progress", action="store_false", help="no progress bar")
 
 
@@ -46,19 +49,42 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
 
 
 def check_execution(args: argparse.Namespace) -> None:
+    """Check ``--jobs`` (clamped to the CPUs, with a note), ``--pair-timeout`` and ``--out``;
+    sets ``args.timeout`` (seconds, or None for no limit)."""
+    import math
+    import sys
+
+    from motionviewer.batch import DEFAULT_PAIR_TIMEOUT, usable_cpus
     from motionviewer.core.errors import MotionViewerError
 
     if args.jobs < 1:
         raise MotionViewerError(f"--jobs must be >= 1, got {args.jobs}")
+    cpus = usable_cpus()
+    if args.jobs > cpus and args.scheduler in (None, "local"):
+        # more local workers than CPUs only thrash (--jobs 100000 forked a thousand processes)
+        print(f"note: --jobs {args.jobs} is more than the {cpus} CPUs here; using {cpus}", file=sys.stderr)
+        args.jobs = cpus
+    t = args.pair_timeout
+    if t is not None and not (math.isfinite(t) and t >= 0):
+        raise MotionViewerError(f"--pair-timeout must be a number of seconds >= 0 (0: no limit), got {t}")
+    args.timeout = DEFAULT_PAIR_TIMEOUT if t is None else (t or None)
     out = getattr(args, "out", None)
     if out and not str(out).lower().endswith((".csv", ".parquet")):
         raise MotionViewerError(f"{out}: the results file must end in .csv or .parquet")
+
+
+def _inputs(args: argparse.Namespace, pairs: list) -> list:
+    """Every file the run reads: its clips, the pairs file, the mapping and parameter files."""
+    files = {p for pair in pairs for p in pair}
+    files.update(getattr(args, k, None) for k in ("pairs", "mapping", "params"))
+    return sorted(str(f) for f in files if f)
 
 
 def run(args: argparse.Namespace) -> int:
     from motionviewer import batch
     from motionviewer.commands._params import load_user_mapping, params_from_args
     from motionviewer.core.errors import MotionViewerError
+    from motionviewer.core.io.atomic import check_outputs
 
     check_execution(args)
     params = params_from_args(args).as_dict()
@@ -72,9 +98,12 @@ def run(args: argparse.Namespace) -> int:
         clips = batch.expand_clips(args.clips)
         ref = batch.expand_clips([args.reference])[0] if args.reference else None
         pairs = batch.make_pairs(clips, ref)
+    # the same check as synth's and convert's: `--pairs P.csv --out P.csv` replaced the pairs, and
+    # `CLIP.csv ... --out CLIP.csv` read the motion as old results and overwrote it
+    check_outputs([args.out, args.out + ".part.jsonl"], _inputs(args, pairs))
     summary = batch.run_batch(pairs, args.out, params=params, user_mapping=load_user_mapping(args), jobs=args.jobs,
                               scheduler=args.scheduler, save_dir=args.save_dir, save_format=args.save_format,
-                              resume=args.resume, progress=args.progress)
+                              resume=args.resume, progress=args.progress, pair_timeout=args.timeout)
     if args.json:
         print(json.dumps(summary, indent=2))
     else:

@@ -54,7 +54,8 @@ def run(args: argparse.Namespace) -> int:
     query = queries[0]
     hits, errors = batch.rank_similar(query, batch.expand_clips(args.clips), top=args.top or None,
                                       user_mapping=load_user_mapping(args), window=args.dtw_window,
-                                      jobs=args.jobs, scheduler=args.scheduler, progress=args.progress)
+                                      jobs=args.jobs, scheduler=args.scheduler, progress=args.progress,
+                                      timeout=args.timeout)
     for h in hits:
         h["view"] = shlex.join(["motionviewer", "view", query, h["clip"]])
     if args.json:
