@@ -197,7 +197,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _needs_extra(args.command, "parquet", exc.name)
         raise
     except MotionViewerError as exc:
-        print(f"motionviewer {args.command}: error: {exc}", file=sys.stderr)
+        from motionviewer.commands._output import printable  # a name from a file may hold escapes
+
+        print(f"motionviewer {args.command}: error: {printable(exc)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"motionviewer {args.command}: interrupted", file=sys.stderr)

@@ -362,3 +362,25 @@ def test_a_plugin_cannot_swallow_an_interrupt(tmp_path, monkeypatch):
     (tmp_path / "a.bad").write_text("x")
     with pytest.raises(KeyboardInterrupt):
         load_motion(tmp_path / "a.bad")
+
+
+# ---- names from files reach the terminal escaped ---------------------------------------------
+
+def test_escape_codes_in_glb_joint_names_are_not_printed_raw(tmp_path, capsys):
+    doc, binary = chain()
+    doc["nodes"][1]["name"] = "\x1b]0;pwned\x07\x1b[2J"
+    assert main(["info", str(write(tmp_path, doc, binary))]) == 0
+    out = capsys.readouterr().out
+    assert "\x1b" not in out and "\x07" not in out and "\\x1b]0;pwned\\x07\\x1b[2J" in out
+
+
+def test_escape_codes_in_csv_headers_are_not_printed_raw(tmp_path, capsys):
+    p = tmp_path / "m.csv"
+    assert main(["convert", "demo:neutral", str(p)]) == 0
+    lines = p.read_text().splitlines()
+    lines[1] = lines[1].replace("hips_x", "\x1b[31mhips_x", 1)
+    p.write_text("\n".join(lines) + "\n")
+    capsys.readouterr()
+    rc = main(["info", str(p)])
+    err = capsys.readouterr().err
+    assert rc == 2 and "\x1b" not in err and "\\x1b[31m" in err and len(err.strip().splitlines()) == 1, err

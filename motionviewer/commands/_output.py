@@ -16,7 +16,7 @@ if TYPE_CHECKING:  # for annotations only (imported where used, to keep start-up
     import argparse
     from motionviewer.core.motion import Motion
 
-__all__ = ["add_output_options", "output_kwargs", "report_fixed_length", "frame_given"]
+__all__ = ["add_output_options", "output_kwargs", "report_fixed_length", "frame_given", "printable"]
 
 
 def add_output_options(p: argparse.ArgumentParser, *, bvh: bool = True) -> None:
@@ -68,3 +68,13 @@ def report_fixed_length(motion: Motion, path: str | os.PathLike[str], stretch: b
               f"from the motion (RMS {err['rms_mm']:.2f} mm, worst at {err['joint']}); --stretch keeps them exact",
               file=out or sys.stderr)
     return err
+
+
+def printable(text: object) -> str:
+    """``text`` with control characters (terminal escape codes, newlines) shown as ``\\x1b``-style
+    escapes: names from files (glTF nodes, CSV headers, layouts) reach the terminal this way, so
+    a file cannot clear the screen or retitle the window, and an error stays one line."""
+    text = str(text)
+    if text.isprintable():
+        return text
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)

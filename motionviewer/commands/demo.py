@@ -67,8 +67,9 @@ def _list():
 
 
 def _printable(text) -> str:
-    """``text`` with control characters (terminal escape codes) shown as ``\\x1b`` escapes."""
-    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in str(text))
+    from motionviewer.commands._output import printable  # shared with info, similar and the error line
+
+    return printable(text)
 
 
 def _preset(name):

@@ -45,22 +45,27 @@ def describe(motion: Motion, mapping_file: str | os.PathLike[str] | None = None)
 
 
 def run(args: argparse.Namespace) -> int:
+    from motionviewer.commands._output import printable
     from motionviewer.sources import open_motion
 
     info = describe(open_motion(args.file), args.mapping)
     if args.json:
         print(json.dumps(info, indent=2))
         return 0
-    print(f"{info['name']}  ({info['format'] or 'motion'}; {info['source']})")
-    print(f"  frames   {info['n_frames']} at {info['fps']:g} fps, {info['duration_s']:.2f} s")
-    print(f"  joints   {info['n_joints']} (+{len(info['end_sites'])} end sites): {', '.join(info['joints'])}")
+
+    def say(line):  # names come from the file: no raw terminal escapes
+        print(printable(line))
+
+    say(f"{info['name']}  ({info['format'] or 'motion'}; {info['source']})")
+    say(f"  frames   {info['n_frames']} at {info['fps']:g} fps, {info['duration_s']:.2f} s")
+    say(f"  joints   {info['n_joints']} (+{len(info['end_sites'])} end sites): {', '.join(info['joints'])}")
     if info["scale_m_per_unit"]:
-        print(f"  units    {info['scale_m_per_unit']:g} m per file unit")
+        say(f"  units    {info['scale_m_per_unit']:g} m per file unit")
     m = info["mapping"]
     if m["ok"]:
-        print(f"  mapping  {len(m['present'])} of 20 canonical joints ({m['scheme']})")
+        say(f"  mapping  {len(m['present'])} of 20 canonical joints ({m['scheme']})")
         for slot, src in m["slots"].items():
-            print(f"    {slot:<11} {src if src else '(absent)'}")
+            say(f"    {slot:<11} {src if src else '(absent)'}")
     else:
-        print(f"  mapping  FAILED: {m['error']}")
+        say(f"  mapping  FAILED: {m['error']}")
     return 0

@@ -61,10 +61,12 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps({"query": query, "hits": hits, "errors": errors}, indent=2))
         return 0
-    print(f"nearest in style to {query}:")
+    from motionviewer.commands._output import printable  # names and messages from files
+
+    print(printable(f"nearest in style to {query}:"))
     for h in hits:
-        print(f"  {h['rank']:>3}. {h['distance_mm']:9.2f} mm  {h['clip']}  ({h['n_frames']} frames)")
-        print(f"       {h['view']}")
+        print(printable(f"  {h['rank']:>3}. {h['distance_mm']:9.2f} mm  {h['clip']}  ({h['n_frames']} frames)"))
+        print(printable(f"       {h['view']}"))
     for e in errors:
-        print(f"  skipped {e['clip']}: {e['error']}")
+        print(printable(f"  skipped {e['clip']}: {e['error']}"))
     return 0
