@@ -384,3 +384,17 @@ def test_escape_codes_in_csv_headers_are_not_printed_raw(tmp_path, capsys):
     rc = main(["info", str(p)])
     err = capsys.readouterr().err
     assert rc == 2 and "\x1b" not in err and "\\x1b[31m" in err and len(err.strip().splitlines()) == 1, err
+
+
+def test_a_large_binary_bvh_is_refused_from_its_first_bytes(tmp_path):
+    p = tmp_path / "big.bvh"
+    with open(p, "wb") as fh:  # sparse: 900 MB of NUL bytes on paper
+        fh.write(b"HIERARCHY\n")
+        fh.truncate(900 * 2**20)
+    tracemalloc.start()
+    try:
+        text = refused(p, "binary file (NUL byte at offset 10)")
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert f"{p}:2:" in text and peak < 50 * 2**20, (text, f"{peak / 2**20:.0f} MiB allocated to refuse it")

@@ -28,7 +28,7 @@ from motionviewer.core.errors import MotionFormatError
 # numpy Euler matrices: scipy.spatial.transform costs about 0.2 s of a fresh process (benchmarks/startup_cli.py)
 from motionviewer.core.lite import euler_matrices
 # the text helpers live in files.py (asfamc.py uses them too); re-exported for old imports
-from motionviewer.core.io.files import check_regular_file, decode_text, memory_budget, read_file_bytes, split_lines
+from motionviewer.core.io.files import HEAD_BYTES, check_regular_file, decode_text, memory_budget, read_file_bytes, split_lines
 
 __all__ = ["BvhData", "read_bvh", "parse_bvh", "forward_kinematics", "joint_positions", "write_bvh", "format_bvh",
            "read_file_bytes", "decode_text", "split_lines"]
@@ -139,7 +139,7 @@ _LINE_END_B = re.compile(rb"\r\n|\r|\n")
 _LONE_CR = re.compile(rb"\r(?!\n)")
 
 
-def _read_head(fh):
+def _read_head(fh, path=None):
     """Bytes up to the end of the Frame Time line (or the whole file if it ends first), and the
     bytes already read beyond it."""
     buf = bytearray()
@@ -147,6 +147,10 @@ def _read_head(fh):
     m = None
     while True:
         more = fh.read(max(_CHUNK, len(buf)))
+        if not buf:  # a binary file is refused from its first chunk, not after reading it whole
+            nul = more.find(b"\x00", 0, HEAD_BYTES)
+            if nul >= 0:
+                decode_text(more[:nul + 1], path)
         buf += more
         if m is None:
             start = max(0, buf.rfind(b"\n", 0, searched), buf.rfind(b"\r", 0, searched))
@@ -166,7 +170,7 @@ def _read_head(fh):
 
 
 def _read_stream(fh, path) -> BvhData:
-    head, rest = _read_head(fh)
+    head, rest = _read_head(fh, path)
     text = decode_text(head, path)
     lines = split_lines(text)
     if not any(line.strip() for line in lines) and not rest.strip() and not fh.read(1):
