@@ -37,6 +37,7 @@ import json
 import logging
 import os
 import re
+import reprlib
 import signal
 import stat
 import threading
@@ -174,7 +175,10 @@ def read_pairs_csv(path: str | os.PathLike[str]) -> list[tuple[str, str]]:
     pairs = []
     for n, row in enumerate(rows, 1):
         if len(row) < 2 or not row[0].strip() or not row[1].strip():
-            raise MotionViewerError(f"{path}: row {n} needs two clips a,b, got {','.join(row)!r}")
+            raise MotionViewerError(f"{path}: row {n} needs two clips a,b, got {reprlib.repr(','.join(row))}")
+        bad = next((x for x in row[:2] if not x.strip().isprintable()), None)
+        if bad is not None:  # a quoted newline or escape code: no clip name, and a message of many lines
+            raise MotionViewerError(f"{path}: row {n}: clip {reprlib.repr(bad.strip())} holds control characters")
         pairs.append((expand_clips([row[0].strip()])[0], expand_clips([row[1].strip()])[0]))
     if not pairs:
         raise MotionViewerError(f"{path}: the pairs file lists no pair")

@@ -18,6 +18,7 @@ import json
 import math
 import os
 import signal
+import struct
 import subprocess
 import sys
 import tempfile
@@ -717,3 +718,188 @@ def test_preset_cli_with_hostile_numbers_and_nesting(work, monkeypatch):
         path.write_text('[presets.p]\na = "demo:neutral"\nb = "demo:limp-left"\n' + bad + "\n")
         assert_one_line(*run_in_process("demo", "p", "--check"), bad[:30])
         assert run_in_process("demo", "dtw", "--check")[0] == 0
+
+
+# ---- issue 22: glTF, .npy, joint layouts, the batch journal and pairs files -------------------
+
+#: values a hostile glTF puts where an index, offset, stride, count or vector belongs
+GLTF_VALUES = [-1, -4096, 0, 1, 3, 4, 7, 252, 253, 2**31, 2**63, 10**6, 5_000_000, 1.5, 1e308, -1e308, True, None,
+               "x", "", [], {}, [1], [0, 0, 0], [1e308, 0, 0], [0, 0, 0, 0], ["a"], {"a": 1}]
+
+
+def _gltf_fields(doc):
+    """``(container, key)`` of every field the reader looks at in the builder's document."""
+    out = [(doc, k) for k in ("nodes", "skins", "accessors", "bufferViews", "animations")]
+    for acc in doc["accessors"]:
+        out += [(acc, k) for k in ("bufferView", "componentType", "count", "type", "byteOffset", "sparse")]
+    for view in doc["bufferViews"]:
+        out += [(view, k) for k in ("buffer", "byteOffset", "byteLength", "byteStride")]
+    for node in doc["nodes"]:
+        out += [(node, k) for k in ("children", "translation", "rotation", "name")]
+    anim = doc["animations"][0]
+    out += [(doc["skins"][0], "joints"), (anim, "channels"), (anim, "samplers")]
+    out += [(anim["samplers"][0], k) for k in ("input", "output", "interpolation")]
+    out += [(anim["channels"][0], "sampler"), (anim["channels"][0], "target"), (anim["channels"][0]["target"], "node"),
+            (anim["channels"][0]["target"], "path")]
+    return out
+
+
+@st.composite
+def gltf_cases(draw):
+    """``(bytes, description)``: the builder's GLB with up to 3 fields set to hostile values, a
+    joint list reordered or grown, and sometimes bytes flipped."""
+    from test_hostile_gltf import chain, glb_bytes
+
+    doc, binary = chain(n_joints=draw(st.integers(1, 5)), n_frames=draw(st.integers(1, 6)))
+    what = []
+    fields = _gltf_fields(doc)
+    skin = doc["skins"][0]
+    for _ in range(draw(st.integers(0, 3))):
+        container, key = fields[draw(st.integers(0, len(fields) - 1))]
+        value = draw(st.sampled_from(GLTF_VALUES))
+        container[key] = value
+        what.append(f"{key}={value!r}"[:40])
+    if draw(st.booleans()):
+        joints = skin.get("joints")
+        if isinstance(joints, list):
+            skin["joints"] = draw(st.permutations(joints)) + draw(st.lists(st.integers(-2, 8), max_size=3))
+            what.append(f"joints={skin['joints']}")
+    data = bytearray(glb_bytes(doc, binary))
+    for _ in range(draw(st.sampled_from([0, 0, 0, 1, 4]))):
+        data[draw(st.integers(0, len(data) - 1))] ^= draw(st.integers(1, 255))
+        what.append("flipped")
+    return bytes(data), ", ".join(what) or "good"
+
+
+def _check_motion(got, what):
+    from motionviewer.core.io.positions import MAX_FRAMES, MAX_JOINTS
+
+    assert got.positions.dtype == np.float64 and np.isfinite(got.positions).all(), what
+    assert 1 <= got.n_frames <= MAX_FRAMES and 1 <= got.n_joints <= MAX_JOINTS, what
+    assert len(set(got.joint_names)) == got.n_joints and got.parents[0] == -1, what
+    assert all(-1 <= p < j for j, p in enumerate(got.parents)), what
+
+
+@HOSTILE
+@given(gltf_cases())
+def test_hostile_gltf(work, case):
+    from motionviewer.core.io import load_motion
+
+    data, what = case
+    kind, got = outcome(load_motion, str(_write(work, "x.glb", data)))
+    if what == "good":
+        assert kind == "ok", got
+    if kind == "ok":
+        _check_motion(got, what)
+
+
+NPY_DESCRS = ["<f8", "<f4", ">f8", "<i4", "|u1", "|b1", "<c16", "|O", "<U3", "[('a', '<f8')]", "'<f8'", "<f16", "x"]
+NPY_SHAPES = ["(2, 22, 3)", "(1, 22, 3)", "(0, 22, 3)", "(2, 21, 3)", "(2, 22)", "(2, 22, 3, 1)", "(-2, 22, 3)",
+              "(10**7, 22, 3)", "(2**62, 22, 3)", "(2, 1001, 3)", "()", "(2.5, 22, 3)", "'x'", "(2, 22, 3"]
+
+
+@st.composite
+def npy_cases(draw):
+    """``(bytes, description)``: a .npy whose header's dtype, order and shape are drawn, with the
+    data of a good (2, 22, 3) float64 array or cut short."""
+    descr, shape = draw(st.sampled_from(NPY_DESCRS)), draw(st.sampled_from(NPY_SHAPES))
+    fortran = draw(st.sampled_from(["False", "True", "None", "1"]))
+    quoted = descr if descr.startswith(("[", "'")) or descr == "x" else repr(descr)
+    header = "{'descr': %s, 'fortran_order': %s, 'shape': %s, }" % (quoted, fortran, shape)
+    changed = draw(st.integers(0, 5)) == 0
+    if changed:  # a character of the header changed
+        i = draw(st.integers(0, len(header) - 1))
+        header = header[:i] + draw(st.sampled_from("(){}[]',:#\\ \x00é")) + header[i + 1:]
+    head = header.encode("utf-8") + b" " * (-(len(header.encode()) + 11) % 64) + b"\n"
+    data = np.random.default_rng(0).normal(size=(2, 22, 3)).tobytes()
+    data = data[: draw(st.sampled_from([len(data), len(data), 0, 7, len(data) - 8]))]
+    good = (descr, shape, fortran) == ("<f8", "(2, 22, 3)", "False") and len(data) == 2 * 22 * 3 * 8 and not changed
+    return b"\x93NUMPY\x01\x00" + struct.pack("<H", len(head)) + head + data, good, f"{header[:80]} + {len(data)} bytes"
+
+
+@HOSTILE
+@given(npy_cases())
+def test_hostile_npy(work, case):
+    from motionviewer.core.io import load_motion
+
+    data, good, what = case
+    kind, got = outcome(load_motion, str(_write(work, "x.npy", data)), joints="humanml3d")
+    if good:
+        assert kind == "ok", f"{what}: {got}"
+    if kind == "ok":
+        _check_motion(got, what)
+
+
+LAYOUT_VALUES = ['["a", "b"]', '["a", "a"]', "[]", '["a", ""]', "[1, 2]", '"a"', "[-1, 0]", "[-1, 1]", "[0, 0]",
+                 "[-1, 5]", '[-1, "a"]', '[-1, "z"]', "[-1, true]", "[-1, 0.5]", "[-1, 99999999999999999999]", "30",
+                 "0", "-1", "inf", "nan", "1e400", '"30"', "true", '"m"', '"furlong"', '"y"', '"q"', '"+z"', '"sideways"',
+                 '"humanml3d"', '"t2m"', '"nope"', "{a = 1}"]
+
+
+@st.composite
+def layout_cases(draw):
+    """``(TOML text, description)``: a layout of two joints with drawn values for drawn keys."""
+    entries = {"joints": '["a", "b"]', "parents": "[-1, 0]"}
+    for _ in range(draw(st.integers(0, 4))):
+        key = draw(st.sampled_from(["joints", "parents", "fps", "unit", "up", "forward", "layout", "extra",
+                                    '"\\u001b[2J"']))
+        entries[key] = draw(st.sampled_from(LAYOUT_VALUES))
+    text = "".join(f"{k} = {v}\n" for k, v in entries.items())
+    return text, entries == {"joints": '["a", "b"]', "parents": "[-1, 0]"}
+
+
+@HOSTILE
+@given(layout_cases())
+def test_hostile_layouts(work, case):
+    from motionviewer.core.io import load_motion
+
+    text, good = case
+    arr = work / "two.npy"
+    if not arr.exists():
+        np.save(arr, np.random.default_rng(0).normal(size=(3, 2, 3)))
+    kind, got = outcome(load_motion, str(arr), joints=str(_write(work, "lay.toml", text)))
+    if good:
+        assert kind == "ok", got
+    if kind == "ok":
+        _check_motion(got, text)
+
+
+JOURNAL_LINES = st.one_of(
+    st.builds(lambda a, b: json.dumps({"a": a, "b": b, "status": "ok", "error": None}), st.text(max_size=8),
+              st.text(max_size=8)),
+    st.sampled_from(["[1, 2]", "1", "null", '"x"', '{"a": 1, "b": "x"}', '{"a": "x"}', '{"a": "x", "b": "y", "v": 1e400}',
+                     '{"a": "x", "b": "y", "v": NaN}', '{"a": "cut by a cra', "", "\x00", "{" * 70 + "}" * 70]),
+    json_nests().map(lambda n: n[0]),
+)
+
+
+@HOSTILE
+@given(st.lists(JOURNAL_LINES, max_size=6), st.booleans())
+def test_hostile_journals(work, lines, last_newline):
+    from motionviewer.batch import ResultStore
+
+    out = work / "j.csv"
+    with contextlib.suppress(FileNotFoundError):
+        out.unlink()
+    Path(str(out) + ".part.jsonl").write_text("\n".join(lines) + ("\n" if last_newline else ""), encoding="utf-8")
+    kind, store = outcome(ResultStore, out)
+    if kind == "ok":
+        assert all(isinstance(a, str) and isinstance(b, str) for a, b in store.rows)
+        store.close()
+        assert out.exists() and not Path(str(out) + ".part.jsonl").exists()
+
+
+PAIR_CELLS = st.one_of(st.sampled_from(["demo:neutral", "demo:old", "a", "b", "", " ", '"', '""', '"a,b"', "\x00",
+                                        "x" * 200_000, "demo:*", "no/such/file.bvh"]),
+                       st.text(max_size=12))
+
+
+@HOSTILE
+@given(st.lists(st.lists(PAIR_CELLS, max_size=4), max_size=5), st.sampled_from(["\n", "\r\n", "\r"]))
+def test_hostile_pairs_files(work, rows, newline):
+    from motionviewer.batch import read_pairs_csv
+
+    text = newline.join(",".join(r) for r in rows)
+    kind, got = outcome(read_pairs_csv, _write(work, "pairs.csv", text.encode("utf-8", "surrogatepass")))
+    if kind == "ok":
+        assert got and all(isinstance(a, str) and isinstance(b, str) and a and b for a, b in got)

@@ -67,14 +67,38 @@ def add_recent(w: Any, spec: str | None) -> None:
         # under one lock, as a write between the two syncs was lost too (one in three of the
         # writes of two busy viewers, benchmarks/long_session.py --two-viewers); never waits long
         lock = QtCore.QLockFile(w.settings.fileName() + ".recent-lock")
-        lock.tryLock(2000)
+        locked = lock.tryLock(10_000)  # 2 s ran out on a loaded machine, and the write went unlocked
         try:
             w.settings.sync()
             w.settings.setValue("recent", json.dumps(push_recent(recent(w.settings), spec, MAX_RECENT)))
             w.settings.sync()
+            if locked:
+                _outlast_timestamp(w.settings.fileName())
         finally:
             lock.unlock()
         menus.refresh_recent(w)
+
+
+#: the coarsest file time stamp tick to wait out (Linux stamps files from a clock of 1-10 ms ticks)
+_STAMP_TICK_NS = 25_000_000
+
+
+def _outlast_timestamp(path: str) -> None:
+    """Hold the lock until a write after ours gets a later time stamp than ours.
+
+    Why: ``QSettings.sync`` re-reads the file only when its size or its time stamp (to the
+    millisecond) differ from what that process last saw. Two viewers' lists of recent files often
+    have the same size, so a write landing in the same time stamp tick as the other's last one
+    went unseen, and the next write put back the stale list (issue 22: two entries lost under load).
+    """
+    import time
+
+    try:
+        stamp = os.stat(path).st_mtime_ns
+    except OSError:
+        return
+    while time.time_ns() < stamp + _STAMP_TICK_NS:
+        time.sleep(0.002)
 
 
 def save(w: Any) -> None:
