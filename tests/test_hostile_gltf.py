@@ -398,3 +398,20 @@ def test_a_large_binary_bvh_is_refused_from_its_first_bytes(tmp_path):
     finally:
         tracemalloc.stop()
     assert f"{p}:2:" in text and peak < 50 * 2**20, (text, f"{peak / 2**20:.0f} MiB allocated to refuse it")
+
+
+def test_samplers_on_other_times_are_resampled_onto_the_longest(tmp_path):
+    doc, binary = chain(n_frames=2)
+    times = np.array([0, 0.1, 0.2, 0.3], np.float32)
+    trans = np.array([[0, 0.1, 0], [0, 0.2, 0], [0, 0.3, 0], [0, 0.4, 0]], np.float32)
+    at = len(binary)
+    binary += times.tobytes() + trans.tobytes()
+    doc["bufferViews"] += [{"buffer": 0, "byteOffset": at, "byteLength": 16},
+                           {"buffer": 0, "byteOffset": at + 16, "byteLength": 48}]
+    doc["accessors"] += [{"bufferView": 2, "componentType": 5126, "count": 4, "type": "SCALAR"},
+                         {"bufferView": 3, "componentType": 5126, "count": 4, "type": "VEC3"}]
+    doc["animations"][0]["samplers"].append({"input": 2, "output": 3})
+    doc["animations"][0]["channels"].append({"sampler": 1, "target": {"node": 1, "path": "translation"}})
+    m = load_motion(write(tmp_path, doc, binary))
+    assert m.n_frames == 4 and m.fps == 10
+    assert np.allclose(m.positions[:, 1, 1], [0.2, 0.3, 0.4, 0.5], atol=1e-6)  # root at 0.1, joint 1 above it

@@ -526,7 +526,8 @@ def _sampled(doc, binary, path, order):
             raise MotionFormatError(f"accessor {v.index}: {v.count} values for {t.count} times", path)
         views.update({t.index: t, v.index: v})
         pairs.append((node, what, t.index, v.index))
-    n = max(views[t].count for _, _, t, _ in pairs)
+    main = max((ti for _, _, ti, _ in pairs), key=lambda ti: views[ti].count)  # the longest times
+    n = views[main].count
     # the arrays this builds, checked before any is: per joint and frame a rotation, a
     # translation and their composition (scipy's Rotation), and the positions
     need = n * len(order) * 8 * (4 + 3 + 4 + 3 + 3) + sum(w.nbytes() for w in views.values())
@@ -534,19 +535,19 @@ def _sampled(doc, binary, path, order):
         raise MotionFormatError(f"{n} frames of {len(order)} joints need {need / 2**30:.1f} GiB", path, None,
                                 f"at most {MAX_VALUES} position values and half the memory available")
     data = {i: w.decode(MAX_ABS) for i, w in views.items()}
-    for _, _, t, _ in pairs:
-        if np.any(np.diff(data[t][:, 0]) <= 0):
-            raise MotionFormatError(f"accessor {t}: animation times must increase", path)
-    times = max((data[t][:, 0] for _, _, t, _ in pairs), key=len)
+    for _, _, ti, _ in pairs:
+        if np.any(np.diff(data[ti][:, 0]) <= 0):
+            raise MotionFormatError(f"accessor {ti}: animation times must increase", path)
+    times = data[main][:, 0]
     rot = {j: np.tile(_vector(nodes[j], "rotation", [0, 0, 0, 1], path, f"node {j}", MAX_ABS), (n, 1)).astype(float)
            for j in order}
     tra = {j: np.tile(_vector(nodes[j], "translation", [0, 0, 0], path, f"node {j}", MAX_ABS), (n, 1)).astype(float)
            for j in order}
-    for node, what, t, v in pairs:
-        values = data[v]
+    for node, what, ti, vi in pairs:
+        values = data[vi]
         # on our own files every sampler shares the times; others are resampled linearly onto them
-        if t != pairs[0][2] or len(values) != n:
-            values = np.column_stack([np.interp(times, data[t][:, 0], values[:, c]) for c in range(values.shape[1])])
+        if ti != main:
+            values = np.column_stack([np.interp(times, data[ti][:, 0], values[:, c]) for c in range(values.shape[1])])
         (rot if what == "rotation" else tra)[node] = values
     return times, rot, tra
 
