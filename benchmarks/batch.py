@@ -1,5 +1,6 @@
-"""Batch throughput (issue 14): pairs per second on 1 process, joblib with 2 processes and a local
-Dask cluster of 2 workers, in the same run, on the real Bandai walks; plus the cost of one pair by
+"""Batch throughput (issue 14): pairs per second on 1 process, --jobs 2 (pebble's pool since issue 22),
+joblib's loky with 2 processes (what --jobs ran on before) and a local Dask cluster of 2 workers, in
+the same run, on the real Bandai walks; plus the cost of one pair by
 stage and the memory of one worker.
 
 Every mode starts from nothing (its worker start-up is in its time) and runs the same pairs into
@@ -33,6 +34,17 @@ def worker_memory(a, b):
     return float(out.stdout.split()[-1])
 
 
+def loky_run(pairs):
+    """The pairs on joblib's loky with 2 processes, as ``--jobs 2`` ran before issue 22 (no
+    table): the number of ok rows."""
+    from joblib import Parallel, delayed
+
+    chunks = batch.chunked(pairs, 2)
+    rows = [r for res in Parallel(n_jobs=2, return_as="generator_unordered")(delayed(batch.run_pairs)(c) for c in chunks)
+            for r in res]
+    return sum(r["status"] == "ok" for r in rows)
+
+
 def main():
     p = argparse.ArgumentParser()
     p.add_argument("--clips", type=int, default=6, help="Bandai walks to pair (all ordered pairs)")
@@ -42,30 +54,27 @@ def main():
     pairs = batch.make_pairs(clips)
     print(f"batch: {len(pairs)} ordered pairs of {len(clips)} Bandai walks, defaults (synth's), same run")
     results = {}
-    # worker start-up, measured on its own: loky's processes are then kept for the timed run
-    # (joblib reuses them), a Dask cluster is started again inside run_batch
-    from joblib import Parallel, delayed
-
-    t0 = time.perf_counter()
-    Parallel(n_jobs=2)(delayed(batch.expand_clips)([c]) for c in clips[:2])
-    loky_start = time.perf_counter() - t0
     t0 = time.perf_counter()
     with batch._dask_client("local", 2):
         pass
     dask_start = time.perf_counter() - t0
-    print(f"  worker start-up: joblib's 2 loky processes {loky_start:.2f} s (kept for the run below), "
-          f"a local Dask cluster of 2 workers {dask_start:.2f} s (started again in its run)")
+    print(f"  worker start-up: a local Dask cluster of 2 workers {dask_start:.2f} s (started again in its run); "
+          "--jobs 2 (pebble) and loky start theirs inside their times")
     with tempfile.TemporaryDirectory() as tmp:
-        for label, kw in (("1 process", {"jobs": 1}), ("joblib, --jobs 2", {"jobs": 2}),
+        for label, kw in (("1 process", {"jobs": 1}), ("--jobs 2 (pebble pool)", {"jobs": 2}),
+                          ("joblib loky, 2 processes", None),
                           ("local Dask cluster, 2 workers", {"jobs": 2, "scheduler": "local"})):
             out = os.path.join(tmp, f"{len(results)}.csv")
             t0 = time.perf_counter()
-            s = batch.run_batch(pairs, out, progress=False, **kw)
+            if kw is None:  # what --jobs 2 ran on before issue 22, for the comparison
+                n_ok = loky_run(pairs)
+            else:
+                n_ok = batch.run_batch(pairs, out, progress=False, **kw)["ok"]
             dt = time.perf_counter() - t0
-            assert s["ok"] == len(pairs), s
+            assert n_ok == len(pairs), n_ok
             results[label] = dt
             note = ""
-            if "scheduler" in kw:
+            if kw and "scheduler" in kw:
                 note = f"; without its start-up {len(pairs) / (dt - dask_start):.2f} pairs/s"
             print(f"  {label:<32} {dt:7.2f} s  {len(pairs) / dt:6.2f} pairs/s  "
                   f"ratio to 1 process {results['1 process'] / dt:4.2f}x{note}")

@@ -257,16 +257,17 @@ class PairTimeout(MotionViewerError):
 
 
 @contextlib.contextmanager
-def time_limit(seconds: float | None, what: str) -> Iterator[None]:
-    """Raise :class:`PairTimeout` in the block after ``seconds`` (SIGALRM; only in a process's
-    main thread, which runs the pairs of ``--jobs 1`` and of each local worker; elsewhere, as in
-    a Dask worker's threads, no limit). A timer already running (pytest-timeout's) is put back."""
+def time_limit(seconds: float | None, what: str, error: type[BaseException] = PairTimeout) -> Iterator[None]:
+    """Raise ``error`` (:class:`PairTimeout`) in the block after ``seconds`` (SIGALRM; only in a
+    process's main thread, which runs the pairs of ``--jobs 1`` and of each local worker;
+    elsewhere, as in a Dask worker's threads, no limit). A timer already running
+    (pytest-timeout's) is put back."""
     if not seconds or threading.current_thread() is not threading.main_thread() or not hasattr(signal, "setitimer"):
         yield
         return
 
     def on_alarm(signum, frame):
-        raise PairTimeout(f"{what} took longer than the {seconds:g} s time limit (--pair-timeout)")
+        raise error(f"{what} took longer than the {seconds:g} s time limit (--pair-timeout)")
 
     old_handler = signal.signal(signal.SIGALRM, on_alarm)
     old_left, _ = signal.setitimer(signal.ITIMER_REAL, seconds)

@@ -20,7 +20,6 @@ import pytest
 
 from motionviewer import batch
 from motionviewer.cli import main
-from motionviewer.core.errors import MotionViewerError
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -215,14 +215,18 @@ def test_deeply_nested_json_chunk_is_one_line(tmp_path):
     refused(big, "JSON chunk of")
 
 
+def special(path, kind):
+    """``path`` made a FIFO or a link to /dev/zero."""
+    if kind == "fifo":
+        os.mkfifo(path)
+    else:
+        path.symlink_to("/dev/zero")
+    return path
+
+
 @pytest.mark.parametrize("kind", ["fifo", "dev_zero"])
 def test_a_fifo_or_device_as_glb_is_refused_before_opening(tmp_path, kind):
-    p = tmp_path / "x.glb"
-    if kind == "fifo":
-        os.mkfifo(p)
-    else:
-        p.symlink_to("/dev/zero")
-    refused(p, "not a regular file")
+    refused(special(tmp_path / "x.glb", kind), "not a regular file")
 
 
 def test_a_large_file_that_is_not_glb_is_refused_from_its_first_bytes(tmp_path):
@@ -265,11 +269,7 @@ def npy(tmp_path, shape=(4, 22, 3), name="a.npy"):
 
 @pytest.mark.parametrize("kind", ["fifo", "dev_zero"])
 def test_a_fifo_or_device_as_npy_is_refused(tmp_path, kind):
-    p = tmp_path / "x.npy"
-    if kind == "fifo":
-        os.mkfifo(p)
-    else:
-        p.symlink_to("/dev/zero")
+    p = special(tmp_path / "x.npy", kind)
     with pytest.raises(MotionFormatError, match="not a regular file"):
         load_motion(p, joints="humanml3d")
 
@@ -301,11 +301,7 @@ def test_npy_frame_and_joint_limits_are_npz_s_before_reading(tmp_path):
 @pytest.mark.parametrize("kind", ["fifo", "dev_zero"])
 def test_a_fifo_or_device_as_layout_is_refused(tmp_path, kind):
     arr = npy(tmp_path)
-    lay = tmp_path / "a.toml"  # beside the array, found on its own
-    if kind == "fifo":
-        os.mkfifo(lay)
-    else:
-        lay.symlink_to("/dev/zero")
+    lay = special(tmp_path / "a.toml", kind)  # beside the array, found on its own
     with pytest.raises(MotionFormatError, match="not a regular file"):
         load_motion(arr)
     with pytest.raises(MotionFormatError, match="not a regular file"):

@@ -17,12 +17,10 @@ import io
 import json
 import math
 import os
-import signal
 import struct
 import subprocess
 import sys
 import tempfile
-import time
 import tomllib
 import zipfile
 from pathlib import Path
@@ -51,22 +49,12 @@ class Hang(BaseException):
     ``except Exception`` can swallow it)."""
 
 
-@contextlib.contextmanager
 def bounded(what):
-    """Run the block under a SIGALRM watchdog, restoring pytest-timeout's timer afterwards."""
-    def on_alarm(signum, frame):
-        raise Hang(f"{what} still running after {HANG_SECONDS} s")
+    """Run the block under a SIGALRM watchdog (batch's pair time limit), restoring
+    pytest-timeout's timer afterwards."""
+    from motionviewer.batch import time_limit
 
-    old_handler = signal.signal(signal.SIGALRM, on_alarm)
-    old_left, _ = signal.setitimer(signal.ITIMER_REAL, HANG_SECONDS)
-    start = time.monotonic()
-    try:
-        yield
-    finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, old_handler)
-        if old_left:
-            signal.setitimer(signal.ITIMER_REAL, max(1e-3, old_left - (time.monotonic() - start)))
+    return time_limit(HANG_SECONDS, what, Hang)
 
 
 def outcome(fn, *args, **kwargs):
