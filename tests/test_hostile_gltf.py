@@ -411,3 +411,28 @@ def test_samplers_on_other_times_are_resampled_onto_the_longest(tmp_path):
     m = load_motion(write(tmp_path, doc, binary))
     assert m.n_frames == 4 and m.fps == 10
     assert np.allclose(m.positions[:, 1, 1], [0.2, 0.3, 0.4, 0.5], atol=1e-6)  # root at 0.1, joint 1 above it
+
+
+def test_a_large_file_that_is_not_a_motionviewer_csv_is_refused_from_its_first_bytes(tmp_path):
+    p = tmp_path / "big.csv"
+    with open(p, "wb") as fh:
+        fh.write(b"frame,time\n")
+        fh.truncate(900 * 2**20)
+    tracemalloc.start()
+    try:
+        refused(p, "not a motionviewer CSV")
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert peak < 50 * 2**20, f"{peak / 2**20:.0f} MiB allocated to refuse it"
+
+
+@pytest.mark.parametrize("kind", ["fifo", "dev_zero"])
+def test_a_plugin_reader_never_sees_a_fifo_or_device(tmp_path, monkeypatch, kind):
+    from motionviewer.core import io as mio
+
+    calls = []
+    monkeypatch.setattr(mio, "_READERS", list(mio._READERS))
+    mio.register_reader(mio.Reader("plug", (".plug",), lambda path: calls.append(path)))
+    refused(special(tmp_path / "x.plug", kind), "device), not a plug file")
+    assert not calls

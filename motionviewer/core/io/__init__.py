@@ -388,6 +388,11 @@ def load_motion(path: str | os.PathLike[str], *, scale: float | None = None,
         raise MotionFormatError("is a directory, not a motion file", path)
     reader = find_reader(path)
     given = _check_options(reader, path, {"scale": scale, "asf": asf, "joints": joints})
+    from motionviewer.core.io.files import check_regular_file
+
+    # the front door for every reader, plugins' included: a FIFO would block a reader's open for
+    # ever and a device stream until memory runs out, whichever reader it is given to
+    check_regular_file(path, reader.name)
     try:
         motion = reader.read(path, **given)
     except MotionViewerError:

@@ -328,6 +328,9 @@ def read_csv(path: str | os.PathLike[str], name: str | None = None) -> Motion:
     try:
         if os.path.getsize(path) > MAX_CSV_BYTES:
             raise MotionFormatError("file is too large", path, None, f"at most {MAX_CSV_BYTES} bytes")
+        with open(path, "rb") as fh:  # the first line's start, before a 2 GB file is read whole
+            if not fh.read(6) == b"# fps=":
+                raise MotionFormatError("not a motionviewer CSV", path, 1, "a '# fps=... joints=...' first line")
         with open(path, encoding="utf-8", newline="") as fh:
             text = fh.read()
     except UnicodeDecodeError as exc:
