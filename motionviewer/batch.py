@@ -673,8 +673,8 @@ def _open_locked(journal: str, out: str) -> TextIO:
         fcntl = None  # type: ignore[assignment]
     while True:
         try:  # non-blocking open: a FIFO there must not wait for a writer
-            fd = os.open(journal, os.O_RDWR | os.O_CREAT | os.O_APPEND | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0),
-                         0o644)
+            fd = os.open(journal, os.O_RDWR | os.O_CREAT | os.O_APPEND | getattr(os, "O_NONBLOCK", 0)
+                         | getattr(os, "O_CLOEXEC", 0), 0o644)
         except OSError as exc:
             raise MotionViewerError(f"{journal}: cannot open the run's journal: {exc.strerror or exc}") from None
         try:
@@ -682,7 +682,8 @@ def _open_locked(journal: str, out: str) -> TextIO:
             if not stat.S_ISREG(st.st_mode):
                 raise MotionViewerError(f"{journal}: the run's journal is not a regular file (a pipe, socket or "
                                         "device); move it away")
-            os.set_blocking(fd, True)
+            if getattr(os, "O_NONBLOCK", 0):
+                os.set_blocking(fd, True)
             if fcntl is not None:
                 try:
                     fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
