@@ -64,6 +64,18 @@ def refused(path, fragment):
     return text
 
 
+def refused_cheaply(path, fragment):
+    """:func:`refused`, with under 50 MiB allocated on the way (the file is not read whole)."""
+    tracemalloc.start()
+    try:
+        text = refused(path, fragment)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert peak < 50 * 2**20, f"{peak / 2**20:.0f} MiB allocated to refuse it"
+    return text
+
+
 def test_the_builder_makes_a_readable_file(tmp_path):
     m = load_motion(write(tmp_path, *chain()))
     assert m.joint_names == ("j0", "j1", "j2") and m.parents == (-1, 0, 1) and m.n_frames == 4 and m.fps == 30
@@ -234,13 +246,7 @@ def test_a_large_file_that_is_not_glb_is_refused_from_its_first_bytes(tmp_path):
     with open(p, "wb") as fh:  # sparse: 900 MB on paper, nothing on disk
         fh.write(b"PK\x03\x04")
         fh.truncate(900 * 2**20)
-    tracemalloc.start()
-    try:
-        refused(p, "not a glTF binary")
-        peak = tracemalloc.get_traced_memory()[1]
-    finally:
-        tracemalloc.stop()
-    assert peak < 50 * 2**20, f"{peak / 2**20:.0f} MiB allocated to refuse it"
+    refused_cheaply(p, "not a glTF binary")
 
 
 def test_hostile_glb_through_the_cli_is_exit_2(tmp_path, capsys):
@@ -387,13 +393,7 @@ def test_a_large_binary_bvh_is_refused_from_its_first_bytes(tmp_path):
     with open(p, "wb") as fh:  # sparse: 900 MB of NUL bytes on paper
         fh.write(b"HIERARCHY\n")
         fh.truncate(900 * 2**20)
-    tracemalloc.start()
-    try:
-        text = refused(p, "binary file (NUL byte at offset 10)")
-        peak = tracemalloc.get_traced_memory()[1]
-    finally:
-        tracemalloc.stop()
-    assert f"{p}:2:" in text and peak < 50 * 2**20, (text, f"{peak / 2**20:.0f} MiB allocated to refuse it")
+    assert f"{p}:2:" in refused_cheaply(p, "binary file (NUL byte at offset 10)")
 
 
 def test_samplers_on_other_times_are_resampled_onto_the_longest(tmp_path):
@@ -418,13 +418,7 @@ def test_a_large_file_that_is_not_a_motionviewer_csv_is_refused_from_its_first_b
     with open(p, "wb") as fh:
         fh.write(b"frame,time\n")
         fh.truncate(900 * 2**20)
-    tracemalloc.start()
-    try:
-        refused(p, "not a motionviewer CSV")
-        peak = tracemalloc.get_traced_memory()[1]
-    finally:
-        tracemalloc.stop()
-    assert peak < 50 * 2**20, f"{peak / 2**20:.0f} MiB allocated to refuse it"
+    refused_cheaply(p, "not a motionviewer CSV")
 
 
 @pytest.mark.parametrize("kind", ["fifo", "dev_zero"])
