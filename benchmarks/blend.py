@@ -1,7 +1,9 @@
 """Speed of an alpha change, 600 frames: the default synthesis and the paper's, target under 2 ms.
 
-The default (issue 10): turn A's bones toward warped B's (a slerp per bone), rebuild the body one
-tree level at a time, put it on the stride-blended root path and keep the feet above the floor (IK).
+The default (issue 26): A's style representation plus alpha times the carried basic motions of the
+A-to-B difference (precomputed), every bone renormalised and rebuilt one tree level at a time, the
+root walked with the rebuilt steps, the feet planted (one pentadiagonal solve a foot, core/_plant.c)
+and solved by IK.
 The paper's form (issue 2): blend + denormalise + bone-length restoration. Baseline for both,
 measured in the same run: the straightforward paper implementation, which redoes the core
 components, the component matching and the basis products for every alpha (no precomputed
@@ -40,7 +42,7 @@ def restore_joint_by_joint(positions, parents, lengths):
 def main():
     a, b = clip(shared("cmu-142/142_08.bvh")), clip(shared("cmu-142/142_09.bvh"))
     s = Session(a, b)
-    p = Params(k=10, f=0.1, synthesis="paper", feet="off")
+    p = Params(k=10, f=0.1, levels=1, synthesis="paper", feet="off")
     r = s.synthesize(p)
     prep = r.prepared
     bl = s.blender(p)
@@ -63,7 +65,7 @@ def main():
     res_ms, _ = median_ms(lambda: restore_bone_lengths(X, prep.parents, prep.lengths), repeat=200)
     naive_ms, _ = median_ms(naive, repeat=100, warmup=5)
     full_ms, _ = median_ms(lambda: s.synthesize(p.replace(alpha=next(alphas))), repeat=100, warmup=5)
-    default = Params(k=10, f=0.1)
+    default = Params()
     s.synthesize(default)
     stages = ("blend", "denormalise", "restore", "feet")
     per = {k: [] for k in stages}
@@ -73,7 +75,8 @@ def main():
             per[k].append(t.get(k, 0.0))
     tot = sorted(sum(v) for v in zip(*per.values()))
     default_ms = tot[len(tot) // 2]
-    row("default: bones turned + root + feet kept above the floor", default_ms, "ms",
+    row(f"default: A + alpha x the style's basic motions (k = {default.k}, {default.levels} levels), rebuilt, "
+        "feet planted", default_ms, "ms",
         f"target < 2 ms; ratio to the baseline {default_ms / naive_ms:.3f}")
     for k in ("blend", "feet"):
         row(f"  of which {k}", sorted(per[k])[len(per[k]) // 2], "ms")

@@ -1,4 +1,4 @@
-"""Style-transfer quality: the paper's reading, the new default and a naive baseline, side by side.
+"""Style-transfer quality: every synthesis form side by side, and what the controls do to the default.
 
 For every pair (Bandai normal vs the seven other Bandai styles, CMU 142_08 vs 142_02 and 142_09,
 the built-in demo pairs) and alpha in 0, 0.25, ..., 1 it prints, per variant:
@@ -8,6 +8,8 @@ the built-in demo pairs) and alpha in 0, 0.25, ..., 1 it prints, per variant:
 * min1: the smallest gap share at alpha = 1 (target >= 0.8), max1 the largest
 * skate: the largest foot skating over alpha, as a ratio to A's (target <= 1.1); the summary also
   counts it against the larger of A's and B's own (B's feet may slide more than A's)
+* sk+: the largest excess of the weighted skating measure (:func:`motionviewer.core.metrics.skating_mm`)
+  over ``1.2 max(A's, B's own) + 0.5`` mm/frame, over alpha (target <= 0: issue 26)
 * pen: the deepest foot below A's floor over alpha (mm; target <= 5)
 * jit: the largest jitter over alpha as a ratio to A's (target <= 1.5), and to warped B's
 * rest: the largest joint move of bone restoration (mm; target <= 20)
@@ -15,11 +17,19 @@ the built-in demo pairs) and alpha in 0, 0.25, ..., 1 it prints, per variant:
 * ms: median time of an alpha change (blend + post-processing, decomposition cached; target < 2 ms
   at 600 frames)
 
-Variants: ``paper`` (the paper's reconstruction-only synthesis, left-ankle DTW, no foot locking:
-what the tool did before), ``naive`` (per-frame interpolation of A and warped B's joint positions,
-both-feet DTW), ``delta`` (A plus the components' change and the residual's, in bone directions,
-stride-matched root, feet locked), ``interp`` (A turned toward warped B in bone directions,
-stride-matched root, feet locked).
+Variants: ``paper`` (the paper's reconstruction-only synthesis at the paper's k = 10, f = 0.1, one
+level, left-ankle DTW, no foot locking: what the tool did first), ``naive`` (per-frame
+interpolation of A and warped B's joint positions), ``interp`` (the baseline: A's bones turned
+toward warped B's, stride-blended root, feet planted), ``interp-floor`` (the same with the feet only
+kept above the floor: the default before issue 26), ``default`` (the ``difference`` synthesis: A
+plus alpha times the sparse basic motions of B's difference from A, feet planted), ``diff-floor``
+(the same, feet only kept above the floor).
+
+After the table, the controls of the default at alpha = 1 (issue 26's done-when): the mean joint
+distance the result moves with k = 1, f = 0.05, levels = 1, and between exchanging level 1 and
+level 2 (targets >= 5, 5, 5 and 10 mm); the difference's energy the levels capture, the first
+level's share, and the components' cancellation (sum of their energies over the energy of their
+sum; the output warns above 3).
 
 Run: ``python benchmarks/style_transfer.py [--quick] [--json out.json]``. Needs ../shared/data
 for the real pairs (the demo pairs always run).
@@ -47,13 +57,12 @@ DEMO = [("demo:neutral", "demo:limp-left"), ("demo:neutral", "demo:old"), ("demo
         ("demo:neutral", "demo:angry")]
 
 VARIANTS = {
-    "paper": (dict(synthesis="paper", feet="off", dtw_feature="height", dtw_open=False), False),
+    "paper": (dict(synthesis="paper", feet="off", k=10, f=0.1, levels=1, dtw_feature="height", dtw_open=False), False),
     "naive": (dict(synthesis="interpolate", feet="off"), True),
-    "delta": (dict(synthesis="delta", feet="floor"), False),
-    "interp-lock": (dict(synthesis="interpolate", feet="lock"), False),
-    "interp-feet": (dict(synthesis="interpolate", feet="floor", dtw_feature="feet"), False),
+    "interp": (dict(synthesis="interpolate"), False),
+    "interp-floor": (dict(synthesis="interpolate", feet="floor"), False),
     "default": (dict(), False),
-    "interp-free": (dict(synthesis="interpolate", feet="off"), False),
+    "diff-floor": (dict(feet="floor"), False),
 }
 
 
@@ -82,6 +91,7 @@ def summarise(m):
         "min1": min(at1) if at1 else float("nan"), "max1": max(at1) if at1 else float("nan"),
         "skate": max(r["foot_skate_mm"] for r in rows) / max(ref["foot_skate_a_mm"], 1e-9),
         "skate_ab": max(r["foot_skate_mm"] for r in rows) / max(ref["foot_skate_a_mm"], ref["foot_skate_b_mm"], 1e-9),
+        "sk_excess": max(r["skating_mm"] for r in rows) - 1.2 * max(ref["skating_a_mm"], ref["skating_b_mm"]) - 0.5,
         "pen": max(r["floor_penetration_mm"] for r in rows),
         "jit": max(r["jitter_mm"] for r in rows) / max(ref["jitter_a_mm"], 1e-9),
         "jit_b": max(r["jitter_mm"] for r in rows) / max(ref["jitter_b_warped_mm"], ref["jitter_a_mm"], 1e-9),
@@ -108,33 +118,60 @@ def main(argv=None):
             summ = summarise(m)
             everything[label][name] = {"summary": summ, "measure": m}
             table.append((label, name, summ))
-    hdr = f"{'pair':30s} {'variant':7s} {'fid0':>6s} {'mono':>6s} {'min1':>6s} {'max1':>6s} {'skate':>6s} " \
-          f"{'pen':>6s} {'jit':>5s} {'jit_b':>5s} {'rest':>6s} {'peaks':>5s} {'ms':>6s}  failing features"
+    hdr = f"{'pair':30s} {'variant':12s} {'fid0':>6s} {'mono':>6s} {'min1':>6s} {'max1':>6s} {'skate':>6s} " \
+          f"{'sk+':>6s} {'pen':>6s} {'jit':>5s} {'jit_b':>5s} {'rest':>6s} {'peaks':>5s} {'ms':>6s}  failing features"
     print(hdr)
     for label, name, s in table:
-        print(f"{label:30s} {name:7s} {s['fid0']:6.1f} {s['mono']:>3d}/{s['n_feat']:<2d} {s['min1']:6.2f} {s['max1']:6.2f} "
-              f"{s['skate']:6.2f} {s['pen']:6.1f} {s['jit']:5.2f} {s['jit_b']:5.2f} {s['rest']:6.1f} {s['peaks']:5.0f} "
-              f"{s['ms']:6.2f}  {','.join(s['failing'])}")
+        print(f"{label:30s} {name:12s} {s['fid0']:6.1f} {s['mono']:>3d}/{s['n_feat']:<2d} {s['min1']:6.2f} {s['max1']:6.2f} "
+              f"{s['skate']:6.2f} {s['sk_excess']:6.2f} {s['pen']:6.1f} {s['jit']:5.2f} {s['jit_b']:5.2f} {s['rest']:6.1f} "
+              f"{s['peaks']:5.0f} {s['ms']:6.2f}  {','.join(s['failing'])}")
     print("\nper variant over all pairs (counts of pairs meeting each target):")
     for name in VARIANTS:
         rows = [s for _, n, s in table if n == name]
         ok = lambda f: sum(1 for s in rows if f(s))  # noqa: E731
-        print(f"  {name:7s} fid0<=1: {ok(lambda s: s['fid0'] <= 1)}/{len(rows)}  all features monotone & >=0.8: "
+        print(f"  {name:12s} fid0<=1: {ok(lambda s: s['fid0'] <= 1)}/{len(rows)}  all features monotone & >=0.8: "
               f"{ok(lambda s: not s['failing'])}/{len(rows)}  skate<=1.1xA: {ok(lambda s: s['skate'] <= 1.1)}  "
+              f"weighted skating within 1.2x max(A, B) + 0.5: {ok(lambda s: s['sk_excess'] <= 0)}  "
               f"skate<=1.1x max(A, B): {ok(lambda s: s['skate_ab'] <= 1.1)}  pen<=5: {ok(lambda s: s['pen'] <= 5)}  jitter<=1.5xA: {ok(lambda s: s['jit'] <= 1.5)}  "
               f"rest<=20: {ok(lambda s: s['rest'] <= 20)}  peaks<=2: {ok(lambda s: s['peaks'] <= 2)}  "
               f"median ms: {np.median([s['ms'] for s in rows]):.2f}")
+    everything["controls"] = controls_table(pairs(args.quick))
     exchange_table(pairs(args.quick))
     if args.json:
         Path(args.json).write_text(json.dumps(everything, indent=1, default=float))
 
 
-def exchange_table(pair_list, levels=3):
+def controls_table(pair_list):
+    """What k, f, the levels and the exchanged level do to the default's alpha = 1 result (mm)."""
+    from motionviewer.core.metrics import pose_distance_mm
+
+    print("\ncontrols of the default at alpha = 1: mm moved by k = 1, f = 0.05, levels = 1, and exchanging "
+          "level 2 instead of 1 (targets >= 5, 5, 5, 10); the difference captured, level 1's share, cancellation")
+    out = {}
+    for a, b in pair_list:
+        s = Session(open_motion(a), open_motion(b))
+        p = Params(alpha=1.0)
+        base = s.synthesize(p).motion.positions
+        row = {name: pose_distance_mm(s.synthesize(p.replace(**ch)).motion.positions, base)
+               for name, ch in (("k1", dict(k=1)), ("f005", dict(f=0.05)), ("levels1", dict(levels=1)))}
+        e1, e2 = (s.synthesize(p.replace(mode="exchange", level=i)).motion.positions for i in (1, 2))
+        row["exchange2"] = pose_distance_mm(e1, e2)
+        sc = s.synthesize(p).metrics["style_components"]
+        row.update(captured=sc["captured"], level1=sc["levels"][0]["energy_share"], cancellation=sc["cancellation"])
+        label = f"{Path(a).stem[-12:]} vs {Path(b).stem[-14:]}"
+        out[label] = row
+        print(f"  {label:30s} k=1 {row['k1']:5.1f}  f=0.05 {row['f005']:5.1f}  levels=1 {row['levels1']:5.1f}  "
+              f"L2 vs L1 {row['exchange2']:5.1f}  captured {row['captured']:.3f}  L1 {row['level1']:.2f}  "
+              f"cancel {row['cancellation']:.2f}")
+    return out
+
+
+def exchange_table(pair_list, levels=7):
     """What each basic motion carries: exchange level i alone (alpha = 1, default post-processing).
 
     Prints, per pair and level, the median share of the A->B gap over the features where A and B
     clearly differ, the number of those features moved at least a quarter of the way, and the
-    level's share of A's energy.
+    level's share of the difference's energy.
     """
     print(f"\nexchange of one basic motion of {levels} (alpha = 1): median gap share / features moved >= 0.25 "
           f"/ energy share of the level")
@@ -144,7 +181,7 @@ def exchange_table(pair_list, levels=3):
         for level in range(levels):
             r = s.synthesize(Params(mode="exchange", levels=levels, level=level + 1, alpha=1.0))  # levels count from 1
             shares = [v for v in r.metrics["style"]["gap_share"].values() if v is not None]
-            energy = r.metrics["energy_share"][level]
+            energy = r.metrics["style_components"]["levels"][level]["energy_share"]
             med = float(np.median(shares)) if shares else float("nan")
             moved = sum(v >= 0.25 for v in shares)
             cells.append(f"L{level + 1}: {med:5.2f} {moved}/{len(shares)} {energy:4.2f}")

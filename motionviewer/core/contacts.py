@@ -38,6 +38,11 @@ SIDES = ("l", "r")
 FootReference = tuple[list[int], npt.NDArray[np.float64], npt.NDArray[np.bool_]]
 
 
+def _norm(v):
+    """Euclidean norm over the last axis (np.linalg.norm's general path costs 10-20 us a call)."""
+    return np.sqrt(np.einsum("...c,...c->...", v, v))
+
+
 def _idx(names, n):
     return names.index(n) if n in names else None
 
@@ -326,14 +331,14 @@ def _place_toe(ankle, target, old_offset, length, floor_toe):
     """The toe at ``length`` from the ankle toward its target, turned up about the ankle where it
     would be under the floor, shape (F, 3)."""
     d = target - ankle
-    bad = np.linalg.norm(d, axis=1) < 1e-6
+    bad = _norm(d) < 1e-6
     d[bad] = old_offset[bad]
-    d *= (length / np.maximum(np.linalg.norm(d, axis=1), 1e-9))[:, None]
+    d *= (length / np.maximum(_norm(d), 1e-9))[:, None]
     low = ankle[:, 1] + d[:, 1] < floor_toe
     if low.any():
         dy = np.clip(floor_toe - ankle[low, 1], -length, length)
         h = np.sqrt(np.maximum(length ** 2 - dy ** 2, 0.0))
-        hn = np.linalg.norm(d[low][:, [0, 2]], axis=1)
+        hn = _norm(d[low][:, [0, 2]])
         scale = np.divide(h, hn, out=np.zeros_like(h), where=hn > 1e-9)
         d[low, 0] *= scale
         d[low, 2] *= scale
@@ -358,14 +363,14 @@ def two_bone_ik(hip: npt.NDArray[np.float64], knee: npt.NDArray[np.float64], tar
         ``ankle_new`` is the target, pulled in to the leg's reach where it is too far.
     """
     v = target - hip
-    d0 = np.linalg.norm(v, axis=1)
+    d0 = _norm(v)
     e = v / np.maximum(d0, 1e-9)[:, None]
     d = np.clip(d0, abs(l1 - l2) + 1e-6, (l1 + l2) * (1 - 1e-4))
     a = (l1 * l1 - l2 * l2 + d * d) / (2 * d)
     h = np.sqrt(np.maximum(l1 * l1 - a * a, 0.0))
     pole = knee - hip
     pole = pole - np.einsum("fc,fc->f", pole, e)[:, None] * e
-    n = np.linalg.norm(pole, axis=1)
+    n = _norm(pole)
     # a straight leg has no bend plane: bend the knee forward (+Z of the hips' frame is unknown
     # here, so keep the previous frame's plane where there is one)
     fallback = np.cross(e, np.array([1.0, 0.0, 0.0]))
@@ -557,12 +562,12 @@ def plant_feet(positions: npt.NDArray[np.float64], joint_names: Sequence[str], l
             # has another direction, and followed it pushed the stance feet sideways: the step
             # width of CMU 142_08 vs 142_09 went to -1.9 of its gap), one that slides less is left
             dr = np.diff(pos[:, js][..., [0, 2]], axis=0)
-            n = np.linalg.norm(dr, axis=-1, keepdims=True)
-            target = dr * np.minimum(1.0, np.linalg.norm(target, axis=-1, keepdims=True) / np.maximum(n, 1e-12))
+            n = _norm(dr)[..., None]
+            target = dr * np.minimum(1.0, _norm(target)[..., None] / np.maximum(n, 1e-12))
         y = plant_corrections(pos[:, js][..., [0, 2]], above, height, target)
         # a foot is moved at most PLANT_MOST: a clip whose foot never leaves the floor in its own
         # world (CMU 142_09's left foot) would otherwise drag the result's stance foot 20 cm
-        n = np.linalg.norm(y, axis=-1, keepdims=True)
+        n = _norm(y)[..., None]
         targets[..., [0, 2]] += y * np.minimum(1.0, PLANT_MOST / np.maximum(n, 1e-12))
         for i, k in enumerate(kinds):
             targets[:, i, 1] = np.maximum(targets[:, i, 1], floor.get(k, -np.inf))
@@ -573,10 +578,10 @@ def plant_feet(positions: npt.NDArray[np.float64], joint_names: Sequence[str], l
         # target (lock_feet's _place_leg) made the knees jump, 5-8x A's jitter there
         h_, a_ = pos[:, hip], pos[:, ankle]
         v = targets[:, 0] - h_
-        reach = np.linalg.norm(a_ - h_, axis=1)
-        swung = h_ + v * (reach / np.maximum(np.linalg.norm(v, axis=1), 1e-9))[:, None]
+        reach = _norm(a_ - h_)
+        swung = h_ + v * (reach / np.maximum(_norm(v), 1e-9))[:, None]
         swung[:, 1] = np.maximum(swung[:, 1], floor.get("ankle", -np.inf))
-        moved = np.flatnonzero(np.linalg.norm(swung - a_, axis=1) >= 1e-9)
+        moved = np.flatnonzero(_norm(swung - a_) >= 1e-9)
         if len(moved):
             pos[moved, knee], pos[moved, ankle] = two_bone_ik(h_[moved], pos[moved, knee], swung[moved],
                                                               lengths[knee], lengths[ankle])

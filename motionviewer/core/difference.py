@@ -124,7 +124,7 @@ def rebuild_rep(rep: npt.NDArray[np.float64], parents: Sequence[int], lengths: n
     F = rep.shape[0]
     r = np.asarray(rep, dtype=float).reshape(F, -1, 3)
     root = _root(parents)
-    n = np.linalg.norm(r, axis=-1, keepdims=True)
+    n = np.sqrt(np.einsum("fjc,fjc->fj", r, r))[..., None]
     # a bone the sum shrinks to nothing has no direction (between two real poses only a bone
     # turned half way round does that): it is left zero, the child on its parent for that frame,
     # rather than pointing in an arbitrary direction

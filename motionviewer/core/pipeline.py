@@ -451,9 +451,15 @@ class Session:
         slides in that proportion times alpha, so a result that carries nothing is A, feet included."""
         if params.synthesis != "difference":
             return 1.0 if params.mode == "blend" else 0.0
+        key = params._blend_key() + ("carried share",)
+        with self._lock:
+            if key in self._blend:
+                return self._blend[key]
         sd = self.style_difference(params)
         whole = sd.captured()
-        return float(np.clip(sd.captured(params.carried) / whole, 0.0, 1.0)) if whole > 0 else 0.0
+        share = float(np.clip(sd.captured(params.carried) / whole, 0.0, 1.0)) if whole > 0 else 0.0
+        with self._lock:
+            return self._blend.setdefault(key, share)
 
     def _carried(self, params: Params) -> tuple[np.ndarray, np.ndarray]:
         """A's style representation and the carried basic motions' sum, both (F1, 3N) (cached per blend)."""
