@@ -588,11 +588,11 @@ def test_panel_is_made_from_the_parameter_table(wait_result, bandai_window, qtbo
             if spec.widget == "spin":
                 assert (widget.minimum(), widget.maximum())[0] == spec.low
     assert c.k.maximum() == 100 and c.levels.maximum() == 10
-    c.synthesis.setCurrentIndex(c.synthesis.findData("delta"))
-    r = wait_result(w, synthesis="delta")
-    assert "(delta)" in w.views["synth"].stage._caption_text
-    c.feet.setCurrentIndex(c.feet.findData("lock"))
-    wait_result(w, feet="lock")
+    c.synthesis.setCurrentIndex(c.synthesis.findData("interpolate"))
+    r = wait_result(w, synthesis="interpolate")
+    assert "(interpolate)" in w.views["synth"].stage._caption_text
+    c.feet.setCurrentIndex(c.feet.findData("floor"))
+    wait_result(w, feet="floor")
     c.dtw_open.setChecked(not c.dtw_open.isChecked())
     r = wait_result(w, dtw_open=not Params().dtw_open)
-    assert r.params.synthesis == "delta"
+    assert r.params.synthesis == "interpolate"
