@@ -94,8 +94,8 @@ def test_undo_redo_and_reset_parameters(window, wait_result, qtbot):
     wait_result(w, k=8)
     assert w.act_undo.isEnabled()
     qtbot.keyClick(w, QtCore.Qt.Key.Key_Z, QtCore.Qt.KeyboardModifier.ControlModifier)
-    r = wait_result(w, k=10)
-    assert r.params.alpha == pytest.approx(0.8) and w.controls.k.value() == 10
+    r = wait_result(w, k=start.k)
+    assert r.params.alpha == pytest.approx(0.8) and w.controls.k.value() == start.k
     w.act_undo.trigger()
     assert w.params == start and w.controls.alpha.value() == pytest.approx(start.alpha)
     assert w.result.params == start
