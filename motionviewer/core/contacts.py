@@ -155,7 +155,7 @@ def _carry(c, corr):
 
 def contact_correction(res: npt.NDArray[np.float64], ref: npt.NDArray[np.float64], ref_contact: npt.NDArray[np.bool_],
                        contact: npt.NDArray[np.bool_], hover: float = 0.01,
-                       max_shift: float = 0.06, follow: float | None = None) -> npt.NDArray[np.float64]:
+                       max_shift: float = 0.06) -> npt.NDArray[np.float64]:
     """How far foot joints must move to be planted, per frame, shape of ``res``.
 
     Inside each contact interval the joint is held at one ground-plane point plus the small drift
@@ -181,10 +181,6 @@ def contact_correction(res: npt.NDArray[np.float64], ref: npt.NDArray[np.float64
         Metres above the planted height a planted foot may stay.
     max_shift : float
         Largest correction (metres) of one contact; a contact that needs more is scaled down.
-    follow : float, optional
-        Follow this fraction of the reference's own ground-plane motion on *every* planted frame
-        (not only on ``ref_contact``): ``1 - alpha`` makes ``alpha = 0`` the reference exactly
-        whatever frames are planted, and ``alpha = 1`` holds the foot still.
     """
     c = np.asarray(contact, bool)
     res = np.asarray(res, dtype=float)
@@ -198,21 +194,19 @@ def contact_correction(res: npt.NDArray[np.float64], ref: npt.NDArray[np.float64
         lab_c = (np.cumsum(c & ~np.concatenate([[False], c[:-1]])) - 1)[c]  # interval of each contact frame
         n = int(lab_c[-1]) + 1
         # A's own drift within each interval, over the frames where A is planted
-        rc = np.asarray(ref_contact, bool)[c].astype(float) if follow is None else np.ones(int(c.sum()))
+        rc = np.asarray(ref_contact, bool)[c].astype(float)
         xz_ref = ref[c][..., [0, 2]].reshape(len(lab_c), -1)
         xz_res = res[c][..., [0, 2]].reshape(len(lab_c), -1)
         cnt = np.maximum(np.bincount(lab_c, weights=rc, minlength=n), 1)
         mean_ref = np.stack([np.bincount(lab_c, weights=xz_ref[:, k] * rc, minlength=n)
                              for k in range(xz_ref.shape[1])], axis=1) / cnt[:, None]
-        drift = rc[:, None] * (xz_ref - mean_ref[lab_c]) * (1.0 if follow is None else float(follow))
+        drift = rc[:, None] * (xz_ref - mean_ref[lab_c])
         size = np.bincount(lab_c, minlength=n)
         anchor = np.stack([np.bincount(lab_c, weights=(xz_res - drift)[:, k], minlength=n)
                            for k in range(xz_res.shape[1])], axis=1) / size[:, None]
         cc = np.empty((len(lab_c), J, 3))
         cc[..., [0, 2]] = (anchor[lab_c] + drift - xz_res).reshape(len(lab_c), J, 2)
         cc[..., 1] = np.minimum(0.0, ref[c][..., 1] + hover - res[c][..., 1])
-        if follow is not None:  # the pull-down too fades out toward the reference itself
-            cc[..., 1] *= 1.0 - float(follow)
         shift = np.zeros(n)
         np.maximum.at(shift, lab_c, np.linalg.norm(cc[..., [0, 2]], axis=2).max(axis=1))
         cc *= np.minimum(1.0, max_shift / np.maximum(shift, 1e-12))[lab_c, None, None]
@@ -249,8 +243,7 @@ def plant_references(reference: npt.NDArray[np.float64], reference_contacts: npt
 def lock_feet(positions: npt.NDArray[np.float64], joint_names: Sequence[str], lengths: npt.NDArray[np.float64],
               contacts: npt.NDArray[np.bool_], floor: Mapping[str, float],
               references: Mapping[str, FootReference],
-              plant: bool = True, follow: float | None = None, low: float | None = None,
-              max_shift: float = 0.06) -> npt.NDArray[np.float64]:
+              plant: bool = True) -> npt.NDArray[np.float64]:
     """Plant contact feet, keep feet above the floor, re-solve the knees.
 
     Parameters
@@ -268,17 +261,8 @@ def lock_feet(positions: npt.NDArray[np.float64], joint_names: Sequence[str], le
         :func:`plant_references` of A (and B in A's timing): where A's own foot is planted the
         result's follows its small drift, so at ``alpha = 0`` the result is A exactly.
     plant : bool
-        False: no planting at all, feet are only kept out of the floor.
-    follow : float, optional
-        Passed to :func:`contact_correction`: the share of A's own foot motion a planted foot
-        keeps (the pipeline gives ``1 - alpha``).
-    low : float, optional
-        Also plant every frame where the result's ankle or toe is within ``low`` metres of the
-        floor: a foot that is that low is on the ground whatever the contacts blended from A and
-        B say (two walks whose stances do not quite coincide in time leave the blended foot low
-        and moving between them, which is what skating is).
-    max_shift : float
-        Passed to :func:`contact_correction`.
+        False: no planting at all, feet are only kept out of the floor (``feet="floor"``; the
+        default ``feet="lock"`` plants with :func:`plant_feet` instead).
 
     Returns
     -------
@@ -286,19 +270,13 @@ def lock_feet(positions: npt.NDArray[np.float64], joint_names: Sequence[str], le
         A copy; only the knees, ankles and toes move.
     """
     pos = np.array(positions, dtype=float)
-    names = list(joint_names)
-    for c, side in enumerate(SIDES):
-        hip, knee, ankle, toe = (_idx(names, f"{side}_{k}") for k in ("hip", "knee", "ankle", "toe"))
-        if hip is None or knee is None or ankle is None or side not in references:
+    for c, side, hip, knee, ankle, toe in _legs(joint_names):
+        if side not in references:
             continue
         js, ref, ref_c = references[side]
         targets = pos[:, js].copy()
         if plant:
-            planted = np.asarray(contacts[:, c], bool)
-            if low is not None:
-                planted = planted | np.any([pos[:, j, 1] - floor.get("toe" if j == toe else "ankle", -np.inf) < low
-                                            for j in js], axis=0)
-            targets += contact_correction(pos[:, js], ref, ref_c, planted, max_shift=max_shift, follow=follow)
+            targets += contact_correction(pos[:, js], ref, ref_c, np.asarray(contacts[:, c], bool))
         for i, j in enumerate(js):
             kind = "toe" if j == toe else "ankle"
             targets[:, i, 1] = np.maximum(targets[:, i, 1], floor.get(kind, -np.inf))
@@ -307,6 +285,15 @@ def lock_feet(positions: npt.NDArray[np.float64], joint_names: Sequence[str], le
             pos[:, toe] = _place_toe(a_new, targets[:, js.index(toe)], pos[:, toe] - positions[:, ankle],
                                      lengths[toe], floor.get("toe", -np.inf))
     return pos
+
+
+def _legs(joint_names):
+    """``(column, side, hip, knee, ankle, toe)`` of each leg that has a hip, knee and ankle (toe may be None)."""
+    names = list(joint_names)
+    for c, side in enumerate(SIDES):
+        hip, knee, ankle, toe = (_idx(names, f"{side}_{k}") for k in ("hip", "knee", "ankle", "toe"))
+        if hip is not None and knee is not None and ankle is not None:
+            yield c, side, hip, knee, ankle, toe
 
 
 def _place_leg(pos, hip, knee, ankle, target, lengths, floor):
@@ -546,11 +533,7 @@ def plant_feet(positions: npt.NDArray[np.float64], joint_names: Sequence[str], l
         A copy; only the knees, ankles and toes move.
     """
     pos = np.array(positions, dtype=float)
-    names = list(joint_names)
-    for side in SIDES:
-        hip, knee, ankle, toe = (_idx(names, f"{side}_{k}") for k in ("hip", "knee", "ankle", "toe"))
-        if hip is None or knee is None or ankle is None:
-            continue
+    for _, side, hip, knee, ankle, toe in _legs(joint_names):
         js = [ankle] + ([toe] if toe is not None else [])
         kinds = ["ankle"] + (["toe"] if toe is not None else [])
         above = np.min([pos[:, j, 1] - floor.get(k, pos[:, j, 1].min()) for j, k in zip(js, kinds)], axis=0)
