@@ -41,6 +41,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from motionviewer.core.svd import svd
 from motionviewer.core.errors import ParameterError, check_range
 
 try:  # the compiled component step (motionviewer/core/_sparse.c, built by setup.py)
@@ -364,7 +365,7 @@ def _greedy_init(X, K, sparsity, thresholding, weights, restrict):
         if e[j] <= _TINY * max(xx, 1.0):
             break  # the residual is exhausted: the remaining components stay zero
         Rj = X[:, 3 * j:3 * j + 3] - W[:, :k] @ C[:k, 3 * j:3 * j + 3]
-        u, s, _ = np.linalg.svd(Rj, full_matrices=False)
+        u, s, _ = svd(Rj, full_matrices=False)
         w = u[:, 0] * s[0]
         if w[int(np.argmax(np.abs(w)))] < 0:
             w = -w  # the sign an SVD leaves is arbitrary: the largest entry positive (what P_v keeps)
@@ -1059,7 +1060,7 @@ def _decompose_exact(X, K, sparsity, thresholding, weights, init, max_iter, tol,
     xx = float(np.einsum("ij,ij->", X, X))
     if n_keep >= K * D // group and weights == "signed":
         # no sparsity left to impose: the optimum is the truncated SVD
-        U, s, Vt = np.linalg.svd(X, full_matrices=False)
+        U, s, Vt = svd(X, full_matrices=False)
         r = min(K, len(s))
         W = np.zeros((F, K))
         C = np.zeros((K, D))
@@ -1156,5 +1157,5 @@ def svd_bound(X: npt.ArrayLike, rank: int) -> float:
     No ``W C`` with ``K = rank`` can do better; this is the lower bound the decomposition is
     measured against.
     """
-    s = np.linalg.svd(np.asarray(X, dtype=float), compute_uv=False)
+    s = svd(np.asarray(X, dtype=float), compute_uv=False)
     return float(np.sqrt(np.sum(s[int(rank):] ** 2)))

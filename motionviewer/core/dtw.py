@@ -22,6 +22,7 @@ import numpy.typing as npt
 
 from motionviewer.core import dtw_kernel
 from motionviewer.core.errors import MotionViewerError, ParameterError
+from motionviewer.core.svd import svd
 
 __all__ = ["Alignment", "align", "reduce_pair", "dtw_numpy", "dtw_c", "warp_index", "smooth_index", "warp", "foot_signal", "FEATURES"]
 
@@ -256,7 +257,7 @@ def reduce_pair(signal_a: npt.NDArray[np.float64], signal_b: npt.NDArray[np.floa
         return a, b
     both = np.vstack([a, b])
     mean = both.mean(axis=0)
-    _, _, vt = np.linalg.svd(both - mean, full_matrices=False)
+    _, _, vt = svd(both - mean, full_matrices=False)
     basis = vt[:n_dims].T
     return (a - mean) @ basis, (b - mean) @ basis
 

@@ -27,6 +27,8 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from motionviewer.core.svd import svd
+
 __all__ = ["find_degenerate", "repair"]
 
 log = logging.getLogger(__name__)
@@ -99,7 +101,7 @@ def _merge(W, C, i, j):
     """Component i becomes the best rank-1 fit of ``w_i c_i + w_j c_j`` on their joints; j is emptied."""
     cols = np.flatnonzero((C[i] != 0) | (C[j] != 0))
     M = np.outer(W[:, i], C[i, cols]) + np.outer(W[:, j], C[j, cols])
-    u, s, vt = np.linalg.svd(M, full_matrices=False)
+    u, s, vt = svd(M, full_matrices=False)
     W[:, i] = u[:, 0] * s[0]
     C[i] = 0.0
     C[i, cols] = vt[0]
@@ -123,7 +125,7 @@ def _seed(X, W, C, k, thresholding):
     energy = np.einsum("fgc,fgc->g", R.reshape(R.shape[0], -1, width), R.reshape(R.shape[0], -1, width))
     g = int(np.argmax(energy))
     block = R[:, g * width:(g + 1) * width]
-    u, s, vt = np.linalg.svd(block, full_matrices=False)
+    u, s, vt = svd(block, full_matrices=False)
     if s[0] <= 0:
         return False
     W[:, k] = u[:, 0] * s[0]

@@ -51,6 +51,7 @@ import numpy.typing as npt
 from motionviewer.core.errors import ParameterError, check_range
 from motionviewer.core.lite import linear_sum_assignment  # scipy.optimize costs 0.3-0.45 s of start-up
 from motionviewer.core.preprocess import set_bone_lengths
+from motionviewer.core.svd import svd
 
 if TYPE_CHECKING:
     from motionviewer.core.decomposition import BasicMotions
@@ -80,7 +81,7 @@ def core_components(C: npt.NDArray[np.float64]) -> tuple[npt.NDArray[np.float64]
     Vt : ndarray, shape (K, 3N)
         Basis ``V^T`` (orthonormal rows; ``C = Kc @ Vt``).
     """
-    U, S, Vt = np.linalg.svd(np.asarray(C, dtype=float), full_matrices=False)
+    U, S, Vt = svd(np.asarray(C, dtype=float), full_matrices=False)
     return U * S, Vt
 
 
