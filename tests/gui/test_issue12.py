@@ -105,7 +105,7 @@ def test_undo_redo_and_reset_parameters(window, wait_result, qtbot):
     w.set_params(mode="exchange", levels=2)
     wait_result(w, levels=2)
     w.act_reset_params.trigger()
-    r = wait_result(w, levels=1)
+    r = wait_result(w, levels=Params().levels)
     assert w.params == Params() and r.params == Params()
     assert w.controls.mode.currentData() == "blend"
     w.act_undo.trigger()
@@ -140,7 +140,7 @@ def test_timeline_buttons_frame_box_and_keys(window, qtbot):
     target = QtWidgets.QApplication.focusWidget() or w.controls.k
     qtbot.keyClick(target, QtCore.Qt.Key.Key_Right)
     qtbot.keyClick(target, QtCore.Qt.Key.Key_Right)
-    assert c.frame == 2 and w.controls.k.value() == 10
+    assert c.frame == 2 and w.controls.k.value() == Params().k
     qtbot.keyClick(target, QtCore.Qt.Key.Key_Left)
     assert c.frame == 1
 
