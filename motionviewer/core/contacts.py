@@ -20,6 +20,7 @@ so it is not shared).
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Mapping, Sequence
 
 import numpy as np
@@ -425,14 +426,11 @@ def plant_corrections(paths: npt.NDArray[np.float64], heights: npt.NDArray[np.fl
     # the normal equations (I / FADE^2 + D1' diag(hold) D1 + SMOOTH D2' D2) y = -D1' diag(hold) (D1 r - target):
     # D1 the first difference (the slide), D2 the second (the correction's curvature: a
     # first-difference penalty let the correction kink where the hold begins, which is jitter)
-    d0 = np.full(F, 1.0 / PLANT_FADE ** 2)
+    c0, c1, c2 = _curvature(F, PLANT_SMOOTH, PLANT_FADE)
+    d0 = c0.copy()
     d0[:-1] += hold
     d0[1:] += hold
-    o1 = -hold.copy()
-    sm = PLANT_SMOOTH
-    d0 += sm * np.convolve(np.ones(F - 2), [1.0, 4.0, 1.0])  # D2' D2: 1, 5, 6, ..., 6, 5, 1
-    o1 += sm * np.convolve(np.ones(F - 2), [-2.0, -2.0])      # -2, -4, ..., -4, -2
-    o2 = np.full(F - 2, sm)
+    o1 = c1 - hold
     dr = np.diff(r.reshape(F, -1), axis=0)  # (F-1, J*2)
     if target is not None:
         dr = dr - np.asarray(target, dtype=float).reshape(F - 1, -1)
@@ -440,7 +438,18 @@ def plant_corrections(paths: npt.NDArray[np.float64], heights: npt.NDArray[np.fl
     b = np.zeros((F, v.shape[1]))
     b[:-1] += v
     b[1:] -= v
-    return solve_pentadiagonal(d0, o1, o2, b).reshape(r.shape)
+    return solve_pentadiagonal(d0, o1, c2, b).reshape(r.shape)
+
+
+@functools.lru_cache(maxsize=8)
+def _curvature(F, smooth, fade):
+    """The diagonals of ``I / fade^2 + smooth D2' D2`` for ``F`` frames (the same for every alpha)."""
+    d0 = 1.0 / fade ** 2 + smooth * np.convolve(np.ones(F - 2), [1.0, 4.0, 1.0])  # 1, 5, 6, ..., 6, 5, 1
+    o1 = smooth * np.convolve(np.ones(F - 2), [-2.0, -2.0])  # -2, -4, ..., -4, -2
+    o2 = np.full(F - 2, smooth)
+    for a in (d0, o1, o2):
+        a.setflags(write=False)
+    return d0, o1, o2
 
 
 
@@ -537,17 +546,18 @@ def plant_feet(positions: npt.NDArray[np.float64], joint_names: Sequence[str], l
         js = [ankle] + ([toe] if toe is not None else [])
         kinds = ["ankle"] + (["toe"] if toe is not None else [])
         above = np.min([pos[:, j, 1] - floor.get(k, pos[:, j, 1].min()) for j, k in zip(js, kinds)], axis=0)
-        targets = pos[:, js].copy()
+        targets = pos[:, js]  # a copy (fancy indexing)
+        xz = targets[..., [0, 2]]
         target = None if slides is None else slides.get(side)
         if target is not None:
             # the target is a speed limit, not a motion to add: a step that slides more than A's
             # and B's own is slowed to it in its own direction (B's slide turned into A's frame
             # has another direction, and followed it pushed the stance feet sideways: the step
             # width of CMU 142_08 vs 142_09 went to -1.9 of its gap), one that slides less is left
-            dr = np.diff(pos[:, js][..., [0, 2]], axis=0)
+            dr = np.diff(xz, axis=0)
             n = _norm(dr)[..., None]
             target = dr * np.minimum(1.0, _norm(target)[..., None] / np.maximum(n, 1e-12))
-        y = plant_corrections(pos[:, js][..., [0, 2]], above, height, target)
+        y = plant_corrections(xz, above, height, target)
         # a foot is moved at most PLANT_MOST: a clip whose foot never leaves the floor in its own
         # world (CMU 142_09's left foot) would otherwise drag the result's stance foot 20 cm
         n = _norm(y)[..., None]

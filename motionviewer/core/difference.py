@@ -124,13 +124,14 @@ def rebuild_rep(rep: npt.NDArray[np.float64], parents: Sequence[int], lengths: n
     F = rep.shape[0]
     r = np.asarray(rep, dtype=float).reshape(F, -1, 3)
     root = _root(parents)
-    n = np.sqrt(np.einsum("fjc,fjc->fj", r, r))[..., None]
+    n = np.sqrt(np.einsum("fjc,fjc->fj", r, r))
     # a bone the sum shrinks to nothing has no direction (between two real poses only a bone
-    # turned half way round does that): it is left zero, the child on its parent for that frame,
-    # rather than pointing in an arbitrary direction
-    d = np.divide(r, n, out=np.zeros_like(r), where=n > 1e-9)
+    # turned half way round does that): it stays (nearly) zero, the child on its parent for that
+    # frame, rather than pointing in an arbitrary direction
+    d = r * (1.0 / np.maximum(n, 1e-9))[..., None]
     rw = r[:, root] / root_weight
-    root_pos = np.column_stack([np.zeros(F), rw[:, 1], np.zeros(F)])
+    root_pos = np.zeros((F, 3))
+    root_pos[:, 1] = rw[:, 1]
     return build_from_directions(root_pos, d, parents, lengths), rw[:, [0, 2]]
 
 
