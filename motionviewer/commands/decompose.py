@@ -18,7 +18,10 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
                                    "against the rank-K SVD bound, sparsity, bone and foot-skating errors.")
     p.add_argument("file", help="a .bvh/.amc file, demo:<style> or <dataset>:<clip>")
     add_method_options(p, synthesis=False)
-    p.add_argument("--out", "-o", metavar="FILE", help="write the reconstruction (.npz, .csv, .bvh or .glb)")
+    p.add_argument("--out", "-o", metavar="FILE", help="write the decomposition and its reconstruction to FILE.npz "
+                   "(per level W, C, core components and energies, the normaliser, joint names and parameters, "
+                   "beside the reconstructed positions; read back by motionviewer.core.io.load_decomposition or "
+                   "numpy.load), or the reconstruction alone to .csv, .bvh or .glb; and a FILE.json sidecar")
     p.add_argument("--json", action="store_true", help="print the metrics as JSON")
     add_output_options(p)
     p.set_defaults(func=run)
@@ -38,6 +41,7 @@ def run(args: argparse.Namespace) -> int:
         check_outputs([args.out, sidecar_path(args.out)], [args.file, getattr(args, "mapping", None)])
     res = decompose_clip(open_motion(args.file), params, load_user_mapping(args))
     rec = dict(res.metrics)
+    rec.pop("dtw_cost", None)  # one clip: no alignment runs (the pipeline's record keeps the key for synth's)
     names = res.motion.joint_names
     rec["levels_detail"] = [
         {"n_iter": d.n_iter, "converged": d.converged, "nnz_fraction": d.nnz_fraction,
@@ -48,12 +52,9 @@ def run(args: argparse.Namespace) -> int:
                               "tol", "fps")}
     rec["inputs"] = {"file": str(args.file)}
     rec["timings_ms"] = {k: round(v, 3) for k, v in res.timings_ms.items()}
+    wrote = None
     if args.out:
-        from motionviewer.core.io.export import save_motion
-
-        out_kw = output_kwargs(args)
-        save_motion(res.reconstruction, args.out, sidecar=to_jsonable(rec), **out_kw)
-        report_fixed_length(res.reconstruction, args.out, out_kw.get("stretch", False))
+        wrote = _write(args, res, params, to_jsonable(rec))
     rec = to_jsonable(rec)
     if args.json:
         print(json.dumps(rec, indent=2))
@@ -67,9 +68,50 @@ def run(args: argparse.Namespace) -> int:
     print(f"  iterations       {rec['n_iter']}; energy share per level " + ", ".join(f"{x:.3f}" for x in rec["energy_share"]))
     for i, lv in enumerate(rec["levels_detail"]):
         print(f"  level {i + 1}: " + "; ".join("+".join(c) if c else "-" for c in lv["components"]))
-    if args.out:
-        print(f"  wrote            {args.out}")
+    if wrote:
+        print(f"  wrote            {wrote}")
     return 0
+
+
+def _decomposition_file(res, params):
+    """The :class:`~motionviewer.core.io.decomposition_file.DecompositionFile` of a decomposed clip."""
+    import numpy as np
+
+    from motionviewer.core.io.decomposition_file import DecompositionFile
+    from motionviewer.core.synthesis import core_components
+
+    levels = res.basic_motions.levels
+    cores = [core_components(d.C) for d in levels]
+    energy = np.full((len(levels), max(len(d.energy) for d in levels)), np.nan)
+    for row, d in zip(energy, levels):
+        row[:len(d.energy)] = d.energy
+    return DecompositionFile(
+        W=np.stack([d.W for d in levels]), C=np.stack([d.C for d in levels]), core=np.stack([c[0] for c in cores]),
+        basis=np.stack([c[1] for c in cores]), energy=energy, n_iter=np.array([d.n_iter for d in levels]),
+        converged=np.array([d.converged for d in levels]), energy_share=np.asarray(res.basic_motions.energy_share),
+        residual=res.basic_motions.residual, mean_pose=res.normaliser.mean, std=float(res.normaliser.std),
+        joint_names=tuple(res.motion.joint_names), fps=float(params.fps), params=params.as_record())
+
+
+def _write(args, res, params, sidecar) -> str:
+    """Write ``--out`` and its sidecar; returns what the text output says was written."""
+    from motionviewer.core.io.export import save_motion
+
+    out_kw = output_kwargs(args)
+    if str(args.out).lower().endswith(".npz"):
+        from motionviewer.core.io.decomposition_file import save_decomposition
+
+        data = _decomposition_file(res, params)
+        save_decomposition(args.out, data, res.reconstruction, sidecar=sidecar,
+                           **{k: out_kw[k] for k in ("unit", "up", "forward")})
+        m, F, K = data.W.shape
+        return (f"{args.out} (+ {args.out}.json): the decomposition, {m} level{'s' if m > 1 else ''} of W ({F} x {K}), "
+                f"C ({K} x {data.C.shape[2]}), core components and basis, energies; the normaliser (mean_pose, std), "
+                f"decomposition_joints, params_json; and the reconstruction as a motion (positions); "
+                f"read it with motionviewer.core.io.load_decomposition or numpy.load")
+    save_motion(res.reconstruction, args.out, sidecar=sidecar, **out_kw)
+    report_fixed_length(res.reconstruction, args.out, out_kw.get("stretch", False))
+    return f"{args.out} (+ {args.out}.json): the reconstruction (positions; .npz holds the decomposition too)"
 
 
 def _ratio(value, width=0) -> str:

@@ -39,12 +39,14 @@ import numpy.typing as npt
 
 from motionviewer.core.errors import MotionFormatError, MotionViewerError
 from motionviewer.core.motion import Motion
+# the decomposition file of ``decompose --out X.npz``: numpy only, so it costs the readers nothing
+from motionviewer.core.io.decomposition_file import DecompositionFile, load_decomposition
 
 if TYPE_CHECKING:  # for annotations only: imported where used, to keep start-up short
     from motionviewer.core.io.bvh import BvhData
 
 __all__ = ["load_motion", "motion_from_bvh", "guess_scale", "SUFFIXES", "Reader", "register_reader",
-           "readers", "find_reader", "ENTRY_POINT_GROUP", "read_suffixes"]
+           "readers", "find_reader", "ENTRY_POINT_GROUP", "read_suffixes", "load_decomposition", "DecompositionFile"]
 
 log = logging.getLogger(__name__)
 
