@@ -16,12 +16,19 @@
 #include <stdint.h>
 #include <string.h>
 
+#include "_portable.h"
+
 #if defined(__GNUC__) && defined(__x86_64__)
-/* one build for every x86-64: AVX2 code paths are chosen at import where the CPU has AVX2 */
+/* one build for every x86-64: the AVX2 diagonal is chosen at import where the CPU has AVX2 (the
+   target attribute and __builtin_cpu_supports need no ifunc: GCC and Clang on any OS) */
 #define MV_X86 1
+#else
+/* MSVC and other CPUs: the scalar diagonal, which the compiler vectorises as it can */
+#define MV_X86 0
+#endif
+#if MV_HAVE_CLONES
 #define MV_CLONES __attribute__((target_clones("avx2", "default")))
 #else
-#define MV_X86 0
 #define MV_CLONES
 #endif
 
@@ -182,7 +189,7 @@ static Py_ssize_t backtrack(const Job *J, Py_ssize_t jend, int64_t *path, Py_ssi
 
 /* _dtw.run(aT, bR, n, m, d, ilo, ihi, off, open_end, buf, cbuf, dirs or None, path or None)
    -> (cost, jend, steps) */
-static PyObject *run(PyObject *self, PyObject *args)
+static PyObject *run(PyObject *Py_UNUSED(self), PyObject *args)
 {
     Py_buffer aT, bR, ilo, ihi, off, buf, cbuf, dirs = {0}, path = {0};
     Py_ssize_t n, m, d;
@@ -225,7 +232,7 @@ static PyMethodDef methods[] = {
     {NULL, NULL, 0, NULL},
 };
 
-static struct PyModuleDef module = {PyModuleDef_HEAD_INIT, "_dtw", NULL, -1, methods};
+static struct PyModuleDef module = {PyModuleDef_HEAD_INIT, "_dtw", NULL, -1, methods, NULL, NULL, NULL, NULL};
 
 PyMODINIT_FUNC PyInit__dtw(void)
 {

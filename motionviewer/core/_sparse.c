@@ -26,6 +26,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "_portable.h"
+
 typedef struct {
     const double *G, *B;          /* (K, K), (K, D) */
     Py_ssize_t K, D, group, ng, n_keep, r_max, n;
@@ -55,9 +57,9 @@ static const double TINY = 1e-12;
 /* fmax(x, y) for a y that is never NaN (a NaN x gives y, as fmax does), inlined: in the functions
  * built for the baseline CPU, fmax is a call through the PLT, and coefficients() made one per
  * subset (the gains pass, kernel alone: 29.0 -> 28.0 us) */
-static inline double max_floor(double x, double y) { return x > y ? x : y; }
+static MV_INLINE double max_floor(double x, double y) { return x > y ? x : y; }
 
-#if defined(__GNUC__) && defined(__x86_64__)
+#if MV_HAVE_CLONES
 /* one build for every x86-64: the AVX2 path is chosen at import where the CPU has it */
 #define MV_CLONES __attribute__((target_clones("arch=x86-64-v3", "default")))
 #else
@@ -121,9 +123,9 @@ static void coefficients(Job *J)
  * register per array and constant offsets (no spills), and the maxima are updated with masks, not
  * a branch (which mispredicts). grp is a constant in each inlined copy, and so is store: 0 for the
  * largest size, whose coordinates and gains no subset reads (a tenth less time in this pass). */
-static inline __attribute__((always_inline)) void subset_pass(
-    double *restrict u, double *restrict g, const double *restrict uu, const double *restrict up,
-    const double *restrict gp, double a, double inv2, double *restrict top, int64_t *restrict at, int64_t i,
+static MV_FORCE_INLINE void subset_pass(
+    double *MV_RESTRICT u, double *MV_RESTRICT g, const double *MV_RESTRICT uu, const double *MV_RESTRICT up,
+    const double *MV_RESTRICT gp, double a, double inv2, double *MV_RESTRICT top, int64_t *MV_RESTRICT at, int64_t i,
     Py_ssize_t ngp, const int grp, const int store)
 {
     for (Py_ssize_t q = 0; q < ngp; q += 4) {
@@ -148,7 +150,7 @@ static inline __attribute__((always_inline)) void subset_pass(
 }
 
 /* a size's maxima into its column of best, for `width` lanes from lane l0 (top and at start there) */
-static inline void flush(Job *J, Py_ssize_t level, const double *top, const int64_t *at, Py_ssize_t l0,
+static MV_INLINE void flush(Job *J, Py_ssize_t level, const double *top, const int64_t *at, Py_ssize_t l0,
                          Py_ssize_t width)
 {
     const Py_ssize_t R1 = J->r_max + 1;
@@ -170,12 +172,12 @@ MV_CLONES static void gains_pass(Job *J, Py_ssize_t i0, Py_ssize_t c0, Py_ssize_
     const Py_ssize_t K = J->K, ng = J->ng, R1 = J->r_max + 1, grp = J->group;
     const Py_ssize_t ngp = (ng + 3) & ~(Py_ssize_t)3, row = grp * ngp;   /* padded to whole vectors */
     const Py_ssize_t ou = c0 * 4 * grp, l0 = c0 * 4;                      /* the first lane's offsets */
-    double *restrict top = J->top + l0;
-    int64_t *restrict at = J->topi + l0;
+    double *MV_RESTRICT top = J->top + l0;
+    int64_t *MV_RESTRICT at = J->topi + l0;
     Py_ssize_t level = 0, width = 0;
     for (Py_ssize_t i = i0; i < J->n; i++) {
         const Py_ssize_t r = J->size[i];
-        double *restrict u = J->Z + i * row + ou, *restrict g = J->gain + i * ngp + l0;
+        double *MV_RESTRICT u = J->Z + i * row + ou, *MV_RESTRICT g = J->gain + i * ngp + l0;
         if (r != level) {  /* a new size: flush the last one's maxima into columns of best */
             if (level > 0) flush(J, level, top, at, l0, width);
             width = nch ? 4 * nch : J->chunks ? 4 * J->chunks[r] : ngp;
@@ -229,8 +231,8 @@ MV_CLONES static void allocate(Job *J)
     for (Py_ssize_t j = 0; j < ng; j++) {
         const double *gj = J->best + j * R1;
         int64_t *cj = J->choice + j * (budget + 1);
-        double *restrict nv = J->nval;
-        const double *restrict vv = J->val;
+        double *MV_RESTRICT nv = J->nval;
+        const double *MV_RESTRICT vv = J->val;
         /* the first j + 1 groups reach at most (j + 1) r_max: beyond, every value stays -inf and
          * the traceback never goes (a fifth of the table at 18 joints) */
         const Py_ssize_t hi = (j + 1) * (R1 - 1) < budget ? (j + 1) * (R1 - 1) : budget;
@@ -295,7 +297,7 @@ static void solve(Job *J)
     }
 }
 
-static PyObject *step(PyObject *self, PyObject *args)
+static PyObject *step(PyObject *Py_UNUSED(self), PyObject *args)
 {
     Py_buffer G, B, size, last, chain, uncle, grand, Z, L, invd, gain, best, arg, val, nval, choice, alloc, C, schur,
         top, topi;
@@ -361,7 +363,7 @@ typedef struct {
 } Run;
 
 /* whether a component's row of C (D entries) is all zero: an unused component */
-static inline int row_unused(const double *c, Py_ssize_t D)
+static MV_INLINE int row_unused(const double *c, Py_ssize_t D)
 {
     for (Py_ssize_t d = 0; d < D; d++) if (c[d] != 0.0) return 0;
     return 1;
@@ -393,7 +395,7 @@ static Py_ssize_t step_cap(Run *R, const double *C)
 /* a . b over n entries, in eight interleaved partial sums: a plain loop is one chain of n
  * dependent additions, bound by their latency (G and C C^T are 155 such sums of 54 per step),
  * while these vectorise into two independent ones (3-5% off a Bandai decomposition) */
-static inline __attribute__((always_inline)) double dot(const double *restrict a, const double *restrict b,
+static MV_FORCE_INLINE double dot(const double *MV_RESTRICT a, const double *MV_RESTRICT b,
                                                         Py_ssize_t n)
 {
     double s0[4] = {0.0, 0.0, 0.0, 0.0}, s1[4] = {0.0, 0.0, 0.0, 0.0};
@@ -411,11 +413,11 @@ static inline __attribute__((always_inline)) double dot(const double *restrict a
 /* y -= l[0] r[0] + ... + l[m-1] r[m-1] over D entries, the terms taken in that order, so each
  * entry is the same as after m separate passes of y -= l[t] r[t] (same roundings, to the bit)
  * with one load and store of y instead of m (m <= 4) */
-static inline __attribute__((always_inline)) void sub_rows(double *restrict y, const double *l,
+static MV_FORCE_INLINE void sub_rows(double *MV_RESTRICT y, const double *l,
                                                            const double *const *r, int m, Py_ssize_t D)
 {
-    const double *restrict r0 = r[0], *restrict r1 = r[m > 1 ? 1 : 0], *restrict r2 = r[m > 2 ? 2 : 0],
-                 *restrict r3 = r[m > 3 ? 3 : 0];
+    const double *MV_RESTRICT r0 = r[0], *MV_RESTRICT r1 = r[m > 1 ? 1 : 0], *MV_RESTRICT r2 = r[m > 2 ? 2 : 0],
+                 *MV_RESTRICT r3 = r[m > 3 ? 3 : 0];
     switch (m) {
     case 4: for (Py_ssize_t d = 0; d < D; d++) { double t = y[d]; t -= l[0] * r0[d]; t -= l[1] * r1[d];
                                                  t -= l[2] * r2[d]; t -= l[3] * r3[d]; y[d] = t; } break;
@@ -429,7 +431,7 @@ static inline __attribute__((always_inline)) void sub_rows(double *restrict y, c
 
 /* rows of Y (nl x D) <- (L L^T)^-1 rows: forward then back substitution, along the rows so the
  * inner loops run over D contiguous columns, four earlier rows a pass (sub_rows) */
-static inline __attribute__((always_inline)) void chol_solve_rows(const double *Lc, Py_ssize_t K, Py_ssize_t nl,
+static MV_FORCE_INLINE void chol_solve_rows(const double *Lc, Py_ssize_t K, Py_ssize_t nl,
                                                                   double *Y, Py_ssize_t D)
 {
     double l[4];
@@ -460,7 +462,7 @@ static inline __attribute__((always_inline)) void chol_solve_rows(const double *
  * non-negligible norm, the other rows zero (decomposition._ls_weights). Where A is given also
  * APn = Pn A and tr(C A P) into *tr_out. 0, or 2 where the live block is not positive definite
  * (the caller's pseudo-inverse). CCt, Lc: (K, K); live: (K); Yp, Ya: (K, D) scratch. */
-static inline __attribute__((always_inline)) int ls_weights(const double *C, Py_ssize_t K, Py_ssize_t D,
+static MV_FORCE_INLINE int ls_weights(const double *C, Py_ssize_t K, Py_ssize_t D,
                                                             const double *A, double *CCt, double *Lc, int64_t *live,
                                                             double *Yp, double *Ya, double *Pn, double *APn,
                                                             double *tr_out)
@@ -680,7 +682,7 @@ MV_CLONES static int run_step(Run *R, const double *Pt, const double *APt, Py_ss
     return 0;
 }
 
-static PyObject *run(PyObject *self, PyObject *args)
+static PyObject *run(PyObject *Py_UNUSED(self), PyObject *args)
 {
     Py_buffer A, size, last, chain, uncle, grand, ends, C, P, AP, Pp, APp, scal, stuck, energies;
     Run R;
@@ -865,7 +867,7 @@ static void keep_top(double *c, Py_ssize_t n, Py_ssize_t grp, Py_ssize_t keep, d
         if (!kept[j]) for (Py_ssize_t t = 0; t < grp; t++) c[j * grp + t] = 0.0;
 }
 
-static PyObject *greedy(PyObject *self, PyObject *args)
+static PyObject *greedy(PyObject *Py_UNUSED(self), PyObject *args)
 {
     Py_buffer Xb, Wb, Cb;
     Py_ssize_t F, D, K, keep;
@@ -969,7 +971,7 @@ MV_CLONES static int lsq_impl(const double *C, Py_ssize_t K, Py_ssize_t D, doubl
     return ls_weights(C, K, D, NULL, CCt, Lc, live, Yp, NULL, Pt, NULL, NULL);
 }
 
-static PyObject *lsq(PyObject *self, PyObject *args)
+static PyObject *lsq(PyObject *Py_UNUSED(self), PyObject *args)
 {
     Py_buffer Cb, Pb;
     Py_ssize_t K, D;
@@ -1003,6 +1005,6 @@ static PyMethodDef methods[] = {
     {NULL, NULL, 0, NULL},
 };
 
-static struct PyModuleDef module = {PyModuleDef_HEAD_INIT, "_sparse", NULL, -1, methods};
+static struct PyModuleDef module = {PyModuleDef_HEAD_INIT, "_sparse", NULL, -1, methods, NULL, NULL, NULL, NULL};
 
 PyMODINIT_FUNC PyInit__sparse(void) { return PyModule_Create(&module); }
