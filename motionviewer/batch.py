@@ -289,8 +289,9 @@ def chunked(items: Iterable[Any], n_workers: int, max_size: int = 16) -> list[li
 def _dask_client(scheduler, n_workers):
     try:  # only with --scheduler: dask.distributed costs 1-2.4 s of start-up
         from dask.distributed import Client, LocalCluster
-    except ImportError:  # pragma: no cover - dask[distributed] is a dependency
-        raise MotionViewerError("--scheduler needs dask[distributed]: pip install 'dask[distributed]'") from None
+    except ImportError:  # the `cluster` extra (the CLI checks it before it starts; this is for the API)
+        raise MotionViewerError('--scheduler needs a Dask cluster (dask.distributed is not installed): '
+                                'pip install "motionviewer[cluster]"') from None
     if scheduler == "local":
         # processes, one thread each: the method holds the GIL in places and limits BLAS to one thread
         # no dashboard (no fixed port to collide on, no bokeh needed); its INFO chatter off unless -v

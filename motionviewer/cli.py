@@ -38,6 +38,10 @@ _ORDER = ["view", "info", "synth", "decompose", "demo", "data", "convert", "vide
 #: :mod:`motionviewer.core.blas`: OpenBLAS's second thread costs ~170 ms of CPU at start-up)
 _ONE_BLAS_THREAD = frozenset({"synth", "decompose"})
 
+#: commands that run the method: without the compiled kernels they say so once, on stderr, before
+#: the work (motionviewer.core.kernels; the viewer also keeps it in its status bar)
+_RUNS_THE_METHOD = frozenset({"synth", "decompose", "batch", "similar", "sweep", "video", "view", "demo"})
+
 #: top-level modules of the `gui` extra: a command that imports one without it gets one line
 GUI_MODULES = frozenset({"qtpy", "PySide6", "shiboken6", "pyvista", "pyvistaqt", "pyqtgraph", "vtk", "vtkmodules",
                          "imageio", "imageio_ffmpeg", "matplotlib"})
@@ -66,6 +70,8 @@ def _modules_needed(args) -> tuple:
         return "gui", _VIDEO + ("matplotlib",)
     if args.command == "batch" and str(getattr(args, "out", "") or "").lower().endswith(".parquet"):
         return "parquet", ("pyarrow",)
+    if getattr(args, "scheduler", None):  # batch, similar: a Dask cluster
+        return "cluster", ("dask", "distributed")
     return None, ()
 
 
@@ -187,6 +193,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         return _needs_extra(args.command, *missing)
     if args.command not in ("view", "demo"):
         _exit_on_sigterm()
+    if args.command in _RUNS_THE_METHOD:
+        from motionviewer.core.kernels import slow_path_notice
+
+        notice = slow_path_notice()
+        if notice:
+            print(f"motionviewer {args.command}: note: {notice}", file=sys.stderr)
     try:
         return int(args.func(args) or 0)
     except ModuleNotFoundError as exc:

@@ -37,12 +37,14 @@ def add_method_options(p: argparse.ArgumentParser, *, synthesis: bool = True) ->
     """
     from motionviewer.params import TABLE
 
-    g = p.add_argument_group("method parameters (defaults: the paper's f=0.1, k=10, alpha=0.5; "
+    # the defaults are each option's own, from the table (they are not all the paper's: see docs/method.md)
+    g = p.add_argument_group("method parameters (each default from the parameter table, motionviewer/params.py; "
                              "basic motions are counted from 1)")
     for spec in TABLE:
         if spec.flags and (synthesis or spec.stage == "decompose"):
             _option(g, spec)
-    p.add_argument("--mapping", metavar="TOML", help="user joint mapping file for both clips")
+    p.add_argument("--mapping", metavar="TOML", help="user joint mapping file (for both clips)" if synthesis
+                   else "user joint mapping file for the clip")
 
 
 def explicit_params(args: argparse.Namespace) -> bool:
@@ -58,7 +60,23 @@ def params_from_args(args: argparse.Namespace, base: Params | None = None) -> Pa
 
     changes = {s.name: getattr(args, s.name) for s in TABLE if getattr(args, s.name, None) is not None}
     params = base or Params()
-    return params.replace(**exchange_alpha(params.mode, changes)).validate()
+    params = params.replace(**exchange_alpha(params.mode, changes)).validate()
+    note_solver(params, getattr(args, "command", None))
+    return params
+
+
+def note_solver(params: Params, command: str | None = None) -> None:
+    """One line on stderr when ``solver auto`` switches to the paper's IHT (k above the exact
+    solver's limit), so the slower, less accurate run is not a surprise."""
+    import sys
+
+    from motionviewer.params import solver_used
+
+    if params.solver == "auto" and solver_used(params) == "iht":
+        from motionviewer.core.decomposition import solver_note
+
+        print(f"motionviewer{' ' + command if command else ''}: note: {solver_note(params.solver, params.k)}",
+              file=sys.stderr)
 
 
 def load_params_file(path: str | os.PathLike[str]) -> tuple[dict[str, str], Params]:

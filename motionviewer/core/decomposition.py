@@ -48,7 +48,7 @@ try:  # the compiled component step (motionviewer/core/_sparse.c, built by setup
 except ImportError:  # not built: the numpy path below gives the same components, slower
     _sparse = None  # type: ignore[assignment]
 
-__all__ = ["STEPS", "INITS", "SOLVERS", "EXACT_MAX_K", "Decomposition", "BasicMotions", "decompose",
+__all__ = ["STEPS", "INITS", "SOLVERS", "EXACT_MAX_K", "solver_note", "Decomposition", "BasicMotions", "decompose",
            "decompose_levels", "exact_components", "hard_threshold", "joint_energy", "svd_bound",
            "THRESHOLDINGS", "WEIGHTS"]
 
@@ -407,6 +407,31 @@ def _iterate(X, xx, W, C, energies, n_max, sparsity, thresholding, weights, step
 
 #: largest K the exact solver enumerates (2^K - 1 subsets per step); above it ``auto`` uses IHT
 EXACT_MAX_K = 12
+
+
+def solver_note(solver: str, n_components: int) -> str | None:
+    """One line saying that ``solver="auto"`` switched to the paper's IHT step, or ``None``.
+
+    Above :data:`EXACT_MAX_K` components ``auto`` cannot enumerate the subsets and runs IHT, which
+    is slower and less accurate at the same sparsity (on a Bandai walk at k = 13 it hit the
+    300-iteration cap: 2.2 s against 0.17 s at k = 12); the command line and the viewer's status
+    bar say so instead of switching without a word.
+
+    Parameters
+    ----------
+    solver : {"auto", "exact", "iht"}
+    n_components : int
+        k, the components per basic motion.
+
+    Returns
+    -------
+    note : str or None
+        ``None`` unless ``solver`` is ``"auto"`` and ``n_components > EXACT_MAX_K``.
+    """
+    if solver != "auto" or int(n_components) <= EXACT_MAX_K:
+        return None
+    return (f"k {int(n_components)} is above {EXACT_MAX_K}: solver auto runs the paper's IHT step (the exact step "
+            f"enumerates 2^k subsets), slower and less accurate; k <= {EXACT_MAX_K} keeps the exact one")
 
 
 @functools.lru_cache(maxsize=None)

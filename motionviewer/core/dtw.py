@@ -97,7 +97,11 @@ def dtw_c(a: npt.ArrayLike, b: npt.ArrayLike, window: int | None = None) -> tupl
     cost : float
     path : ndarray, shape (n_steps, 2), int
     """
-    from dtaidistance import dtw as dd_dtw, dtw_ndim
+    try:  # the `bench` extra: a baseline, not a dependency of the core
+        from dtaidistance import dtw as dd_dtw, dtw_ndim
+    except ImportError:
+        raise MotionViewerError('align(method="c") needs dtaidistance (the DTW baseline): '
+                                'pip install "motionviewer[bench]"') from None
 
     # check the compiled module directly: dtaidistance's own try_import_c() imports matplotlib
     # (a quarter of a second of start-up, and a plotting library the core must not pull in)
