@@ -420,6 +420,9 @@ def _stream(ds, fname, url, size, timeout, deadline):
 
     import requests
 
+    if url.lower().startswith("file:"):  # a local mirror (--url file:///dir/): no HTTP server needed
+        yield from _stream_file(ds, fname, url, size)
+        return
     start = time.monotonic()
     # identity: the registry's size is the file's, and a compressed body could inflate without bound
     with requests.get(url, stream=True, timeout=(timeout, timeout), headers={"Accept-Encoding": "identity"}) as r:
@@ -447,6 +450,34 @@ def _stream(ds, fname, url, size, timeout, deadline):
             if time.monotonic() - start > deadline:
                 raise DatasetError(f"{fname} of {ds.name}: {got:,} of {size:,} bytes after {deadline:g} s "
                                    "(the server is too slow); nothing was kept")
+            yield block
+
+
+def _stream_file(ds, fname, url, size):
+    """Blocks of a ``file:`` URL's file, refusing more than ``size`` bytes (requests has no
+    ``file:`` adapter: it raised InvalidSchema). The hash is checked by the caller, as for HTTP."""
+    import stat
+    from urllib.parse import unquote, urlparse
+    from urllib.request import url2pathname
+
+    parts = urlparse(url)
+    if parts.netloc not in ("", "localhost"):
+        raise DatasetError(f"{url}: a file: URL names a local path (file:///dir/), not the host {parts.netloc!r}")
+    path = url2pathname(unquote(parts.path))
+    try:
+        if not stat.S_ISREG(os.stat(path).st_mode):  # a FIFO would block the open, /dev/zero never end
+            raise DatasetError(f"{fname} of {ds.name}: {path} is not a regular file")
+        fh = open(path, "rb")
+    except OSError as exc:
+        raise DatasetError(f"cannot read {fname} of {ds.name} from the local mirror {path}: "
+                           f"{exc.strerror or exc}") from None
+    with fh:
+        got = 0
+        while block := fh.read(1 << 16):
+            got += len(block)
+            if got > size:
+                raise DatasetError(f"{fname} of {ds.name}: {path} is larger than the {size:,} bytes the registry "
+                                   "gives for it; nothing was kept")
             yield block
 
 

@@ -162,3 +162,17 @@ def test_an_unwritable_folder_is_a_clear_error(tmp_path):
     blocker.write_text("not a folder")
     with pytest.raises(DatasetError, match="cannot create the data folder"):
         fetch("bandai", data_dir=blocker, base_url="http://127.0.0.1:9/", progress=False)
+
+
+def test_a_local_mirror_is_a_file_url(cache, shared_data, capsys):
+    """``data fetch --url file:///dir/`` reads a local mirror (issue 24: requests raised InvalidSchema)."""
+    from motionviewer.cli import main
+
+    mirror = (shared_data / FOLDERS["bandai"]).resolve().as_uri() + "/"
+    assert main(["data", "fetch", "bandai", "--url", mirror, "--dir", str(cache), "--no-progress"]) == 0, \
+        capsys.readouterr().err
+    st = status("bandai", cache, verify=True)
+    assert st["fetched"] and not st["bad"]
+    with pytest.raises(DatasetError, match="cannot read .* from the local mirror"):
+        fetch("cmu142", data_dir=cache, base_url=mirror, progress=False)  # the wrong folder: its files are absent
+    assert not (cache / "cmu142").exists()

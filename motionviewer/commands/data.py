@@ -21,7 +21,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     fp = dsub.add_parser("fetch", help="download a dataset (or 'all'), verifying each file's hash")
     fp.add_argument("name", help="dataset name, or 'all'")
     fp.add_argument("--dir", metavar="D", help="data folder (default: MOTIONVIEWER_DATA_DIR or the user cache)")
-    fp.add_argument("--url", metavar="URL", help="download from this folder instead (a mirror; default: the pinned "
+    fp.add_argument("--url", metavar="URL", help="download from this folder instead (a mirror: http(s)://... or file:///dir/ for a local one; default: the pinned "
                     "upstream commit, or MOTIONVIEWER_DATA_URL_<NAME>)")
     fp.add_argument("--no-progress", action="store_true", help="no progress bar")
     fp.set_defaults(func=run_fetch)
