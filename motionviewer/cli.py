@@ -66,8 +66,9 @@ def _modules_needed(args) -> tuple:
         return "gui", _VIEWER
     if args.command == "video":
         return "gui", _VIDEO
-    if args.command == "sweep":
-        return "gui", _VIDEO + ("matplotlib",)
+    if args.command == "sweep":  # the table alone needs no extra; the video and the plot do
+        return "gui", (_VIDEO if getattr(args, "out", None) else ()) + (("matplotlib",) if getattr(args, "plot", None)
+                                                                       else ())
     if args.command == "batch" and str(getattr(args, "out", "") or "").lower().endswith(".parquet"):
         return "parquet", ("pyarrow",)
     if getattr(args, "scheduler", None):  # batch, similar: a Dask cluster

@@ -82,3 +82,22 @@ def test_sweep_command_errors(bandai_normal, bandai_old, tmp_path, capsys):
     assert rc == 2 and "alpha must be in [0.0, 1.0], got 1.5" in capsys.readouterr().err
     rc = main(["sweep", str(bandai_normal), str(bandai_old), "--param", "f", "--values", "0.1", "--plot", str(tmp_path / "x.jpg")])
     assert rc == 2 and "PNG" in capsys.readouterr().err
+
+
+def test_table_and_plot_need_no_pyvista(monkeypatch, capsys, tmp_path):
+    """Only the video renders in 3D (issue 24: sweep refused to run without pyvista for a table or a plot)."""
+    import importlib.util
+    import sys
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name.split(".")[0] in
+                        ("pyvista", "vtk", "imageio", "imageio_ffmpeg") else real(name, *a))
+    for name in ("pyvista", "vtk", "imageio", "imageio_ffmpeg"):
+        monkeypatch.setitem(sys.modules, name, None)  # any import of them fails
+    plot = tmp_path / "k.png"
+    assert main(["sweep", "demo:neutral", "demo:limp-left", "--param", "k", "--values", "4,6", "--plot", str(plot)]) == 0
+    out = capsys.readouterr().out
+    assert plot.stat().st_size > 1000 and "varying k" in out and len([ln for ln in out.splitlines() if ln.strip().startswith(("4 ", "6 "))]) == 2
+    rc = main(["sweep", "demo:neutral", "demo:limp-left", "--param", "k", "--values", "4,6", "--out", str(tmp_path / "v.mp4")])
+    err = capsys.readouterr().err
+    assert rc == 2 and 'pip install "motionviewer[gui]"' in err and not (tmp_path / "v.mp4").exists()
