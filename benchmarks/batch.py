@@ -49,12 +49,17 @@ def main():
     t0 = time.perf_counter()
     Parallel(n_jobs=2)(delayed(batch.expand_clips)([c]) for c in clips[:2])
     loky_start = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    with batch._dask_client("local", 2):
-        pass
-    dask_start = time.perf_counter() - t0
+    # twice: the first start also imports dask.distributed (1-2.4 s), which the run below does not
+    # pay again; subtracting that cold start from the run gave a negative rate (-7.95 pairs/s)
+    starts = []
+    for _ in range(2):
+        t0 = time.perf_counter()
+        with batch._dask_client("local", 2):
+            pass
+        starts.append(time.perf_counter() - t0)
+    dask_start = starts[-1]
     print(f"  worker start-up: joblib's 2 loky processes {loky_start:.2f} s (kept for the run below), "
-          f"a local Dask cluster of 2 workers {dask_start:.2f} s (started again in its run)")
+          f"a local Dask cluster of 2 workers {starts[0]:.2f} s cold, {dask_start:.2f} s warm (started again in its run)")
     with tempfile.TemporaryDirectory() as tmp:
         for label, kw in (("1 process", {"jobs": 1}), ("joblib, --jobs 2", {"jobs": 2}),
                           ("local Dask cluster, 2 workers", {"jobs": 2, "scheduler": "local"})):
@@ -66,7 +71,8 @@ def main():
             results[label] = dt
             note = ""
             if "scheduler" in kw:
-                note = f"; without its start-up {len(pairs) / (dt - dask_start):.2f} pairs/s"
+                note = (f"; without its start-up {len(pairs) / (dt - dask_start):.2f} pairs/s" if dt > dask_start
+                        else f"; the run ({dt:.2f} s) took no longer than a cluster start: no rate without it")
             print(f"  {label:<32} {dt:7.2f} s  {len(pairs) / dt:6.2f} pairs/s  "
                   f"ratio to 1 process {results['1 process'] / dt:4.2f}x{note}")
         rows = batch.ResultStore(os.path.join(tmp, "0.csv"), resume=True).rows.values()

@@ -550,7 +550,8 @@ def run_batch(pairs: Sequence[tuple[str, str]], out: str | os.PathLike[str], *,
     chunks = chunked(todo, max(jobs, 1))
     t0 = time.perf_counter()
     n_ok = n_err = 0
-    bar = tqdm(total=len(todo), unit="pair", disable=not progress, dynamic_ncols=True)
+    # nothing to do (a fully resumed batch): no bar, which drew "0pair" once when made and once when closed
+    bar = tqdm(total=len(todo), unit="pair", disable=not progress or not todo, dynamic_ncols=True)
     try:
         kw = {"params": params, "user_mapping": user_mapping, "save_dir": save_dir, "save_format": save_format}
         for chunk, result in execute(run_pairs, chunks, jobs=jobs, scheduler=scheduler, **kw):

@@ -154,3 +154,15 @@ def test_the_exchange_caption_fits_its_panel():
     for i in range(3):  # no caption pixel in the last 8 columns of any panel, text in the first ones
         assert not text[:, (i + 1) * panel - 8:(i + 1) * panel].any()
         assert text[:, i * panel:i * panel + 60].any()
+
+
+def test_the_progress_bar_ends_at_the_last_frame(capsys):
+    """Issue 24: the bar stopped at 239/240 (tqdm draws at most every 0.1 s; the last update was not drawn)."""
+    from motionviewer.commands.video import progress_bar
+
+    progress, close = progress_bar(True, "x.mp4")
+    assert progress is not None
+    for done in range(241):
+        assert progress(done, 240)
+    close()
+    assert "240/240" in capsys.readouterr().err

@@ -53,8 +53,10 @@ def progress_bar(enabled: bool, desc: str) -> tuple[Callable[[int, int], bool] |
     def progress(done, total):
         bar = state.get("bar")
         if bar is None:
-            bar = state["bar"] = tqdm(total=total, desc=desc, unit="frame", leave=False)
+            bar = state["bar"] = tqdm(total=total, desc=desc, unit="frame", leave=True)
         bar.update(done - bar.n)
+        if done >= total:  # drawn now: tqdm skips updates within mininterval, so the last shown was 239/240
+            bar.refresh()
         return True
 
     def close():
