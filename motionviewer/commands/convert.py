@@ -122,6 +122,10 @@ def convert(input_spec: str, output: str | os.PathLike[str], *, canonical: bool 
         summary["fixed_length_error_mm"] = {"max": err["max_mm"], "rms": err["rms_mm"]}
     summary.update(skeleton="canonical" if (canonical or ext in (".bvh", ".glb")) else "source",
                    n_joints=motion.n_joints, joints=list(motion.joint_names))
+    if ext == ".bvh":  # the file's own count (info's): the helpers that aim the side bones, and End Sites
+        from motionviewer.core.io.bvh_export import bvh_joint_counts
+
+        summary["file_joints"], summary["end_sites"] = bvh_joint_counts(motion)
     return summary
 
 
@@ -165,5 +169,10 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(s, indent=2))
     else:
-        print(f"{s['output']}: {s['n_frames']} frames at {s['fps']:g} fps, {s['n_joints']} joints ({s['skeleton']} skeleton)")
+        as_file = ""
+        if "file_joints" in s:
+            as_file = (f"; in the file {s['file_joints']} joints (+{s['end_sites']} end sites), with "
+                       f"{s['file_joints'] - s['n_joints']} zero-length helpers that aim the collar and hip bones")
+        print(f"{s['output']}: {s['n_frames']} frames at {s['fps']:g} fps, {s['n_joints']} joints ({s['skeleton']} "
+              f"skeleton{as_file})")
     return 0

@@ -510,6 +510,26 @@ def _channels(motion, world, bvh_names, bvh_parents, ref, order, stretch, tolera
     return channels, cols
 
 
+def bvh_joint_counts(motion: Motion) -> tuple[int, int]:
+    """The joints and End Sites :func:`motion_to_bvh` writes for ``motion`` (what ``info`` counts).
+
+    Parameters
+    ----------
+    motion : Motion
+        On the canonical skeleton.
+
+    Returns
+    -------
+    n_joints : int
+        The canonical joints plus the zero-length helpers (see the module notes).
+    n_end_sites : int
+        The End Sites with a tip (head, hands, toes); a wrist or ankle that is a leaf only because
+        its hand or toe is absent gets a zero End Site, which readers (and ``info``) take as none.
+    """
+    names, parents, offsets = _hierarchy(motion, {n: 1.0 for n in motion.joint_names})
+    return len(names), sum(1 for _, tip in _end_sites(names, parents, offsets) if np.any(tip))
+
+
 def _end_sites(bvh_names, bvh_parents, offsets) -> list:
     """(joint index, tip offset) for every leaf.
 
