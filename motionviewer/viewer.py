@@ -355,6 +355,34 @@ def caption(p: Params) -> str:
     return f"synthesised ({p.synthesis})\n{head}"
 
 
+def status_notes(params: Params | None = None) -> list[tuple[str, str]]:
+    """The viewer's lasting notes as ``(short, full)`` lines: the slow numpy path where the compiled
+    kernels are not built, and solver auto's switch to the paper's IHT for ``params`` with k above
+    12 (either makes a run slower with no other sign on screen); empty when there is nothing to say.
+
+    Parameters
+    ----------
+    params : Params, optional
+        Those of the result shown (no solver note without them).
+
+    Returns
+    -------
+    notes : list of (str, str)
+        The status bar's short text and the tooltip's full line of each note.
+    """
+    from motionviewer.core.decomposition import EXACT_MAX_K, solver_note
+    from motionviewer.core.kernels import SLOWDOWN, slow_path_notice
+
+    notes = []
+    slow = slow_path_notice()
+    if slow:
+        notes.append((f"slow path: compiled kernels not built (synth {SLOWDOWN} as long)", slow))
+    switch = solver_note(params.solver, params.k) if params is not None else None
+    if switch and params is not None:
+        notes.append((f"k {params.k} > {EXACT_MAX_K}: solver auto runs the paper's IHT", switch))
+    return notes
+
+
 def push_recent(items: Sequence[str], spec: str | None, limit: int = 10) -> list:
     """``items`` with ``spec`` moved to the front, at most ``limit`` long."""
     if not spec:

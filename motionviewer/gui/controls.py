@@ -247,6 +247,32 @@ def in_scroll_area(widget: QtWidgets.QWidget, min_width: int = 320) -> QtWidgets
     return scroll
 
 
+class StatusNote(QtWidgets.QLabel):
+    """The status bar's lasting notes (:func:`motionviewer.viewer.status_notes`): each short, the
+    full lines in the tooltip; hidden when there is nothing to say. It sits right of the passing
+    messages ("ready", "decomposing..."), which would overwrite a note shown as one of them.
+
+    Parameters
+    ----------
+    bar : QStatusBar
+        It adds itself there as a permanent widget, showing the notes that need no result yet.
+    """
+
+    def __init__(self, bar: QtWidgets.QStatusBar) -> None:
+        super().__init__()
+        bar.addPermanentWidget(self)
+        self.show_notes()
+
+    def show_notes(self, params: Any = None) -> None:
+        """Show the notes for ``params`` (a :class:`~motionviewer.params.Params`, or None before a result)."""
+        from motionviewer.viewer import status_notes
+
+        notes = status_notes(params)
+        self.setText("  |  ".join(short for short, _ in notes))
+        self.setToolTip("\n".join(full for _, full in notes))
+        self.setVisible(bool(notes))
+
+
 class ControlsPanel(QtWidgets.QWidget):
     """Every parameter with a panel widget in :data:`motionviewer.params.TABLE`, a busy indicator
     and the metrics.

@@ -25,7 +25,7 @@ from motionviewer.core.motion import Motion
 from motionviewer.demos import DEMOS
 from motionviewer.gui import menus, settings
 from motionviewer.gui.alignment_plot import AlignmentPlot
-from motionviewer.gui.controls import ControlsPanel, in_scroll_area
+from motionviewer.gui.controls import ControlsPanel, StatusNote, in_scroll_area
 from motionviewer.gui.demo_panel import DemoPanel, highlight_targets
 from motionviewer.gui.exports import Exports, qimage_to_rgb
 from motionviewer.gui.inspector import ComponentInspector, colour_skeletons
@@ -143,10 +143,7 @@ class MainWindow(QtWidgets.QMainWindow):
         self.resizeDocks([self.controls_dock], [340], QtCore.Qt.Orientation.Horizontal)
         self.resizeDocks([self.controls_dock, self.metrics_dock], [560, 300], QtCore.Qt.Orientation.Vertical)
         self.statusBar().showMessage("ready")
-        self.status_note = QtWidgets.QLabel()  # lasting notes, right of the passing messages
-        self.status_note.setMaximumWidth(640)
-        self.statusBar().addPermanentWidget(self.status_note)
-        self.show_status_notes()
+        self.status_note = StatusNote(self.statusBar())  # lasting notes, right of the passing messages
         self.setAcceptDrops(True)
 
     def _dock(self, title, widget, area):
@@ -204,24 +201,6 @@ class MainWindow(QtWidgets.QMainWindow):
         """A modal error dialog (the window stays as it was)."""
         self.statusBar().showMessage(f"{title}: {text}", 10000)
         QtWidgets.QMessageBox.critical(self, title, text)
-
-    def show_status_notes(self, params: Params | None = None) -> None:
-        """The status bar's lasting notes, each short with its full line in the tooltip: the slow
-        numpy path where the compiled kernels are not built, and solver auto's switch to the
-        paper's IHT for ``params`` with k above 12 (the run gets slower with no other sign)."""
-        from motionviewer.core.decomposition import EXACT_MAX_K, solver_note
-        from motionviewer.core.kernels import SLOWDOWN, slow_path_notice
-
-        notes = []
-        slow = slow_path_notice()
-        if slow:
-            notes.append((f"slow path: compiled kernels not built (synth {SLOWDOWN} as long)", slow))
-        switch = solver_note(params.solver, params.k) if params is not None else None
-        if switch and params is not None:
-            notes.append((f"k {params.k} > {EXACT_MAX_K}: solver auto runs the paper's IHT", switch))
-        self.status_note.setText("  |  ".join(short for short, _ in notes))
-        self.status_note.setToolTip("\n".join(full for _, full in notes))
-        self.status_note.setVisible(bool(notes))
 
     # -- inputs ------------------------------------------------------------------------------
     def _off_thread(self, label, fn):
@@ -325,7 +304,7 @@ class MainWindow(QtWidgets.QMainWindow):
         if e.reset_camera and self.model.options.link:
             self._follow_camera("a")
         self.controls.set_metrics(r.metrics, r.timings_ms, solver_used(r.params))
-        self.show_status_notes(r.params)
+        self.status_note.show_notes(r.params)
         self.style_meter.set_style(r.metrics.get("style"), r.metrics.get("energy_share"))
         if e.new_decomposition:
             self.inspector.set_matching(r.metrics.get("matching"))
