@@ -8,7 +8,7 @@ and the start-up penalty (import plus first call, minus a warm call). Also: path
 1,000 random integer-valued pairs (ties), for both kernels. The machine is shared (2 cores):
 read the ratios, measured in the same run, more than the absolute numbers.
 
-Run: python benchmarks/dtw.py [--sizes 600,2000,5000,10000]
+Run: python benchmarks/dtw.py [--sizes 600,2000,5000,10000]  (dtaidistance: pip install -e ".[bench]")
 Targets: <= 1.5 ns/cell, <= 1 byte/cell extra, start-up <= 0.2 s.
 """
 

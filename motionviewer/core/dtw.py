@@ -9,7 +9,7 @@ exact anti-diagonal C kernel built with the package, gives the numpy oracle's pa
 (dtaidistance's C code breaks ties its own way on 53 of 1,000 integer-valued pairs), at about
 1 ns per cell with 1 byte per cell for the path. Where it is not built, :func:`align` uses
 :func:`dtw_numpy`, a short vectorised numpy version (a min-plus prefix scan per row) that is also
-the test oracle. :func:`dtw_c` (dtaidistance) is kept for comparison.
+the test oracle. :func:`dtw_c` (dtaidistance, the ``bench`` extra) is kept for comparison.
 """
 
 from __future__ import annotations
