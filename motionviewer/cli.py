@@ -57,36 +57,37 @@ _VIEWER = ("qtpy", "PySide6", "pyvista", "pyvistaqt", "pyqtgraph")
 _VIDEO = ("pyvista", "imageio", "imageio_ffmpeg")
 
 
-def _modules_needed(args) -> tuple:
-    """(extra, modules) of an optional extra the parsed command will import: checked before it
+def _modules_needed(args) -> list:
+    """(extra, modules) of each optional extra the parsed command will import: checked before it
     starts, so an install without it fails at once, in one line, not after a progress bar (or,
     for batch's Parquet table, after the whole batch)."""
     if args.command == "view" or (args.command == "demo" and getattr(args, "preset", None)
                                   and not (args.check or args.bvh or args.list)):
-        return "gui", _VIEWER
+        return [("gui", _VIEWER)]
     if args.command == "video":
-        return "gui", _VIDEO
+        return [("gui", _VIDEO)]
     if args.command == "sweep":  # the table alone needs no extra; the video and the plot do
-        return "gui", (_VIDEO if getattr(args, "out", None) else ()) + (("matplotlib",) if getattr(args, "plot", None)
-                                                                       else ())
+        return [("gui", (_VIDEO if getattr(args, "out", None) else ()) + (("matplotlib",) if getattr(args, "plot", None)
+                                                                         else ()))]
+    needed = []
     if args.command == "batch" and str(getattr(args, "out", "") or "").lower().endswith(".parquet"):
-        return "parquet", ("pyarrow",)
+        needed.append(("parquet", ("pyarrow",)))
     if getattr(args, "scheduler", None):  # batch, similar: a Dask cluster
-        return "cluster", ("dask", "distributed")
-    return None, ()
+        needed.append(("cluster", ("dask", "distributed")))
+    return needed
 
 
 def missing_module(args: argparse.Namespace) -> tuple[str, str] | None:
     """``(extra, module)`` for the first module the command needs that is not installed, or ``None``."""
     import importlib.util
 
-    extra, names = _modules_needed(args)
-    for name in names:
-        try:
-            if importlib.util.find_spec(name) is None:
+    for extra, names in _modules_needed(args):
+        for name in names:
+            try:
+                if importlib.util.find_spec(name) is None:
+                    return extra, name
+            except (ImportError, ValueError):
                 return extra, name
-        except (ImportError, ValueError):
-            return extra, name
     return None
 
 

@@ -64,6 +64,10 @@ def test_scheduler_without_dask_says_what_to_install(monkeypatch, capsys, tmp_pa
     err = capsys.readouterr().err.strip()
     assert rc == 2 and len(err.splitlines()) == 1 and 'pip install "motionviewer[cluster]"' in err, err
     assert not (tmp_path / "x.csv").exists()
+    # with a Parquet table too, whose pyarrow is there: still said before the work
+    rc = main(["batch", "demo:neutral", "demo:limp-left", "--out", str(tmp_path / "x.parquet"), "--scheduler", "local"])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and 'pip install "motionviewer[cluster]"' in err, err
 
 
 def test_align_method_c_without_dtaidistance_says_what_to_install(monkeypatch):
