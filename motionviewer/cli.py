@@ -57,7 +57,7 @@ _VIEWER = ("qtpy", "PySide6", "pyvista", "pyvistaqt", "pyqtgraph")
 _VIDEO = ("pyvista", "imageio", "imageio_ffmpeg")
 
 
-def _modules_needed(args) -> list:
+def _modules_needed(args) -> list[tuple[str, tuple[str, ...]]]:
     """(extra, modules) of each optional extra the parsed command will import: checked before it
     starts, so an install without it fails at once, in one line, not after a progress bar (or,
     for batch's Parquet table, after the whole batch)."""
@@ -69,7 +69,7 @@ def _modules_needed(args) -> list:
     if args.command == "sweep":  # the table alone needs no extra; the video and the plot do
         return [("gui", (_VIDEO if getattr(args, "out", None) else ()) + (("matplotlib",) if getattr(args, "plot", None)
                                                                          else ()))]
-    needed = []
+    needed: list[tuple[str, tuple[str, ...]]] = []
     if args.command == "batch" and str(getattr(args, "out", "") or "").lower().endswith(".parquet"):
         needed.append(("parquet", ("pyarrow",)))
     if getattr(args, "scheduler", None):  # batch, similar: a Dask cluster
