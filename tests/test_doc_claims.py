@@ -24,8 +24,8 @@ GUIDE = (ROOT / "docs" / "guide.md").read_text(encoding="utf-8")
 OPTION = r"(?<![\w-])--[a-z][a-z0-9-]*"
 
 #: options the documents name that are not motionviewer's: deliberate typos (the CLI's
-#: did-you-mean habit), and the benchmark scripts' own
-NOT_OURS = {"--alph", "--alpah", "--quick"}
+#: did-you-mean habit), the benchmark scripts' own, and other tools' (python -m build)
+NOT_OURS = {"--alph", "--alpah", "--quick", "--sdist"}
 
 
 def _commands():
