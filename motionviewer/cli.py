@@ -38,6 +38,10 @@ _ORDER = ["view", "info", "synth", "decompose", "demo", "data", "convert", "vide
 #: :mod:`motionviewer.core.blas`: OpenBLAS's second thread costs ~170 ms of CPU at start-up)
 _ONE_BLAS_THREAD = frozenset({"synth", "decompose"})
 
+#: commands that run the method: without the compiled kernels they say so once, on stderr, before
+#: the work (motionviewer.core.kernels; the viewer also keeps it in its status bar)
+_RUNS_THE_METHOD = frozenset({"synth", "decompose", "batch", "similar", "sweep", "video", "view", "demo"})
+
 #: top-level modules of the `gui` extra: a command that imports one without it gets one line
 GUI_MODULES = frozenset({"qtpy", "PySide6", "shiboken6", "pyvista", "pyvistaqt", "pyqtgraph", "vtk", "vtkmodules",
                          "imageio", "imageio_ffmpeg", "matplotlib"})
@@ -53,33 +57,37 @@ _VIEWER = ("qtpy", "PySide6", "pyvista", "pyvistaqt", "pyqtgraph")
 _VIDEO = ("pyvista", "imageio", "imageio_ffmpeg")
 
 
-def _modules_needed(args) -> tuple:
-    """(extra, modules) of an optional extra the parsed command will import: checked before it
+def _modules_needed(args) -> list[tuple[str, tuple[str, ...]]]:
+    """(extra, modules) of each optional extra the parsed command will import: checked before it
     starts, so an install without it fails at once, in one line, not after a progress bar (or,
     for batch's Parquet table, after the whole batch)."""
     if args.command == "view" or (args.command == "demo" and getattr(args, "preset", None)
                                   and not (args.check or args.bvh or args.list)):
-        return "gui", _VIEWER
+        return [("gui", _VIEWER)]
     if args.command == "video":
-        return "gui", _VIDEO
-    if args.command == "sweep":
-        return "gui", _VIDEO + ("matplotlib",)
+        return [("gui", _VIDEO)]
+    if args.command == "sweep":  # the table alone needs no extra; the video and the plot do
+        return [("gui", (_VIDEO if getattr(args, "out", None) else ()) + (("matplotlib",) if getattr(args, "plot", None)
+                                                                         else ()))]
+    needed: list[tuple[str, tuple[str, ...]]] = []
     if args.command == "batch" and str(getattr(args, "out", "") or "").lower().endswith(".parquet"):
-        return "parquet", ("pyarrow",)
-    return None, ()
+        needed.append(("parquet", ("pyarrow",)))
+    if getattr(args, "scheduler", None):  # batch, similar: a Dask cluster
+        needed.append(("cluster", ("dask", "distributed")))
+    return needed
 
 
 def missing_module(args: argparse.Namespace) -> tuple[str, str] | None:
     """``(extra, module)`` for the first module the command needs that is not installed, or ``None``."""
     import importlib.util
 
-    extra, names = _modules_needed(args)
-    for name in names:
-        try:
-            if importlib.util.find_spec(name) is None:
+    for extra, names in _modules_needed(args):
+        for name in names:
+            try:
+                if importlib.util.find_spec(name) is None:
+                    return extra, name
+            except (ImportError, ValueError):
                 return extra, name
-        except (ImportError, ValueError):
-            return extra, name
     return None
 
 
@@ -187,6 +195,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         return _needs_extra(args.command, *missing)
     if args.command not in ("view", "demo"):
         _exit_on_sigterm()
+    if args.command in _RUNS_THE_METHOD:
+        from motionviewer.core.kernels import slow_path_notice
+
+        notice = slow_path_notice()
+        if notice:
+            print(f"motionviewer {args.command}: note: {notice}", file=sys.stderr)
     try:
         return int(args.func(args) or 0)
     except ModuleNotFoundError as exc:

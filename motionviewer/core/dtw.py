@@ -9,7 +9,7 @@ exact anti-diagonal C kernel built with the package, gives the numpy oracle's pa
 (dtaidistance's C code breaks ties its own way on 53 of 1,000 integer-valued pairs), at about
 1 ns per cell with 1 byte per cell for the path. Where it is not built, :func:`align` uses
 :func:`dtw_numpy`, a short vectorised numpy version (a min-plus prefix scan per row) that is also
-the test oracle. :func:`dtw_c` (dtaidistance) is kept for comparison.
+the test oracle. :func:`dtw_c` (dtaidistance, the ``bench`` extra) is kept for comparison.
 """
 
 from __future__ import annotations
@@ -98,7 +98,11 @@ def dtw_c(a: npt.ArrayLike, b: npt.ArrayLike, window: int | None = None) -> tupl
     cost : float
     path : ndarray, shape (n_steps, 2), int
     """
-    from dtaidistance import dtw as dd_dtw, dtw_ndim
+    try:  # the `bench` extra: a baseline, not a dependency of the core
+        from dtaidistance import dtw as dd_dtw, dtw_ndim
+    except ImportError:
+        raise MotionViewerError('align(method="c") needs dtaidistance (the DTW baseline): '
+                                'pip install "motionviewer[bench]"') from None
 
     # check the compiled module directly: dtaidistance's own try_import_c() imports matplotlib
     # (a quarter of a second of start-up, and a plotting library the core must not pull in)

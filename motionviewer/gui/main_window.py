@@ -25,7 +25,7 @@ from motionviewer.core.motion import Motion
 from motionviewer.demos import DEMOS
 from motionviewer.gui import menus, settings
 from motionviewer.gui.alignment_plot import AlignmentPlot
-from motionviewer.gui.controls import ControlsPanel, in_scroll_area
+from motionviewer.gui.controls import ControlsPanel, StatusNote, in_scroll_area
 from motionviewer.gui.demo_panel import DemoPanel, highlight_targets
 from motionviewer.gui.exports import Exports, qimage_to_rgb
 from motionviewer.gui.inspector import ComponentInspector, colour_skeletons
@@ -143,6 +143,7 @@ class MainWindow(QtWidgets.QMainWindow):
         self.resizeDocks([self.controls_dock], [340], QtCore.Qt.Orientation.Horizontal)
         self.resizeDocks([self.controls_dock, self.metrics_dock], [560, 300], QtCore.Qt.Orientation.Vertical)
         self.statusBar().showMessage("ready")
+        self.status_note = StatusNote(self.statusBar())  # lasting notes, right of the passing messages
         self.setAcceptDrops(True)
 
     def _dock(self, title, widget, area):
@@ -303,6 +304,7 @@ class MainWindow(QtWidgets.QMainWindow):
         if e.reset_camera and self.model.options.link:
             self._follow_camera("a")
         self.controls.set_metrics(r.metrics, r.timings_ms, solver_used(r.params))
+        self.status_note.show_notes(r.params)
         self.style_meter.set_style(r.metrics.get("style"), r.metrics.get("energy_share"))
         if e.new_decomposition:
             self.inspector.set_matching(r.metrics.get("matching"))
