@@ -80,7 +80,7 @@ def test_the_command_table_names_each_commands_own_options_and_choices():
 
 def _claims():
     """(text, what it claims, the table's value) for the prose claims of defaults and ranges."""
-    m = re.search(r"\(`--synthesis`\): `(\w+)` \(default\)", README)
+    m = re.search(r"by default \(`--synthesis (\w+)`\)", README)
     yield "README: the default synthesis form", m and m.group(1), SPECS["synthesis"].default
     m = re.search(r"`--feet (\w+)`, default", README)
     yield "README: the default feet", m and m.group(1), SPECS["feet"].default

@@ -292,7 +292,7 @@ class StyleDifference:
                 en = float(np.sum(d.W[:, kk] ** 2) * np.sum(d.C[kk] ** 2))
                 if en <= 0 or not groups[kk].any():
                     continue
-                rows.append({"joints": [joint_names[j] for j in np.flatnonzero(groups[kk])],
+                rows.append({"joints": [joint_names[int(j)] for j in np.flatnonzero(groups[kk])],
                              "energy_share": en / e if e > 0 else 0.0})
             out.append(rows)
         return out

@@ -23,8 +23,10 @@ HOW_TO_BUILD = ("install a C compiler (gcc or clang with the Python headers, or 
                 "pip install --force-reinstall --no-deps motionviewer (or . in a clone)")
 
 #: what the fallback costs, measured (README, "Install"): ``synth`` on two Bandai walks at the
-#: default parameters, median of three paired runs, 313 ms against 134 ms (its decomposition 4.8x)
-SLOWDOWN = "2.3x"
+#: default parameters (the difference synthesis, k = 4, f = 0.4, 7 levels), the total synth reports,
+#: median of three paired runs, 532 ms against 145 ms (its decomposition stage 346-482 ms against
+#: 27-46 ms); at the old defaults (f = 0.1, one level) it was 2.3x
+SLOWDOWN = "3.7x"
 
 _missing: tuple[str, ...] | None = None
 

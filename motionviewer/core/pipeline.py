@@ -663,7 +663,7 @@ class Session:
         levels = []
         for i, (share, rows) in enumerate(zip(sd.basic_motions.energy_share, comps), start=1):
             shares: dict[str, float | None] = {}
-            if f_a is not None:
+            if f_a is not None and f_b is not None:
                 local, steps = rebuild_rep(sd.rep_a + sd.level_parts[i - 1], prep.parents, prep.lengths)
                 world = join_root(local, walk_steps(prep.traj_a, steps))
                 f_out = features_of_positions(world, names, params.fps)

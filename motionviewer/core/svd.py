@@ -39,7 +39,9 @@ def svd(X: npt.ArrayLike, full_matrices: bool = False, compute_uv: bool = True) 
     """
     A = np.asarray(X, dtype=float)
     try:
-        return np.linalg.svd(A, full_matrices=full_matrices, compute_uv=compute_uv)
+        if compute_uv:
+            return np.linalg.svd(A, full_matrices=full_matrices)
+        return np.linalg.svd(A, compute_uv=False)
     except np.linalg.LinAlgError:
         if not np.isfinite(A).all():
             raise MotionViewerError("the motion holds non-finite numbers (NaN or infinity) where it is decomposed") from None
