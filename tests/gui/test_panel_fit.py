@@ -34,7 +34,7 @@ def test_ctrl_z_in_a_spin_box_undoes_the_parameter_change(window, qtbot):
     w = window
     w.activateWindow()
     qtbot.waitUntil(w.isActiveWindow, timeout=5000)
-    w.set_params(feet="lock")  # step 1 (a blend-only change)
+    w.set_params(feet="floor")  # step 1 (a blend-only change, away from the default "lock")
     spin = w.controls.alpha.spin
     _type(qtbot, spin, "0.7")  # step 2, typed in the box that keeps the focus
     assert w.params.alpha == pytest.approx(0.7) and spin.hasFocus()
@@ -44,9 +44,9 @@ def test_ctrl_z_in_a_spin_box_undoes_the_parameter_change(window, qtbot):
     assert w.params.alpha == pytest.approx(0.5) and w.model.can_redo
     assert spin.value() == pytest.approx(0.5) and spin.hasFocus()
     qtbot.keyClick(spin.lineEdit(), QtCore.Qt.Key.Key_Z, ctrl_z)  # the box's line edit: the same
-    assert w.params.feet == "floor"  # the box's text has no such history: this is the window's undo
+    assert w.params.feet == "lock"  # the box's text has no such history: this is the window's undo
     qtbot.keyClick(spin, QtCore.Qt.Key.Key_Z, ctrl_z | QtCore.Qt.KeyboardModifier.ShiftModifier)
-    assert w.params.feet == "lock" and w.params.alpha == pytest.approx(0.5)
+    assert w.params.feet == "floor" and w.params.alpha == pytest.approx(0.5)
     qtbot.keyClick(spin, QtCore.Qt.Key.Key_Y, ctrl_z)
     assert w.params.alpha == pytest.approx(0.7) and spin.value() == pytest.approx(0.7)
     # nothing left to redo: the key does nothing, it does not fall through to the box's text

@@ -77,16 +77,17 @@ def test_k_change_runs_in_the_worker_and_drops_stale_results(wait_result, bandai
     old = w.result
     spin = w.controls.k
     spin.setFocus()
-    qtbot.keyClick(spin, QtCore.Qt.Key.Key_Up)  # k 10 -> 11
+    k0 = spin.value()
+    qtbot.keyClick(spin, QtCore.Qt.Key.Key_Up)  # k -> k + 1
     assert w.worker.busy and w.controls.busy.isVisible()
     assert w.result is old  # the last result stays on screen until the new one arrives
-    for _ in range(3):  # keep "dragging": 12, 13, 14
+    for _ in range(3):  # keep "dragging": k + 2, k + 3, k + 4
         qtbot.keyClick(spin, QtCore.Qt.Key.Key_Up)
-    r = wait_result(w, k=14)
-    assert shown == [14], "stale results must not reach the screen"
+    r = wait_result(w, k=k0 + 4)
+    assert shown == [k0 + 4], "stale results must not reach the screen"
     assert w.worker.n_dropped >= 2
     assert not w.controls.busy.isVisible()
-    want = expected_positions(bandai_normal, bandai_old, Params(k=14))
+    want = expected_positions(bandai_normal, bandai_old, Params(k=k0 + 4))
     assert np.allclose(r.motion.positions, want)
     assert np.allclose(synth_points(w), want[w.clock.frame])
 
