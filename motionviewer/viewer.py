@@ -423,7 +423,7 @@ def scene_of(demo: Any) -> DemoScene:
     highlight = getattr(demo, "highlight", None)
     options = dict(getattr(demo, "options", {}) or {})
     inspector = InspectorState()
-    if highlight == "component":
+    if highlight in ("component", "sparsity"):  # both texts talk about the joints lit on skeleton A
         inspector = InspectorState(enabled=True, clip="a", level=1, component=options.get("component"))
     text = getattr(demo, "text", None) or getattr(demo, "description", "") or ""
     return DemoScene(demo.name, getattr(demo, "title", None) or demo.name, demo.a, demo.b, params,

@@ -29,7 +29,7 @@ if TYPE_CHECKING:  # for annotations only (imported where used, to keep start-up
     from motionviewer.core.pipeline import Session
     from motionviewer.params import Params
 
-__all__ = ["Demo", "DEMOS", "HIGHLIGHTS", "get_demo", "measure", "explain", "demo_names"]
+__all__ = ["Demo", "DEMOS", "HIGHLIGHTS", "get_demo", "measure", "explain", "demo_names", "path_summary"]
 
 log = logging.getLogger(__name__)
 
@@ -38,8 +38,8 @@ HIGHLIGHTS = {
     "alignment": "the DTW alignment plot (both ankle-height signals, the warped one, the matched frames)",
     "component": "one sparse component: its joints lit on skeleton A by their energy",
     "sparsity": "the f (sparsity) slider and the reconstruction error beside it",
-    "alpha": "the alpha slider and the synthesised skeleton",
-    "level": "the exchanged basic motion (mode exchange, the level selector)",
+    "alpha": "the alpha slider, the synthesised skeleton and the style meter",
+    "level": "the exchanged basic motion (mode exchange, the level selector) and the style meter",
     "bones": "the bone-length error before and after restoration, and foot skating",
 }
 
@@ -65,6 +65,10 @@ class Demo:
     options : dict
         Extra settings of the scene (``component``: which component to light, 0-based;
         ``compare``: the parameter values the text compares).
+    shown_at : dict
+        Placeholder -> the parameter changes under which the viewer shows that number (the
+        text compares the scene with another setting: "at f = 1 ..."); every other number the
+        text quotes is on screen in the scene itself (tests/gui/test_issue23.py checks both).
     """
 
     name: str
@@ -75,6 +79,7 @@ class Demo:
     b: str = "demo:limp-left"
     highlight: str = "alpha"
     options: dict = field(default_factory=dict)
+    shown_at: dict = field(default_factory=dict)
 
     def make_params(self) -> Params:
         """The scene's :class:`~motionviewer.core.pipeline.Params`, validated."""
@@ -96,26 +101,28 @@ DEMOS = [
         "{max_shift} frames ({max_shift_s:.2f} s) to line up. What is left, the cost of {cost:.3g}, "
         "is how different the two poses still are after warping: the limp is a difference of shape, "
         "not only of timing.",
-        {}, highlight="alignment"),
+        {}, highlight="alignment"),  # the counts are in the viewports' captions, the shift and path under the plot
     Demo(
         "component", "What a sparse component is",
         "The decomposition writes the motion as a few components, each a fixed pattern of joint "
         "movement, switched on and off over time by its own weight curve. A sparse component uses "
         "only a few joints and leaves the rest still, so it reads as one body part doing one thing. "
-        "The joints lit on skeleton A belong to component {component_1}: it moves {lit_phrase}. "
-        "Across all {k} components, on average {mean_joints:.1f} of the {n_joints} joints are used "
-        "per component. Pick another component to see which part of the body it takes.",
+        "The joints lit on skeleton A belong to component {component_1} of the {k}: it moves {lit_phrase} "
+        "(the inspector lists each joint's share). Pick another component to see which part of the "
+        "body it takes.",
         {"f": 0.1, "k": 10}, highlight="component", options={"component": 0}),
     Demo(
         "sparsity", "What sparsity does",
         "The sparsity f says what fraction of each component may be non-zero. With f = 1 every "
         "component may use every joint, and the {k} components reproduce walk A as well as any {k} "
         "patterns can: {rmse_dense:.1f} mm of error, the limit set by the singular value "
-        "decomposition ({bound:.1f} mm). Squeeze to f = 0.1 and the components together keep a "
-        "tenth of their joints ({sparse_joints:.0f} of {n_joints} each, on average): the error grows to {rmse_sparse:.1f} mm ({ratio_sparse:.1f} times the "
+        "decomposition ({bound:.1f} mm). Squeeze to f = 0.1 and each component keeps a tenth of "
+        "its entries: the error grows to {rmse_sparse:.1f} mm ({ratio_sparse:.1f} times the "
         "limit), but each component now belongs to a body part and can be read, compared and "
-        "swapped. Move the f slider and watch the error and the lit joints change together.",
-        {"f": 0.1, "k": 10}, highlight="sparsity", options={"compare": [1.0, 0.1]}),
+        "swapped. Move the f slider and watch the error and the lit joints of skeleton A change "
+        "together.",
+        {"f": 0.1, "k": 10}, highlight="sparsity", options={"compare": [1.0, 0.1]},
+        shown_at={"rmse_dense": {"f": 1.0}}),
     Demo(
         "blend", "Core components and the alpha blend",
         "Each clip's components are boiled down to a small core (a K by K matrix, through one more "
@@ -126,9 +133,10 @@ DEMOS = [
         "= 1 is B's style walked to A's rhythm. Here the synthesised walk's poses move on average "
         "{move_half:.0f} mm away from A's at alpha = 0.5 and {move_full:.0f} mm at alpha = 1, and "
         "at alpha = 1 they are {to_b_full:.0f} mm from B's (in A's timing), against {a_to_b:.0f} mm "
-        "for A: {closer:.0%} of the way to B's poses, in A's timing. The style meter tab shows each "
-        "gait feature moving from A's value to B's. Drag alpha and watch the synthesised skeleton.",
-        {"mode": "blend", "alpha": 0.5}, highlight="alpha", options={"compare": [0.0, 0.5, 1.0]}),
+        "for A. The style meter shows these distances, and each gait feature of A, B and the "
+        "result as three marks on one axis. Drag alpha and watch the synthesised skeleton.",
+        {"mode": "blend", "alpha": 0.5}, highlight="alpha", options={"compare": [0.0, 0.5, 1.0]},
+        shown_at={"move_full": {"alpha": 1.0}, "to_b_full": {"alpha": 1.0}, "a_to_b": {"alpha": 0.0}}),
     Demo(
         "exchange", "Exchanging one basic motion",
         "The decomposition can be repeated on what it leaves over: the first pass takes the "
@@ -136,9 +144,10 @@ DEMOS = [
         "basic motion. Here A is split into {levels} basic motions that carry {shares} of its "
         "movement. Exchange replaces one of them, level {level_1}, by B's, and keeps A's others, "
         "so only that layer of the style changes: the result is {move:.0f} mm from A on average, "
-        "against {move_blend:.0f} mm for a full blend at alpha = 1. Choose another level to swap a "
-        "finer layer.",
-        {"mode": "exchange", "alpha": 1.0, "levels": 3, "level": 1}, highlight="level"),
+        "against {move_blend:.0f} mm for a full blend at alpha = 1 (the style meter shows both the "
+        "distance and each level's share). Choose another level to swap a finer layer.",
+        {"mode": "exchange", "alpha": 1.0, "levels": 3, "level": 1}, highlight="level",
+        shown_at={"move_blend": {"mode": "blend", "alpha": 1.0}}),
     Demo(
         "bones", "Why bone lengths drift, and how restoration fixes them",
         "The paper's synthesis mixes joint positions, not rotations, and nothing in a blend of "
@@ -193,6 +202,31 @@ def _mean_mm(a, b) -> float:
     return pose_distance_mm(a, b)
 
 
+def path_summary(path: Any, n_a: int, n_b: int, fps: float) -> dict[str, Any]:
+    """How far a DTW path moves B's frames to line them up with A's (the dtw demo's numbers, and
+    what the viewer's alignment plot says under its curves).
+
+    Parameters
+    ----------
+    path : array_like of int, shape (L, 2)
+        Pairs (frame of A, frame of B).
+    n_a, n_b : int
+        The clips' frame counts.
+    fps : float
+        Their common rate.
+
+    Returns
+    -------
+    dict
+        ``path_len`` (L), ``max_shift`` (frames: the largest distance of a matched frame of B from
+        where it would be with both clips simply stretched to the same length) and ``max_shift_s``.
+    """
+    p = np.asarray(path, dtype=float).reshape(-1, 2)
+    shift = np.abs(p[:, 1] * n_a / max(n_b, 1) - p[:, 0]) if len(p) else np.zeros(1)
+    return {"path_len": int(len(p)), "max_shift": int(round(float(shift.max()))),
+            "max_shift_s": float(shift.max() / fps)}
+
+
 def _session_for(demo, session):
     if session is not None:
         return session
@@ -227,10 +261,8 @@ def measure(demo: Demo, session: Session | None = None) -> dict[str, Any]:
     out: dict[str, Any] = {"k": params.k, "f": params.f, "n_joints": len(prep.joint_names)}
     if demo.name == "dtw":
         al = prep.alignment
-        shift = np.abs(al.path[:, 1] * prep.a.n_frames / max(prep.b.n_frames, 1) - al.path[:, 0])
-        out.update(n_a=prep.a.n_frames, n_b=prep.b.n_frames, path_len=int(al.path.shape[0]),
-                   max_shift=int(round(shift.max())), max_shift_s=float(shift.max() / params.fps),
-                   cost=float(al.cost))
+        out.update(n_a=prep.a.n_frames, n_b=prep.b.n_frames, cost=float(al.cost),
+                   **path_summary(al.path, prep.a.n_frames, prep.b.n_frames, params.fps))
     elif demo.name == "component":
         c = int(demo.options.get("component", 0))
         energy = joint_energy(result.basic_motions[0].levels[0].C)  # (K, N)
@@ -239,12 +271,12 @@ def measure(demo: Demo, session: Session | None = None) -> dict[str, Any]:
         order = lit[np.argsort(e[lit])[::-1]]
         top = order[:3]
         share = float(e[top].sum() / max(e.sum(), 1e-30))
-        names = [_spoken(prep.joint_names[j]) for j in top]
+        # each joint's share as the inspector's "joints used" line rounds it
+        names = [f"{_spoken(prep.joint_names[j])} ({100 * e[j] / max(e.sum(), 1e-30):.0f}%)" for j in top]
         if len(lit) <= 3:
             phrase = f"only the {_listed(names)}" if len(lit) else "no joint at all (it is empty)"
         else:
-            phrase = (f"{len(lit)} of the {len(prep.joint_names)} joints, mostly the {_listed(names)}, "
-                      f"which carry {share:.0%} of its energy")
+            phrase = f"{len(lit)} of the {len(prep.joint_names)} joints, mostly the {_listed(names)} of its energy"
         out.update(component_1=c + 1, n_lit=int(len(lit)), lit_phrase=phrase, top_share=share,
                    mean_joints=float((energy > 0).sum(axis=1).mean()),
                    lit_joints=[prep.joint_names[j] for j in order],
@@ -260,6 +292,7 @@ def measure(demo: Demo, session: Session | None = None) -> dict[str, Any]:
         out.update(move_half=_mean_mm(motions[0.5], motions[0.0]), move_full=_mean_mm(motions[1.0], motions[0.0]),
                    to_b_full=_mean_mm(motions[1.0], b), a_to_b=_mean_mm(prep.a.positions, b))
         out["closer"] = 1.0 - out["to_b_full"] / max(out["a_to_b"], 1e-9)
+        out["distance_to_a_mm"] = m["distance_to_a_mm"]  # what the Metrics and the style meter show
     elif demo.name == "exchange":
         shares = [float(v) for v in m["energy_share"]]
         blend_full = s.synthesize(params.replace(mode="blend", alpha=1.0).validate()).motion.positions

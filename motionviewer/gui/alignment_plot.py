@@ -235,7 +235,7 @@ class AlignmentPlot(QtWidgets.QWidget):
         self.set_alignment(None)
 
     def set_alignment(self, alignment: Any, message: str = "", feature: str | None = None, joint: str = "l_ankle",
-                      shown: Any = None) -> None:
+                      shown: Any = None, fps: float = 30.0) -> None:
         """Draw an :class:`~motionviewer.core.dtw.Alignment` (``None`` clears the plot).
 
         Parameters
@@ -250,6 +250,8 @@ class AlignmentPlot(QtWidgets.QWidget):
         shown : tuple of three ndarray, optional
             Curves to draw instead of the aligned signals (A, B, B warped), for a feature that is
             not readable itself (``Prepared.joint_heights`` for ``pose``).
+        fps : float
+            The clips' rate, for the time B's frames moved (said under the curves).
         """
         self._alignment = alignment
         if alignment is None:
@@ -284,12 +286,23 @@ class AlignmentPlot(QtWidgets.QWidget):
         # legend box that hides no curve
         self.top.setTitle(f"DTW alignment on {signal_text(feature, joint)}: {LEGEND_TOP}"
                           f"{'' if cost is None else f'; cost {float(cost):.3g}'}", size="9pt")
-        self.bottom.setTitle(f"after warping, on A's frames: {LEGEND_BOTTOM}", size="9pt")
+        from motionviewer.demos import path_summary
+
+        moved = path_summary(path, len(sa), len(sb), fps)
+        self.bottom.setTitle(f"after warping, on A's frames: {LEGEND_BOTTOM}; path of {moved['path_len']} steps, "
+                             f"B moved up to {moved['max_shift']} frames ({moved['max_shift_s']:.2f} s)", size="9pt")
         self.top.setXRange(0, max(len(sa), len(sb)), padding=0.01)
         self.bottom.setXRange(0, len(sa), padding=0.01)
         for plot in (self.top, self.bottom):
             plot.enableAutoRange(axis="y")
             plot.vb.updateAutoRange()
+
+    def titles(self) -> list:
+        """The two plots' titles as plain text (what they say, for checks and scripts)."""
+        import html
+        import re
+
+        return [html.unescape(re.sub(r"<[^>]+>", "", p.titleLabel.text or "")) for p in (self.top, self.bottom)]
 
     def matched_frame(self, frame: int) -> int:
         """Frame of B matched to ``frame`` of A by the DTW path (``frame`` itself without one)."""

@@ -29,6 +29,7 @@ METRIC_LABELS = [
     ("nnz_fraction", "non-zero fraction", ""),
     ("bone_error_before_mm", "bone error before", "mm"),
     ("bone_error_after_mm", "bone error after", "mm"),
+    ("restore_mean_mm", "restoration moved", "mm"),
     ("foot_skate_mm", "foot skating", "mm"),
     ("dtw_cost", "DTW cost", ""),
     ("n_iter", "iterations", ""),
@@ -55,8 +56,11 @@ METRIC_HELP = {
     "bone_error_before_mm": ("Mean bone-length error of the result before bone lengths are restored, against "
                              "A's lengths.", "mm", "Small: the blend kept a body. Large: restoration has to act."),
     "bone_error_after_mm": ("The same after restoration.", "mm", "0 (rounding only)."),
-    "foot_skate_mm": ("How far a foot slides per frame while it should stand on the ground.", "mm per frame",
-                      "Close to clip A's own (shown in the tooltip); 0 is a locked foot."),
+    "restore_mean_mm": ("How far restoring the bone lengths moved the joints: the mean, and the most (it adds up "
+                        "along a limb, from the hips out).", "mm", "Small; 0 when the synthesis keeps the bones."),
+    "foot_skate_mm": ("How far a foot slides per frame while it should stand on the ground; in brackets the "
+                      "same before post-processing and for clip A itself.", "mm per frame",
+                      "Close to clip A's own; 0 is a locked foot."),
     "dtw_cost": ("The distance between the two aligned signals that dynamic time warping leaves.",
                  "units of the signal", "Lower: the walks are alike once in step; it says nothing of style."),
     "n_iter": ("Iterations the decomposition of A's first basic motion took.", "",
@@ -433,9 +437,16 @@ class ControlsPanel(QtWidgets.QWidget):
             self.metric_labels[key].setText(format_metric(metrics.get(key) if metrics else None, unit))
         self.metric_labels["solver"].setText({"exact": "exact (best subsets)", "iht": "IHT (the paper's)"}.get(
             solver or "", solver or "-"))
-        skate_a = metrics.get("foot_skate_a_mm") if metrics else None
-        self.metric_labels["foot_skate_mm"].setToolTip(metric_tooltip("foot_skate_mm") + (
-            f"\nClip A's own: {format_metric(skate_a, 'mm')} per frame." if skate_a is not None else ""))
+        metrics = metrics or {}
+        # the extremes and references beside the mean, on the same line (the bones demo quotes them)
+        if metrics.get("restore_max_mm") is not None:
+            label = self.metric_labels["restore_mean_mm"]
+            label.setText(f"{label.text()} mean, {format_metric(metrics['restore_max_mm'], 'mm')} max")
+        extra = [f"{name} {format_metric(metrics[k], 'mm').removesuffix(' mm')}"
+                 for k, name in (("foot_skate_before_mm", "before"), ("foot_skate_a_mm", "A")) if metrics.get(k) is not None]
+        if extra and metrics.get("foot_skate_mm") is not None:
+            label = self.metric_labels["foot_skate_mm"]
+            label.setText(f"{label.text()} ({', '.join(extra)})")
         if timings_ms:
             total = sum(float(v) for v in timings_ms.values() if isinstance(v, (int, float)))
             self.timing.setText(f"{total:.1f} ms")

@@ -281,7 +281,8 @@ class MainWindow(QtWidgets.QMainWindow):
     def _on_pair(self, e: vm.PairOpened):
         self.inspector.set_decomposition(None)
         for name, motion, title in (("a", e.prepared.a, e.names[0]), ("b", e.prepared.b, e.names[1])):
-            self.views[name].set_motion(motion, caption=f"{name.upper()}: {title}", reset_camera=True)
+            self.views[name].set_motion(motion, caption=f"{name.upper()}: {title} ({motion.n_frames} frames)",
+                                        reset_camera=True)
         self._show_alignment(e.prepared)
         self.clock.set_length(e.prepared.a.n_frames, e.prepared.a.fps)
         self.bar.sync()
@@ -293,7 +294,8 @@ class MainWindow(QtWidgets.QMainWindow):
         # the pose's principal axes are no curve to read: draw the joint's height under its path
         shown = prepared.joint_heights(p.dtw_joint) if p.dtw_feature == "pose" and p.dtw_joint in prepared.joint_names \
             else None
-        self.plot.set_alignment(prepared.alignment, feature=p.dtw_feature, joint=p.dtw_joint, shown=shown)
+        self.plot.set_alignment(prepared.alignment, feature=p.dtw_feature, joint=p.dtw_joint, shown=shown,
+                                fps=prepared.a.fps)
 
     def _on_result(self, e: vm.ResultReady):
         r = e.result
@@ -303,7 +305,8 @@ class MainWindow(QtWidgets.QMainWindow):
         if e.reset_camera and self.model.options.link:
             self._follow_camera("a")
         self.controls.set_metrics(r.metrics, r.timings_ms, solver_used(r.params))
-        self.style_meter.set_style(r.metrics.get("style"), r.metrics.get("energy_share"))
+        self.style_meter.set_style(r.metrics.get("style"), r.metrics.get("energy_share"),
+                                   (r.metrics.get("distance_to_a_mm"), r.metrics.get("distance_to_b_mm")))
         if e.new_decomposition:
             self.inspector.set_matching(r.metrics.get("matching"))
             self.inspector.set_decomposition(r.basic_motions, r.prepared.joint_names)
@@ -330,14 +333,13 @@ class MainWindow(QtWidgets.QMainWindow):
         self.show_frame(self.clock.frame)
 
     def _on_demo(self, e: vm.DemoApplied):
-        self.demo_text.show_scene(e.scene)
+        # the paragraph first, then what it names: every highlighted widget brought into view
+        # (raising the inspector for a scene that lights joints hid the metrics a text talks about)
         self.demo_dock.show()
+        self.demo_text.show_scene(e.scene)
         central = self.centralWidget()
         height = self.demo_text.fitting_height((central or self).width())
         self.resizeDocks([self.demo_dock], [min(height, self.height() * 2 // 5)], QtCore.Qt.Orientation.Vertical)
-        if e.scene.inspector.enabled:
-            self.inspector_dock.show()
-            self.inspector_dock.raise_()
 
     # -- frames ------------------------------------------------------------------------------
     def show_frame(self, frame: int, playing: bool = False) -> None:

@@ -211,21 +211,20 @@ def test_style_meter_follows_alpha(window, qtbot):
     meter = w.style_meter
     style = w.result.metrics["style"]
     assert set(meter.rows) == set(FEATURES)
-    shown = {k: bar.value() for k, (_, bar) in meter.rows.items() if style["gap_share"][k] is not None}
+    shown = [k for k in FEATURES if style["gap_share"][k] is not None]
     assert shown  # the Bandai pair differs clearly in some features
-    key = next(iter(shown))
-    cells, bar = meter.rows[key]
-    assert bar.format().endswith("%") and cells[0].text() != "-"
+    key = shown[0]
+    row = meter.rows[key]
+    assert row.texts[3].endswith("%") and row.texts[0] != "-"
     w.set_params(alpha=1.0)
-    at_one = meter.rows[key][1].value()
+    at_one = meter.rows[key].share
     w.set_params(alpha=0.0)
-    at_zero = meter.rows[key][1].value()
-    assert at_zero == pytest.approx(0, abs=5)  # alpha = 0 is A: no share of the gap
+    at_zero = meter.rows[key].share
+    assert at_zero == pytest.approx(0, abs=0.05)  # alpha = 0 is A: no share of the gap
     assert at_one > at_zero
     assert "basic motion" in meter.energy.text() and "1:" in meter.energy.text()
-    hidden = [k for k in FEATURES if style["gap_share"][k] is None]
-    for k in hidden:
-        assert meter.rows[k][1].format() == "A ≈ B"
+    for k in (k for k in FEATURES if style["gap_share"][k] is None):
+        assert meter.rows[k].texts[3] == "A ≈ B" or meter.rows[k].texts[3].endswith(" out")
     # a tab beside the inspector, shown from the View menu
     w.style_dock.raise_()
     assert w.style_dock.toggleViewAction().isChecked()
