@@ -466,10 +466,10 @@ class ViewerModel:
         self._pending: Params | None = None
         self._reset_synth_camera = True
         self._listeners: list = []
-        #: parameter history for undo/redo (older first), and the fields the last step changed
+        #: parameter history for undo/redo (older first), and the gesture of the last change
         self._undo: list = []
         self._redo: list = []
-        self._last_fields: frozenset | None = None
+        self._last_edit: Any = None
 
     # -- events ------------------------------------------------------------------------------
     # overloads: a callback for one kind of event is typed for that kind (mypy checks its use)
@@ -546,12 +546,17 @@ class ViewerModel:
             out["level"] = max(1, out["levels"])
         return out
 
-    def update(self, params: Params | None = None, *, record: bool = True, **changes: Any) -> bool:
+    def update(self, params: Params | None = None, *, record: bool = True, edit: Any = None,
+               **changes: Any) -> bool:
         """Apply a whole Params or field changes (validated once); re-run what they invalidate.
 
-        Every change is a step of Edit > Undo (``record=False`` for undo and redo themselves);
-        successive changes of the same one field (a slider dragged, a spin box stepped) are one
-        step. Returns False (after :class:`Failed`) when a value is impossible; nothing changes then.
+        Every edit is one step of Edit > Undo (``record=False`` for undo and redo themselves).
+        ``edit`` names the user's gesture a change belongs to: successive changes with the same
+        ``edit`` (not None) are one step, such as the values of one drag of a slider or a spin
+        box's steps without a pause (the widgets give the ids: gui/controls.py); a change with
+        ``edit=None`` (a typed value, a menu, a script) is a step of its own. (Merging every run
+        of changes of one field, as before, made alpha 0.2, a pause, then 0.8 one step.)
+        Returns False (after :class:`Failed`) when a value is impossible; nothing changes then.
         """
         try:
             new = (params if params is not None else self.params.replace(**self.changes_for(changes))).validate()
@@ -570,7 +575,7 @@ class ViewerModel:
         old = self.params
         self._set(new)
         if record and new != old:
-            self._remember(old, new)
+            self._remember(old, edit)
         if prepared is not self.prepared and prepared is not None:
             self.prepared = prepared
             self._emit(AlignmentChanged(prepared))
@@ -584,12 +589,11 @@ class ViewerModel:
         return self.update(Params())
 
     # -- undo and redo -----------------------------------------------------------------------
-    def _remember(self, old: Params, new: Params) -> None:
-        fields = frozenset(s for s in Params.__dataclass_fields__ if getattr(old, s) != getattr(new, s))
-        # one drag of a slider is one step: the first value before it is what undo goes back to
-        if not (self._undo and len(fields) == 1 and fields == self._last_fields):
+    def _remember(self, old: Params, edit: Any) -> None:
+        # one gesture is one step: the value before its first change is what undo goes back to
+        if not (self._undo and edit is not None and edit == self._last_edit):
             self._undo.append(old)
-        self._last_fields = fields
+        self._last_edit = edit
         self._redo.clear()
         self._history_changed()
 
@@ -617,7 +621,7 @@ class ViewerModel:
             return False
         params = source.pop()
         target.append(self.params)
-        self._last_fields = None  # the next change is a step of its own
+        self._last_edit = None  # the next change is a step of its own
         ok = self.update(params, record=False)
         self._history_changed()
         return ok

@@ -235,7 +235,7 @@ def test_undo_and_redo_of_parameter_changes(model):
     start = model.params
     assert not model.can_undo and not model.undo()
     for a in (0.51, 0.55, 0.6, 0.7):  # one drag of the alpha slider
-        model.update(alpha=a)
+        model.update(alpha=a, edit="drag 1")
     model.update(k=8)
     model.update(mode="exchange")
     assert model.undo() and model.params.mode == "blend" and model.params.k == 8
@@ -280,3 +280,25 @@ def test_joint_distances_from_a_and_b(model):
     assert model.joint_distances_mm("a").max() < 1.0  # alpha = 0 is A
     assert model.joint_distances_mm("b").mean() > 5.0
     assert model.joint_distances_mm(None) is None
+
+
+def test_undo_takes_back_one_edit_not_every_change_of_a_field(model):
+    start = model.params.alpha
+    model.update(alpha=0.2)  # typed
+    model.update(alpha=0.8)  # typed again, later: a separate edit (issue 23: 0.2 was lost)
+    assert model.undo() and model.params.alpha == 0.2
+    assert model.undo() and model.params.alpha == start
+    for i in range(5):  # five separate edits, five steps
+        model.update(alpha=0.1 * (i + 1))
+    for i in reversed(range(4)):
+        assert model.undo() and model.params.alpha == pytest.approx(0.1 * (i + 1))
+    # two drags of the same slider, one after the other: two steps
+    for a in (0.61, 0.62, 0.63):
+        model.update(alpha=a, edit=1)
+    for a in (0.71, 0.72):
+        model.update(alpha=a, edit=2)
+    assert model.undo() and model.params.alpha == 0.63
+    assert model.undo() and model.params.alpha == pytest.approx(0.1)
+    # after an undo, a change with the last gesture's id still starts a step of its own
+    model.update(alpha=0.33, edit=2)
+    assert model.undo() and model.params.alpha == pytest.approx(0.1)

@@ -8,12 +8,14 @@ signals, so a programmatic update never echoes back as a user change (the MNE vi
 
 from __future__ import annotations
 
+import itertools
 import logging
+import time
 from typing import Any
 
 from qtpy import QtCore, QtWidgets
 
-__all__ = ["FloatSlider", "ControlsPanel", "ESSENTIAL", "format_metric", "METRIC_LABELS", "METRIC_HELP", "metric_tooltip",
+__all__ = ["FloatSlider", "ControlsPanel", "Gestures", "StepSpinBox", "StepDoubleSpinBox", "PAUSE_S", "ESSENTIAL", "format_metric", "METRIC_LABELS", "METRIC_HELP", "metric_tooltip",
            "metrics_help_html", "in_scroll_area"]
 
 log = logging.getLogger(__name__)
@@ -92,6 +94,73 @@ def metrics_help_html() -> str:
             f"<th align='left'>unit</th><th align='left'>a good value</th></tr>{rows}</table>")
 
 
+#: seconds without a step after which a spin box's or slider key's next step is a new edit (undo)
+PAUSE_S = 0.5
+_edit_ids = itertools.count(1)
+
+
+class Gestures:
+    """Ids of the user's edits, for undo (:meth:`motionviewer.viewer.ViewerModel.update`'s ``edit``).
+
+    A drag of a slider is one edit (:meth:`start` on press); a run of steps (spin-box arrows, a
+    slider's arrow keys) is one edit while each follows the last within :data:`PAUSE_S`
+    (:meth:`step`); a typed value is always an edit of its own (no id).
+    """
+
+    def __init__(self) -> None:
+        self._id: int | None = None
+        self._at = float("-inf")
+
+    @property
+    def current(self) -> int | None:
+        """The id of the edit going on (the last one started or stepped)."""
+        return self._id
+
+    def start(self) -> int:
+        self._id, self._at = next(_edit_ids), time.monotonic()
+        return self._id
+
+    def step(self) -> int:
+        now = time.monotonic()
+        if self._id is None or now - self._at > PAUSE_S:
+            self._id = next(_edit_ids)
+        self._at = now
+        return self._id
+
+
+class StepSpinBox(QtWidgets.QSpinBox):
+    """A spin box that tells a step (arrows, wheel, keys) from a typed value: :attr:`edit` is the
+    step's gesture id while its ``valueChanged`` is emitted, None for a typed value."""
+
+    def __init__(self, parent: QtWidgets.QWidget | None = None) -> None:
+        super().__init__(parent)
+        self.edit: int | None = None
+        self._gestures = Gestures()
+
+    def stepBy(self, steps: int) -> None:  # noqa: N802 - Qt API
+        self.edit = self._gestures.step()
+        try:
+            super().stepBy(steps)
+        finally:
+            self.edit = None
+
+
+class StepDoubleSpinBox(QtWidgets.QDoubleSpinBox):
+    """:class:`StepSpinBox` for floats."""
+
+    def __init__(self, parent: QtWidgets.QWidget | None = None) -> None:
+        super().__init__(parent)
+        self.edit: int | None = None
+        self._gestures = Gestures()
+
+    def stepBy(self, steps: int) -> None:  # noqa: N802 - Qt API
+        self.edit = self._gestures.step()
+        try:
+            super().stepBy(steps)
+        finally:
+            self.edit = None
+
+
 def format_metric(value: Any, unit: str = "") -> str:
     """A metric as short text, rounded to what it means: millimetres to 0.01 mm (so rounding noise
     reads ``0 mm``, not ``6.39e-14 mm``), ratios to 3 digits with an ``x``, counts as integers."""
@@ -133,7 +202,8 @@ class FloatSlider(QtWidgets.QWidget):
     Signals
     -------
     value_changed(float)
-        Emitted as the user drags (and on keyboard/page steps) or types a value.
+        Emitted as the user drags (and on keyboard/page steps) or types a value; :attr:`edit` is
+        then the gesture's id for undo (one per drag, per run of steps; None for a typed value).
     """
 
     value_changed = QtCore.Signal(float)
@@ -146,7 +216,9 @@ class FloatSlider(QtWidgets.QWidget):
         self.slider.setRange(0, self.steps)
         self.slider.setSingleStep(1)
         self.slider.setPageStep(max(1, self.steps // 10))
-        self.spin = QtWidgets.QDoubleSpinBox()
+        self.spin = StepDoubleSpinBox()
+        self.edit: int | None = None
+        self._gestures = Gestures()
         self.spin.setRange(self.low, self.high)
         self.spin.setDecimals(self.decimals + 1)
         self.spin.setSingleStep((self.high - self.low) / self.steps)
@@ -158,6 +230,7 @@ class FloatSlider(QtWidgets.QWidget):
         lay.addWidget(self.slider, 1)
         lay.addWidget(self.spin)
         self._value = self.to_float(self.slider.value())
+        self.slider.sliderPressed.connect(self._gestures.start)  # a drag: one edit until released
         self.slider.valueChanged.connect(self._on_slider)
         self.spin.valueChanged.connect(self._on_spin)
         self._show_spin()
@@ -195,14 +268,22 @@ class FloatSlider(QtWidgets.QWidget):
     def _on_slider(self, position):
         self._value = self.to_float(position)
         self._show_spin()
-        self.value_changed.emit(self._value)
+        # dragging: the press's gesture; keys, page clicks, the wheel: a run of steps
+        self._send(self._gestures.current if self.slider.isSliderDown() else self._gestures.step())
 
     def _on_spin(self, value):
         self._value = float(value)
         blocked = self.slider.blockSignals(True)
         self.slider.setValue(self.to_int(self._value))
         self.slider.blockSignals(blocked)
-        self.value_changed.emit(self._value)
+        self._send(self.spin.edit)
+
+    def _send(self, edit):
+        self.edit = edit
+        try:
+            self.value_changed.emit(self._value)
+        finally:
+            self.edit = None
 
 
 def _widget(spec):
@@ -211,7 +292,7 @@ def _widget(spec):
     if spec.widget == "slider":
         w = FloatSlider(spec.low, spec.high, 100, 2)
     elif spec.widget == "spin":
-        w = spin = QtWidgets.QSpinBox()
+        w = spin = StepSpinBox()
         spin.setRange(int(spec.low), int(spec.high))
     elif spec.widget == "combo":
         w = combo = QtWidgets.QComboBox()
@@ -262,8 +343,11 @@ class ControlsPanel(QtWidgets.QWidget):
     -------
     params_changed(dict)
         Field name -> new value, for the field the user changed (names of
-        :class:`motionviewer.params.Params`; ``level`` counted from 1 as everywhere).
+        :class:`motionviewer.params.Params`; ``level`` counted from 1 as everywhere); while it is
+        emitted, :attr:`edit` is the id of the gesture it belongs to (see :class:`Gestures`).
     """
+
+    edit: int | None = None
 
     params_changed = QtCore.Signal(dict)
 
@@ -360,13 +444,13 @@ class ControlsPanel(QtWidgets.QWidget):
     def _connect(self, spec, w):
         name = spec.name
         if spec.widget == "slider":
-            w.value_changed.connect(lambda v: self._emit(**{name: round(v, 6)}))
+            w.value_changed.connect(lambda v: self._emit(w.edit, **{name: round(v, 6)}))
         elif spec.widget == "spin":
-            w.valueChanged.connect(lambda v: self._emit(**{name: int(v)}))
+            w.valueChanged.connect(lambda v: self._emit(w.edit, **{name: int(v)}))
         elif spec.widget == "combo":
-            w.currentIndexChanged.connect(lambda _: self._emit(**{name: w.currentData()}))
+            w.currentIndexChanged.connect(lambda _: self._emit(None, **{name: w.currentData()}))
         else:
-            w.toggled.connect(lambda on: self._emit(**{name: bool(on)}))
+            w.toggled.connect(lambda on: self._emit(None, **{name: bool(on)}))
 
     def _build_metrics(self):
         mbox = QtWidgets.QWidget()  # the dock's title names it; rows packed so the dock stays short
@@ -412,14 +496,19 @@ class ControlsPanel(QtWidgets.QWidget):
                 w.blockSignals(b)
         self._update_enabled()
 
-    def _emit(self, **changes):
+    def _emit(self, edit, **changes):
+        """``params_changed(changes)``, with :attr:`edit` the gesture's id (for undo) meanwhile."""
         if "levels" in changes:
             # the exchanged motion can only be one of the basic motions there are
             blocked = self.level.blockSignals(True)
             self.level.setMaximum(max(1, int(changes["levels"])))
             self.level.blockSignals(blocked)
         self._update_enabled()
-        self.params_changed.emit(changes)
+        self.edit = edit
+        try:
+            self.params_changed.emit(changes)
+        finally:
+            self.edit = None
 
     def _update_enabled(self):
         # alpha acts in both modes (in exchange mode: how far the chosen basic motion moves)

@@ -165,7 +165,7 @@ class MainWindow(QtWidgets.QMainWindow):
         m.subscribe(self._on_demo, vm.DemoApplied)
         m.subscribe(lambda e: menus.history_changed(self, e), vm.HistoryChanged)
         m.subscribe(lambda e: self.show_error(e.title, e.text), vm.Failed)
-        self.controls.params_changed.connect(lambda changes: m.update(**changes))
+        self.controls.params_changed.connect(lambda changes: m.update(edit=self.controls.edit, **changes))
         self.layer_list.layer_changed.connect(lambda name, changes: m.set_layer(name, **changes))
         self.layer_list.layer_reset.connect(m.reset_layer)
         for v in self.views.values():
