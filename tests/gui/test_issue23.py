@@ -79,3 +79,93 @@ def test_integer_spin_box_steps_and_typed_values_are_separate_edits(window, wait
     wait_result(w, levels=start + 1)
     assert w.model.undo() and w.params.levels == start + 2
     assert w.model.undo() and w.params.levels == start
+
+
+# -- demos: every widget they name in view, every number they quote on screen ----------------
+def _decimals(text):
+    return len(text.split(".")[1]) if "." in text else 0
+
+
+def _quoted(demo, numbers):
+    """(placeholder, the text it puts in the paragraph, value, unit) of every number quoted; the
+    unit is ``mm`` or ``%`` when the paragraph writes one after the number, else ``""``."""
+    import string
+
+    parts = list(string.Formatter().parse(demo.text))
+    out = []
+    for i, (_, name, spec, _) in enumerate(parts):
+        if not name:
+            continue
+        after = parts[i + 1][0] if i + 1 < len(parts) else ""
+        value = numbers[name]
+        if isinstance(value, str):  # a phrase: the measured shares and lengths in it (not bare counts)
+            out += [(name, t, float(t), u.strip()) for t, u in re.findall(r"(-?\d+(?:\.\d+)?)(%| mm)", value)]
+        elif isinstance(value, (int, float)) and not isinstance(value, bool):
+            text = format(value, spec or "")
+            unit = "%" if text.endswith("%") else "mm" if after.startswith((" mm", "mm")) else ""
+            out.append((name, text.rstrip("%"), float(text.rstrip("%")), unit))
+    return out
+
+
+def _on_screen_number(texts, quoted, value, unit=""):
+    """Some number in ``texts``, in the same unit, rounds to what the paragraph says (both
+    roundings allowed for)."""
+    tol = 0.5 * 10 ** -_decimals(quoted)
+    pattern = re.compile(r"-?\d+(?:\.\d+)?" + {"mm": r"(?= ?mm)", "%": r"(?=%)"}.get(unit, ""))
+    for t in texts:
+        for s in pattern.findall(t):
+            if abs(float(s) - value) <= tol + 0.5 * 10 ** -_decimals(s) + 1e-9:
+                return True
+    return False
+
+
+@pytest.mark.parametrize("name", [d.name for d in DEMOS])
+def test_a_demo_shows_every_widget_it_names_and_every_number_it_quotes(make_window, wait_result, name):
+    from motionviewer.demos import measure
+    from motionviewer.gui.demo_panel import on_screen, screen_texts
+
+    w = make_window(size=(1280, 720))
+    demo = next(d for d in DEMOS if d.name == name)
+    assert w.apply_demo(demo)
+    wait_result(w)
+    _settle()
+    assert w.demo_text.highlighted_widgets
+    hidden = [type(x).__name__ for x in w.demo_text.highlighted_widgets if not on_screen(x)]
+    assert not hidden, f"demo {name}: highlighted but not in view: {hidden}"
+    numbers = measure(demo, w.session)
+    quoted = _quoted(demo, numbers)
+    assert quoted
+    texts = screen_texts(w)
+    missing = [(n, q) for n, q, v, u in quoted if n not in demo.shown_at and not _on_screen_number(texts, q, v, u)]
+    assert not missing, f"demo {name}: quoted but not on screen: {missing}\n{texts}"
+    for placeholder, changes in demo.shown_at.items():  # "at f = 1 ...": set it, and it is there
+        assert w.model.update(**changes)
+        wait_result(w, **changes)
+        _settle()
+        texts = screen_texts(w)
+        for n, q, v, u in quoted:
+            if n == placeholder:
+                assert _on_screen_number(texts, q, v, u), f"demo {name}: {n} = {q} not on screen at {changes}"
+        assert w.model.undo()
+        wait_result(w)
+
+
+def test_the_sparsity_demo_lights_the_joints_its_text_talks_about(make_window, wait_result):
+    w = make_window(size=(1280, 720))
+    assert w.apply_demo(next(d for d in DEMOS if d.name == "sparsity"))
+    wait_result(w)
+    assert w.model.inspector.enabled and w.inspector.enabled.isChecked()
+
+
+def test_on_screen_is_false_behind_another_tab(window):
+    from motionviewer.gui.demo_panel import on_screen, screen_texts
+
+    w = window
+    w.style_dock.raise_()
+    _settle()
+    label = w.controls.metric_labels["rmse_mm"]
+    assert on_screen(w.style_meter) and not on_screen(label)
+    assert label.text() not in screen_texts(w) or label.text() == "-"
+    w.metrics_dock.raise_()
+    _settle()
+    assert on_screen(label) and not on_screen(w.style_meter)
