@@ -374,7 +374,12 @@ def matched_index(path: Any, n_a: int) -> np.ndarray:
     return np.maximum.accumulate(match) if n_a else match
 
 
-def nice_ceiling(values_mm: Any, floor_mm: float = 1.0) -> tuple:
+#: the distance colouring's bar reaches at least this far (mm): with a 1 mm floor, at alpha = 1 the
+#: result's sub-millimetre noise from B was drawn bright yellow, like a hot spot (issue 23)
+DISTANCE_FLOOR_MM = 5.0
+
+
+def nice_ceiling(values_mm: Any, floor_mm: float = DISTANCE_FLOOR_MM) -> tuple:
     """A colour bar's range for distances ``values_mm`` (any shape, mm): 0 to the 95th percentile
     rounded up to a round tick step (1, 2, 2.5 or 5 times a power of ten, 3-5 steps), so that the
     bar's labels are round numbers and one odd frame does not wash the colours out; at least

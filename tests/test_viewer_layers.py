@@ -54,16 +54,23 @@ def test_a_demo_resets_the_layers():
     assert m.options.layer("synth").opacity == 1.0
 
 
-@pytest.mark.parametrize("p95, top, step", [(60, 60, 20), (25.7, 30, 10), (0.01, 1, 0.25), (3, 3, 1), (999, 1000, 250)])
+@pytest.mark.parametrize("p95, top, step", [(60, 60, 20), (25.7, 30, 10), (0.01, 6, 2), (3, 6, 2),
+                                            (999, 1000, 250), (7, 8, 2)])
 def test_colour_bar_range_is_round(p95, top, step):
     assert vm.nice_ceiling(np.full(20, p95)) == (pytest.approx(top), pytest.approx(step))
+
+
+def test_colour_bar_has_a_floor_of_a_few_mm():
+    # at alpha = 1 the result is within rounding of B: noise must not fill the bar (issue 23)
+    assert vm.nice_ceiling(np.full(20, 0.4))[0] >= vm.DISTANCE_FLOOR_MM >= 3
+    assert vm.nice_ceiling(np.full(20, 0.4), floor_mm=1.0)[0] == 1.0
 
 
 def test_colour_bar_range_ignores_an_odd_frame_and_non_finite_values():
     d = np.concatenate([np.full(99, 20.0), [500.0], [np.nan]])
     top, step = vm.nice_ceiling(d)
     assert top == 20 and step == 5
-    assert vm.nice_ceiling(np.array([])) == (1.0, 0.25)
+    assert vm.nice_ceiling(np.array([])) == (6.0, 2.0)
 
 
 def test_distance_colouring_follows_the_option():

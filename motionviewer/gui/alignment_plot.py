@@ -284,18 +284,36 @@ class AlignmentPlot(QtWidgets.QWidget):
         cost = getattr(alignment, "cost", None)
         # the legend is in the titles, in the curves' colours: the plots are too short for a
         # legend box that hides no curve
-        self.top.setTitle(f"DTW alignment on {signal_text(feature, joint)}: {LEGEND_TOP}"
-                          f"{'' if cost is None else f'; cost {float(cost):.3g}'}", size="9pt")
+        self._titles = (f"DTW alignment on {signal_text(feature, joint)}{'' if cost is None else f'; cost {float(cost):.3g}'}",
+                        LEGEND_TOP)
         from motionviewer.demos import path_summary
 
         moved = path_summary(path, len(sa), len(sb), fps)
-        self.bottom.setTitle(f"after warping, on A's frames: {LEGEND_BOTTOM}; path of {moved['path_len']} steps, "
-                             f"B moved up to {moved['max_shift']} frames ({moved['max_shift_s']:.2f} s)", size="9pt")
+        self._titles += (f"after warping, on A's frames: {LEGEND_BOTTOM}",
+                         f"path of {moved['path_len']} steps; B moved up to {moved['max_shift']} frames "
+                         f"({moved['max_shift_s']:.2f} s)")
+        self._show_titles()
         self.top.setXRange(0, max(len(sa), len(sb)), padding=0.01)
         self.bottom.setXRange(0, len(sa), padding=0.01)
         for plot in (self.top, self.bottom):
             plot.enableAutoRange(axis="y")
             plot.vb.updateAutoRange()
+
+    #: below this width (px) each title takes two lines, its legend on the second (beside the
+    #: demo's paragraph the plot is about 500 px wide, and one line was cut at both ends)
+    TWO_LINES_BELOW = 900
+
+    def _show_titles(self):
+        titles = getattr(self, "_titles", None)
+        if not titles:
+            return
+        sep = "<br>" if self.width() < self.TWO_LINES_BELOW else ": "
+        self.top.setTitle(sep.join(titles[:2]), size="9pt")
+        self.bottom.setTitle(sep.join(titles[2:]), size="9pt")
+
+    def resizeEvent(self, event: Any) -> None:  # noqa: N802 - Qt API
+        super().resizeEvent(event)
+        self._show_titles()
 
     def titles(self) -> list:
         """The two plots' titles as plain text (what they say, for checks and scripts)."""

@@ -462,6 +462,7 @@ class ControlsPanel(QtWidgets.QWidget):
         for key, label, _ in METRIC_LABELS + [("solver", "solver (ran)", "")]:
             w = QtWidgets.QLabel("-")
             w.setTextInteractionFlags(QtCore.Qt.TextInteractionFlag.TextSelectableByMouse)
+            w.setWordWrap(True)  # a long value (skating with its references) wraps, not widen the column
             w.setToolTip(metric_tooltip(key))
             name = QtWidgets.QLabel(label)
             name.setToolTip(metric_tooltip(key))

@@ -113,7 +113,7 @@ class DemoPanel(QtWidgets.QTextBrowser):
         title = scene.title
         if title == scene.name and scene.text:  # a preset has an id, not a title: its description's first clause
             title = f"Preset {scene.name}: " + scene.text.split(":")[0].split(".")[0].strip()
-        text = f"<h3>{html.escape(title)}</h3><p>{html.escape(scene.text)}</p>"
+        text = f"<p><b>{html.escape(title)}</b></p><p>{html.escape(scene.text)}</p>"
         if scene.highlight:
             text += f"<p><b>Look at:</b> {html.escape(HIGHLIGHTS.get(scene.highlight, scene.highlight))}</p>"
         self.setHtml(text)

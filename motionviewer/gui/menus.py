@@ -46,7 +46,7 @@ def build(w: Any) -> None:
         act.setShortcutContext(QtCore.Qt.ShortcutContext.WindowShortcut)
         setattr(w, f"act_{kind}_view", act)
     view.addSeparator()
-    for dock in (w.controls_dock, w.metrics_dock, w.inspector_dock, w.style_dock, w.demo_dock):
+    for dock in (w.controls_dock, w.metrics_dock, w.inspector_dock, w.style_dock, w.layers_dock, w.demo_dock):
         view.addAction(dock.toggleViewAction())
     help_ = w.menuBar().addMenu("&Help")
     w.demos_menu = help_.addMenu("&Demos")

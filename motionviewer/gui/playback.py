@@ -9,7 +9,10 @@ and looping stay inside an in/out range (the whole clip by default), as in Blend
 The timeline (:class:`PlaybackBar`): play/pause, first/previous/next/last buttons, a frame box
 to type a frame, the slider (drag to scrub; the DTW plot scrubs too), in and out points, speed,
 loop and the frame rate achieved (the last measured value stays readable after a pause).
-Frames are counted from 1 in the bar, as in the frame label.
+Frames are counted from 0 everywhere: in the frame box, the in/out boxes, the DTW plot's axis,
+the time readout (frame ``i`` is at ``i / fps`` seconds), ``view --frame`` and the exports (issue
+23: the box counted from 1 and everything else from 0, so ``--frame 40`` showed 41); the label
+beside the box says how many frames the clip has (the last is that count minus one).
 """
 
 from __future__ import annotations
@@ -183,14 +186,16 @@ class PlaybackBar(QtWidgets.QWidget):
         self.prev_button = _tool("<", "previous frame (Left)", lambda: c.step(-1))
         self.next_button = _tool(">", "next frame (Right)", lambda: c.step(1))
         self.last_button = _tool(">|", "last frame of the in/out range (End)", lambda: c.seek(c.last))
-        self.frame_box = _frame_box("the current frame: type one and press Enter")
+        self.frame_box = _frame_box("the current frame, counted from 0 as on the plot's axis and in --frame: "
+                                    "type one and press Enter")
         self.slider = QtWidgets.QSlider(QtCore.Qt.Orientation.Horizontal)
         self.slider.setFocusPolicy(QtCore.Qt.FocusPolicy.NoFocus)  # arrows belong to the window
         self.slider.setToolTip("drag to scrub through the clip")
         self.frame_label = QtWidgets.QLabel()
         self.frame_label.setToolTip("frames in the clip, and the current time")
-        self.in_box = _frame_box("in point: playback and looping start here", "in ")
-        self.out_box = _frame_box("out point: playback and looping end here", "out ")
+        # no "in"/"out" prefixes: the [ and ] buttons beside them say it, and the bar must fit 1024 px
+        self.in_box = _frame_box("in point (frame, from 0): playback and looping start here")
+        self.out_box = _frame_box("out point (frame, from 0): playback and looping end here")
         self.set_in_button = _tool("[", "set the in point to the current frame", lambda: c.set_range(c.frame, c.last))
         self.set_out_button = _tool("]", "set the out point to the current frame", lambda: c.set_range(c.first, c.frame))
         self.clear_range_button = _tool("[ ]", "play the whole clip (clear the in/out range)", c.clear_range)
@@ -205,14 +210,14 @@ class PlaybackBar(QtWidgets.QWidget):
         self.loop.setFocusPolicy(QtCore.Qt.FocusPolicy.NoFocus)
         self.loop.setToolTip("loop the in/out range (off: stop at the out point)")
         self.fps_label = QtWidgets.QLabel("- fps")
-        self.fps_label.setMinimumWidth(60)
+        self.fps_label.setMinimumWidth(45)
         self.fps_label.setToolTip("frames shown per second (frames are dropped to keep real time); after a "
                                   "pause, the last rate measured")
-        lay.setSpacing(3)
+        lay.setSpacing(2)
         for w in (self.play_button, self.first_button, self.prev_button, self.frame_box, self.next_button,
                   self.last_button, self.frame_label):
             lay.addWidget(w)
-        self.slider.setMinimumWidth(120)
+        self.slider.setMinimumWidth(40)  # the window shrinks to 1024 px: the slider gives way first
         lay.addWidget(self.slider, 1)
         for w in (self.in_box, self.set_in_button, self.out_box, self.set_out_button, self.clear_range_button,
                   self.speed, self.loop, self.fps_label):
@@ -221,9 +226,9 @@ class PlaybackBar(QtWidgets.QWidget):
     def _connect(self):
         c = self.clock
         self.slider.valueChanged.connect(self._on_slider)
-        self.frame_box.valueChanged.connect(lambda v: c.seek(v - 1))
-        self.in_box.valueChanged.connect(lambda v: c.set_range(v - 1, max(c.last, v - 1)))
-        self.out_box.valueChanged.connect(lambda v: c.set_range(min(c.first, v - 1), v - 1))
+        self.frame_box.valueChanged.connect(c.seek)
+        self.in_box.valueChanged.connect(lambda v: c.set_range(v, max(c.last, v)))
+        self.out_box.valueChanged.connect(lambda v: c.set_range(min(c.first, v), v))
         self.speed.currentIndexChanged.connect(lambda _: c.set_speed(self.speed.currentData()))
         self.loop.toggled.connect(self._on_loop)
         c.frame_changed.connect(self._on_frame)
@@ -234,8 +239,9 @@ class PlaybackBar(QtWidgets.QWidget):
     def sync(self) -> None:
         """Match the slider, boxes and label to the clock (after a new clip or range)."""
         c = self.clock
-        for w, lo, hi, value in ((self.slider, 0, c.n_frames - 1, c.frame), (self.frame_box, 1, c.n_frames, c.frame + 1),
-                                 (self.in_box, 1, c.n_frames, c.first + 1), (self.out_box, 1, c.n_frames, c.last + 1)):
+        last = c.n_frames - 1
+        for w, lo, hi, value in ((self.slider, 0, last, c.frame), (self.frame_box, 0, last, c.frame),
+                                 (self.in_box, 0, last, c.first), (self.out_box, 0, last, c.last)):
             blocked = w.blockSignals(True)
             w.setRange(lo, hi)
             w.setValue(value)
@@ -252,7 +258,7 @@ class PlaybackBar(QtWidgets.QWidget):
         self.clock.loop = bool(on)
 
     def _on_frame(self, frame):
-        for w, value in ((self.slider, frame), (self.frame_box, frame + 1)):
+        for w, value in ((self.slider, frame), (self.frame_box, frame)):
             if w.value() != value:
                 blocked = w.blockSignals(True)
                 w.setValue(value)

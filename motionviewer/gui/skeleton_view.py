@@ -102,7 +102,7 @@ class Viewport(QtCore.QObject):
             f = self.stage.show_frame(frame)
             d = getattr(self, "_distances", None)
             if d is not None:
-                self.stage.set_joint_colors(d[min(f, len(d) - 1)], clim=self._clim)
+                self.stage.set_joint_colors(d[min(f, len(d) - 1)], clim=self._clim, cmap="distance")
 
     def render(self) -> None:
         """Render the grid (all three viewports: one pass is as cheap as one viewport)."""
@@ -143,7 +143,11 @@ class Viewport(QtCore.QObject):
     def set_layer(self, layer: Any) -> None:
         """Draw this viewport's own skeleton as ``layer`` (shown or hidden, opacity, colour); kept
         for the clips shown after it. Joints coloured by distance keep those colours."""
+        drawn = (layer, None if self.stage is None else self.stage.skeleton)
+        if drawn == getattr(self, "_layer_drawn", None):
+            return  # a new result redraws the layers: the same look again would reset joint colours
         self._layer = layer
+        self._layer_drawn = drawn
         if self.stage is not None:
             self.stage.set_skeleton_style(layer.visible, layer.opacity, layer.color,
                                           keep_colors=getattr(self, "_distances", None) is not None)
@@ -170,7 +174,7 @@ class Viewport(QtCore.QObject):
         if which is None:
             self.stage.hide_colour_bar()
         else:  # the title is short: a longer one ran past the viewport's edge at 1280 pixels
-            self.stage.show_colour_bar("mm", clim, step)
+            self.stage.show_colour_bar("mm", clim, step, cmap="distance")
 
     @property
     def distance_clim(self) -> tuple | None:

@@ -1,7 +1,8 @@
 """A drawn colour bar for joints coloured by a value (the result's distance from A or B, in mm).
 
 VTK's ``vtkScalarBarActor`` over a lookup table that holds the same ramp as
-:func:`motionviewer.render.skeleton.values_to_rgb`, so the bar's colours are the joints'. It is
+:func:`motionviewer.render.skeleton.values_to_rgb` (the colouring's own map of
+:data:`~motionviewer.render.skeleton.CMAPS`), so the bar's colours are the joints'. It is
 a 2D actor of one renderer (one viewport of the grid, or of an off-screen plotter) and is
 updated in place: a new range (alpha moved) re-labels it without rebuilding anything.
 """
@@ -32,12 +33,8 @@ class ColourBar:
         import vtk
 
         self.lut = vtk.vtkLookupTable()
-        n = 256
-        self.lut.SetNumberOfTableValues(n)
-        rgb = values_to_rgb(np.linspace(0.0, 1.0, n), clim=(0.0, 1.0)) / 255.0
-        for i, (r, g, b) in enumerate(rgb):
-            self.lut.SetTableValue(i, float(r), float(g), float(b), 1.0)
-        self.lut.SetTableRange(0.0, 1.0)
+        self.cmap = ""
+        self._fill("energy")
         bar = vtk.vtkScalarBarActor()
         bar.SetLookupTable(self.lut)
         bar.SetOrientationToVertical()
@@ -60,9 +57,22 @@ class ColourBar:
         self.clim: tuple | None = None
         self.title = ""
 
-    def show(self, title: str, clim: tuple, step: float | None = None) -> None:
-        """Show the bar over ``clim`` (low, high) with ``title``; labels every ``step`` (from the
-        low end) when given, else five."""
+    def _fill(self, cmap: str) -> None:
+        if cmap == self.cmap:
+            return
+        n = 256
+        self.lut.SetNumberOfTableValues(n)
+        rgb = values_to_rgb(np.linspace(0.0, 1.0, n), cmap=cmap, clim=(0.0, 1.0)) / 255.0
+        for i, (r, g, b) in enumerate(rgb):
+            self.lut.SetTableValue(i, float(r), float(g), float(b), 1.0)
+        self.lut.SetTableRange(0.0, 1.0)
+        self.lut.Modified()
+        self.cmap = cmap
+
+    def show(self, title: str, clim: tuple, step: float | None = None, cmap: str = "energy") -> None:
+        """Show the bar over ``clim`` (low, high) with ``title`` in colour map ``cmap``; labels every
+        ``step`` (from the low end) when given, else five."""
+        self._fill(cmap)
         lo, hi = float(clim[0]), float(clim[1])
         self.lut.SetTableRange(lo, hi if hi > lo else lo + 1.0)
         n = 5 if not step else int(round((hi - lo) / float(step))) + 1

@@ -10,7 +10,7 @@ import numpy as np
 from motionviewer.core.errors import MotionViewerError
 from motionviewer.core.skeleton import side_of
 
-__all__ = ["SkeletonActor", "SIDE_COLORS", "side_colors", "values_to_rgb"]
+__all__ = ["SkeletonActor", "SIDE_COLORS", "side_colors", "values_to_rgb", "CMAPS"]
 
 log = logging.getLogger(__name__)
 
@@ -44,17 +44,31 @@ def side_colors(joint_names: Sequence[str], centre: tuple | None = None) -> np.n
     return np.array([table[side_of(n)] for n in joint_names], dtype=np.uint8).reshape(-1, 3)
 
 
-def values_to_rgb(values: Any, cmap: str = "inferno", clim: tuple | None = None) -> np.ndarray:
-    """Map scalar values through a matplotlib-free colour ramp.
+#: the colour maps of joints coloured by a value: matplotlib's perceptually uniform maps, sampled
+#: at 9 stops from 0.3 (energy: 0.35) to 1.0 of their range. The dark first third is cut on purpose:
+#: on the dark background (30, 32, 40) inferno's low end made a coloured skeleton almost vanish
+#: (issue 23); from 0.3 up every colour is at least about 3 times brighter than the background.
+#: Two maps, so that the two colourings are not read as one scale: *energy* (how much a
+#: component uses a joint, in A's and B's views) is viridis, blue to yellow; *distance* (the
+#: result's joints from A or B, in mm) is plasma, magenta to yellow. Baked in rather than read
+#: from matplotlib at run time, which would cost the viewer's start-up about 0.3 s for two
+#: tables; tests/gui/test_issue23.py checks them against matplotlib's own maps.
+CMAPS = {
+    "energy": ("viridis", 0.35, [(47, 108, 142), (39, 128, 142), (32, 147, 140), (34, 167, 133), (56, 185, 119),
+                                 (96, 202, 96), (147, 215, 65), (202, 225, 31), (253, 231, 37)]),
+    "distance": ("plasma", 0.3, [(143, 13, 164), (173, 39, 147), (197, 64, 126), (218, 90, 106), (234, 116, 87),
+                                 (247, 144, 68), (253, 177, 48), (251, 211, 36), (240, 249, 33)]),
+}
 
-    The ramp is a fixed 5-stop approximation of *inferno* (dark purple -> yellow) so that render
-    does not import matplotlib just for a colour map; brighter means more energy.
+
+def values_to_rgb(values: Any, cmap: str = "energy", clim: tuple | None = None) -> np.ndarray:
+    """Map scalar values through one of :data:`CMAPS` (brighter means more).
 
     Parameters
     ----------
     values : array_like, shape (n,)
-    cmap : str
-        Only ``"inferno"`` is offered.
+    cmap : {"energy", "distance"}
+        The colouring's map (see :data:`CMAPS`).
     clim : (float, float), optional
         Value range mapped onto the ramp; default ``(0, max(values))``.
 
@@ -62,15 +76,15 @@ def values_to_rgb(values: Any, cmap: str = "inferno", clim: tuple | None = None)
     -------
     ndarray of uint8, shape (n, 3)
     """
-    if cmap != "inferno":
-        raise MotionViewerError(f"unknown colour map {cmap!r}: only 'inferno' is available")
+    if cmap not in CMAPS:
+        raise MotionViewerError(f"unknown colour map {cmap!r}: the maps are {', '.join(CMAPS)}")
     v = np.asarray(values, dtype=float).ravel()
     if v.size and not np.all(np.isfinite(v)):
         raise MotionViewerError("joint colour values must be finite")
     lo, hi = (0.0, float(v.max()) if v.size else 1.0) if clim is None else (float(clim[0]), float(clim[1]))
     span = hi - lo if hi > lo else 1.0
     t = np.clip((v - lo) / span, 0.0, 1.0)
-    stops = np.array([[40, 20, 70], [120, 28, 109], [187, 55, 84], [237, 105, 37], [252, 255, 164]], float)
+    stops = np.array(CMAPS[cmap][2], float)
     x = np.linspace(0.0, 1.0, len(stops))
     rgb = np.stack([np.interp(t, x, stops[:, c]) for c in range(3)], axis=1)
     return np.round(rgb).astype(np.uint8)
@@ -99,11 +113,15 @@ class SkeletonActor:
         Point size and line width in pixels.
     name : str
         Prefix of the actor names in the plotter.
+    outline : bool
+        Also draw the bones as thin opaque lines in the skeleton's colour, whatever its opacity:
+        a ghost at 30% behind the result kept its place but not its shape (issue 23); the line
+        keeps it readable while the translucent tubes still say "a ghost".
     """
 
     def __init__(self, plotter: Any, joint_names: Sequence[str], parents: Sequence[int], *,
                  color: tuple | None = None, joint_size: float = 11.0, bone_width: float = 6.0,
-                 name: str = "skeleton") -> None:
+                 name: str = "skeleton", outline: bool = False) -> None:
         import pyvista as pv
 
         self.joint_names = tuple(joint_names)
@@ -129,6 +147,14 @@ class SkeletonActor:
         self.joint_actor = plotter.add_mesh(self._joints, scalars="rgb", rgb=True, point_size=joint_size,
                                             render_points_as_spheres=True, name=f"{name}-joints",
                                             reset_camera=False, render=False)
+        self.outline_actor = None
+        if outline:
+            lines_only = pv.PolyData()
+            lines_only.SetPoints(self._joints.GetPoints())  # the same points again: moved with the rest
+            lines_only.lines = lines
+            self.outline_actor = plotter.add_mesh(lines_only, color=tuple(int(c) for c in self._base_rgb[0]),
+                                                  line_width=2, name=f"{name}-outline", reset_camera=False,
+                                                  render=False, lighting=False, pickable=False)
         self._points = self._joints.points  # numpy view onto the shared vtkPoints
 
     @property
@@ -149,7 +175,7 @@ class SkeletonActor:
         self._points[:] = pos  # type: ignore[index]  # pyvista_ndarray's stub takes no slice
         self._joints.GetPoints().Modified()
 
-    def set_joint_colors(self, values: Any, clim: tuple | None = None) -> None:
+    def set_joint_colors(self, values: Any, clim: tuple | None = None, cmap: str = "energy") -> None:
         """Colour joints (and the bone into each joint) by a scalar, e.g. a component's energy.
 
         Parameters
@@ -158,11 +184,13 @@ class SkeletonActor:
             One value per joint, mapped through :func:`values_to_rgb`.
         clim : (float, float), optional
             Value range of the colour ramp; default ``(0, max(values))``.
+        cmap : str
+            A map of :data:`CMAPS` (the colouring's own).
         """
         v = np.asarray(values, dtype=float).ravel()
         if v.shape != (self.n_joints,):
             raise MotionViewerError(f"expected {self.n_joints} joint values, got {v.shape[0]}")
-        self._set_rgb(values_to_rgb(v, clim=clim))
+        self._set_rgb(values_to_rgb(v, cmap=cmap, clim=clim))
 
     def reset_colors(self) -> None:
         """Back to the skeleton's own colours (the left/right/centre ones, or :meth:`set_base_color`'s)."""
@@ -176,6 +204,8 @@ class SkeletonActor:
             self._base_rgb = self._side_rgb.copy()
         else:
             self._base_rgb = np.tile(np.asarray(color, dtype=np.uint8).reshape(1, 3), (self.n_joints, 1))
+        if self.outline_actor is not None:
+            self.outline_actor.GetProperty().SetColor(*(float(c) / 255.0 for c in self._base_rgb[0]))
         if apply:
             self.reset_colors()
 
@@ -185,8 +215,9 @@ class SkeletonActor:
             a.GetProperty().SetOpacity(float(opacity))
 
     def set_visible(self, visible: bool) -> None:
-        for a in (self.joint_actor, self.bone_actor):
-            a.SetVisibility(bool(visible))
+        for a in (self.joint_actor, self.bone_actor, self.outline_actor):
+            if a is not None:
+                a.SetVisibility(bool(visible))
 
     @property
     def visible(self) -> bool:
@@ -206,3 +237,5 @@ class SkeletonActor:
         """Take both actors out of the plotter."""
         self._plotter.remove_actor(self.bone_actor, render=False)
         self._plotter.remove_actor(self.joint_actor, render=False)
+        if self.outline_actor is not None:
+            self._plotter.remove_actor(self.outline_actor, render=False)

@@ -408,7 +408,7 @@ class Stage:
             if old is not None:
                 old[0].remove()
             actor = SkeletonActor(self.plotter, motion.joint_names, motion.parents, joint_size=7.0, bone_width=4.0,
-                                  name=f"{self._name}-ghost-{key}")
+                                  name=f"{self._name}-ghost-{key}", outline=True)
         actor.set_base_color(color)
         actor.set_opacity(opacity)
         self.ghosts[key] = (actor, motion)
@@ -436,20 +436,21 @@ class Stage:
         for t in self.trails:
             t.actor.SetVisibility(self._trails_wanted and self._skeleton_visible)
 
-    def show_colour_bar(self, title: str, clim: tuple, step: float | None = None) -> None:
+    def show_colour_bar(self, title: str, clim: tuple, step: float | None = None, cmap: str = "energy") -> None:
         """A drawn colour bar (:class:`~motionviewer.render.colour_bar.ColourBar`) for the joints'
-        values over ``clim``, built on first use."""
+        values over ``clim`` in colour map ``cmap``, built on first use."""
         if self.colour_bar is None:
             self.colour_bar = ColourBar(self.renderer)
-        self.colour_bar.show(title, clim, step)
+        self.colour_bar.show(title, clim, step, cmap=cmap)
 
     def hide_colour_bar(self) -> None:
         if self.colour_bar is not None:
             self.colour_bar.hide()
 
-    def set_joint_colors(self, values: npt.ArrayLike, clim: tuple[float, float] | None = None) -> None:
+    def set_joint_colors(self, values: npt.ArrayLike, clim: tuple[float, float] | None = None,
+                         cmap: str = "energy") -> None:
         """Colour the joints by one value per joint (see :meth:`SkeletonActor.set_joint_colors`)."""
-        self.skeleton.set_joint_colors(values, clim=clim)
+        self.skeleton.set_joint_colors(values, clim=clim, cmap=cmap)
 
     def reset_colors(self) -> None:
         self.skeleton.reset_colors()

@@ -118,10 +118,10 @@ def test_timeline_buttons_frame_box_and_keys(window, qtbot):
     w.activateWindow()
     qtbot.waitUntil(w.isActiveWindow, timeout=5000)  # window shortcuts need the active window
     n = c.n_frames
-    bar.frame_box.setValue(50)  # typed (1-based, as the label): frame index 49
+    bar.frame_box.setValue(49)  # typed: frames are counted from 0 everywhere (issue 23)
     assert c.frame == 49 and bar.slider.value() == 49
     bar.next_button.click()
-    assert c.frame == 50 and bar.frame_box.value() == 51
+    assert c.frame == 50 and bar.frame_box.value() == 50
     bar.prev_button.click()
     bar.prev_button.click()
     assert c.frame == 48
@@ -151,7 +151,7 @@ def test_in_out_range_loops_playback(window, qtbot):
     bar.set_in_button.click()
     c.seek(40)
     bar.set_out_button.click()
-    assert (c.first, c.last) == (20, 40) and bar.in_box.value() == 21 and bar.out_box.value() == 41
+    assert (c.first, c.last) == (20, 40) and bar.in_box.value() == 20 and bar.out_box.value() == 40
     c.seek(40)
     c.step(1)  # looping wraps inside the range
     assert c.frame == 20
@@ -164,7 +164,7 @@ def test_in_out_range_loops_playback(window, qtbot):
     assert min(seen) >= 20 and max(seen) <= 40 and 20 in seen or min(seen) >= 20  # never leaves the range
     assert "fps" in bar.fps_label.text() and bar.fps_label.text() != "- fps"  # readable after the pause
     bar.out_box.setValue(30)
-    assert c.last == 29
+    assert c.last == 30
     bar.clear_range_button.click()
     assert (c.first, c.last) == (0, c.n_frames - 1)
 

@@ -169,3 +169,54 @@ def test_on_screen_is_false_behind_another_tab(window):
     w.metrics_dock.raise_()
     _settle()
     assert on_screen(label) and not on_screen(w.style_meter)
+
+
+# -- colours: readable on the background, one map per colouring, a legend for each, ghosts outlined
+def _luminance(rgb):
+    import numpy as np
+
+    c = np.asarray(rgb, float) / 255.0
+    c = np.where(c <= 0.03928, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
+    return float(c @ [0.2126, 0.7152, 0.0722])
+
+
+def test_colour_maps_are_matplotlibs_and_their_low_end_stands_out_on_the_background():
+    import numpy as np
+
+    from motionviewer.render import BACKGROUND
+    from motionviewer.render.skeleton import CMAPS, values_to_rgb
+
+    mpl = pytest.importorskip("matplotlib")
+    for key, (name, low, stops) in CMAPS.items():
+        cm = mpl.colormaps[name]
+        want = [tuple(int(round(255 * c)) for c in cm(x)[:3]) for x in np.linspace(low, 1.0, len(stops))]
+        assert [tuple(s) for s in stops] == want, key
+        darkest = values_to_rgb([0.0], cmap=key, clim=(0, 1))[0]
+        contrast = (_luminance(darkest) + 0.05) / (_luminance(BACKGROUND) + 0.05)
+        assert contrast >= 2.0, f"{key}: the low end is {contrast:.2f}x the background's luminance"
+    assert CMAPS["energy"][0] != CMAPS["distance"][0]  # the two colourings are not one scale
+
+
+def test_every_colouring_has_its_legend_and_ghosts_are_outlined(window):
+    import numpy as np
+
+    from motionviewer.render.skeleton import values_to_rgb
+
+    w = window
+    w.model.set_options(ghost_a=True, distance_from="b")
+    w.model.set_inspector(enabled=True, clip="a")
+    w.set_params(alpha=0.7)  # a new result must keep both colourings
+    _settle()
+    synth, a = w.views["synth"].stage, w.views["a"].stage
+    assert synth.colour_bar.visible and synth.colour_bar.cmap == "distance" and synth.colour_bar.clim[1] >= 5
+    assert a.colour_bar is not None and a.colour_bar.visible and a.colour_bar.cmap == "energy"
+    energy_rgb = a.skeleton._joints.point_data["rgb"]
+    ramp = values_to_rgb(np.linspace(0, 1, 256), cmap="energy", clim=(0, 1))
+    near = np.abs(energy_rgb[:, None, :].astype(int) - ramp[None].astype(int)).max(-1).min(1)
+    assert near.max() <= 2, "skeleton A is not coloured on the energy map after an alpha change"
+    ghost = synth.ghosts["a"][0]
+    assert ghost.outline_actor is not None and ghost.outline_actor.GetVisibility()
+    assert ghost.outline_actor.GetProperty().GetOpacity() == 1.0 and ghost.opacity < 1.0
+    w.model.set_inspector(enabled=False)
+    _settle()
+    assert not a.colour_bar.visible

@@ -99,14 +99,15 @@ def test_distance_colour_bar_in_mm_follows_alpha(window):
     assert all(float(v).is_integer() or v * 4 == round(v * 4) for v in labels)  # round numbers
     # the joints' colours are the bar's: the joint farthest from A at this frame is the brightest
     f = synth.stage.frame
-    expected = values_to_rgb(d[f], clim=bar.clim)
+    expected = values_to_rgb(d[f], cmap="distance", clim=bar.clim)
     assert (_rgb(synth.stage.skeleton) == expected).all()
     # drawn: the bar's brightest colour is on screen in the viewport's right part
     img = synth.screenshot()
     right = img[:, int(img.shape[1] * 0.8):].reshape(-1, 3).astype(int)
-    assert (np.abs(right - (252, 255, 164)).sum(axis=1) < 30).sum() > 20
-    w.set_params(alpha=0.0)  # live: at alpha 0 the result is A, the bar shrinks to its 1 mm floor
-    assert bar.clim == (0.0, 1.0)
+    top_colour = tuple(int(c) for c in values_to_rgb([1.0], cmap="distance", clim=(0, 1))[0])
+    assert (np.abs(right - top_colour).sum(axis=1) < 30).sum() > 20
+    w.set_params(alpha=0.0)  # live: at alpha 0 the result is A, the bar shrinks to its floor of a few mm
+    assert bar.clim == (0.0, vm.nice_ceiling([0.0])[0]) and bar.clim[1] >= vm.DISTANCE_FLOOR_MM
     w.set_params(alpha=1.0)
     assert bar.clim[1] > top
     w.act_dist_b.trigger()

@@ -70,8 +70,12 @@ def test_essential_controls_in_view_at_1280x720_without_scrolling(window, qtbot)
     for name in ("mode", "alpha", "k", "f", "levels", "level"):
         assert _inside_viewport(getattr(c, name), scroll), name
         assert not getattr(c, name).visibleRegion().isEmpty(), name
-    for row in w.layer_list.rows.values():  # the layer list too
-        assert all(_inside_viewport(x, scroll) for x in row.widgets())
+    # the layer list is a tab of its own (issue 23: in the panel it scrolled away with Advanced open)
+    w.layers_dock.raise_()
+    _settle()
+    layers_scroll = w.layers_dock.widget()
+    for row in w.layer_list.rows.values():
+        assert all(_inside_viewport(x, layers_scroll) for x in row.widgets())
     # the timeline's play button and frame box, in the window
     for x in (w.bar.play_button, w.bar.slider):
         top_left = x.mapTo(w, QtCore.QPoint(0, 0))
