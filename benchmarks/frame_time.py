@@ -12,7 +12,11 @@ Measures, in one run and one window (default 1280x800, the demo pair):
 4. **playback**: the clock's achieved frame rate over a few seconds of real-time playback.
 
 Prints medians and the rebuild/in-place ratio. Targets (issue 4): at most 33 ms a frame (30 fps)
-and an alpha change shown in under 50 ms. Needs a display; without one it starts Xvfb.
+and an alpha change shown in under 50 ms; issue 23: an alpha change on screen within 1.5x one
+in-place frame of the three viewports, measured in the same run (so at whatever load the machine
+is under), with no floor rebuilt, and playback keeping real time (30 fps where a frame takes under
+33 ms, else frames dropped and the share said in the status bar). Needs a display; without one it
+starts Xvfb.
 
     python benchmarks/frame_time.py [--size 1280x800] [--frames 120] [A B]
 """
@@ -123,6 +127,7 @@ def main(argv=None):
     # alpha changes: slider move -> synthesis -> synthesised viewport updated and rendered
     slider = win.controls.alpha.slider
     alpha_ms, synth_ms = [], []
+    floors = win.views["synth"].stage.n_floor_builds
     for j in range(args.alpha_changes):
         v = 30 + (j % 2) * 40  # alternate 0.3 / 0.7 so every change is a real change
         t = time.perf_counter()
@@ -138,6 +143,8 @@ def main(argv=None):
     shown0, t0 = win.n_frames_shown, time.perf_counter()
     while time.perf_counter() - t0 < args.play_seconds:
         app.processEvents()
+    note = win.drop_note()
+    dropped = win.clock.dropped_share
     win.clock.pause()
     shown = win.n_frames_shown - shown0
     elapsed = time.perf_counter() - t0
@@ -157,8 +164,12 @@ def main(argv=None):
     print(f"  target <= 33 ms a frame:    {'met' if med(in_place) <= 33 else 'NOT met'}")
     print(f"  alpha change shown          median {med(alpha_ms):7.1f} ms  max {max(alpha_ms):.1f} ms"
           f"  (synthesis itself {med(synth_ms):.2f} ms)  target < 50 ms: {'met' if med(alpha_ms) < 50 else 'NOT met'}")
+    ratio = med(alpha_ms) / med(in_place)
+    print(f"  alpha change / in-place frame {ratio:.2f}x  target <= 1.5x: {'met' if ratio <= 1.5 else 'NOT met'}"
+          f"  (floors rebuilt by {args.alpha_changes} alpha changes: {win.views['synth'].stage.n_floor_builds - floors})")
     print(f"  playback {args.play_seconds:.0f} s at {win.clock.fps:g} fps: {shown} frames shown of {clip_frames:.0f}"
           f" ({shown / elapsed:.1f} fps achieved, clock reported {win.clock.achieved_fps:.1f}; the rest dropped to keep real time)")
+    print(f"    dropped {dropped:.0%}; on screen: {note or '(nothing: no frames dropped)'}")
     teardown(win)
     QtWidgets.QApplication.processEvents()
 

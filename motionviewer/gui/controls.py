@@ -15,7 +15,7 @@ from typing import Any
 
 from qtpy import QtCore, QtWidgets
 
-__all__ = ["FloatSlider", "ControlsPanel", "Gestures", "StepSpinBox", "StepDoubleSpinBox", "PAUSE_S", "ESSENTIAL", "format_metric", "METRIC_LABELS", "METRIC_HELP", "metric_tooltip",
+__all__ = ["FloatSlider", "ControlsPanel", "TOOLTIPS", "Gestures", "StepSpinBox", "StepDoubleSpinBox", "PAUSE_S", "ESSENTIAL", "format_metric", "METRIC_LABELS", "METRIC_HELP", "metric_tooltip",
            "metrics_help_html", "in_scroll_area"]
 
 log = logging.getLogger(__name__)
@@ -286,6 +286,24 @@ class FloatSlider(QtWidgets.QWidget):
             self.edit = None
 
 
+#: the panel's tooltips of the controls a student moves first, in words rather than the method's
+#: symbols (the table's help is the command line's, and says "fraction of C non-zero")
+TOOLTIPS = {
+    "k": "k, components: how many sparse components each basic motion of the style uses. A component is a "
+         "group of joints that move together (a knee bending with its hip, an arm swinging); more components "
+         "let a basic motion carry more separate movements, fewer keep only the largest. "
+         "Changing k re-runs the decomposition.",
+    "f": "f, sparsity: the fraction of the joints each component may touch. Small f (0.1): each component moves "
+         "only a few joints, so it reads as one body part; f = 1: every component may move the whole body "
+         "(closer to the clip, harder to read). Changing f re-runs the decomposition.",
+    "levels": "m, basic motions: how many basic motions the A-to-B style difference is split into. The first "
+              "takes the largest part of the difference; each next one is a decomposition of what the previous "
+              "ones left over, so deeper levels are finer details. Changing m re-runs the decomposition.",
+    "level": "the basic motion the exchange carries: 1 is the first (largest) part of the style, higher numbers "
+             "finer parts (counted from 1, up to m)",
+}
+
+
 def _widget(spec):
     """The panel widget of one row of the parameter table (its range and tooltip from the row)."""
     w: QtWidgets.QWidget
@@ -306,7 +324,7 @@ def _widget(spec):
         w = QtWidgets.QCheckBox()
     else:  # pragma: no cover - a table row with an unknown widget kind
         raise ValueError(f"no panel widget of kind {spec.widget!r} ({spec.name})")
-    w.setToolTip(spec.help)
+    w.setToolTip(TOOLTIPS.get(spec.name, spec.help))
     return w
 
 

@@ -221,6 +221,7 @@ class MainWindow(QtWidgets.QMainWindow):
         self.clock.frame_changed.connect(lambda f: self.show_frame(f, playing=self.clock.playing))
         self.clock.playing_changed.connect(lambda playing: None if playing else self.show_frame(self.clock.frame))
         self.plot.frame_clicked.connect(self.clock.seek)
+        self.clock.fps_measured.connect(lambda _: self._note_dropped())
         self.inspector.selection_changed.connect(self._on_inspector_widget)
         self.worker.finished.connect(lambda generation, _pair: m.decomposed())
         self.worker.failed.connect(lambda generation, message: m.decomposition_failed(message))
@@ -414,6 +415,19 @@ class MainWindow(QtWidgets.QMainWindow):
             self._since_plot = 0
         self.grid.render()  # the three viewports in one pass
         self.n_frames_shown += 1
+
+    def drop_note(self) -> str:
+        """What the status bar says while playback drops frames to keep real time ("" when it does not)."""
+        c = self.clock
+        if c.dropped_share <= self.bar.DROPPED_NOTE:
+            return ""
+        return (f"playback keeps real time by dropping {c.dropped_share:.0%} of the frames: this machine draws "
+                f"{c.achieved_fps:.0f} of the {c.fps * c.speed:.0f} a second")
+
+    def _note_dropped(self):
+        note = self.drop_note()
+        if note:
+            self.statusBar().showMessage(note, 2000)
 
     def render_all(self) -> None:
         self.grid.render()

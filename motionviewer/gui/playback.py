@@ -112,6 +112,13 @@ class PlaybackClock(QtCore.QObject):
         self._timer.stop()
         self.playing_changed.emit(False)
 
+    @property
+    def dropped_share(self) -> float:
+        """Share of the clip's frames skipped over the last second of playback to keep real time
+        (0 when every frame due was shown): ``1 - achieved_fps / (fps * speed)``."""
+        due = self.fps * self.speed
+        return max(0.0, 1.0 - self.achieved_fps / due) if due > 0 and self.achieved_fps > 0 else 0.0
+
     def toggle(self) -> None:
         self.pause() if self.playing else self.play()
 
@@ -211,7 +218,8 @@ class PlaybackBar(QtWidgets.QWidget):
         self.loop.setToolTip("loop the in/out range (off: stop at the out point)")
         self.fps_label = QtWidgets.QLabel("- fps")
         self.fps_label.setMinimumWidth(45)
-        self.fps_label.setToolTip("frames shown per second (frames are dropped to keep real time); after a "
+        self.fps_label.setToolTip("frames shown per second; when the machine draws slower than the clip, frames are "
+                                  "dropped to keep real time and the share dropped is said here (in orange); after a "
                                   "pause, the last rate measured")
         lay.setSpacing(2)
         for w in (self.play_button, self.first_button, self.prev_button, self.frame_box, self.next_button,
@@ -234,7 +242,7 @@ class PlaybackBar(QtWidgets.QWidget):
         c.frame_changed.connect(self._on_frame)
         c.playing_changed.connect(self._on_playing)
         c.range_changed.connect(lambda first, last: self.sync())
-        c.fps_measured.connect(lambda v: self.fps_label.setText(f"{v:.1f} fps"))
+        c.fps_measured.connect(lambda v: self._show_rate())
 
     def sync(self) -> None:
         """Match the slider, boxes and label to the clock (after a new clip or range)."""
@@ -265,8 +273,23 @@ class PlaybackBar(QtWidgets.QWidget):
                 w.blockSignals(blocked)
         self._update_label(frame)
 
+    #: a dropped share above this is said on screen (below it, the timer's own jitter)
+    DROPPED_NOTE = 0.05
+
+    def _show_rate(self):
+        """The rate achieved, and the share of frames dropped to keep real time when there are
+        some (in orange: the machine renders slower than the clip; the motion keeps its speed)."""
+        c = self.clock
+        dropped = c.dropped_share
+        # the share goes to the window's status bar (MainWindow.drop_note) and the tooltip: in the
+        # label it widened the bar past a 1024 px window
+        text = f"{c.achieved_fps:.1f} fps"
+        if text != self.fps_label.text():
+            self.fps_label.setText(text)
+            self.fps_label.setStyleSheet("color: #e08a00;" if dropped > self.DROPPED_NOTE else "")
+
     def _on_playing(self, playing):
         self.play_button.setText("Pause" if playing else "Play")
         if not playing and self.clock.achieved_fps > 0:
             # the rate stays readable after a pause: what it was while playing
-            self.fps_label.setText(f"{self.clock.achieved_fps:.1f} fps")
+            self._show_rate()

@@ -46,7 +46,7 @@ def floor_height(motion: Motion) -> float:
 
 
 def add_floor(plotter: pv.Plotter, motion: Motion, *, margin: float = 1.0, spacing: float = 0.5,
-              name: str = "floor") -> tuple[Any, ...]:
+              name: str = "floor", extent: tuple | None = None) -> tuple[Any, ...]:
     """Add an opaque floor with a grid under the whole trajectory of ``motion``.
 
     Parameters
@@ -58,6 +58,9 @@ def add_floor(plotter: pv.Plotter, motion: Motion, *, margin: float = 1.0, spaci
     margin, spacing : float
         Metres around the trajectory; grid spacing in metres (the grid shows the walking speed
         even when the camera follows the walker).
+    extent : tuple of 4 float, optional
+        ``(x0, z0, x1, z1)`` in metres, on the grid, instead of the trajectory's (a floor that
+        serves several results of one pair: :class:`Stage`).
 
     Returns
     -------
@@ -72,6 +75,8 @@ def add_floor(plotter: pv.Plotter, motion: Motion, *, margin: float = 1.0, spaci
     # snap to the grid so the lines sit at round coordinates
     lo = np.floor(lo / spacing) * spacing
     hi = np.ceil(hi / spacing) * spacing
+    if extent is not None:
+        lo, hi = np.array(extent[:2], float), np.array(extent[2:4], float)
     y = floor_height(motion)
     # built from explicit points: pv.Plane's in-plane axes for a Y normal are not x/z in order
     solid = pv.PolyData(np.array([[lo[0], y - 0.002, lo[1]], [hi[0], y - 0.002, lo[1]],
@@ -91,11 +96,41 @@ def add_floor(plotter: pv.Plotter, motion: Motion, *, margin: float = 1.0, spaci
 
 
 def _floor_key(motion, spacing=0.5, margin=1.0):
-    """What the floor of :func:`add_floor` depends on: its grid-snapped extent and height (cm)."""
+    """What the floor of :func:`add_floor` depends on: its grid-snapped extent (x0, z0, x1, z1, in
+    metres) and its height (metres)."""
     pos = motion.positions
-    lo = np.floor((pos[:, :, [0, 2]].min(axis=(0, 1)) - margin) / spacing)
-    hi = np.ceil((pos[:, :, [0, 2]].max(axis=(0, 1)) + margin) / spacing)
-    return tuple(lo.astype(int)) + tuple(hi.astype(int)) + (int(round(floor_height(motion) * 100)),)
+    lo = np.floor((pos[:, :, [0, 2]].min(axis=(0, 1)) - margin) / spacing) * spacing
+    hi = np.ceil((pos[:, :, [0, 2]].max(axis=(0, 1)) + margin) / spacing) * spacing
+    return (float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1]), floor_height(motion))
+
+
+#: a floor already built is kept for a clip whose floor lies within this height of it (metres)
+FLOOR_KEEP_M = 0.02
+
+
+def _floor_fits(built, wanted, margin=0.5):
+    """True when the floor ``built`` (a :func:`_floor_key`) still serves ``wanted``: its height
+    within :data:`FLOOR_KEEP_M` and the walk at least ``margin`` metres inside it. Measured under
+    load (issue 23), rebuilding the floor on an alpha change cost 41 ms of its time to screen: a
+    new result of the same pair moves the feet by centimetres, which crossed a grid line or the
+    1 cm rounding of the old key now and then, and its path is shorter or longer with alpha (a
+    limp's shorter steps). A floor that is rebuilt grows to cover the old one too
+    (:func:`_floor_union`), so one sweep of alpha builds it at most once more."""
+    if built is None:
+        return False
+    x0, z0, x1, z1, y = built
+    w0, v0, w1, v1, h = wanted
+    inside = w0 >= x0 - 1.0 + margin and v0 >= z0 - 1.0 + margin and w1 <= x1 + 1.0 - margin and v1 <= z1 + 1.0 - margin
+    return inside and abs(h - y) <= FLOOR_KEEP_M
+
+
+def _floor_union(built, wanted):
+    """The floor covering both ``built`` and ``wanted`` (keys of :func:`_floor_key`) when their
+    heights agree, else ``wanted`` (another walk)."""
+    if built is None or abs(built[4] - wanted[4]) > FLOOR_KEEP_M:
+        return wanted
+    return (min(built[0], wanted[0]), min(built[1], wanted[1]), max(built[2], wanted[2]), max(built[3], wanted[3]),
+            wanted[4])
 
 
 def _smooth(x, half):
@@ -279,7 +314,9 @@ class Stage:
         self.camera: FollowCamera = None  # type: ignore[assignment]
         self._caption_actor: Any = None
         self._caption_text: str | None = None
-        self._floor_key = None
+        self._floor_key: tuple | None = None
+        #: floors built so far (a new result of the same walk keeps its floor; tests count them)
+        self.n_floor_builds = 0
         self.frame = 0
         #: translucent skeletons drawn with this one: key -> (SkeletonActor, Motion)
         self.ghosts: dict[str, tuple[SkeletonActor, Motion]] = {}
@@ -330,9 +367,11 @@ class Stage:
             # a new result for the same walk (an alpha change) keeps its floor: rebuilding the
             # floor meshes would cost more than the synthesis itself
             key = _floor_key(motion)
-            if key != self._floor_key:
-                add_floor(self.plotter, motion, name=f"{self._name}-floor")
+            if not _floor_fits(self._floor_key, key):
+                key = _floor_union(self._floor_key, key)
+                add_floor(self.plotter, motion, name=f"{self._name}-floor", extent=key[:4])
                 self._floor_key = key
+                self.n_floor_builds += 1
         if self.camera is None:
             self.camera = FollowCamera(self.renderer, motion, follow=True if follow is None else follow)
         else:

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from qtpy import QtCore, QtWidgets
 
-from motionviewer.gui.controls import METRIC_HELP, METRIC_LABELS, format_metric
+from motionviewer.gui.controls import METRIC_HELP, METRIC_LABELS, TOOLTIPS, format_metric
 from motionviewer.params import TABLE, Params
 
 pytestmark = pytest.mark.timeout(240)
@@ -23,7 +23,7 @@ def test_every_control_and_metric_has_a_tooltip(window):
     c = window.controls
     for spec in TABLE:
         if spec.widget:
-            assert getattr(c, spec.name).toolTip() == spec.help
+            assert getattr(c, spec.name).toolTip() == TOOLTIPS.get(spec.name, spec.help)
     for key, _, _ in METRIC_LABELS:
         assert key in METRIC_HELP and "Good:" in c.metric_labels[key].toolTip()
     assert "A's own" in c.metric_labels["foot_skate_mm"].toolTip()  # clip A's figure to compare with

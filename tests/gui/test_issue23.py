@@ -220,3 +220,63 @@ def test_every_colouring_has_its_legend_and_ghosts_are_outlined(window):
     w.model.set_inspector(enabled=False)
     _settle()
     assert not a.colour_bar.visible
+
+
+def test_k_f_and_levels_are_explained_in_words(window):
+    c = window.controls
+    tips = {name: getattr(c, name).toolTip() for name in ("k", "f", "levels", "level")}
+    assert "group of joints" in tips["k"] and "basic motion" in tips["k"]
+    assert "fraction of the joints" in tips["f"] and "few joints" in tips["f"]
+    assert "left over" in tips["levels"] and "basic motions" in tips["levels"]
+    assert "exchange" in tips["level"]
+    for name, tip in tips.items():
+        assert not re.search(r"\bC\b", tip), f"{name}'s tooltip names the method's symbol C"
+
+
+# -- a fast alpha ------------------------------------------------------------------------------
+def test_an_alpha_change_builds_no_floor_and_asks_one_repaint_of_the_meter(window):
+    w = window
+    stage, meter = w.views["synth"].stage, w.style_meter
+    alphas = [0.0, 0.15, 0.3, 0.45, 0.6, 0.75, 0.9, 1.0, 0.5]
+    floors = stage.n_floor_builds
+    for a in alphas:  # the result's path grows or shrinks with alpha: the floor grows once at most
+        assert w.set_params(alpha=a)
+    assert stage.n_floor_builds <= floors + 1
+    floors, repaints = stage.n_floor_builds, meter.n_repaints_asked
+    for a in alphas:
+        assert w.set_params(alpha=a)
+    assert stage.n_floor_builds == floors  # then it is kept
+    assert 1 <= meter.n_repaints_asked - repaints <= len(alphas)
+    assert w.style_meter.rows["knee_range_l"].result == pytest.approx(
+        w.result.metrics["style"]["result"]["knee_range_l"])
+
+
+def test_playback_keeps_real_time_and_says_when_it_drops_frames(window, qtbot):
+    import time
+
+    w, c = window, window.clock
+    slow = lambda f: time.sleep(0.08)  # noqa: E731 - a frame that takes longer than the clip's 33 ms
+    c.frame_changed.connect(slow)
+    c.seek(0)
+    c.play()
+    t0 = time.perf_counter()
+    qtbot.waitUntil(lambda: c.achieved_fps > 0 and time.perf_counter() - t0 > 1.5, timeout=10000)
+    note = w.drop_note()
+    frame, elapsed = c.frame, time.perf_counter() - t0
+    c.pause()
+    c.frame_changed.disconnect(slow)
+    assert frame >= 0.6 * elapsed * c.fps  # the motion kept its speed: frames were skipped, not slowed
+    assert c.dropped_share > 0.3 and "dropping" in note and f"{c.dropped_share:.0%}" in note
+
+
+# -- one frame numbering -----------------------------------------------------------------------
+def test_frames_are_counted_from_0_in_the_box_the_axis_the_time_and_the_clock(window):
+    w = window
+    w.clock.seek(40)
+    _settle()
+    assert w.bar.frame_box.value() == 40 and w.bar.slider.value() == 40
+    assert w.plot.cursor_top.value() == 40  # the plot's x axis: frame 40 of A
+    assert f"{40 / w.clock.fps:.2f} s" in w.bar.frame_label.text()
+    assert w.bar.frame_box.minimum() == 0 and w.bar.frame_box.maximum() == w.clock.n_frames - 1
+    w.bar.frame_box.setValue(0)
+    assert w.clock.frame == 0 and w.views["a"].stage.frame == 0
