@@ -14,6 +14,9 @@ Every image is made by running ``motionviewer`` itself, exactly as a user would:
   style meter tab in front and the timeline, at alpha 0.8 (the View menu's options are not
   command-line flags, so a short script drives the window through the same calls the menu
   makes; see :data:`OVERLAY`);
+- ``viewer-1280x720-demo.png``, ``viewer-1280x720-advanced.png``, ``viewer-1920x1080.png``: the
+  window at the two sizes its layout is made for, with a guided demo open and with *Advanced*
+  unfolded (:data:`LAYOUT`);
 - ``viewer.gif``: ten ``view --screenshot --frame N`` frames of the whole window, joined;
 - ``walk.gif``: ``motionviewer video A B --out docs/walk.gif``;
 - ``sweep-f.png``, ``sweep-k.png``: ``motionviewer sweep A B --param ... --plot ...``;
@@ -90,6 +93,55 @@ OVERLAY = textwrap.dedent("""
 """)
 
 
+#: the layout screenshots' script (issue 23): the window at a size, with a guided demo open or
+#: the Advanced parameters unfolded, on the built-in pair the demos use
+LAYOUT = textwrap.dedent("""
+    import sys
+    from motionviewer.gui.app import ensure_display, make_app, teardown, _wait_idle
+    ensure_display(start_xvfb=True)
+    app = make_app()
+    from qtpy import QtCore
+    from motionviewer.demos import get_demo
+    from motionviewer.gui.main_window import MainWindow
+    out, size, demo, advanced = sys.argv[1:5]
+    w = MainWindow(restore=False)
+    w.resize(*(int(v) for v in size.split("x")))
+    w.setAttribute(QtCore.Qt.WidgetAttribute.WA_DontShowOnScreen, True)
+    w.show()
+    app.processEvents()
+    try:
+        w.open_pair("demo:neutral", "demo:limp-left", report=False)
+        _wait_idle(w)
+        if demo:
+            w.apply_demo(get_demo(demo))
+            _wait_idle(w)
+        w.controls.set_advanced_open(advanced == "1")
+        for _ in range(5):
+            app.processEvents()
+        w.clock.seek(40)
+        w.show_frame(40)
+        for _ in range(3):
+            app.processEvents()
+        w.save_screenshot(out)
+    finally:
+        teardown(w)
+""")
+
+
+def viewer_layouts():
+    """``viewer-1280x720-demo.png`` (a guided demo open), ``viewer-1280x720-advanced.png`` and
+    ``viewer-1920x1080.png``: the window at the two sizes its layout is made for."""
+    for out, size, demo, advanced in (("viewer-1280x720-demo.png", "1280x720", "blend", "0"),
+                                      ("viewer-1280x720-advanced.png", "1280x720", "", "1"),
+                                      ("viewer-1920x1080.png", "1920x1080", "", "0")):
+        t0 = time.perf_counter()
+        done = subprocess.run([sys.executable, "-c", LAYOUT, str(DOCS / out), size, demo, advanced], cwd=ROOT,
+                              capture_output=True, text=True)
+        if done.returncode != 0:
+            sys.exit(f"failed ({done.returncode}): the layout screenshot {out}\n{done.stderr}")
+        print(f"  {time.perf_counter() - t0:5.1f} s  viewer layout ... {out}")
+
+
 def viewer_overlay(a, b, out, frame=40, size="1400x860"):
     """``viewer-style.png``: the synthesised view's overlay, the layer list, style meter and timeline."""
     t0 = time.perf_counter()
@@ -151,6 +203,7 @@ def main(argv=None):
     print(f"clips: {what}")
     mv("view", "--screenshot", DOCS / "screenshot.png", "--frame", 40, "--size", "1500x950")
     viewer_overlay(a, b, DOCS / "viewer-style.png", size="1280x720")  # the size the layout is made to fit
+    viewer_layouts()
     mv("view", a, b, "--screenshot", DOCS / "viewer.png", "--frame", 40, "--size", "1400x860")
     mv("view", a, b, "--screenshot", DOCS / "viewer-plot.png", "--frame", 40, "--size", "1400x860", "--viewport", "plot")
     mv("video", a, b, "--out", DOCS / "walk.gif", "--size", "840x315", "--fps", "15", "--frames", "45", "--no-progress",

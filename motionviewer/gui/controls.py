@@ -33,6 +33,7 @@ METRIC_LABELS = [
     ("bone_error_after_mm", "bone error after", "mm"),
     ("restore_mean_mm", "restoration moved", "mm"),
     ("foot_skate_mm", "foot skating", "mm"),
+    ("foot_skate_before_mm", "skating before", "mm"),
     ("dtw_cost", "DTW cost", ""),
     ("n_iter", "iterations", ""),
 ]
@@ -61,8 +62,9 @@ METRIC_HELP = {
     "restore_mean_mm": ("How far restoring the bone lengths moved the joints: the mean, and the most (it adds up "
                         "along a limb, from the hips out).", "mm", "Small; 0 when the synthesis keeps the bones."),
     "foot_skate_mm": ("How far a foot slides per frame while it should stand on the ground; in brackets the "
-                      "same before post-processing and for clip A itself.", "mm per frame",
-                      "Close to clip A's own; 0 is a locked foot."),
+                      "same for clip A itself.", "mm per frame", "Close to clip A's own; 0 is a locked foot."),
+    "foot_skate_before_mm": ("Foot skating of the result before post-processing (bone lengths restored, feet "
+                             "kept out of the floor or locked).", "mm per frame", "What post-processing started from."),
     "dtw_cost": ("The distance between the two aligned signals that dynamic time warping leaves.",
                  "units of the signal", "Lower: the walks are alike once in step; it says nothing of style."),
     "n_iter": ("Iterations the decomposition of A's first basic motion took.", "",
@@ -368,6 +370,8 @@ class ControlsPanel(QtWidgets.QWidget):
     edit: int | None = None
 
     params_changed = QtCore.Signal(dict)
+    #: *Advanced* was unfolded (True) or folded, by the button or from code (the window refits its column)
+    advanced_changed = QtCore.Signal(bool)
 
     # the parameter widgets, made from the table (for the type checker; see _build_parameters)
     mode: QtWidgets.QComboBox
@@ -450,6 +454,7 @@ class ControlsPanel(QtWidgets.QWidget):
         self.advanced_button.blockSignals(blocked)
         self.advanced_button.setArrowType(QtCore.Qt.ArrowType.DownArrow if open_ else QtCore.Qt.ArrowType.RightArrow)
         self.advanced.setVisible(bool(open_))
+        self.advanced_changed.emit(bool(open_))
 
     @property
     def advanced_open(self) -> bool:
@@ -480,7 +485,6 @@ class ControlsPanel(QtWidgets.QWidget):
         for key, label, _ in METRIC_LABELS + [("solver", "solver (ran)", "")]:
             w = QtWidgets.QLabel("-")
             w.setTextInteractionFlags(QtCore.Qt.TextInteractionFlag.TextSelectableByMouse)
-            w.setWordWrap(True)  # a long value (skating with its references) wraps, not widen the column
             w.setToolTip(metric_tooltip(key))
             name = QtWidgets.QLabel(label)
             name.setToolTip(metric_tooltip(key))
@@ -550,11 +554,9 @@ class ControlsPanel(QtWidgets.QWidget):
         if metrics.get("restore_max_mm") is not None:
             label = self.metric_labels["restore_mean_mm"]
             label.setText(f"{label.text()} mean, {format_metric(metrics['restore_max_mm'], 'mm')} max")
-        extra = [f"{name} {format_metric(metrics[k], 'mm').removesuffix(' mm')}"
-                 for k, name in (("foot_skate_before_mm", "before"), ("foot_skate_a_mm", "A")) if metrics.get(k) is not None]
-        if extra and metrics.get("foot_skate_mm") is not None:
+        if metrics.get("foot_skate_a_mm") is not None and metrics.get("foot_skate_mm") is not None:
             label = self.metric_labels["foot_skate_mm"]
-            label.setText(f"{label.text()} ({', '.join(extra)})")
+            label.setText(f"{label.text()} (A {format_metric(metrics['foot_skate_a_mm'], 'mm').removesuffix(' mm')})")
         if timings_ms:
             total = sum(float(v) for v in timings_ms.values() if isinstance(v, (int, float)))
             self.timing.setText(f"{total:.1f} ms")

@@ -154,7 +154,7 @@ class MainWindow(QtWidgets.QMainWindow):
         self.demo_dock.hide()
         # the docks share the right column; the 3D views get the rest of the width
         self.resizeDocks([self.controls_dock], [340], QtCore.Qt.Orientation.Horizontal)
-        self.controls.advanced_button.toggled.connect(lambda _: QtCore.QTimer.singleShot(0, self.fit_right_column))
+        self.controls.advanced_changed.connect(lambda _: QtCore.QTimer.singleShot(0, self.fit_right_column))
         self.setMinimumWidth(1024)
         self.statusBar().showMessage("ready")
         self.setAcceptDrops(True)

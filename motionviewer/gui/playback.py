@@ -217,7 +217,7 @@ class PlaybackBar(QtWidgets.QWidget):
         self.loop.setFocusPolicy(QtCore.Qt.FocusPolicy.NoFocus)
         self.loop.setToolTip("loop the in/out range (off: stop at the out point)")
         self.fps_label = QtWidgets.QLabel("- fps")
-        self.fps_label.setMinimumWidth(45)
+        self.fps_label.setMinimumWidth(40)
         self.fps_label.setToolTip("frames shown per second; when the machine draws slower than the clip, frames are "
                                   "dropped to keep real time and the share dropped is said here (in orange); after a "
                                   "pause, the last rate measured")

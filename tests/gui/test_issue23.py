@@ -130,6 +130,8 @@ def test_a_demo_shows_every_widget_it_names_and_every_number_it_quotes(make_wind
     wait_result(w)
     _settle()
     assert w.demo_text.highlighted_widgets
+    assert w.grid.height() >= 360, "the views are squeezed by the demo's paragraph"
+    assert w.demo_text.verticalScrollBar().maximum() == 0, "the paragraph needs scrolling"
     hidden = [type(x).__name__ for x in w.demo_text.highlighted_widgets if not on_screen(x)]
     assert not hidden, f"demo {name}: highlighted but not in view: {hidden}"
     numbers = measure(demo, w.session)
@@ -280,3 +282,38 @@ def test_frames_are_counted_from_0_in_the_box_the_axis_the_time_and_the_clock(wi
     assert w.bar.frame_box.minimum() == 0 and w.bar.frame_box.maximum() == w.clock.n_frames - 1
     w.bar.frame_box.setValue(0)
     assert w.clock.frame == 0 and w.views["a"].stage.frame == 0
+
+
+# -- layout --------------------------------------------------------------------------------------
+def test_layout_at_1280x720_with_advanced_open(window):
+    w = window
+    w.controls.set_advanced_open(True)
+    _settle(10)
+    assert w.grid.height() >= 360
+    form = w.controls.advanced.layout()
+    for row in range(form.rowCount()):
+        label = form.itemAt(row, QtWidgets.QFormLayout.ItemRole.LabelRole)
+        if label is not None and label.widget() is not None:
+            lab = label.widget()
+            assert lab.width() >= lab.sizeHint().width(), f"label cut: {lab.text()!r}"
+    # the layer list does not scroll away: it is a tab of its own
+    assert not w.controls_dock.widget().isAncestorOf(w.layer_list)
+
+
+def test_the_window_shrinks_to_1024_px(window):
+    w = window
+    assert w.minimumSizeHint().width() <= 1024
+    w.resize(1024, 720)
+    _settle()
+    assert w.width() == 1024
+    bar = w.bar
+    for x in (bar.play_button, bar.frame_box, bar.fps_label, bar.loop):
+        assert x.mapTo(w, QtCore.QPoint(x.width(), 0)).x() <= w.width(), x
+
+
+def test_no_blank_gap_under_the_parameters_at_1920x1080(make_window, wait_result):
+    w = make_window("demo:neutral", "demo:limp-left", size=(1920, 1080))
+    wait_result(w)
+    _settle(10)
+    want = w.controls.sizeHint().height()
+    assert w.controls_dock.widget().viewport().height() <= want + 40, "blank gap under the parameters"
