@@ -6,7 +6,8 @@ built (``live``), and the first synthesised result on screen (``clips``); with
 ``MOTIONVIEWER_STARTUP_QUIT`` the viewer exits after that. Times are from just before the process
 is spawned (wall clock). The floor, measured interleaved in the same run so the machine's load
 moves both alike, is a fresh ``python -c "import qtpy.QtWidgets, pyvista, pyvistaqt"``.
-Targets: first paint <= 1 s; live <= floor + 0.5 s.
+Targets: first paint <= 1 s; live <= floor + 1 s (issue 23; issue 12 aimed at + 0.5 s), each run
+checked against the floor measured beside it.
 
 Needs a display with OpenGL: run  xvfb-run -a -s "-screen 0 1920x1080x24" python benchmarks/startup.py
 """
@@ -68,7 +69,7 @@ def main():
     print(f"motionviewer view (demo pair), fresh process each run, median of {args.repeat}; load {load:.1f}")
     print(f"  {'import qtpy.QtWidgets, pyvista, pyvistaqt (floor)':<52} {f:7.2f} s")
     for name, label, target in [("first_paint", "first paint (splash)", "target <= 1 s"),
-                                ("live", "live viewports (main window painted)", f"target <= floor + 0.5 = {f + 0.5:.2f} s"),
+                                ("live", "live viewports (main window painted)", f"target <= floor + 1 = {f + 1.0:.2f} s"),
                                 ("clips", "demo pair synthesised and shown", "")]:
         xs = [r[name] for r in runs if name in r]
         if not xs:
@@ -76,6 +77,10 @@ def main():
             continue
         m = median(xs)
         print(f"  {label:<52} {m:7.2f} s  ratio to floor {m / f:.2f}  (min {min(xs):.2f}, max {max(xs):.2f})  {target}")
+    live = [r["live"] - fl for r, fl in zip(runs, floor) if "live" in r]
+    if live:
+        print(f"  live minus the floor of the same round: median {median(live):+.2f} s, worst {max(live):+.2f} s"
+              f"  target <= +1 s: {'met' if median(live) <= 1.0 else 'NOT met'}")
     stages = ["first_paint", "imported", "built", "live", "clips"]
     steps = [f"{b} +{median([r[b] - r[a] for r in runs if a in r and b in r]):.2f}" for a, b in zip(stages, stages[1:])]
     print("  stages (median s after the previous): " + ", ".join(steps))
