@@ -284,7 +284,7 @@ class AlignmentPlot(QtWidgets.QWidget):
         cost = getattr(alignment, "cost", None)
         # the legend is in the titles, in the curves' colours: the plots are too short for a
         # legend box that hides no curve
-        self._titles = (f"DTW alignment on {signal_text(feature, joint)}{'' if cost is None else f'; cost {float(cost):.3g}'}",
+        self._titles: tuple[str, ...] = (f"DTW alignment on {signal_text(feature, joint)}{'' if cost is None else f'; cost {float(cost):.3g}'}",
                         LEGEND_TOP)
         from motionviewer.demos import path_summary
 

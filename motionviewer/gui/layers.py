@@ -17,7 +17,7 @@ from qtpy import QtCore, QtGui, QtWidgets
 
 from motionviewer import viewer as vm
 
-__all__ = ["LayerList", "apply_options", "draw_layers", "swatch_style"]
+__all__ = ["LayerList", "apply_options", "draw_layers", "energy_legend", "swatch_style"]
 
 #: how the swatch of a skeleton drawn in its side colours looks (left blue, right orange-red)
 SIDES_SWATCH = "qlineargradient(x1:0, y1:0, x2:1, y2:0, stop:0.49 rgb(40,140,255), stop:0.51 rgb(255,90,40))"
@@ -167,3 +167,18 @@ def apply_options(w: Any, o: vm.ViewOptions) -> None:
         v.set_follow(o.follow)
         v.set_trails_visible(o.trails)
     draw_layers(w)
+
+
+def energy_legend(w: Any) -> None:
+    """A colour bar beside the skeleton window ``w``'s inspector lights by energy, none on the
+    other: every colouring has its legend (the energy is drawn against the component's most-used
+    joint, as the inspector's colouring scales it; its map is not the distance's)."""
+    sel = w.inspector.selection()
+    for name in ("a", "b"):
+        stage = w.views[name].stage
+        if stage is None:
+            continue
+        if sel is not None and sel[0] == name:
+            stage.show_colour_bar("% max", (0.0, 100.0), 25.0, cmap="energy")
+        else:
+            stage.hide_colour_bar()

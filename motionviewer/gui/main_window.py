@@ -23,14 +23,14 @@ from motionviewer import viewer as vm
 from motionviewer.core.errors import MotionViewerError
 from motionviewer.core.motion import Motion
 from motionviewer.demos import DEMOS
-from motionviewer.gui import menus, settings
+from motionviewer.gui import menus, settings, window_layout
 from motionviewer.gui.alignment_plot import AlignmentPlot
-from motionviewer.gui.controls import ControlsPanel, in_scroll_area
+from motionviewer.gui.controls import ControlsPanel
 from motionviewer.gui.demo_panel import DemoPanel, highlight_targets
 from motionviewer.gui.exports import Exports, qimage_to_rgb
 from motionviewer.gui.inspector import ComponentInspector, colour_skeletons
-from motionviewer.gui.layers import LayerList, apply_options, draw_layers
-from motionviewer.gui.playback import PlaybackBar, PlaybackClock
+from motionviewer.gui.layers import LayerList, apply_options, draw_layers, energy_legend
+from motionviewer.gui.playback import PlaybackBar, PlaybackClock, drop_note
 from motionviewer.gui.settings import MOTION_SUFFIXES, make_settings
 from motionviewer.gui.skeleton_view import ViewportGrid
 from motionviewer.gui.style_meter import StyleMeter
@@ -75,11 +75,19 @@ class MainWindow(QtWidgets.QMainWindow):
 
     result_shown = QtCore.Signal(object)
 
+    # made by motionviewer.gui.window_layout.build (for the type checker)
+    demo_dock: QtWidgets.QDockWidget
+    controls_dock: QtWidgets.QDockWidget
+    metrics_dock: QtWidgets.QDockWidget
+    inspector_dock: QtWidgets.QDockWidget
+    style_dock: QtWidgets.QDockWidget
+    layers_dock: QtWidgets.QDockWidget
+    main_splitter: QtWidgets.QSplitter
+    bottom_splitter: QtWidgets.QSplitter
+
     #: during playback the 2D plots' markers move at most this often (seconds), and at most on
     #: one shown frame in PLOT_EVERY; see show_frame
     PLOT_INTERVAL_S = 0.1
-    #: with a demo's paragraph open, the 3D views keep at least this height (px) when the window has it
-    MIN_VIEW_HEIGHT = 362
     PLOT_EVERY = 3
 
     def __init__(self, settings: QtCore.QSettings | None = None, restore: bool = True, parent: QtWidgets.QWidget | None = None,
@@ -116,89 +124,20 @@ class MainWindow(QtWidgets.QMainWindow):
         self.inspector = ComponentInspector(defer=self.defer_plots)
         self.exports = Exports(self)
         self.demo_text = DemoPanel(lambda key: highlight_targets(self, key))
-        # the demo's paragraph sits beside the DTW plot, under the views: under everything (as a
-        # bottom dock) it left the viewports 280 px tall at 1280 x 720
-        self.demo_dock = QtWidgets.QDockWidget("Demo")
-        self.demo_dock.setObjectName("Demo")
-        self.demo_dock.setFeatures(QtWidgets.QDockWidget.DockWidgetFeature.DockWidgetClosable)
-        self.demo_dock.setWidget(self.demo_text)
-        self.bottom_splitter = QtWidgets.QSplitter(QtCore.Qt.Orientation.Horizontal)
-        self.bottom_splitter.addWidget(self.plot)
-        self.bottom_splitter.addWidget(self.demo_dock)
-        self.bottom_splitter.setChildrenCollapsible(False)
-        self.main_splitter = QtWidgets.QSplitter(QtCore.Qt.Orientation.Vertical)
-        self.main_splitter.addWidget(self.grid)
-        self.main_splitter.addWidget(self.bottom_splitter)
-        self.main_splitter.setStretchFactor(0, 3)
-        self.main_splitter.setStretchFactor(1, 1)
-        self.main_splitter.setChildrenCollapsible(False)
-        central = QtWidgets.QWidget()
-        lay = QtWidgets.QVBoxLayout(central)
-        lay.setContentsMargins(2, 2, 2, 2)
-        lay.addWidget(self.main_splitter, 1)
-        lay.addWidget(self.bar)
-        self.setCentralWidget(central)
-        right = QtCore.Qt.DockWidgetArea.RightDockWidgetArea
-        self.controls_dock = self._dock("Controls", in_scroll_area(self.controls), right)
-        self.metrics_dock = self._dock("Metrics", self.controls.metrics_box, right)  # in view at 1280 x 720
-        # short titles: four tabs share the 340 px column at 1280 x 720 (longer ones were elided)
-        self.inspector_dock = self._dock("Inspector", self.inspector, right)
         self.style_meter = StyleMeter()
-        self.style_dock = self._dock("Style", self.style_meter, right)
-        # the layer list is a tab too: in the parameters' panel it scrolled away when Advanced opened
-        self.layers_dock = self._dock("Layers", in_scroll_area(self.layer_list, 0), right)
-        for dock in (self.inspector_dock, self.style_dock, self.layers_dock):  # tabs beside the metrics
-            self.tabifyDockWidget(self.metrics_dock, dock)
-        self.metrics_dock.raise_()
-        self.setCorner(QtCore.Qt.Corner.BottomRightCorner, right)
-        self.demo_dock.hide()
-        # the docks share the right column; the 3D views get the rest of the width
-        self.resizeDocks([self.controls_dock], [340], QtCore.Qt.Orientation.Horizontal)
-        self.controls.advanced_changed.connect(lambda _: QtCore.QTimer.singleShot(0, self.fit_right_column))
-        self.setMinimumWidth(1024)
+        window_layout.build(self)  # the views over the plot and the demo, the right column's docks
         self.statusBar().showMessage("ready")
         self.setAcceptDrops(True)
 
     def fit_right_column(self) -> None:
-        """Give the controls' dock the height its parameters need and the tabs below the rest: a
-        fixed split left a blank gap under the parameters at 1920 x 1080 and scrolled them at
-        1280 x 720 with *Advanced* open."""
-        if self.controls_dock.isFloating() or self.metrics_dock.isFloating():
-            return
-        title = self.controls_dock.fontMetrics().height() + 8
-        want = self.controls.sizeHint().height() + title
-        tabs = self.metrics_dock.minimumSizeHint().height() + 30  # the tab bar under them
-        room = self.controls_dock.height() + self.metrics_dock.height()
-        if room > 0:
-            top = max(min(want, room - tabs), min(want, room // 2))
-            self.resizeDocks([self.controls_dock, self.metrics_dock], [top, room - top], QtCore.Qt.Orientation.Vertical)
+        """The controls' dock as tall as its rows, the tabs the rest (:mod:`motionviewer.gui.window_layout`)."""
+        window_layout.fit_right_column(self)
 
     def resizeEvent(self, event: QtGui.QResizeEvent) -> None:  # noqa: N802 - Qt API
         super().resizeEvent(event)
         QtCore.QTimer.singleShot(0, self.fit_right_column)
         if self.demo_dock.isVisible():
-            QtCore.QTimer.singleShot(0, self._fit_demo)
-
-    def _fit_demo(self) -> None:
-        """The paragraph beside the plot: as wide as it needs to be read (at most 45% of the row)
-        and as tall as it needs without scrolling, the views keeping at least 360 px when the
-        window has them."""
-        row = self.bottom_splitter.width()
-        text_w = max(360, min(int(row * 0.5), 600))
-        self.bottom_splitter.setSizes([max(row - text_w, 1), text_w])
-        need = self.demo_text.fitting_height(text_w)
-        total = self.main_splitter.height()
-        bottom = max(need, self.plot.minimumHeight())
-        if total - bottom < self.MIN_VIEW_HEIGHT:  # a small window: the views first, then the paragraph scrolls
-            bottom = max(self.plot.minimumHeight(), min(bottom, total - self.MIN_VIEW_HEIGHT))
-        self.main_splitter.setSizes([max(total - bottom, 1), bottom])
-
-    def _dock(self, title, widget, area):
-        dock = QtWidgets.QDockWidget(title, self)
-        dock.setObjectName(title.replace(" ", "_"))
-        dock.setWidget(widget)
-        self.addDockWidget(area, dock)
-        return dock
+            QtCore.QTimer.singleShot(0, lambda: window_layout.fit_demo(self))
 
     def _connect(self):
         m = self.model
@@ -378,7 +317,7 @@ class MainWindow(QtWidgets.QMainWindow):
     def _on_options(self, e: vm.OptionsChanged):
         apply_options(self, e.options)  # menus' checks, cameras, trails, layers (gui/layers.py)
         colour_skeletons(self.inspector, self.views)  # a layer's new look must not drop the energy colours
-        self._energy_legend()
+        energy_legend(self)
         if e.options.link:
             self._follow_camera("a")
         self.show_frame(self.clock.frame)
@@ -388,7 +327,7 @@ class MainWindow(QtWidgets.QMainWindow):
         # (raising the inspector for a scene that lights joints hid the metrics a text talks about)
         self.demo_dock.show()
         self.demo_text.show_scene(e.scene)
-        self._fit_demo()
+        window_layout.fit_demo(self)
 
     # -- frames ------------------------------------------------------------------------------
     def show_frame(self, frame: int, playing: bool = False) -> None:
@@ -417,12 +356,8 @@ class MainWindow(QtWidgets.QMainWindow):
         self.n_frames_shown += 1
 
     def drop_note(self) -> str:
-        """What the status bar says while playback drops frames to keep real time ("" when it does not)."""
-        c = self.clock
-        if c.dropped_share <= self.bar.DROPPED_NOTE:
-            return ""
-        return (f"playback keeps real time by dropping {c.dropped_share:.0%} of the frames: this machine draws "
-                f"{c.achieved_fps:.0f} of the {c.fps * c.speed:.0f} a second")
+        """What the status bar says while playback drops frames (:func:`motionviewer.gui.playback.drop_note`)."""
+        return drop_note(self.clock)
 
     def _note_dropped(self):
         note = self.drop_note()
@@ -457,22 +392,8 @@ class MainWindow(QtWidgets.QMainWindow):
         self.inspector.set_frame_axis(self.model.weight_frames())
         self.inspector.set_frame(self.model.inspector_frame(self.clock.frame))
         colour_skeletons(self.inspector, self.views)
-        self._energy_legend()
+        energy_legend(self)
         self.render_all()
-
-    def _energy_legend(self):
-        """A colour bar beside the skeleton lit by energy: every colouring has its legend (the
-        joints' energy is drawn against the component's most-used joint, as the inspector's
-        colouring scales it)."""
-        sel = self.inspector.selection()
-        for name in ("a", "b"):
-            stage = self.views[name].stage
-            if stage is None:
-                continue
-            if sel is not None and sel[0] == name:
-                stage.show_colour_bar("% max", (0.0, 100.0), 25.0, cmap="energy")
-            else:
-                stage.hide_colour_bar()
 
     # -- demos -------------------------------------------------------------------------------
     def apply_demo(self, demo: Any) -> bool:

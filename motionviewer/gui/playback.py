@@ -22,11 +22,22 @@ import time
 
 from qtpy import QtCore, QtWidgets
 
-__all__ = ["PlaybackClock", "PlaybackBar", "SPEEDS"]
+__all__ = ["PlaybackClock", "PlaybackBar", "SPEEDS", "drop_note", "DROPPED_NOTE"]
 
 log = logging.getLogger(__name__)
 
 SPEEDS = (0.25, 0.5, 1.0, 1.5, 2.0)
+#: a share of dropped frames above this is said on screen (below it, the timer's own jitter)
+DROPPED_NOTE = 0.05
+
+
+def drop_note(clock: "PlaybackClock") -> str:
+    """What the window's status bar says while playback drops frames to keep real time ("" when
+    it does not): the share dropped and the rate the machine draws."""
+    if clock.dropped_share <= DROPPED_NOTE:
+        return ""
+    return (f"playback keeps real time by dropping {clock.dropped_share:.0%} of the frames: this machine draws "
+            f"{clock.achieved_fps:.0f} of the {clock.fps * clock.speed:.0f} a second")
 
 
 class PlaybackClock(QtCore.QObject):
@@ -273,9 +284,6 @@ class PlaybackBar(QtWidgets.QWidget):
                 w.blockSignals(blocked)
         self._update_label(frame)
 
-    #: a dropped share above this is said on screen (below it, the timer's own jitter)
-    DROPPED_NOTE = 0.05
-
     def _show_rate(self):
         """The rate achieved, and the share of frames dropped to keep real time when there are
         some (in orange: the machine renders slower than the clip; the motion keeps its speed)."""
@@ -286,7 +294,7 @@ class PlaybackBar(QtWidgets.QWidget):
         text = f"{c.achieved_fps:.1f} fps"
         if text != self.fps_label.text():
             self.fps_label.setText(text)
-            self.fps_label.setStyleSheet("color: #e08a00;" if dropped > self.DROPPED_NOTE else "")
+            self.fps_label.setStyleSheet("color: #e08a00;" if dropped > DROPPED_NOTE else "")
 
     def _on_playing(self, playing):
         self.play_button.setText("Pause" if playing else "Play")
