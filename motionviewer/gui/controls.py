@@ -130,37 +130,29 @@ class Gestures:
         return self._id
 
 
-class StepSpinBox(QtWidgets.QSpinBox):
-    """A spin box that tells a step (arrows, wheel, keys) from a typed value: :attr:`edit` is the
-    step's gesture id while its ``valueChanged`` is emitted, None for a typed value."""
+class _Steps:
+    """Tells a step (arrows, wheel, keys) from a typed value: :attr:`edit` is the step's gesture
+    id while the box's ``valueChanged`` is emitted, None for a typed value (mixed into spin boxes)."""
 
-    def __init__(self, parent: QtWidgets.QWidget | None = None) -> None:
-        super().__init__(parent)
-        self.edit: int | None = None
-        self._gestures = Gestures()
+    edit: int | None = None
+    _gestures: Gestures | None = None
 
     def stepBy(self, steps: int) -> None:  # noqa: N802 - Qt API
+        if self._gestures is None:
+            self._gestures = Gestures()
         self.edit = self._gestures.step()
         try:
-            super().stepBy(steps)
+            super().stepBy(steps)  # type: ignore[misc]  # the spin box's, after this mixin
         finally:
             self.edit = None
 
 
-class StepDoubleSpinBox(QtWidgets.QDoubleSpinBox):
-    """:class:`StepSpinBox` for floats."""
+class StepSpinBox(_Steps, QtWidgets.QSpinBox):
+    """A ``QSpinBox`` whose steps are gestures for undo (:class:`_Steps`)."""
 
-    def __init__(self, parent: QtWidgets.QWidget | None = None) -> None:
-        super().__init__(parent)
-        self.edit: int | None = None
-        self._gestures = Gestures()
 
-    def stepBy(self, steps: int) -> None:  # noqa: N802 - Qt API
-        self.edit = self._gestures.step()
-        try:
-            super().stepBy(steps)
-        finally:
-            self.edit = None
+class StepDoubleSpinBox(_Steps, QtWidgets.QDoubleSpinBox):
+    """A ``QDoubleSpinBox`` whose steps are gestures for undo (:class:`_Steps`)."""
 
 
 def format_metric(value: Any, unit: str = "") -> str:

@@ -231,6 +231,15 @@ def _tooltip(row: StyleRow) -> str:
     return text
 
 
+def _line(tip: str) -> QtWidgets.QLabel:
+    """A wrapped line of text that takes the dock's width (not its own)."""
+    label = QtWidgets.QLabel("")
+    label.setWordWrap(True)
+    label.setSizePolicy(QtWidgets.QSizePolicy.Policy.Ignored, QtWidgets.QSizePolicy.Policy.Preferred)
+    label.setToolTip(tip)
+    return label
+
+
 class StyleMeter(QtWidgets.QWidget):
     """The painted rows of every gait feature (:class:`_Rows`), then the basic motions' energy."""
 
@@ -238,19 +247,13 @@ class StyleMeter(QtWidgets.QWidget):
         super().__init__(parent)
         lay = QtWidgets.QVBoxLayout(self)
         lay.setContentsMargins(4, 4, 4, 4)
-        self.distance = QtWidgets.QLabel("")
-        self.distance.setWordWrap(True)
-        self.distance.setSizePolicy(QtWidgets.QSizePolicy.Policy.Ignored, QtWidgets.QSizePolicy.Policy.Preferred)
-        self.distance.setToolTip("mean distance of the result's joints from A's and from B's (B in A's timing), "
-                                 "as under Metrics")
+        self.distance = _line("mean distance of the result's joints from A's and from B's (B in A's timing), "
+                              "as under Metrics")
         lay.addWidget(self.distance)
         self.table = _Rows()
         lay.addWidget(self.table)
-        self.energy = QtWidgets.QLabel("")
-        self.energy.setWordWrap(True)
-        self.energy.setSizePolicy(QtWidgets.QSizePolicy.Policy.Ignored, QtWidgets.QSizePolicy.Policy.Preferred)
-        self.energy.setToolTip("share of A's movement each basic motion carries: exchanging a level that "
-                               "carries little changes little")
+        self.energy = _line("share of A's movement each basic motion carries: exchanging a level that carries "
+                            "little changes little")
         lay.addWidget(self.energy)
         lay.addStretch(1)
         self.n_repaints_asked = 0
