@@ -317,3 +317,15 @@ def test_no_blank_gap_under_the_parameters_at_1920x1080(make_window, wait_result
     _settle(10)
     want = w.controls.sizeHint().height()
     assert w.controls_dock.widget().viewport().height() <= want + 40, "blank gap under the parameters"
+
+
+def test_a_preset_is_titled_by_its_description_not_its_id(make_window, wait_result):
+    from motionviewer.demos.presets import load_presets
+
+    w = make_window(size=(1280, 720))
+    preset = next(iter(load_presets().values()))
+    assert w.apply_demo(preset)
+    wait_result(w)
+    title = w.demo_text.toPlainText().splitlines()[0]
+    assert title != preset.name and title.startswith(f"Preset {preset.name}: ")
+    assert preset.description.split(":")[0].split(".")[0].strip() in title

@@ -577,6 +577,7 @@ def test_inspector_cursor_follows_clip_bs_matched_frame(bandai_window, qtbot):
 
 
 def test_panel_is_made_from_the_parameter_table(wait_result, bandai_window, qtbot):
+    from motionviewer.gui.controls import TOOLTIPS
     from motionviewer.params import TABLE
 
     w = bandai_window
@@ -584,7 +585,7 @@ def test_panel_is_made_from_the_parameter_table(wait_result, bandai_window, qtbo
     for spec in TABLE:
         if spec.widget:
             widget = getattr(c, spec.name)
-            assert widget.toolTip() == spec.help
+            assert widget.toolTip() == TOOLTIPS.get(spec.name, spec.help)  # k, f, m: in words (issue 23)
             if spec.widget == "spin":
                 assert (widget.minimum(), widget.maximum())[0] == spec.low
     assert c.k.maximum() == 100 and c.levels.maximum() == 10
