@@ -35,7 +35,7 @@ def highlight_targets(window: Any, key: str | None) -> list:
         "alpha": [c.alpha, window.style_meter],
         "level": [c.mode, c.levels, c.level, window.style_meter],
         "bones": [metric[k] for k in ("bone_error_before_mm", "bone_error_after_mm", "restore_mean_mm",
-                                      "foot_skate_mm")],
+                                      "foot_skate_mm", "foot_skate_before_mm")],
     }.get(key or "", [])
 
 
