@@ -269,7 +269,7 @@ class MainWindow(QtWidgets.QMainWindow):
     def _on_pair(self, e: vm.PairOpened):
         self.inspector.set_decomposition(None)
         for name, motion, title in (("a", e.prepared.a, e.names[0]), ("b", e.prepared.b, e.names[1])):
-            self.views[name].set_motion(motion, caption=f"{name.upper()}: {title} ({motion.n_frames} frames)",
+            self.views[name].set_motion(motion, caption=f"{name.upper()}: {title}\n{motion.n_frames} frames",
                                         reset_camera=True)
         self._show_alignment(e.prepared)
         self.clock.set_length(e.prepared.a.n_frames, e.prepared.a.fps)

@@ -125,7 +125,7 @@ def _row(key: str, style: dict | None) -> StyleRow:
 class _Rows(QtWidgets.QWidget):
     """The painted table: feature | A | B | result | axis with three marks | share of the gap."""
 
-    HEAD = ("feature", "A", "B", "result", "marks", "A -> B")
+    HEAD = ("feature", "A", "B", "result", "marks", "share")
 
     def __init__(self, parent: QtWidgets.QWidget | None = None) -> None:
         super().__init__(parent)
