@@ -91,9 +91,19 @@ def metrics_help_html() -> str:
     rows = "".join(f"<tr><td><b>{html.escape(names[k])}</b></td><td>{html.escape(w)}</td>"
                    f"<td>{html.escape(u or '-')}</td><td>{html.escape(g)}</td></tr>"
                    for k, (w, u, g) in METRIC_HELP.items())
+    from motionviewer.core.style import FEATURES
+    from motionviewer.gui.style_meter import LABELS, feature_text
+
+    gait = "".join(f"<tr><td><b>{html.escape(LABELS.get(k, k))}</b></td><td>{html.escape(f.help)}</td>"
+                   f"<td>{'mm' if f.unit == 'm' else 'degrees'}</td><td>{feature_text(f.min_gap, f.unit)}</td></tr>"
+                   for k, f in FEATURES.items())
     return ("<p>The numbers under <i>Metrics</i>, for the result on screen.</p>"
             "<table cellpadding='4'><tr><th align='left'>metric</th><th align='left'>what it is</th>"
-            f"<th align='left'>unit</th><th align='left'>a good value</th></tr>{rows}</table>")
+            f"<th align='left'>unit</th><th align='left'>a good value</th></tr>{rows}</table>"
+            "<p>The gait features of the <i>Style</i> meter (A, B and the result, and the share of the A-to-B gap "
+            "the result covers where A and B differ by at least the smallest gap):</p>"
+            "<table cellpadding='4'><tr><th align='left'>feature</th><th align='left'>what it is</th>"
+            f"<th align='left'>unit</th><th align='left'>smallest gap</th></tr>{gait}</table>")
 
 
 #: seconds without a step after which a spin box's or slider key's next step is a new edit (undo)

@@ -329,3 +329,15 @@ def test_a_preset_is_titled_by_its_description_not_its_id(make_window, wait_resu
     title = w.demo_text.toPlainText().splitlines()[0]
     assert title != preset.name and title.startswith(f"Preset {preset.name}: ")
     assert preset.description.split(":")[0].split(".")[0].strip() in title
+
+
+def test_help_metrics_gives_the_style_meters_units():
+    from motionviewer.core.style import FEATURES
+    from motionviewer.gui.controls import metrics_help_html
+    from motionviewer.gui.style_meter import LABELS, StyleRow
+
+    text = metrics_help_html()
+    for key, info in FEATURES.items():
+        assert LABELS[key] in text
+        unit = StyleRow(key, LABELS[key], info.unit).title.split()[-1]  # what the meter's row names
+        assert {"mm": "mm", "°": "degrees"}[unit] in text
