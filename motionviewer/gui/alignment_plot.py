@@ -235,7 +235,7 @@ class AlignmentPlot(QtWidgets.QWidget):
         self.set_alignment(None)
 
     def set_alignment(self, alignment: Any, message: str = "", feature: str | None = None, joint: str = "l_ankle",
-                      shown: Any = None) -> None:
+                      shown: Any = None, fps: float = 30.0) -> None:
         """Draw an :class:`~motionviewer.core.dtw.Alignment` (``None`` clears the plot).
 
         Parameters
@@ -250,6 +250,8 @@ class AlignmentPlot(QtWidgets.QWidget):
         shown : tuple of three ndarray, optional
             Curves to draw instead of the aligned signals (A, B, B warped), for a feature that is
             not readable itself (``Prepared.joint_heights`` for ``pose``).
+        fps : float
+            The clips' rate, for the time B's frames moved (said under the curves).
         """
         self._alignment = alignment
         if alignment is None:
@@ -282,14 +284,43 @@ class AlignmentPlot(QtWidgets.QWidget):
         cost = getattr(alignment, "cost", None)
         # the legend is in the titles, in the curves' colours: the plots are too short for a
         # legend box that hides no curve
-        self.top.setTitle(f"DTW alignment on {signal_text(feature, joint)}: {LEGEND_TOP}"
-                          f"{'' if cost is None else f'; cost {float(cost):.3g}'}", size="9pt")
-        self.bottom.setTitle(f"after warping, on A's frames: {LEGEND_BOTTOM}", size="9pt")
+        self._titles: tuple[str, ...] = (f"DTW alignment on {signal_text(feature, joint)}{'' if cost is None else f'; cost {float(cost):.3g}'}",
+                        LEGEND_TOP)
+        from motionviewer.demos import path_summary
+
+        moved = path_summary(path, len(sa), len(sb), fps)
+        self._titles += (f"after warping, on A's frames: {LEGEND_BOTTOM}",
+                         f"path of {moved['path_len']} steps; B moved up to {moved['max_shift']} frames "
+                         f"({moved['max_shift_s']:.2f} s)")
+        self._show_titles()
         self.top.setXRange(0, max(len(sa), len(sb)), padding=0.01)
         self.bottom.setXRange(0, len(sa), padding=0.01)
         for plot in (self.top, self.bottom):
             plot.enableAutoRange(axis="y")
             plot.vb.updateAutoRange()
+
+    #: below this width (px) each title takes two lines, its legend on the second (beside the
+    #: demo's paragraph the plot is about 500 px wide, and one line was cut at both ends)
+    TWO_LINES_BELOW = 900
+
+    def _show_titles(self):
+        titles = getattr(self, "_titles", None)
+        if not titles:
+            return
+        sep = "<br>" if self.width() < self.TWO_LINES_BELOW else ": "
+        self.top.setTitle(sep.join(titles[:2]), size="9pt")
+        self.bottom.setTitle(sep.join(titles[2:]), size="9pt")
+
+    def resizeEvent(self, event: Any) -> None:  # noqa: N802 - Qt API
+        super().resizeEvent(event)
+        self._show_titles()
+
+    def titles(self) -> list:
+        """The two plots' titles as plain text (what they say, for checks and scripts)."""
+        import html
+        import re
+
+        return [html.unescape(re.sub(r"<[^>]+>", "", p.titleLabel.text or "")) for p in (self.top, self.bottom)]
 
     def matched_frame(self, frame: int) -> int:
         """Frame of B matched to ``frame`` of A by the DTW path (``frame`` itself without one)."""

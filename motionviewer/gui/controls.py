@@ -8,12 +8,14 @@ signals, so a programmatic update never echoes back as a user change (the MNE vi
 
 from __future__ import annotations
 
+import itertools
 import logging
+import time
 from typing import Any
 
 from qtpy import QtCore, QtWidgets
 
-__all__ = ["FloatSlider", "ControlsPanel", "ESSENTIAL", "format_metric", "METRIC_LABELS", "METRIC_HELP", "metric_tooltip",
+__all__ = ["FloatSlider", "ControlsPanel", "TOOLTIPS", "Gestures", "StepSpinBox", "StepDoubleSpinBox", "PAUSE_S", "ESSENTIAL", "format_metric", "METRIC_LABELS", "METRIC_HELP", "metric_tooltip",
            "metrics_help_html", "in_scroll_area"]
 
 log = logging.getLogger(__name__)
@@ -29,7 +31,9 @@ METRIC_LABELS = [
     ("nnz_fraction", "non-zero fraction", ""),
     ("bone_error_before_mm", "bone error before", "mm"),
     ("bone_error_after_mm", "bone error after", "mm"),
+    ("restore_mean_mm", "restoration moved", "mm"),
     ("foot_skate_mm", "foot skating", "mm"),
+    ("foot_skate_before_mm", "skating before", "mm"),
     ("dtw_cost", "DTW cost", ""),
     ("n_iter", "iterations", ""),
 ]
@@ -55,8 +59,12 @@ METRIC_HELP = {
     "bone_error_before_mm": ("Mean bone-length error of the result before bone lengths are restored, against "
                              "A's lengths.", "mm", "Small: the blend kept a body. Large: restoration has to act."),
     "bone_error_after_mm": ("The same after restoration.", "mm", "0 (rounding only)."),
-    "foot_skate_mm": ("How far a foot slides per frame while it should stand on the ground.", "mm per frame",
-                      "Close to clip A's own (shown in the tooltip); 0 is a locked foot."),
+    "restore_mean_mm": ("How far restoring the bone lengths moved the joints: the mean, and the most (it adds up "
+                        "along a limb, from the hips out).", "mm", "Small; 0 when the synthesis keeps the bones."),
+    "foot_skate_mm": ("How far a foot slides per frame while it should stand on the ground; in brackets the "
+                      "same for clip A itself.", "mm per frame", "Close to clip A's own; 0 is a locked foot."),
+    "foot_skate_before_mm": ("Foot skating of the result before post-processing (bone lengths restored, feet "
+                             "kept out of the floor or locked).", "mm per frame", "What post-processing started from."),
     "dtw_cost": ("The distance between the two aligned signals that dynamic time warping leaves.",
                  "units of the signal", "Lower: the walks are alike once in step; it says nothing of style."),
     "n_iter": ("Iterations the decomposition of A's first basic motion took.", "",
@@ -83,9 +91,78 @@ def metrics_help_html() -> str:
     rows = "".join(f"<tr><td><b>{html.escape(names[k])}</b></td><td>{html.escape(w)}</td>"
                    f"<td>{html.escape(u or '-')}</td><td>{html.escape(g)}</td></tr>"
                    for k, (w, u, g) in METRIC_HELP.items())
+    from motionviewer.core.style import FEATURES
+    from motionviewer.gui.style_meter import LABELS, feature_text
+
+    gait = "".join(f"<tr><td><b>{html.escape(LABELS.get(k, k))}</b></td><td>{html.escape(f.help)}</td>"
+                   f"<td>{'mm' if f.unit == 'm' else 'degrees'}</td><td>{feature_text(f.min_gap, f.unit)}</td></tr>"
+                   for k, f in FEATURES.items())
     return ("<p>The numbers under <i>Metrics</i>, for the result on screen.</p>"
             "<table cellpadding='4'><tr><th align='left'>metric</th><th align='left'>what it is</th>"
-            f"<th align='left'>unit</th><th align='left'>a good value</th></tr>{rows}</table>")
+            f"<th align='left'>unit</th><th align='left'>a good value</th></tr>{rows}</table>"
+            "<p>The gait features of the <i>Style</i> meter (A, B and the result, and the share of the A-to-B gap "
+            "the result covers where A and B differ by at least the smallest gap):</p>"
+            "<table cellpadding='4'><tr><th align='left'>feature</th><th align='left'>what it is</th>"
+            f"<th align='left'>unit</th><th align='left'>smallest gap</th></tr>{gait}</table>")
+
+
+#: seconds without a step after which a spin box's or slider key's next step is a new edit (undo)
+PAUSE_S = 0.5
+_edit_ids = itertools.count(1)
+
+
+class Gestures:
+    """Ids of the user's edits, for undo (:meth:`motionviewer.viewer.ViewerModel.update`'s ``edit``).
+
+    A drag of a slider is one edit (:meth:`start` on press); a run of steps (spin-box arrows, a
+    slider's arrow keys) is one edit while each follows the last within :data:`PAUSE_S`
+    (:meth:`step`); a typed value is always an edit of its own (no id).
+    """
+
+    def __init__(self) -> None:
+        self._id: int | None = None
+        self._at = float("-inf")
+
+    @property
+    def current(self) -> int | None:
+        """The id of the edit going on (the last one started or stepped)."""
+        return self._id
+
+    def start(self) -> int:
+        self._id, self._at = next(_edit_ids), time.monotonic()
+        return self._id
+
+    def step(self) -> int:
+        now = time.monotonic()
+        if self._id is None or now - self._at > PAUSE_S:
+            self._id = next(_edit_ids)
+        self._at = now
+        return self._id
+
+
+class _Steps:
+    """Tells a step (arrows, wheel, keys) from a typed value: :attr:`edit` is the step's gesture
+    id while the box's ``valueChanged`` is emitted, None for a typed value (mixed into spin boxes)."""
+
+    edit: int | None = None
+    _gestures: Gestures | None = None
+
+    def stepBy(self, steps: int) -> None:  # noqa: N802 - Qt API
+        if self._gestures is None:
+            self._gestures = Gestures()
+        self.edit = self._gestures.step()
+        try:
+            super().stepBy(steps)  # type: ignore[misc]  # the spin box's, after this mixin
+        finally:
+            self.edit = None
+
+
+class StepSpinBox(_Steps, QtWidgets.QSpinBox):
+    """A ``QSpinBox`` whose steps are gestures for undo (:class:`_Steps`)."""
+
+
+class StepDoubleSpinBox(_Steps, QtWidgets.QDoubleSpinBox):
+    """A ``QDoubleSpinBox`` whose steps are gestures for undo (:class:`_Steps`)."""
 
 
 def format_metric(value: Any, unit: str = "") -> str:
@@ -129,7 +206,8 @@ class FloatSlider(QtWidgets.QWidget):
     Signals
     -------
     value_changed(float)
-        Emitted as the user drags (and on keyboard/page steps) or types a value.
+        Emitted as the user drags (and on keyboard/page steps) or types a value; :attr:`edit` is
+        then the gesture's id for undo (one per drag, per run of steps; None for a typed value).
     """
 
     value_changed = QtCore.Signal(float)
@@ -142,7 +220,9 @@ class FloatSlider(QtWidgets.QWidget):
         self.slider.setRange(0, self.steps)
         self.slider.setSingleStep(1)
         self.slider.setPageStep(max(1, self.steps // 10))
-        self.spin = QtWidgets.QDoubleSpinBox()
+        self.spin = StepDoubleSpinBox()
+        self.edit: int | None = None
+        self._gestures = Gestures()
         self.spin.setRange(self.low, self.high)
         self.spin.setDecimals(self.decimals + 1)
         self.spin.setSingleStep((self.high - self.low) / self.steps)
@@ -154,6 +234,7 @@ class FloatSlider(QtWidgets.QWidget):
         lay.addWidget(self.slider, 1)
         lay.addWidget(self.spin)
         self._value = self.to_float(self.slider.value())
+        self.slider.sliderPressed.connect(self._gestures.start)  # a drag: one edit until released
         self.slider.valueChanged.connect(self._on_slider)
         self.spin.valueChanged.connect(self._on_spin)
         self._show_spin()
@@ -191,14 +272,40 @@ class FloatSlider(QtWidgets.QWidget):
     def _on_slider(self, position):
         self._value = self.to_float(position)
         self._show_spin()
-        self.value_changed.emit(self._value)
+        # dragging: the press's gesture; keys, page clicks, the wheel: a run of steps
+        self._send(self._gestures.current if self.slider.isSliderDown() else self._gestures.step())
 
     def _on_spin(self, value):
         self._value = float(value)
         blocked = self.slider.blockSignals(True)
         self.slider.setValue(self.to_int(self._value))
         self.slider.blockSignals(blocked)
-        self.value_changed.emit(self._value)
+        self._send(self.spin.edit)
+
+    def _send(self, edit):
+        self.edit = edit
+        try:
+            self.value_changed.emit(self._value)
+        finally:
+            self.edit = None
+
+
+#: the panel's tooltips of the controls a student moves first, in words rather than the method's
+#: symbols (the table's help is the command line's, and says "fraction of C non-zero")
+TOOLTIPS = {
+    "k": "k, components: how many sparse components each basic motion of the style uses. A component is a "
+         "group of joints that move together (a knee bending with its hip, an arm swinging); more components "
+         "let a basic motion carry more separate movements, fewer keep only the largest. "
+         "Changing k re-runs the decomposition.",
+    "f": "f, sparsity: the fraction of the joints each component may touch. Small f (0.1): each component moves "
+         "only a few joints, so it reads as one body part; f = 1: every component may move the whole body "
+         "(closer to the clip, harder to read). Changing f re-runs the decomposition.",
+    "levels": "m, basic motions: how many basic motions the A-to-B style difference is split into. The first "
+              "takes the largest part of the difference; each next one is a decomposition of what the previous "
+              "ones left over, so deeper levels are finer details. Changing m re-runs the decomposition.",
+    "level": "the basic motion the exchange carries: 1 is the first (largest) part of the style, higher numbers "
+             "finer parts (counted from 1, up to m)",
+}
 
 
 def _widget(spec):
@@ -207,7 +314,7 @@ def _widget(spec):
     if spec.widget == "slider":
         w = FloatSlider(spec.low, spec.high, 100, 2)
     elif spec.widget == "spin":
-        w = spin = QtWidgets.QSpinBox()
+        w = spin = StepSpinBox()
         spin.setRange(int(spec.low), int(spec.high))
     elif spec.widget == "combo":
         w = combo = QtWidgets.QComboBox()
@@ -221,7 +328,7 @@ def _widget(spec):
         w = QtWidgets.QCheckBox()
     else:  # pragma: no cover - a table row with an unknown widget kind
         raise ValueError(f"no panel widget of kind {spec.widget!r} ({spec.name})")
-    w.setToolTip(spec.help)
+    w.setToolTip(TOOLTIPS.get(spec.name, spec.help))
     return w
 
 
@@ -284,10 +391,15 @@ class ControlsPanel(QtWidgets.QWidget):
     -------
     params_changed(dict)
         Field name -> new value, for the field the user changed (names of
-        :class:`motionviewer.params.Params`; ``level`` counted from 1 as everywhere).
+        :class:`motionviewer.params.Params`; ``level`` counted from 1 as everywhere); while it is
+        emitted, :attr:`edit` is the id of the gesture it belongs to (see :class:`Gestures`).
     """
 
+    edit: int | None = None
+
     params_changed = QtCore.Signal(dict)
+    #: *Advanced* was unfolded (True) or folded, by the button or from code (the window refits its column)
+    advanced_changed = QtCore.Signal(bool)
 
     # the parameter widgets, made from the table (for the type checker; see _build_parameters)
     mode: QtWidgets.QComboBox
@@ -370,6 +482,7 @@ class ControlsPanel(QtWidgets.QWidget):
         self.advanced_button.blockSignals(blocked)
         self.advanced_button.setArrowType(QtCore.Qt.ArrowType.DownArrow if open_ else QtCore.Qt.ArrowType.RightArrow)
         self.advanced.setVisible(bool(open_))
+        self.advanced_changed.emit(bool(open_))
 
     @property
     def advanced_open(self) -> bool:
@@ -382,13 +495,13 @@ class ControlsPanel(QtWidgets.QWidget):
     def _connect(self, spec, w):
         name = spec.name
         if spec.widget == "slider":
-            w.value_changed.connect(lambda v: self._emit(**{name: round(v, 6)}))
+            w.value_changed.connect(lambda v: self._emit(w.edit, **{name: round(v, 6)}))
         elif spec.widget == "spin":
-            w.valueChanged.connect(lambda v: self._emit(**{name: int(v)}))
+            w.valueChanged.connect(lambda v: self._emit(w.edit, **{name: int(v)}))
         elif spec.widget == "combo":
-            w.currentIndexChanged.connect(lambda _: self._emit(**{name: w.currentData()}))
+            w.currentIndexChanged.connect(lambda _: self._emit(None, **{name: w.currentData()}))
         else:
-            w.toggled.connect(lambda on: self._emit(**{name: bool(on)}))
+            w.toggled.connect(lambda on: self._emit(None, **{name: bool(on)}))
 
     def _build_metrics(self):
         mbox = QtWidgets.QWidget()  # the dock's title names it; rows packed so the dock stays short
@@ -434,14 +547,19 @@ class ControlsPanel(QtWidgets.QWidget):
                 w.blockSignals(b)
         self._update_enabled()
 
-    def _emit(self, **changes):
+    def _emit(self, edit, **changes):
+        """``params_changed(changes)``, with :attr:`edit` the gesture's id (for undo) meanwhile."""
         if "levels" in changes:
             # the exchanged motion can only be one of the basic motions there are
             blocked = self.level.blockSignals(True)
             self.level.setMaximum(max(1, int(changes["levels"])))
             self.level.blockSignals(blocked)
         self._update_enabled()
-        self.params_changed.emit(changes)
+        self.edit = edit
+        try:
+            self.params_changed.emit(changes)
+        finally:
+            self.edit = None
 
     def _update_enabled(self):
         # alpha acts in both modes (in exchange mode: how far the chosen basic motion moves)
@@ -459,9 +577,14 @@ class ControlsPanel(QtWidgets.QWidget):
             self.metric_labels[key].setText(format_metric(metrics.get(key) if metrics else None, unit))
         self.metric_labels["solver"].setText({"exact": "exact (best subsets)", "iht": "IHT (the paper's)"}.get(
             solver or "", solver or "-"))
-        skate_a = metrics.get("foot_skate_a_mm") if metrics else None
-        self.metric_labels["foot_skate_mm"].setToolTip(metric_tooltip("foot_skate_mm") + (
-            f"\nClip A's own: {format_metric(skate_a, 'mm')} per frame." if skate_a is not None else ""))
+        metrics = metrics or {}
+        # the extremes and references beside the mean, on the same line (the bones demo quotes them)
+        if metrics.get("restore_max_mm") is not None:
+            label = self.metric_labels["restore_mean_mm"]
+            label.setText(f"{label.text()} mean, {format_metric(metrics['restore_max_mm'], 'mm')} max")
+        if metrics.get("foot_skate_a_mm") is not None and metrics.get("foot_skate_mm") is not None:
+            label = self.metric_labels["foot_skate_mm"]
+            label.setText(f"{label.text()} (A {format_metric(metrics['foot_skate_a_mm'], 'mm').removesuffix(' mm')})")
         if timings_ms:
             total = sum(float(v) for v in timings_ms.values() if isinstance(v, (int, float)))
             self.timing.setText(f"{total:.1f} ms")

@@ -23,14 +23,14 @@ from motionviewer import viewer as vm
 from motionviewer.core.errors import MotionViewerError
 from motionviewer.core.motion import Motion
 from motionviewer.demos import DEMOS
-from motionviewer.gui import menus, settings
+from motionviewer.gui import menus, settings, window_layout
 from motionviewer.gui.alignment_plot import AlignmentPlot
-from motionviewer.gui.controls import ControlsPanel, StatusNote, in_scroll_area
+from motionviewer.gui.controls import ControlsPanel, StatusNote
 from motionviewer.gui.demo_panel import DemoPanel, highlight_targets
 from motionviewer.gui.exports import Exports, qimage_to_rgb
 from motionviewer.gui.inspector import ComponentInspector, colour_skeletons
-from motionviewer.gui.layers import LayerList, apply_options, draw_layers
-from motionviewer.gui.playback import PlaybackBar, PlaybackClock
+from motionviewer.gui.layers import LayerList, apply_options, draw_layers, energy_legend
+from motionviewer.gui.playback import PlaybackBar, PlaybackClock, drop_note
 from motionviewer.gui.settings import MOTION_SUFFIXES, make_settings
 from motionviewer.gui.skeleton_view import ViewportGrid
 from motionviewer.gui.style_meter import StyleMeter
@@ -75,6 +75,16 @@ class MainWindow(QtWidgets.QMainWindow):
 
     result_shown = QtCore.Signal(object)
 
+    # made by motionviewer.gui.window_layout.build (for the type checker)
+    demo_dock: QtWidgets.QDockWidget
+    controls_dock: QtWidgets.QDockWidget
+    metrics_dock: QtWidgets.QDockWidget
+    inspector_dock: QtWidgets.QDockWidget
+    style_dock: QtWidgets.QDockWidget
+    layers_dock: QtWidgets.QDockWidget
+    main_splitter: QtWidgets.QSplitter
+    bottom_splitter: QtWidgets.QSplitter
+
     #: during playback the 2D plots' markers move at most this often (seconds), and at most on
     #: one shown frame in PLOT_EVERY; see show_frame
     PLOT_INTERVAL_S = 0.1
@@ -109,49 +119,26 @@ class MainWindow(QtWidgets.QMainWindow):
         self.plot = AlignmentPlot(defer=self.defer_plots)
         self.controls = ControlsPanel()
         self.layer_list = LayerList()
-        self.controls.add_section(self.layer_list)
         self.clock = PlaybackClock()
         self.bar = PlaybackBar(self.clock)
         self.inspector = ComponentInspector(defer=self.defer_plots)
         self.exports = Exports(self)
-        self.main_splitter = QtWidgets.QSplitter(QtCore.Qt.Orientation.Vertical)
-        self.main_splitter.addWidget(self.grid)
-        self.main_splitter.addWidget(self.plot)
-        self.main_splitter.setStretchFactor(0, 3)
-        self.main_splitter.setStretchFactor(1, 1)
-        central = QtWidgets.QWidget()
-        lay = QtWidgets.QVBoxLayout(central)
-        lay.setContentsMargins(2, 2, 2, 2)
-        lay.addWidget(self.main_splitter, 1)
-        lay.addWidget(self.bar)
-        self.setCentralWidget(central)
-        right = QtCore.Qt.DockWidgetArea.RightDockWidgetArea
-        self.controls_dock = self._dock("Controls", in_scroll_area(self.controls), right)
-        self.metrics_dock = self._dock("Metrics", self.controls.metrics_box, right)  # in view at 1280 x 720
-        self.inspector_dock = self._dock("Component inspector", self.inspector, right)
-        self.style_meter = StyleMeter()
-        self.style_dock = self._dock("Style meter", self.style_meter, right)
-        for dock in (self.inspector_dock, self.style_dock):  # tabs beside the metrics
-            self.tabifyDockWidget(self.metrics_dock, dock)
-        self.metrics_dock.raise_()
         self.demo_text = DemoPanel(lambda key: highlight_targets(self, key))
-        # under the views, beside the right column: its paragraph fits at 1280 x 720 there
-        self.setCorner(QtCore.Qt.Corner.BottomRightCorner, right)
-        self.demo_dock = self._dock("Demo", self.demo_text, QtCore.Qt.DockWidgetArea.BottomDockWidgetArea)
-        self.demo_dock.hide()
-        # the docks share the right column; the 3D views get the rest of the width
-        self.resizeDocks([self.controls_dock], [340], QtCore.Qt.Orientation.Horizontal)
-        self.resizeDocks([self.controls_dock, self.metrics_dock], [560, 300], QtCore.Qt.Orientation.Vertical)
+        self.style_meter = StyleMeter()
+        window_layout.build(self)  # the views over the plot and the demo, the right column's docks
         self.statusBar().showMessage("ready")
         self.status_note = StatusNote(self.statusBar())  # lasting notes, right of the passing messages
         self.setAcceptDrops(True)
 
-    def _dock(self, title, widget, area):
-        dock = QtWidgets.QDockWidget(title, self)
-        dock.setObjectName(title.replace(" ", "_"))
-        dock.setWidget(widget)
-        self.addDockWidget(area, dock)
-        return dock
+    def fit_right_column(self) -> None:
+        """The controls' dock as tall as its rows, the tabs the rest (:mod:`motionviewer.gui.window_layout`)."""
+        window_layout.fit_right_column(self)
+
+    def resizeEvent(self, event: QtGui.QResizeEvent) -> None:  # noqa: N802 - Qt API
+        super().resizeEvent(event)
+        QtCore.QTimer.singleShot(0, self.fit_right_column)
+        if self.demo_dock.isVisible():
+            QtCore.QTimer.singleShot(0, lambda: window_layout.fit_demo(self))
 
     def _connect(self):
         m = self.model
@@ -166,7 +153,7 @@ class MainWindow(QtWidgets.QMainWindow):
         m.subscribe(self._on_demo, vm.DemoApplied)
         m.subscribe(lambda e: menus.history_changed(self, e), vm.HistoryChanged)
         m.subscribe(lambda e: self.show_error(e.title, e.text), vm.Failed)
-        self.controls.params_changed.connect(lambda changes: m.update(**changes))
+        self.controls.params_changed.connect(lambda changes: m.update(edit=self.controls.edit, **changes))
         self.layer_list.layer_changed.connect(lambda name, changes: m.set_layer(name, **changes))
         self.layer_list.layer_reset.connect(m.reset_layer)
         for v in self.views.values():
@@ -174,6 +161,7 @@ class MainWindow(QtWidgets.QMainWindow):
         self.clock.frame_changed.connect(lambda f: self.show_frame(f, playing=self.clock.playing))
         self.clock.playing_changed.connect(lambda playing: None if playing else self.show_frame(self.clock.frame))
         self.plot.frame_clicked.connect(self.clock.seek)
+        self.clock.fps_measured.connect(lambda _: self._note_dropped())
         self.inspector.selection_changed.connect(self._on_inspector_widget)
         self.worker.finished.connect(lambda generation, _pair: m.decomposed())
         self.worker.failed.connect(lambda generation, message: m.decomposition_failed(message))
@@ -282,7 +270,8 @@ class MainWindow(QtWidgets.QMainWindow):
     def _on_pair(self, e: vm.PairOpened):
         self.inspector.set_decomposition(None)
         for name, motion, title in (("a", e.prepared.a, e.names[0]), ("b", e.prepared.b, e.names[1])):
-            self.views[name].set_motion(motion, caption=f"{name.upper()}: {title}", reset_camera=True)
+            self.views[name].set_motion(motion, caption=f"{name.upper()}: {title}\n{motion.n_frames} frames",
+                                        reset_camera=True)
         self._show_alignment(e.prepared)
         self.clock.set_length(e.prepared.a.n_frames, e.prepared.a.fps)
         self.bar.sync()
@@ -294,7 +283,8 @@ class MainWindow(QtWidgets.QMainWindow):
         # the pose's principal axes are no curve to read: draw the joint's height under its path
         shown = prepared.joint_heights(p.dtw_joint) if p.dtw_feature == "pose" and p.dtw_joint in prepared.joint_names \
             else None
-        self.plot.set_alignment(prepared.alignment, feature=p.dtw_feature, joint=p.dtw_joint, shown=shown)
+        self.plot.set_alignment(prepared.alignment, feature=p.dtw_feature, joint=p.dtw_joint, shown=shown,
+                                fps=prepared.a.fps)
 
     def _on_result(self, e: vm.ResultReady):
         r = e.result
@@ -305,7 +295,8 @@ class MainWindow(QtWidgets.QMainWindow):
             self._follow_camera("a")
         self.controls.set_metrics(r.metrics, r.timings_ms, solver_used(r.params))
         self.status_note.show_notes(r.params)
-        self.style_meter.set_style(r.metrics.get("style"), r.metrics.get("energy_share"))
+        self.style_meter.set_style(r.metrics.get("style"), r.metrics.get("energy_share"),
+                                   (r.metrics.get("distance_to_a_mm"), r.metrics.get("distance_to_b_mm")))
         if e.new_decomposition:
             self.inspector.set_matching(r.metrics.get("matching"))
             self.inspector.set_decomposition(r.basic_motions, r.prepared.joint_names)
@@ -327,19 +318,18 @@ class MainWindow(QtWidgets.QMainWindow):
 
     def _on_options(self, e: vm.OptionsChanged):
         apply_options(self, e.options)  # menus' checks, cameras, trails, layers (gui/layers.py)
+        colour_skeletons(self.inspector, self.views)  # a layer's new look must not drop the energy colours
+        energy_legend(self)
         if e.options.link:
             self._follow_camera("a")
         self.show_frame(self.clock.frame)
 
     def _on_demo(self, e: vm.DemoApplied):
-        self.demo_text.show_scene(e.scene)
+        # the paragraph first, then what it names: every highlighted widget brought into view
+        # (raising the inspector for a scene that lights joints hid the metrics a text talks about)
         self.demo_dock.show()
-        central = self.centralWidget()
-        height = self.demo_text.fitting_height((central or self).width())
-        self.resizeDocks([self.demo_dock], [min(height, self.height() * 2 // 5)], QtCore.Qt.Orientation.Vertical)
-        if e.scene.inspector.enabled:
-            self.inspector_dock.show()
-            self.inspector_dock.raise_()
+        self.demo_text.show_scene(e.scene)
+        window_layout.fit_demo(self)
 
     # -- frames ------------------------------------------------------------------------------
     def show_frame(self, frame: int, playing: bool = False) -> None:
@@ -366,6 +356,15 @@ class MainWindow(QtWidgets.QMainWindow):
             self._since_plot = 0
         self.grid.render()  # the three viewports in one pass
         self.n_frames_shown += 1
+
+    def drop_note(self) -> str:
+        """What the status bar says while playback drops frames (:func:`motionviewer.gui.playback.drop_note`)."""
+        return drop_note(self.clock)
+
+    def _note_dropped(self):
+        note = self.drop_note()
+        if note:
+            self.statusBar().showMessage(note, 2000)
 
     def render_all(self) -> None:
         self.grid.render()
@@ -395,6 +394,7 @@ class MainWindow(QtWidgets.QMainWindow):
         self.inspector.set_frame_axis(self.model.weight_frames())
         self.inspector.set_frame(self.model.inspector_frame(self.clock.frame))
         colour_skeletons(self.inspector, self.views)
+        energy_legend(self)
         self.render_all()
 
     # -- demos -------------------------------------------------------------------------------

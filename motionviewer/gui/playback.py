@@ -9,7 +9,10 @@ and looping stay inside an in/out range (the whole clip by default), as in Blend
 The timeline (:class:`PlaybackBar`): play/pause, first/previous/next/last buttons, a frame box
 to type a frame, the slider (drag to scrub; the DTW plot scrubs too), in and out points, speed,
 loop and the frame rate achieved (the last measured value stays readable after a pause).
-Frames are counted from 1 in the bar, as in the frame label.
+Frames are counted from 0 everywhere: in the frame box, the in/out boxes, the DTW plot's axis,
+the time readout (frame ``i`` is at ``i / fps`` seconds), ``view --frame`` and the exports (issue
+23: the box counted from 1 and everything else from 0, so ``--frame 40`` showed 41); the label
+beside the box says how many frames the clip has (the last is that count minus one).
 """
 
 from __future__ import annotations
@@ -19,11 +22,22 @@ import time
 
 from qtpy import QtCore, QtWidgets
 
-__all__ = ["PlaybackClock", "PlaybackBar", "SPEEDS"]
+__all__ = ["PlaybackClock", "PlaybackBar", "SPEEDS", "drop_note", "DROPPED_NOTE"]
 
 log = logging.getLogger(__name__)
 
 SPEEDS = (0.25, 0.5, 1.0, 1.5, 2.0)
+#: a share of dropped frames above this is said on screen (below it, the timer's own jitter)
+DROPPED_NOTE = 0.05
+
+
+def drop_note(clock: "PlaybackClock") -> str:
+    """What the window's status bar says while playback drops frames to keep real time ("" when
+    it does not): the share dropped and the rate the machine draws."""
+    if clock.dropped_share <= DROPPED_NOTE:
+        return ""
+    return (f"playback keeps real time by dropping {clock.dropped_share:.0%} of the frames: this machine draws "
+            f"{clock.achieved_fps:.0f} of the {clock.fps * clock.speed:.0f} a second")
 
 
 class PlaybackClock(QtCore.QObject):
@@ -109,6 +123,13 @@ class PlaybackClock(QtCore.QObject):
         self._timer.stop()
         self.playing_changed.emit(False)
 
+    @property
+    def dropped_share(self) -> float:
+        """Share of the clip's frames skipped over the last second of playback to keep real time
+        (0 when every frame due was shown): ``1 - achieved_fps / (fps * speed)``."""
+        due = self.fps * self.speed
+        return max(0.0, 1.0 - self.achieved_fps / due) if due > 0 and self.achieved_fps > 0 else 0.0
+
     def toggle(self) -> None:
         self.pause() if self.playing else self.play()
 
@@ -183,14 +204,16 @@ class PlaybackBar(QtWidgets.QWidget):
         self.prev_button = _tool("<", "previous frame (Left)", lambda: c.step(-1))
         self.next_button = _tool(">", "next frame (Right)", lambda: c.step(1))
         self.last_button = _tool(">|", "last frame of the in/out range (End)", lambda: c.seek(c.last))
-        self.frame_box = _frame_box("the current frame: type one and press Enter")
+        self.frame_box = _frame_box("the current frame, counted from 0 as on the plot's axis and in --frame: "
+                                    "type one and press Enter")
         self.slider = QtWidgets.QSlider(QtCore.Qt.Orientation.Horizontal)
         self.slider.setFocusPolicy(QtCore.Qt.FocusPolicy.NoFocus)  # arrows belong to the window
         self.slider.setToolTip("drag to scrub through the clip")
         self.frame_label = QtWidgets.QLabel()
         self.frame_label.setToolTip("frames in the clip, and the current time")
-        self.in_box = _frame_box("in point: playback and looping start here", "in ")
-        self.out_box = _frame_box("out point: playback and looping end here", "out ")
+        # no "in"/"out" prefixes: the [ and ] buttons beside them say it, and the bar must fit 1024 px
+        self.in_box = _frame_box("in point (frame, from 0): playback and looping start here")
+        self.out_box = _frame_box("out point (frame, from 0): playback and looping end here")
         self.set_in_button = _tool("[", "set the in point to the current frame", lambda: c.set_range(c.frame, c.last))
         self.set_out_button = _tool("]", "set the out point to the current frame", lambda: c.set_range(c.first, c.frame))
         self.clear_range_button = _tool("[ ]", "play the whole clip (clear the in/out range)", c.clear_range)
@@ -205,14 +228,15 @@ class PlaybackBar(QtWidgets.QWidget):
         self.loop.setFocusPolicy(QtCore.Qt.FocusPolicy.NoFocus)
         self.loop.setToolTip("loop the in/out range (off: stop at the out point)")
         self.fps_label = QtWidgets.QLabel("- fps")
-        self.fps_label.setMinimumWidth(60)
-        self.fps_label.setToolTip("frames shown per second (frames are dropped to keep real time); after a "
+        self.fps_label.setMinimumWidth(40)
+        self.fps_label.setToolTip("frames shown per second; when the machine draws slower than the clip, frames are "
+                                  "dropped to keep real time and the share dropped is said here (in orange); after a "
                                   "pause, the last rate measured")
-        lay.setSpacing(3)
+        lay.setSpacing(2)
         for w in (self.play_button, self.first_button, self.prev_button, self.frame_box, self.next_button,
                   self.last_button, self.frame_label):
             lay.addWidget(w)
-        self.slider.setMinimumWidth(120)
+        self.slider.setMinimumWidth(40)  # the window shrinks to 1024 px: the slider gives way first
         lay.addWidget(self.slider, 1)
         for w in (self.in_box, self.set_in_button, self.out_box, self.set_out_button, self.clear_range_button,
                   self.speed, self.loop, self.fps_label):
@@ -221,21 +245,22 @@ class PlaybackBar(QtWidgets.QWidget):
     def _connect(self):
         c = self.clock
         self.slider.valueChanged.connect(self._on_slider)
-        self.frame_box.valueChanged.connect(lambda v: c.seek(v - 1))
-        self.in_box.valueChanged.connect(lambda v: c.set_range(v - 1, max(c.last, v - 1)))
-        self.out_box.valueChanged.connect(lambda v: c.set_range(min(c.first, v - 1), v - 1))
+        self.frame_box.valueChanged.connect(c.seek)
+        self.in_box.valueChanged.connect(lambda v: c.set_range(v, max(c.last, v)))
+        self.out_box.valueChanged.connect(lambda v: c.set_range(min(c.first, v), v))
         self.speed.currentIndexChanged.connect(lambda _: c.set_speed(self.speed.currentData()))
         self.loop.toggled.connect(self._on_loop)
         c.frame_changed.connect(self._on_frame)
         c.playing_changed.connect(self._on_playing)
         c.range_changed.connect(lambda first, last: self.sync())
-        c.fps_measured.connect(lambda v: self.fps_label.setText(f"{v:.1f} fps"))
+        c.fps_measured.connect(lambda v: self._show_rate())
 
     def sync(self) -> None:
         """Match the slider, boxes and label to the clock (after a new clip or range)."""
         c = self.clock
-        for w, lo, hi, value in ((self.slider, 0, c.n_frames - 1, c.frame), (self.frame_box, 1, c.n_frames, c.frame + 1),
-                                 (self.in_box, 1, c.n_frames, c.first + 1), (self.out_box, 1, c.n_frames, c.last + 1)):
+        last = c.n_frames - 1
+        for w, lo, hi, value in ((self.slider, 0, last, c.frame), (self.frame_box, 0, last, c.frame),
+                                 (self.in_box, 0, last, c.first), (self.out_box, 0, last, c.last)):
             blocked = w.blockSignals(True)
             w.setRange(lo, hi)
             w.setValue(value)
@@ -252,15 +277,27 @@ class PlaybackBar(QtWidgets.QWidget):
         self.clock.loop = bool(on)
 
     def _on_frame(self, frame):
-        for w, value in ((self.slider, frame), (self.frame_box, frame + 1)):
+        for w, value in ((self.slider, frame), (self.frame_box, frame)):
             if w.value() != value:
                 blocked = w.blockSignals(True)
                 w.setValue(value)
                 w.blockSignals(blocked)
         self._update_label(frame)
 
+    def _show_rate(self):
+        """The rate achieved, and the share of frames dropped to keep real time when there are
+        some (in orange: the machine renders slower than the clip; the motion keeps its speed)."""
+        c = self.clock
+        dropped = c.dropped_share
+        # the share goes to the window's status bar (MainWindow.drop_note) and the tooltip: in the
+        # label it widened the bar past a 1024 px window
+        text = f"{c.achieved_fps:.1f} fps"
+        if text != self.fps_label.text():
+            self.fps_label.setText(text)
+            self.fps_label.setStyleSheet("color: #e08a00;" if dropped > DROPPED_NOTE else "")
+
     def _on_playing(self, playing):
         self.play_button.setText("Pause" if playing else "Play")
         if not playing and self.clock.achieved_fps > 0:
             # the rate stays readable after a pause: what it was while playing
-            self.fps_label.setText(f"{self.clock.achieved_fps:.1f} fps")
+            self._show_rate()

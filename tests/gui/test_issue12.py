@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from qtpy import QtCore, QtWidgets
 
-from motionviewer.gui.controls import METRIC_HELP, METRIC_LABELS, format_metric
+from motionviewer.gui.controls import METRIC_HELP, METRIC_LABELS, TOOLTIPS, format_metric
 from motionviewer.params import TABLE, Params
 
 pytestmark = pytest.mark.timeout(240)
@@ -23,7 +23,7 @@ def test_every_control_and_metric_has_a_tooltip(window):
     c = window.controls
     for spec in TABLE:
         if spec.widget:
-            assert getattr(c, spec.name).toolTip() == spec.help
+            assert getattr(c, spec.name).toolTip() == TOOLTIPS.get(spec.name, spec.help)
     for key, _, _ in METRIC_LABELS:
         assert key in METRIC_HELP and "Good:" in c.metric_labels[key].toolTip()
     assert "A's own" in c.metric_labels["foot_skate_mm"].toolTip()  # clip A's figure to compare with
@@ -118,10 +118,10 @@ def test_timeline_buttons_frame_box_and_keys(window, qtbot):
     w.activateWindow()
     qtbot.waitUntil(w.isActiveWindow, timeout=5000)  # window shortcuts need the active window
     n = c.n_frames
-    bar.frame_box.setValue(50)  # typed (1-based, as the label): frame index 49
+    bar.frame_box.setValue(49)  # typed: frames are counted from 0 everywhere (issue 23)
     assert c.frame == 49 and bar.slider.value() == 49
     bar.next_button.click()
-    assert c.frame == 50 and bar.frame_box.value() == 51
+    assert c.frame == 50 and bar.frame_box.value() == 50
     bar.prev_button.click()
     bar.prev_button.click()
     assert c.frame == 48
@@ -151,7 +151,7 @@ def test_in_out_range_loops_playback(window, qtbot):
     bar.set_in_button.click()
     c.seek(40)
     bar.set_out_button.click()
-    assert (c.first, c.last) == (20, 40) and bar.in_box.value() == 21 and bar.out_box.value() == 41
+    assert (c.first, c.last) == (20, 40) and bar.in_box.value() == 20 and bar.out_box.value() == 40
     c.seek(40)
     c.step(1)  # looping wraps inside the range
     assert c.frame == 20
@@ -164,7 +164,7 @@ def test_in_out_range_loops_playback(window, qtbot):
     assert min(seen) >= 20 and max(seen) <= 40 and 20 in seen or min(seen) >= 20  # never leaves the range
     assert "fps" in bar.fps_label.text() and bar.fps_label.text() != "- fps"  # readable after the pause
     bar.out_box.setValue(30)
-    assert c.last == 29
+    assert c.last == 30
     bar.clear_range_button.click()
     assert (c.first, c.last) == (0, c.n_frames - 1)
 
@@ -211,21 +211,20 @@ def test_style_meter_follows_alpha(window, qtbot):
     meter = w.style_meter
     style = w.result.metrics["style"]
     assert set(meter.rows) == set(FEATURES)
-    shown = {k: bar.value() for k, (_, bar) in meter.rows.items() if style["gap_share"][k] is not None}
+    shown = [k for k in FEATURES if style["gap_share"][k] is not None]
     assert shown  # the Bandai pair differs clearly in some features
-    key = next(iter(shown))
-    cells, bar = meter.rows[key]
-    assert bar.format().endswith("%") and cells[0].text() != "-"
+    key = shown[0]
+    row = meter.rows[key]
+    assert row.texts[3].endswith("%") and row.texts[0] != "-"
     w.set_params(alpha=1.0)
-    at_one = meter.rows[key][1].value()
+    at_one = meter.rows[key].share
     w.set_params(alpha=0.0)
-    at_zero = meter.rows[key][1].value()
-    assert at_zero == pytest.approx(0, abs=5)  # alpha = 0 is A: no share of the gap
+    at_zero = meter.rows[key].share
+    assert at_zero == pytest.approx(0, abs=0.05)  # alpha = 0 is A: no share of the gap
     assert at_one > at_zero
     assert "basic motion" in meter.energy.text() and "1:" in meter.energy.text()
-    hidden = [k for k in FEATURES if style["gap_share"][k] is None]
-    for k in hidden:
-        assert meter.rows[k][1].format() == "A ≈ B"
+    for k in (k for k in FEATURES if style["gap_share"][k] is None):
+        assert meter.rows[k].texts[3] == "A ≈ B" or meter.rows[k].texts[3].endswith(" out")
     # a tab beside the inspector, shown from the View menu
     w.style_dock.raise_()
     assert w.style_dock.toggleViewAction().isChecked()
