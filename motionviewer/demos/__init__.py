@@ -107,17 +107,10 @@ DEMOS = [
         "The decomposition writes the motion as a few components, each a fixed pattern of joint "
         "movement, switched on and off over time by its own weight curve. A sparse component uses "
         "only a few joints and leaves the rest still, so it reads as one body part doing one thing. "
-<<<<<<< HEAD
-        "The joints lit on skeleton A belong to component {component_1}: it moves {lit_phrase}. "
-        "Across all {k} components, on average {mean_joints:.1f} of the {n_joints} joints are used "
-        "per component. Pick another component to see which part of the body it takes.",
-        {"f": 0.1, "k": 10, "levels": 1}, highlight="component", options={"component": 0}),
-=======
         "The joints lit on skeleton A belong to component {component_1} of the {k}: it moves {lit_phrase} "
         "(the inspector lists each joint's share). Pick another component to see which part of the "
         "body it takes.",
-        {"f": 0.1, "k": 10}, highlight="component", options={"component": 0}),
->>>>>>> i23
+        {"f": 0.1, "k": 10, "levels": 1}, highlight="component", options={"component": 0}),
     Demo(
         "sparsity", "What sparsity does",
         "The sparsity f says what fraction of each component may be non-zero. With f = 1 every "
@@ -126,15 +119,10 @@ DEMOS = [
         "decomposition ({bound:.1f} mm). Squeeze to f = 0.1 and each component keeps a tenth of "
         "its entries: the error grows to {rmse_sparse:.1f} mm ({ratio_sparse:.1f} times the "
         "limit), but each component now belongs to a body part and can be read, compared and "
-<<<<<<< HEAD
-        "swapped. Move the f slider and watch the error and the lit joints change together.",
-        {"f": 0.1, "k": 10, "levels": 1}, highlight="sparsity", options={"compare": [1.0, 0.1]}),
-=======
         "swapped. Move the f slider and watch the error and the lit joints of skeleton A change "
         "together.",
-        {"f": 0.1, "k": 10}, highlight="sparsity", options={"compare": [1.0, 0.1]},
+        {"f": 0.1, "k": 10, "levels": 1}, highlight="sparsity", options={"compare": [1.0, 0.1]},
         shown_at={"rmse_dense": {"f": 1.0}}),
->>>>>>> i23
     Demo(
         "blend", "Core components and the alpha blend",
         "Each clip's components are boiled down to a small core (a K by K matrix, through one more "
@@ -143,8 +131,8 @@ DEMOS = [
         "form loses A at alpha = 0 and bends knees the wrong way, so by default the viewer "
         "decomposes the style itself, B's difference from A (B in A's timing), into {levels} sparse "
         "basic motions of {k} components each, and adds alpha times them to A: alpha = 0 is A itself "
-        "and alpha = 1 is B's style walked to A's rhythm, as far as the components carry it "
-        "({captured:.0%} of the difference here). The synthesised walk's poses move on average "
+        "and alpha = 1 is B's style walked to A's rhythm, as far as the components carry it. The "
+        "synthesised walk's poses move on average "
         "{move_half:.0f} mm away from A's at alpha = 0.5 and {move_full:.0f} mm at alpha = 1, and "
         "at alpha = 1 they are {to_b_full:.0f} mm from B's (in A's timing), against {a_to_b:.0f} mm "
         "for A. The style meter shows these distances, and each gait feature of A, B and the "
@@ -155,22 +143,13 @@ DEMOS = [
         "exchange", "Exchanging one basic motion",
         "The decomposition can be repeated on what it leaves over: the first pass takes the "
         "largest movements, the next pass the finer ones in the residual, and so on. Each pass is a "
-<<<<<<< HEAD
         "basic motion. Here the style, B's difference from A, is split into {levels} basic motions "
         "that carry {shares} of it. Exchange carries one of them, level {level_1}, to A and leaves "
-        "the others out, so only that layer of the style changes: the result is {move:.0f} mm from A on average, "
-        "against {move_blend:.0f} mm for a full blend at alpha = 1. Choose another level to swap a "
-        "finer layer.",
-        {"mode": "exchange", "alpha": 1.0, "level": 1}, highlight="level"),
-=======
-        "basic motion. Here A is split into {levels} basic motions that carry {shares} of its "
-        "movement. Exchange replaces one of them, level {level_1}, by B's, and keeps A's others, "
-        "so only that layer of the style changes: the result is {move:.0f} mm from A on average, "
-        "against {move_blend:.0f} mm for a full blend at alpha = 1 (the style meter shows both the "
-        "distance and each level's share). Choose another level to swap a finer layer.",
+        "the others out, so only that layer of the style changes: the result is {move:.0f} mm from A "
+        "on average, against {move_blend:.0f} mm for a full blend at alpha = 1 (the style meter shows "
+        "both the distance and each level's share). Choose another level to carry a finer layer.",
         {"mode": "exchange", "alpha": 1.0, "levels": 3, "level": 1}, highlight="level",
         shown_at={"move_blend": {"mode": "blend", "alpha": 1.0}}),
->>>>>>> i23
     Demo(
         "bones", "Why bone lengths drift, and how restoration fixes them",
         "The paper's synthesis mixes joint positions, not rotations, and nothing in a blend of "
@@ -315,12 +294,9 @@ def measure(demo: Demo, session: Session | None = None) -> dict[str, Any]:
         out.update(move_half=_mean_mm(motions[0.5], motions[0.0]), move_full=_mean_mm(motions[1.0], motions[0.0]),
                    to_b_full=_mean_mm(motions[1.0], b), a_to_b=_mean_mm(prep.a.positions, b))
         out["closer"] = 1.0 - out["to_b_full"] / max(out["a_to_b"], 1e-9)
-<<<<<<< HEAD
         sc = m.get("style_components")
         out.update(levels=params.levels, captured=float(sc["captured"]) if sc else float("nan"))
-=======
         out["distance_to_a_mm"] = m["distance_to_a_mm"]  # what the Metrics and the style meter show
->>>>>>> i23
     elif demo.name == "exchange":
         sc = m.get("style_components")
         shares = [float(lv["energy_share"]) for lv in sc["levels"]] if sc else [float(v) for v in m["energy_share"]]

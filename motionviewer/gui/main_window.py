@@ -295,7 +295,9 @@ class MainWindow(QtWidgets.QMainWindow):
             self._follow_camera("a")
         self.controls.set_metrics(r.metrics, r.timings_ms, solver_used(r.params))
         self.status_note.show_notes(r.params)
-        self.style_meter.set_style(r.metrics.get("style"), r.metrics.get("energy_share"),
+        sc = r.metrics.get("style_components")  # the style's own basic motions, where it has them
+        shares = [lv["energy_share"] for lv in sc["levels"]] if sc else r.metrics.get("energy_share")
+        self.style_meter.set_style(r.metrics.get("style"), shares,
                                    (r.metrics.get("distance_to_a_mm"), r.metrics.get("distance_to_b_mm")))
         if e.new_decomposition:
             self.inspector.set_matching(r.metrics.get("matching"))
