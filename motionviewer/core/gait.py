@@ -205,7 +205,8 @@ STYLES = {s.name: s for s in (
     GaitStyle("neutral", "an ordinary walk at a comfortable pace"),
     GaitStyle(
         "limp-left", "painful left knee: short, stiff left stance with a guarded, barely bending "
-        "left knee; the left leg swings out to clear the foot and the trunk leans over it",
+        "left knee; the left leg swings out to clear the foot and the trunk sways sideways over it "
+        "(its forward lean stays a normal walk's)",
         cadence=100.0, double_support=0.12, left_single_support=0.3, left_hip_range=0.85, right_hip_range=0.7,
         left_knee_rest=12.0, left_knee_load=2.0, left_knee_swing=28.0, ankle_swing=6.0,
         swing_abduction=(9.0, 0.0), left_hip_hike=6.0, toe_clearance=0.012, trunk_lateral=5.0, pelvis_roll=5.0, arm_swing=14.0, noise=1.0),
