@@ -30,7 +30,7 @@ from motionviewer import __version__
 __all__ = ["main", "build_parser"]
 
 #: order of the commands in --help; modules not listed come after, alphabetically
-_ORDER = ["view", "info", "synth", "decompose", "demo", "data", "convert", "video", "sweep", "batch", "similar"]
+_ORDER = ["view", "info", "synth", "decompose", "demo", "data", "convert", "video", "sweep", "batch", "similar", "index"]
 
 
 #: commands whose process runs the method and nothing else (no GUI, no child processes): their
@@ -65,6 +65,8 @@ def _modules_needed(args) -> tuple:
     if args.command == "sweep":
         return "gui", _VIDEO + ("matplotlib",)
     if args.command == "batch" and str(getattr(args, "out", "") or "").lower().endswith(".parquet"):
+        return "parquet", ("pyarrow",)
+    if args.command == "index" or (args.command == "similar" and getattr(args, "index", None)):
         return "parquet", ("pyarrow",)
     return None, ()
 

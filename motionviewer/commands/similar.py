@@ -16,6 +16,7 @@ import shlex
 from typing import TYPE_CHECKING
 
 from motionviewer.commands.batch import add_execution_options, check_execution
+from motionviewer.commands.index import add_similar_options
 
 if TYPE_CHECKING:  # for annotations only (imported where used, to keep start-up short)
     import argparse
@@ -27,14 +28,16 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         description="Rank CLIPS (files, folders, globs, names or collections such as demo:*, bandai) by their "
                     "DTW style distance to QUERY: root-relative, heading-free joint positions at 30 fps, every clip "
                     "retargeted to the query's bone lengths, aligned by DTW; the distance is the RMS joint distance "
-                    "along the path, in mm. Prints a `motionviewer view QUERY HIT` line per hit.")
-    p.add_argument("query", metavar="QUERY", help="the clip to match: a file or a name")
-    p.add_argument("clips", nargs="+", metavar="CLIPS", help="the collection to search")
+                    "along the path, in mm. Prints a `motionviewer view QUERY HIT` line per hit. With --index LIB "
+                    "(built by `motionviewer index`) the same search on a prepared library, without reading CLIPS.")
+    p.add_argument("query", nargs="?", metavar="QUERY", help="the clip to match: a file or a name")
+    p.add_argument("clips", nargs="*", metavar="CLIPS", help="the collection to search")
     p.add_argument("--top", "-n", type=int, default=5, metavar="N", help="how many hits to show (default 5; 0: all)")
     p.add_argument("--dtw-window", dest="dtw_window", type=int, help="Sakoe-Chiba window half-width in frames")
     p.add_argument("--mapping", metavar="TOML", help="user joint mapping file for every clip")
     p.add_argument("--json", action="store_true", help="print hits and errors as JSON")
     add_execution_options(p)
+    add_similar_options(p)
     p.set_defaults(func=run)
 
 
@@ -48,6 +51,14 @@ def run(args: argparse.Namespace) -> int:
         raise MotionViewerError(f"--top must be >= 0, got {args.top}")
     if args.dtw_window is not None and args.dtw_window < 1:
         raise MotionViewerError(f"--dtw-window must be >= 1 frame, got {args.dtw_window}")
+    if args.index or args.all:
+        from motionviewer.commands.index import run_similar
+
+        return run_similar(args)
+    if not args.query or not args.clips:
+        raise MotionViewerError("give a QUERY and the CLIPS to search (or --index LIB)")
+    if args.out or args.plot:
+        raise MotionViewerError("--out and --plot go with --index LIB --all")
     queries = batch.expand_clips([args.query])
     if len(queries) != 1:
         raise MotionViewerError(f"the query must be one clip; {args.query} names {len(queries)}")
