@@ -4,17 +4,23 @@
 layers over this module (the format is documented in ``docs/scale.md``):
 
 - :func:`prepare_row` reads one clip and keeps what every later search needs from it: its
-  canonical joints, their unit bone directions resampled to 30 fps, its root height and its own
-  bone lengths. A bad clip is a row with its error, never an exception;
+  canonical joints, their unit bone directions resampled to 30 fps, its root height, its own bone
+  lengths, and the summary statistics the first lower bound needs. A bad clip is a row with its
+  error, never an exception;
 - :func:`build_index` runs it over a collection on one process, joblib or Dask
   (:func:`motionviewer.batch.execute`), writes finished chunks to a journal folder at once
-  (resumable) and merges them into one Parquet file atomically; a re-run prepares only new or
-  changed clips (by size and modification time) and drops the files that vanished;
+  (resumable) and merges them into the library; a re-run prepares only new or changed clips (by
+  size and modification time) and drops the files that vanished;
 - :func:`search` ranks the library by :func:`motionviewer.batch.style_distance` to a query with
   the same distances (to the last bits of a float64) and, with ``top``, lower bounds that keep
-  most candidates from the full DTW;
+  most candidates from the full DTW (and from being read at all);
 - :func:`all_pairs` is the distance table of every ordered pair, for a style map
   (:func:`classical_mds`, :func:`plot_map`).
+
+The library is a folder of two Parquet files: ``clips.parquet`` (one row per clip: source,
+stamps, joints, lengths, statistics) and ``bones.parquet`` (the same rows' frames, one row group
+per clip, so that a query reads only the clips its bounds do not rule out: 91 clips of 10,000 read
+in ~25 ms, where the whole 2 GB file takes seconds).
 
 Why bone directions and not the pose signal itself: ``similar`` retargets every candidate to the
 *query's* bone lengths, so the signal it compares depends on the query. Retargeting keeps each
@@ -27,16 +33,22 @@ heading (which depends on the hip lengths) from those positions exactly as
 result against :func:`~motionviewer.batch.pose_signal` to 1e-12.
 
 The lower bounds, for the DTW ``similar`` runs (squared Euclidean cost, steps (1, 0), (0, 1),
-(1, 1) with unit weights, both ends fixed, optional Sakoe-Chiba window): every row of the cost
+(1, 1) with unit weights, both ends fixed, optional Sakoe-Chiba window). Every row of the cost
 matrix holds at least one cell of the path, and the path holds cells (0, 0) and (n-1, m-1), so
 
     cost >= d(q_0, c_0) + d(q_{n-1}, c_{m-1}) + sum over rows 0 < i < n-1 of dist²(q_i, box(c))
 
 where ``box(c)`` is the bounding box of all the candidate's frames (a window only removes cells,
-so the bound holds with any window); the same with rows and columns swapped. The larger of the
-two is LB_Keogh's envelope bound (the envelope is the whole clip, because the default search has
-no window) with LB_Kim's first and last cells in place of the first and last rows. Candidates are
-taken in order of the bound and the search stops when the bound of the next one exceeds the
+so this holds with any window); the same with rows and columns swapped. That is LB_Keogh's
+envelope bound (the envelope is the whole clip: the default search has no window) with LB_Kim's
+first and last cells in place of the first and last rows: the second, exact stage
+(:func:`lower_bounds`), on the candidate's rebuilt signal. The first stage (:func:`coarse_bounds`)
+needs no frame of the candidate: each joint's frame values are mapped to its height ``y`` and its
+horizontal distance ``r`` from the root's vertical (a map that shrinks every distance, so DTW on
+it is a lower bound, and that the heading does not change), and the box of ``(y, r)`` at the
+query's lengths is bounded from the clip's own box and the range of each bone's direction
+(heights are linear in the lengths; ``r`` moves by at most ``sum |dL_b| * max |horizontal u_b|``).
+Candidates are taken in order of the bounds and the search stops when the next bound exceeds the
 ``top``-th best distance found (plus the 1e-4 mm of the rounding the ranking uses), so the hits
 are the exhaustive search's, ties included.
 """
@@ -53,7 +65,7 @@ import shutil
 import time
 import uuid
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -65,42 +77,61 @@ from motionviewer.sources import is_named
 if TYPE_CHECKING:  # for annotations only (pyarrow is imported where used: about 0.3 s of start-up)
     import pyarrow as pa
 
-__all__ = ["FORMAT", "VERSION", "FPS", "Library", "prepare_row", "prepare_rows", "build_index", "read_library",
-           "signals", "lower_bounds", "search", "all_pairs", "all_pairs_chunk", "distance_matrix", "classical_mds", "plot_map",
-           "clip_label"]
+__all__ = ["FORMAT", "VERSION", "FPS", "STATS", "HEADING", "Library", "prepare_row", "prepare_rows", "build_index",
+           "read_library", "signals", "coarse_bounds", "lower_bounds", "search", "all_pairs", "all_pairs_chunk",
+           "distance_matrix", "classical_mds", "plot_map", "clip_label"]
 
 log = logging.getLogger(__name__)
 
-#: the ``format`` key of the Parquet file's metadata, and its version (bumped on any layout change)
+#: the ``format`` key of the files' metadata, and its version (bumped on any layout change)
 FORMAT = "motionviewer-style-index"
 VERSION = 1
 #: the working rate ``similar`` compares clips at
 FPS = 30.0
 #: a bound must exceed the ``top``-th best distance by this much (mm) before its clip is skipped:
-#: the ranking uses distances rounded to 4 decimals, and the bound's own rounding is ~1e-12 mm
+#: the ranking uses distances rounded to 4 decimals, and the bounds' own rounding is ~1e-12 mm
 MARGIN_MM = 1e-4
-#: candidates whose signals and bounds are built at once (memory: about 2 x 60 x 8 bytes per frame)
-BLOCK = 256
+#: candidates read, rebuilt and bounded at once in the exact stage
+BLOCK = 32
 
-_COLUMNS = ("path", "label", "status", "error", "size", "mtime_ns", "source_fps", "n_frames", "joints",
-            "parents", "lengths", "bones", "indexed_at")
+#: per-joint statistics in clips.parquet (one value per joint, in the row's joint order), at the
+#: clip's own bone lengths and heading: the range over frames of the joint's signal coordinates
+#: (``x``, ``y``, ``z``: root-relative, heading-free), their first and last values and the largest
+#: horizontal distance from the root ``r_max``; of the joint's bone direction (unit, resampled,
+#: turned by the same heading; 0 for the root, which has no bone) the range of each component
+#: (``w*``), its first and last values and the largest horizontal norm ``uh_max``
+STATS = tuple(f"{c}_{k}" for c in "xyz" for k in ("min", "max", "first", "last")) + ("r_max",) + \
+    tuple(f"w{c}_{k}" for c in "xyz" for k in ("min", "max", "first", "last")) + ("uh_max",)
+#: per-clip numbers of the heading's sensitivity to the hip lengths (see :func:`coarse_bounds`):
+#: the clip's own ratio of its left to right hip bone, ``kappa = max over frames of |u_lhip,xz| /
+#: |hip_ratio u_lhip,xz - u_rhip,xz|`` and the largest step of its unwrapped raw heading (radians)
+HEADING = ("hip_ratio", "kappa", "max_step")
+
+_SCALARS = ("path", "label", "status", "error", "size", "mtime_ns", "source_fps", "n_frames", *HEADING, "indexed_at")
 
 
-def _schema() -> pa.Schema:
+def _clips_schema() -> pa.Schema:
     import pyarrow as pa
 
     return pa.schema([
         ("path", pa.string()), ("label", pa.string()), ("status", pa.string()), ("error", pa.string()),
         ("size", pa.int64()), ("mtime_ns", pa.int64()), ("source_fps", pa.float64()), ("n_frames", pa.int32()),
         ("joints", pa.list_(pa.string())), ("parents", pa.list_(pa.int32())), ("lengths", pa.list_(pa.float64())),
-        ("bones", pa.large_list(pa.float64())), ("indexed_at", pa.timestamp("ms", tz="UTC"))])
+        *[(s, pa.list_(pa.float64())) for s in STATS], *[(s, pa.float64()) for s in HEADING],
+        ("indexed_at", pa.timestamp("ms", tz="UTC"))])
+
+
+def _bones_schema() -> pa.Schema:
+    import pyarrow as pa
+
+    return pa.schema([("path", pa.string()), ("bones", pa.large_list(pa.float64()))])
 
 
 def _import_pyarrow():
     try:
         import pyarrow  # noqa: F401
     except ImportError:
-        raise MotionViewerError("the style index is a Parquet file and needs pyarrow: "
+        raise MotionViewerError("the style index is made of Parquet files and needs pyarrow: "
                                 "pip install 'motionviewer[parquet]'") from None
 
 
@@ -109,8 +140,9 @@ def clip_label(spec: str) -> str:
     """A style label from a clip's name: the last word of its stem that is not a number
     (``dataset-1_walk_angry_001.bvh`` -> ``angry``, ``demo:proud`` -> ``proud``), else its folder
     (``cmu-142/142_02.bvh`` -> ``cmu-142``)."""
+    spec = spec.split("#")[0]  # a benchmark's jittered copy "clip.bvh#copy7" is labelled as its clip
     if is_named(spec):
-        stem, folder = spec.partition(":")[2] or spec, spec.partition(":")[0]
+        folder, _, stem = spec.partition(":")
     else:
         stem, folder = os.path.splitext(os.path.basename(spec))[0], os.path.basename(os.path.dirname(spec))
     words = [w for w in re.split(r"[_\s]+", stem) if re.search(r"[A-Za-z]", w)]
@@ -123,6 +155,59 @@ def _stamp(spec: str) -> tuple[int | None, int | None]:
     except OSError:
         return None, None
     return int(st.st_size), int(st.st_mtime_ns)
+
+
+def _joint_major(V: npt.NDArray[np.float64]) -> np.ndarray:
+    """(F, J, 3) -> (J, 3, F) contiguous: the per-joint loops below then run on contiguous rows."""
+    return np.ascontiguousarray(V.transpose(1, 2, 0))
+
+
+def _root_relative(W: npt.NDArray[np.float64], parents: Sequence[int], L: npt.NDArray[np.float64]) -> np.ndarray:
+    """Positions (J, 3, F) relative to the root's ground point from joint-major bone directions ``W``
+    (the root's row holds its height) and lengths ``L`` (J,): retarget's placement, parents first."""
+    pos = np.empty_like(W)
+    for j, pj in enumerate(parents):
+        if pj < 0:
+            pos[j] = 0.0
+            pos[j, 1] = W[j, 1]
+        else:
+            np.multiply(W[j], L[j], out=pos[j])
+            pos[j] += pos[pj]
+    return pos
+
+
+def _stats(V: npt.NDArray[np.float64], names: Sequence[str], parents: Sequence[int],
+           L: npt.NDArray[np.float64]) -> dict[str, Any]:
+    """The :data:`STATS` (lists) and :data:`HEADING` numbers of a clip's bone directions ``V``
+    (F, J, 3) at its own lengths ``L`` (J,)."""
+    W = _joint_major(V)
+    pos = _root_relative(W, parents, L)
+    bone = np.array([p >= 0 for p in parents])[:, None]
+    W = np.where(bone[:, :, None], W, 0.0)
+    out: dict[str, Any] = {"hip_ratio": 1.0, "kappa": np.inf, "max_step": np.pi}
+    if "l_hip" in names and "r_hip" in names:
+        li, ri = names.index("l_hip"), names.index("r_hip")
+        h, = _headings([pos[[li, ri]]])
+        raw, = _headings([pos[[li, ri]]], 0.0)
+        lam = L[li] / L[ri] if L[ri] > 0 else np.inf
+        left = lam * W[li][[0, 2]] - W[ri][[0, 2]]
+        den = np.hypot(left[0], left[1])
+        ratio = np.divide(np.hypot(W[li, 0], W[li, 2]), den, out=np.full(den.shape, np.inf), where=den > 0)
+        out.update(hip_ratio=float(lam), kappa=float(ratio.max()),
+                   max_step=float(np.abs(np.diff(raw)).max()) if len(raw) > 1 else 0.0)
+        c, s = np.cos(h), -np.sin(h)
+        for A in (pos, W):  # both turned by the clip's heading, as split_root turns the positions
+            x = A[:, 0].copy()
+            A[:, 0] = c * x + s * A[:, 2]
+            A[:, 2] = c * A[:, 2] - s * x
+    for k, c in enumerate("xyz"):
+        for pre, A in (("", pos), ("w", W)):
+            a = A[:, k]
+            out.update({f"{pre}{c}_min": a.min(1), f"{pre}{c}_max": a.max(1), f"{pre}{c}_first": a[:, 0],
+                        f"{pre}{c}_last": a[:, -1]})
+    out["r_max"] = np.hypot(pos[:, 0], pos[:, 2]).max(1)
+    out["uh_max"] = np.hypot(W[:, 0], W[:, 2]).max(1)
+    return {k: ([float(x) for x in v] if k in STATS else v) for k, v in out.items()}
 
 
 def prepare_row(spec: str, user_mapping: dict[str, str] | None = None) -> dict[str, Any]:
@@ -146,9 +231,7 @@ def prepare_row(spec: str, user_mapping: dict[str, str] | None = None) -> dict[s
 
     size, mtime = _stamp(spec)
     row: dict[str, Any] = {"path": spec, "label": clip_label(spec), "status": "ok", "error": None, "size": size,
-                           "mtime_ns": mtime, "source_fps": None, "n_frames": None, "joints": None, "parents": None,
-                           "lengths": None, "bones": None,
-                           "indexed_at": _dt.datetime.now(_dt.timezone.utc).replace(microsecond=0)}
+                           "mtime_ns": mtime, "indexed_at": _dt.datetime.now(_dt.timezone.utc).replace(microsecond=0)}
     try:
         m = canonical_clip(open_motion(spec), user_mapping)
         P = m.positions
@@ -163,9 +246,10 @@ def prepare_row(spec: str, user_mapping: dict[str, str] | None = None) -> dict[s
         V = resample(m.with_positions(U), FPS).positions
         if not np.all(np.isfinite(V)):
             raise MotionViewerError(f"{spec}: the clip holds NaN or infinite positions")
+        L = reference_lengths(m)
         row.update(source_fps=float(m.fps), n_frames=int(V.shape[0]), joints=list(m.joint_names),
-                   parents=[int(p) for p in m.parents], lengths=[float(x) for x in reference_lengths(m)],
-                   bones=np.ascontiguousarray(V, dtype=np.float64))
+                   parents=[int(p) for p in m.parents], lengths=[float(x) for x in L],
+                   bones=np.ascontiguousarray(V, dtype=np.float64), **_stats(V, m.joint_names, m.parents, L))
     except Exception as exc:  # noqa: BLE001 - one bad clip is a row with its error, never a stopped index
         from motionviewer.batch import _error_text
 
@@ -179,116 +263,161 @@ def prepare_rows(chunk: Sequence[str], user_mapping: dict[str, str] | None = Non
     return [prepare_row(s, user_mapping) for s in chunk]
 
 
-# -- the library file --------------------------------------------------------------------------
+# -- the library files -------------------------------------------------------------------------
 @dataclass
 class Library:
-    """An index read back: one entry per clip, the bone arrays as views of one flat buffer.
+    """An index read back: every clip's row, and its frames read on demand.
 
     Attributes
     ----------
     path : str
+        The library folder.
     rows : list of dict
-        Every column but ``bones``, per clip, in the file's order.
-    bones : list of ndarray or None
-        Per clip, shape ``(n_frames, n_joints, 3)`` (None for an error row).
+        Per clip, the scalar columns and ``joints`` (tuple), ``parents`` (tuple), ``lengths``
+        (ndarray), in the files' order (sorted by path).
+    stats : dict of str -> ndarray
+        Each of :data:`STATS` as one flat array over the clips, and ``offsets`` (n_clips + 1,)
+        where each clip's joint values start.
     meta : dict
-        The file's ``motionviewer`` metadata (format, version, fps, mapping).
+        The files' ``motionviewer`` metadata (format, version, fps, mapping, build).
     """
 
     path: str
     rows: list[dict[str, Any]]
-    bones: list[npt.NDArray[np.float64] | None]
+    stats: dict[str, npt.NDArray[np.float64]]
     meta: dict[str, Any]
+    _bones: dict[int, npt.NDArray[np.float64]] = field(default_factory=dict, repr=False)
+    _file: Any = field(default=None, repr=False)
 
     def ok(self) -> list[int]:
         """Positions of the clips that were read."""
         return [i for i, r in enumerate(self.rows) if r["status"] == "ok"]
 
+    def bones(self, idx: Sequence[int]) -> list[npt.NDArray[np.float64]]:
+        """The bone directions of clips ``idx`` (each (n_frames, n_joints, 3)): one row group each,
+        read once and kept."""
+        need = sorted({int(i) for i in idx if i not in self._bones})
+        if need:
+            if self._file is None:
+                import pyarrow.parquet as pq
 
-def _meta(user_mapping) -> dict[str, Any]:
+                self._file = pq.ParquetFile(os.path.join(self.path, "bones.parquet"), memory_map=True)
+            col = self._file.read_row_groups(need, columns=["bones"]).column("bones").combine_chunks()
+            flat = col.values.to_numpy(zero_copy_only=False)
+            off = col.offsets.to_numpy()
+            for k, i in enumerate(need):
+                r = self.rows[i]
+                self._bones[i] = flat[off[k]:off[k + 1]].reshape(r["n_frames"], len(r["joints"]), 3)
+        return [self._bones[int(i)] for i in idx]
+
+    def stat(self, name: str, idx: Sequence[int], n_joints: int) -> npt.NDArray[np.float64]:
+        """Statistic ``name`` of clips ``idx`` (all of ``n_joints`` joints), shape (len(idx), n_joints)."""
+        start = self.stats["offsets"][np.asarray(idx, dtype=np.int64)]
+        return self.stats[name][start[:, None] + np.arange(n_joints)[None, :]]
+
+
+def _meta(user_mapping, build: str) -> dict[str, Any]:
     from motionviewer import __version__
 
-    return {"format": FORMAT, "version": VERSION, "fps": FPS,
-            "mapping": dict(sorted(user_mapping.items())) if user_mapping else None,
-            "motionviewer": __version__}
+    return {"format": FORMAT, "version": VERSION, "fps": FPS, "build": build,
+            "mapping": dict(sorted(user_mapping.items())) if user_mapping else None, "motionviewer": __version__}
 
 
-def _table(rows: Sequence[Mapping[str, Any]], meta: Mapping[str, Any] | None) -> pa.Table:
+def _clips_table(rows: Sequence[Mapping[str, Any]], meta: Mapping[str, Any] | None) -> pa.Table:
     import pyarrow as pa
 
-    cols: dict[str, list[Any]] = {c: [] for c in _COLUMNS}
-    for r in rows:
-        for c in _COLUMNS:
-            v = r.get(c)
-            if c == "bones" and v is not None:
-                v = np.asarray(v, dtype=np.float64).reshape(-1)
-            cols[c].append(v)
-    schema = _schema()
+    schema = _clips_schema()
     arrays = []
-    for field in schema:
-        if field.name == "bones":
-            # one flat buffer and offsets: a list of 10,000 arrays converted element by element is slow
-            sizes = [0 if v is None else len(v) for v in cols["bones"]]
-            offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
-            flat = np.concatenate([v for v in cols["bones"] if v is not None]) if any(sizes) else np.empty(0)
-            mask = pa.array([v is None for v in cols["bones"]])
-            arrays.append(pa.LargeListArray.from_arrays(pa.array(offsets), pa.array(flat, pa.float64()), mask=mask))
-        else:
-            arrays.append(pa.array(cols[field.name], type=field.type))
+    for f in schema:
+        values = [r.get(f.name) for r in rows]
+        if f.name in ("joints", "parents", "lengths") or f.name in STATS:
+            values = [None if v is None else list(v) for v in values]
+        arrays.append(pa.array(values, type=f.type))
     table = pa.Table.from_arrays(arrays, schema=schema)
-    if meta is not None:
-        table = table.replace_schema_metadata({"motionviewer": json.dumps(meta)})
-    return table
+    return table.replace_schema_metadata({"motionviewer": json.dumps(meta)}) if meta is not None else table
 
 
-def _rows_of(table: pa.Table) -> tuple[list[dict[str, Any]], list[npt.NDArray[np.float64] | None]]:
-    names = [c for c in _COLUMNS if c != "bones" and c in table.column_names]
-    rows = table.select(names).to_pylist()
-    col = table.column("bones").combine_chunks() if table.num_rows else None
-    bones: list[npt.NDArray[np.float64] | None] = []
-    if col is not None:
-        import pyarrow as pa
+def _bones_table(rows: Sequence[Mapping[str, Any]]) -> pa.Table:
+    import pyarrow as pa
 
-        col = col.cast(pa.large_list(pa.float64()))
-        flat = col.values.to_numpy(zero_copy_only=False)
-        offsets = col.offsets.to_numpy()
-        valid = col.is_valid().to_numpy(zero_copy_only=False)
-        for i, r in enumerate(rows):
-            if not valid[i] or r["status"] != "ok":
-                bones.append(None)
-                continue
-            bones.append(flat[offsets[i]:offsets[i + 1]].reshape(r["n_frames"], len(r["joints"]), 3))
-    return rows, bones
+    vals = [None if r.get("bones") is None else np.asarray(r["bones"], dtype=np.float64).reshape(-1) for r in rows]
+    sizes = [0 if v is None else len(v) for v in vals]
+    # one flat buffer and offsets: 10,000 arrays converted value by value would take seconds
+    offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
+    flat = np.concatenate([v for v in vals if v is not None]) if any(sizes) else np.empty(0)
+    bones = pa.LargeListArray.from_arrays(pa.array(offsets), pa.array(flat, pa.float64()),
+                                          mask=pa.array([v is None for v in vals]))
+    return pa.Table.from_arrays([pa.array([r["path"] for r in rows], pa.string()), bones], schema=_bones_schema())
 
 
-def read_library(path: str | os.PathLike[str]) -> Library:
-    """The library file ``path`` (written by :func:`build_index`).
+def _flat_lists(col: pa.ChunkedArray, dtype: Any) -> tuple[np.ndarray, np.ndarray]:
+    """A list column as its values and offsets (null lists as empty)."""
+    import pyarrow as pa
 
-    Raises
-    ------
-    MotionViewerError
-        For a missing or unreadable file, or one that is not a style index of this version.
-    """
-    _import_pyarrow()
+    arr = col.combine_chunks()
+    if arr.null_count:
+        arr = arr.fill_null(pa.scalar([], type=arr.type))
+    return arr.values.to_numpy(zero_copy_only=False).astype(dtype, copy=False), arr.offsets.to_numpy()
+
+
+def _read_clips(path: str) -> tuple[list[dict[str, Any]], dict[str, np.ndarray], dict[str, Any]]:
+    import pyarrow.compute as pc
     import pyarrow.parquet as pq
 
-    path = os.fspath(path)
-    if not os.path.isfile(path):
-        raise MotionViewerError(f"{path}: no such index (build one with `motionviewer index CLIPS --out {path}`)")
     try:
         table = pq.read_table(path)
     except Exception as exc:  # noqa: BLE001 - any reader error is one message about this file
         raise MotionViewerError(f"{path}: cannot read the index ({type(exc).__name__}: {exc})") from None
     meta = _check_meta(path, table.schema.metadata)
-    rows, bones = _rows_of(table)
-    return Library(path, rows, bones, meta)
+    rows = table.select(list(_SCALARS)).to_pylist()
+    joined = pc.binary_join(table.column("joints"), ",").to_pylist()  # one string a clip, split once per layout
+    layouts: dict[str | None, tuple[str, ...]] = {}
+    par, poff = _flat_lists(table.column("parents"), np.int64)
+    lens, loff = _flat_lists(table.column("lengths"), np.float64)
+    for i, (r, j) in enumerate(zip(rows, joined)):
+        r["joints"] = layouts.setdefault(j, tuple(j.split(",")) if j else ())
+        r["parents"] = tuple(int(p) for p in par[poff[i]:poff[i + 1]])
+        r["lengths"] = lens[loff[i]:loff[i + 1]]
+    stats = {s: _flat_lists(table.column(s), np.float64)[0] for s in STATS}
+    stats["offsets"] = _flat_lists(table.column(STATS[0]), np.float64)[1]
+    return rows, stats, meta
+
+
+def read_library(path: str | os.PathLike[str]) -> Library:
+    """The library folder ``path`` (written by :func:`build_index`); frames are read on demand.
+
+    Raises
+    ------
+    MotionViewerError
+        For a missing or unreadable library, or one that is not a style index of this version.
+    """
+    _import_pyarrow()
+    path = os.fspath(path)
+    clips = os.path.join(path, "clips.parquet")
+    if not os.path.isfile(clips):
+        raise MotionViewerError(f"{path}: no style index there (build one with `motionviewer index CLIPS --out {path}`)")
+    rows, stats, meta = _read_clips(clips)
+    import pyarrow.parquet as pq
+
+    bones = os.path.join(path, "bones.parquet")
+    try:
+        bmeta = _check_meta(bones, pq.read_schema(bones).metadata)
+        n_groups = pq.ParquetFile(bones).num_row_groups
+    except MotionViewerError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - a missing or unreadable frames file is one message
+        raise MotionViewerError(f"{bones}: cannot read the index's frames ({type(exc).__name__}: {exc})") from None
+    if bmeta.get("build") != meta.get("build") or n_groups != len(rows):
+        raise MotionViewerError(f"{path}: clips.parquet and bones.parquet are of different builds "
+                                "(an interrupted write?); run `motionviewer index` on it again")
+    return Library(path, rows, stats, meta)
 
 
 def _check_meta(path, raw) -> dict[str, Any]:
     try:
         meta = json.loads((raw or {})[b"motionviewer"])
     except (KeyError, ValueError, TypeError):
-        raise MotionViewerError(f"{path}: a Parquet file, but not a motionviewer style index") from None
+        raise MotionViewerError(f"{path}: a Parquet file, but not part of a motionviewer style index") from None
     if meta.get("format") != FORMAT or meta.get("version") != VERSION:
         raise MotionViewerError(f"{path}: an index of format {meta.get('format')} version {meta.get('version')}; "
                                 f"this motionviewer reads {FORMAT} version {VERSION} (build it again)")
@@ -296,52 +425,101 @@ def _check_meta(path, raw) -> dict[str, Any]:
 
 
 @functools.lru_cache(maxsize=2)
-def _library_cached(path, stamp):  # stamp (size, mtime) invalidates a rebuilt file; one read per worker
+def _library_cached(path, stamp):  # stamp (size, mtime) invalidates a rebuilt library; one read per worker
     return read_library(path)
 
 
-def _write(path: str, rows: Sequence[Mapping[str, Any]], meta: Mapping[str, Any] | None) -> None:
+def _write_library(path: str, rows: Sequence[Mapping[str, Any]], meta: Mapping[str, Any]) -> None:
+    """Both files, each atomically, the frames first (a reader checks that their builds agree)."""
+    import pyarrow.parquet as pq
+
+    from motionviewer.core.io.atomic import atomic_path
+
+    os.makedirs(path, exist_ok=True)
+    with atomic_path(os.path.join(path, "bones.parquet")) as tmp:
+        schema = _bones_schema().with_metadata({"motionviewer": json.dumps(meta)})
+        # one row group per clip, uncompressed (float64 directions barely compress; snappy only
+        # slows the read): a query reads the few clips its bounds leave
+        with pq.ParquetWriter(tmp, schema, compression="none", write_statistics=False) as w:
+            for r in rows:
+                w.write_table(_bones_table([r]).replace_schema_metadata(schema.metadata))
+    with atomic_path(os.path.join(path, "clips.parquet")) as tmp:
+        pq.write_table(_clips_table(rows, meta), tmp)
+
+
+def _write_part(path: str, rows: Sequence[Mapping[str, Any]]) -> None:
+    import pyarrow as pa
     import pyarrow.parquet as pq
 
     from motionviewer.core.io.atomic import atomic_path
 
     with atomic_path(path) as tmp:
-        pq.write_table(_table(rows, meta), tmp)
+        pq.write_table(pa.Table.from_batches(
+            _clips_table(rows, None).append_column("bones", _bones_table(rows).column("bones")).to_batches()), tmp)
 
 
 # -- building ----------------------------------------------------------------------------------
-def _journal_rows(parts: str) -> list[dict[str, Any]]:
-    """Rows a crashed or interrupted run left in the journal folder (a file cut by a crash is skipped)."""
+def _part_rows(path: str) -> list[dict[str, Any]]:
     import pyarrow.parquet as pq
 
+    table = pq.read_table(path)
+    rows = table.drop_columns(["bones"]).to_pylist()
+    flat, off = _flat_lists(table.column("bones"), np.float64)
+    for i, r in enumerate(rows):
+        r["bones"] = flat[off[i]:off[i + 1]].reshape(r["n_frames"], len(r["joints"]), 3) if r["status"] == "ok" else None
+    return rows
+
+
+def _journal_rows(parts: str) -> list[dict[str, Any]]:
+    """Rows a crashed or interrupted run left in the journal folder (a file cut by a crash is skipped)."""
     rows: list[dict[str, Any]] = []
     if not os.path.isdir(parts):
         return rows
     for name in sorted(os.listdir(parts)):
-        if not name.endswith(".parquet"):
-            continue
-        try:
-            r, b = _rows_of(pq.read_table(os.path.join(parts, name)))
-        except Exception:  # noqa: BLE001 - a part half-written when the run died
-            log.warning("skipping the unreadable journal part %s", name)
-            continue
-        for row, bones in zip(r, b):
-            row["bones"] = bones
-            rows.append(row)
+        if name.endswith(".parquet"):
+            try:
+                rows += _part_rows(os.path.join(parts, name))
+            except Exception:  # noqa: BLE001 - a part half-written when the run died
+                log.warning("skipping the unreadable journal part %s", name)
     return rows
+
+
+def _old_rows(out: str, meta: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
+    """The existing library's rows with their frames (all of them: it is written again)."""
+    if not os.path.exists(os.path.join(out, "clips.parquet")):
+        if os.path.isdir(out) and set(os.listdir(out)) - {"parts"}:
+            raise MotionViewerError(f"{out}: the folder exists and is not a style index; choose another --out")
+        if os.path.exists(out) and not os.path.isdir(out):
+            raise MotionViewerError(f"{out}: a file, not a library folder; choose another --out")
+        return {}
+    lib = read_library(out)
+    if lib.meta.get("mapping") != meta["mapping"]:
+        raise MotionViewerError(f"{out} was built with another joint mapping; choose another --out or remove it")
+    ok = lib.ok()
+    is_ok = set(ok)
+    old: dict[str, dict[str, Any]] = {}
+    for i, r in enumerate(lib.rows):
+        row = dict(r, joints=list(r["joints"]), parents=list(r["parents"]), lengths=list(r["lengths"]))
+        row.update({s: list(lib.stat(s, [i], len(r["joints"]))[0]) if i in is_ok else None for s in STATS})
+        old[r["path"]] = row
+    for i, b in zip(ok, lib.bones(ok)):
+        old[lib.rows[i]["path"]]["bones"] = b
+    return old
 
 
 def build_index(clips: Sequence[str], out: str | os.PathLike[str], *, user_mapping: dict[str, str] | None = None,
                 jobs: int = 1, scheduler: str | None = None, progress: bool = True) -> dict[str, Any]:
-    """Index ``clips`` into the library ``out`` (a ``.parquet`` file), incrementally and resumably.
+    """Index ``clips`` into the library folder ``out``, incrementally and resumably.
 
     Parameters
     ----------
     clips : sequence of str
         Clip specs (:func:`motionviewer.batch.expand_clips`).
     out : str
-        The library. An existing one keeps its rows whose file has the same size and modification
-        time (and names, which have none); files it lists that no longer exist are dropped.
+        The library folder. An existing one keeps its rows whose file has the same size and
+        modification time (and names, which have none); files it lists that no longer exist are
+        dropped; rows of other clips that still exist are kept (a library may grow from several
+        folders).
     user_mapping : dict, optional
         Joint-mapping overrides; an existing library must have been built with the same ones.
     jobs, scheduler
@@ -353,8 +531,8 @@ def build_index(clips: Sequence[str], out: str | os.PathLike[str], *, user_mappi
     -------
     dict
         ``n_clips`` (in the library now), ``added`` (prepared this run), ``kept``, ``resumed``
-        (from an interrupted run's journal), ``dropped`` (vanished files), ``errors`` (rows with an
-        error now), ``seconds``, ``ms_per_clip`` (this run's), ``out``.
+        (from an interrupted run's journal), ``dropped`` (the vanished files), ``errors`` (rows
+        with an error now), ``seconds``, ``ms_per_clip`` (this run's), ``out``.
     """
     from tqdm import tqdm
 
@@ -362,17 +540,9 @@ def build_index(clips: Sequence[str], out: str | os.PathLike[str], *, user_mappi
 
     _import_pyarrow()
     out = os.fspath(out)
-    if not out.lower().endswith(".parquet"):
-        raise MotionViewerError(f"{out}: the index is a Parquet file and must end in .parquet")
-    meta = _meta(user_mapping)
-    old: dict[str, dict[str, Any]] = {}
-    if os.path.exists(out):
-        lib = read_library(out)
-        if lib.meta.get("mapping") != meta["mapping"]:
-            raise MotionViewerError(f"{out} was built with another joint mapping; choose another --out or remove it")
-        for r, b in zip(lib.rows, lib.bones):
-            old[r["path"]] = dict(r, bones=b)
-    parts = out + ".parts"
+    meta = _meta(user_mapping, uuid.uuid4().hex)
+    old = _old_rows(out, meta)
+    parts = os.path.join(out, "parts")
     journal = {r["path"]: r for r in _journal_rows(parts)}
 
     def fresh(r):
@@ -394,13 +564,13 @@ def build_index(clips: Sequence[str], out: str | os.PathLike[str], *, user_mappi
                                "error": f"worker failed: {_error_text(result)}"} for c in (chunk or [])]
                 if result:
                     # written at once: an interrupted or crashed run resumes from here
-                    _write(os.path.join(parts, f"part-{uuid.uuid4().hex}.parquet"), result, None)
+                    _write_part(os.path.join(parts, f"part-{uuid.uuid4().hex}.parquet"), result)
                 for r in result:
                     keep[r["path"]] = r
                 bar.update(len(result))
     finally:
         rows = [keep[p] for p in sorted(keep)]
-        _write(out, rows, meta)
+        _write_library(out, rows, meta)
         shutil.rmtree(parts, ignore_errors=True)
     dt = time.perf_counter() - t0
     return {"n_clips": len(rows), "added": len(todo), "kept": len(rows) - len(todo) - len(resumed),
@@ -409,10 +579,63 @@ def build_index(clips: Sequence[str], out: str | os.PathLike[str], *, user_mappi
 
 
 # -- signals and bounds --------------------------------------------------------------------------
-def _pair_joints(q_joints: Sequence[str], c_joints: Sequence[str]) -> tuple[str, ...]:
+@functools.lru_cache(maxsize=64)
+def _pair_joints(q_joints: tuple[str, ...], c_joints: tuple[str, ...]) -> tuple[str, ...]:
     from motionviewer.core.skeleton import CANONICAL_JOINTS
 
     return tuple(n for n in CANONICAL_JOINTS if n in q_joints and n in c_joints)
+
+
+def _layout(names: Sequence[str], parents: Sequence[int], keep: Sequence[str]) -> tuple[tuple[int, ...], tuple[int, ...]]:
+    """Positions of ``keep`` in a clip's joints and their parents among ``keep`` (as Motion.subset)."""
+    where = {n: k for k, n in enumerate(names)}
+    idx = tuple(where[n] for n in keep)
+    pos_of = {k: t for t, k in enumerate(idx)}
+    par = []
+    for k in idx:
+        if parents[k] >= 0 and parents[k] not in pos_of:
+            raise MotionViewerError(f"cannot keep {names[k]!r} without its parent")
+        par.append(-1 if parents[k] < 0 else pos_of[parents[k]])
+    return idx, tuple(par)
+
+
+def _headings(hips: Sequence[npt.NDArray[np.float64]], smooth_s: float = 1.0) -> list[np.ndarray]:
+    """:func:`~motionviewer.core.preprocess.heading_of` of several clips at once, to the bit.
+
+    Parameters
+    ----------
+    hips : sequence of ndarray, each shape (2, 3, F_c)
+        Each clip's left and right hip, joint-major.
+
+    Returns
+    -------
+    list of ndarray, each shape (F_c,)
+
+    The low-pass is the same sums as :func:`motionviewer.core.lite.gaussian_filter1d` (mode
+    ``nearest``), run once over the clips laid end to end, each padded with its own edge values:
+    one pass of 2 r + 1 taps instead of one per clip (a clip of 200 frames cost 1.1 ms alone).
+    """
+    sigma = 0.5 * smooth_s * FPS
+    radius = int(4.0 * sigma + 0.5)
+    angs = []
+    for h in hips:
+        left = h[0] - h[1]
+        angs.append(np.unwrap(np.arctan2(-left[2], left[0])))  # forward = left x up, as heading_of
+    if radius == 0 or not angs:
+        return angs
+    t = np.arange(-radius, radius + 1)
+    w = np.exp(-0.5 / (float(sigma) ** 2) * t ** 2)
+    w /= w.sum()
+    p = np.concatenate([np.pad(a, radius, mode="edge") for a in angs])
+    n = len(p) - 2 * radius
+    out = p[radius:radius + n] * w[radius]
+    for k in range(1, radius + 1):
+        out = out + (p[radius + k:radius + k + n] + p[radius - k:radius - k + n]) * w[radius + k]
+    res, start = [], 0
+    for a in angs:
+        res.append(out[start:start + len(a)] if len(a) > 1 else a)
+        start += len(a) + 2 * radius
+    return res
 
 
 def signals(bones: Sequence[npt.NDArray[np.float64]], joints: Sequence[Sequence[str]],
@@ -423,7 +646,7 @@ def signals(bones: Sequence[npt.NDArray[np.float64]], joints: Sequence[Sequence[
     Parameters
     ----------
     bones : sequence of ndarray, each shape (F_c, J_c, 3)
-        The rows' ``bones`` (resampled unit bone directions; the root's height in its y).
+        The rows' bone directions (resampled unit bone vectors; the root's height in its y).
     joints, parents : sequences, per clip
         The rows' ``joints`` and ``parents``.
     keep : sequence of str
@@ -437,53 +660,19 @@ def signals(bones: Sequence[npt.NDArray[np.float64]], joints: Sequence[Sequence[
         :func:`motionviewer.batch.pose_signal` of each clip retargeted to ``lengths`` (the same
         numbers to ~1e-15 m): root-relative, heading-free positions at 30 fps.
     """
-    from motionviewer.core.preprocess import heading_of
-
-    cols = []
-    for names, par in zip(joints, parents):
-        where = {n: k for k, n in enumerate(names)}
-        idx = [where[n] for n in keep]
-        pos_of = {k: t for t, k in enumerate(idx)}
-        p = []
-        for k in idx:
-            if par[k] >= 0 and par[k] not in pos_of:
-                raise MotionViewerError(f"cannot keep {names[k]!r} without its parent")
-            p.append(-1 if par[k] < 0 else pos_of[par[k]])
-        cols.append((idx, tuple(p)))
-    out: list[npt.NDArray[np.float64]] = [np.empty(0)] * len(bones)
     L = np.array([lengths[n] for n in keep])
-    # clips of one layout (nearly all of a library) are rebuilt together, a few numpy calls per joint
-    groups: dict[tuple, list[int]] = {}
-    for i, c in enumerate(cols):
-        groups.setdefault((tuple(c[0]), c[1]), []).append(i)
     li, ri = keep.index("l_hip"), keep.index("r_hip")  # split_root needs both (a ValueError like its own)
-    for (idx, par), members in groups.items():
-        V = np.concatenate([bones[i][:, list(idx)] for i in members])
-        pos = np.empty_like(V)
-        for j, pj in enumerate(par):
-            if pj < 0:
-                pos[:, j] = 0.0
-                pos[:, j, 1] = V[:, j, 1]
-            else:
-                pos[:, j] = pos[:, pj] + L[j] * V[:, j]
-        cos = np.empty(len(V))
-        sin = np.empty(len(V))
-        start = 0
-        for i in members:
-            stop = start + len(bones[i])
-            # per clip: heading_of unwraps and low-passes along one clip's frames
-            h = heading_of(pos[start:stop], keep, 1.0, FPS)
-            cos[start:stop], sin[start:stop] = np.cos(h), -np.sin(h)
-            start = stop
-        x, z = pos[..., 0].copy(), pos[..., 2]
-        pos[..., 0] = cos[:, None] * x + sin[:, None] * z
-        pos[..., 2] = cos[:, None] * z - sin[:, None] * x
-        flat = pos.reshape(len(V), -1)
-        start = 0
-        for i in members:
-            stop = start + len(bones[i])
-            out[i] = flat[start:stop]
-            start = stop
+    poses = []
+    for V, names, par in zip(bones, joints, parents):
+        idx, p = _layout(names, par, keep)
+        poses.append(_root_relative(_joint_major(V[:, list(idx)]), p, L))
+    out = []
+    for pos, h in zip(poses, _headings([pos[[li, ri]] for pos in poses])):
+        c, s = np.cos(h), -np.sin(h)
+        x = pos[:, 0].copy()
+        pos[:, 0] = c * x + s * pos[:, 2]
+        pos[:, 2] = c * pos[:, 2] - s * x
+        out.append(np.ascontiguousarray(pos.transpose(2, 0, 1)).reshape(pos.shape[2], -1))
     return out
 
 
@@ -493,8 +682,128 @@ def _box_sq(x: npt.NDArray[np.float64], lo: npt.NDArray[np.float64], hi: npt.NDA
     return np.einsum("...d,...d->...", g, g)
 
 
+class _Sorted:
+    """Per dimension, points sorted with prefix sums of them and of their squares (see :func:`_rows_to_boxes`)."""
+
+    def __init__(self, q: npt.NDArray[np.float64]) -> None:
+        self.s = np.sort(q, axis=0).T  # (D, n)
+        z = np.zeros((self.s.shape[0], 1))
+        self.p1 = np.hstack([z, np.cumsum(self.s, axis=1)])
+        self.p2 = np.hstack([z, np.cumsum(self.s * self.s, axis=1)])
+
+
+def _rows_to_boxes(q: npt.NDArray[np.float64] | _Sorted, lo: npt.NDArray[np.float64],
+                   hi: npt.NDArray[np.float64]) -> np.ndarray:
+    """``sum_i dist²(q_i, box_c)`` for every box: q (n, D), lo and hi (N, D) -> (N,).
+
+    Per dimension the points are sorted once with prefix sums of them and their squares, so each
+    box costs a binary search and a few products instead of n: ``sum over q_i < lo of
+    (lo - q_i)² = k lo² - 2 lo S1 + S2``, and the same above ``hi``.
+    """
+    srt = q if isinstance(q, _Sorted) else _Sorted(np.asarray(q, dtype=np.float64))
+    n = srt.s.shape[1]
+    out = np.zeros(len(lo))
+    if n == 0:
+        return out
+    for d in range(srt.s.shape[0]):
+        s, p1, p2 = srt.s[d], srt.p1[d], srt.p2[d]
+        a, b = lo[:, d], hi[:, d]
+        k = np.searchsorted(s, a, "left")
+        below = k * a * a - 2 * a * p1[k] + p2[k]
+        k2 = np.searchsorted(s, b, "right")
+        above = (p2[n] - p2[k2]) - 2 * b * (p1[n] - p1[k2]) + (n - k2) * b * b
+        out += np.maximum(below, 0.0) + np.maximum(above, 0.0)
+    return out
+
+
+def _safe(lb: npt.NDArray[np.float64]) -> np.ndarray:
+    """A bound lowered by its own rounding (prefix sums cancel: ~1e-15 of the sums involved)."""
+    return np.maximum(np.asarray(lb) * (1 - 1e-9) - 1e-12, 0.0)
+
+
+def _heading_slack(lib: Library, idx: Sequence[int], par: Sequence[int], keep: Sequence[str],
+                   lengths: Mapping[str, float]) -> np.ndarray:
+    """Per candidate, the most its heading at the query's hip lengths can differ from its own (rad).
+
+    The heading is the angle of ``L_l u_l - L_r u_r`` (the hip line), so only the ratio of the two
+    hip bones counts: at the query's ratio the raw angle moves by at most ``arcsin(|d ratio| *
+    kappa)`` in every frame; when that, twice, plus the largest raw step stays below pi the unwrap
+    makes the same turns, and the low-pass (positive weights summing to 1) keeps the bound.
+    Otherwise (or with hips not on the root) pi: any turn.
+    """
+    li, ri = keep.index("l_hip"), keep.index("r_hip")
+    if par[li] < 0 or par[ri] < 0 or par[par[li]] >= 0 or par[par[ri]] >= 0:
+        return np.full(len(idx), np.pi)
+    lam_q = lengths["l_hip"] / lengths["r_hip"] if lengths["r_hip"] > 0 else np.inf
+    t = np.array([abs(lam_q - lib.rows[i]["hip_ratio"]) * lib.rows[i]["kappa"] for i in idx])
+    with np.errstate(invalid="ignore"):
+        E = np.where(t < 1.0, np.arcsin(np.minimum(t, 1.0)), np.pi)
+    steps = np.array([lib.rows[i]["max_step"] for i in idx])
+    return np.where(np.isfinite(E) & (steps + 2 * E < np.pi), E, np.pi)
+
+
+def coarse_bounds(lib: Library, idx: Sequence[int], keep: Sequence[str], query: npt.NDArray[np.float64],
+                  lengths: Mapping[str, float], inner: _Sorted | None = None) -> np.ndarray:
+    """Lower bounds of the DTW cost from clips.parquet alone (no frame of the candidates read).
+
+    Parameters
+    ----------
+    lib : Library
+    idx : sequence of int
+        Candidates (rows of ``lib``) that all hold ``keep`` with one joint layout.
+    keep : sequence of str
+        The pair's joints.
+    query : ndarray, shape (n, 3 * len(keep))
+        The query's signal.
+    lengths : mapping str -> float
+        The query's bone lengths (what the candidates are retargeted to).
+    inner : optional
+        ``_Sorted(query[1:-1])``, when the caller keeps it for several calls.
+
+    Returns
+    -------
+    ndarray, shape (len(idx),)
+        LB_Kim's first and last cells plus LB_Keogh's rows, with the candidate's box at the query's
+        lengths bounded from its own box and its bones' ranges: a joint's coordinates are linear in
+        the bone lengths at a fixed heading, and a heading that differs by at most ``E``
+        (:func:`_heading_slack`) moves a point at horizontal distance ``r`` by at most ``E r``.
+        Never above the DTW cost (tests/test_index.py).
+    """
+    r0 = lib.rows[idx[0]]
+    cols, par = _layout(r0["joints"], r0["parents"], keep)
+    K, J = len(keep), len(r0["joints"])
+    A = np.zeros((K, K))  # A[j, b]: bone b lies on the way from the root to joint j
+    for j in range(K):
+        b = j
+        while par[b] >= 0:
+            A[j, b] = 1.0
+            b = par[b]
+    st = {s: lib.stat(s, idx, J)[:, list(cols)] for s in STATS}
+    own = np.array([lib.rows[i]["lengths"][list(cols)] for i in idx])
+    dL = np.array([lengths[n] for n in keep])[None, :] - own
+    dL[:, [k for k in range(K) if par[k] < 0]] = 0.0
+    up, dn = np.maximum(dL, 0.0), np.minimum(dL, 0.0)
+    E = _heading_slack(lib, idx, par, keep, lengths)[:, None]
+    spin = E * (st["r_max"] + (np.abs(dL) * st["uh_max"]) @ A.T)  # the most a heading change moves x or z
+    lo, hi, ends = [], [], np.zeros(len(idx))
+    q3 = query.reshape(len(query), K, 3)
+    for k, c in enumerate("xyz"):
+        pad = spin if c != "y" else 0.0
+        lo.append(st[f"{c}_min"] + (up * st[f"w{c}_min"] + dn * st[f"w{c}_max"]) @ A.T - pad)
+        hi.append(st[f"{c}_max"] + (up * st[f"w{c}_max"] + dn * st[f"w{c}_min"]) @ A.T + pad)
+    for t, e in ((0, "first"), (-1, "last")):
+        # the end frames are exact at the clip's heading (linear in the lengths), then turned by E at most
+        v = np.stack([st[f"{c}_{e}"] + (dL * st[f"w{c}_{e}"]) @ A.T for c in "xyz"], axis=2)
+        turn = E * np.hypot(v[..., 0], v[..., 2])
+        pad = np.stack([turn, np.zeros_like(turn), turn], axis=2)
+        ends += _box_sq(q3[t][None], v - pad, v + pad).sum(1)
+    box_lo = np.stack(lo, axis=2).reshape(len(idx), 3 * K)
+    box_hi = np.stack(hi, axis=2).reshape(len(idx), 3 * K)
+    return _safe(ends + _rows_to_boxes(inner if inner is not None else query[1:-1], box_lo, box_hi))
+
+
 def lower_bounds(query: npt.NDArray[np.float64], cands: Sequence[npt.NDArray[np.float64]]) -> np.ndarray:
-    """Exact lower bounds of the DTW cost ``similar`` computes, one per candidate.
+    """Exact lower bounds of the DTW cost ``similar`` computes, one per candidate signal.
 
     Parameters
     ----------
@@ -507,37 +816,27 @@ def lower_bounds(query: npt.NDArray[np.float64], cands: Sequence[npt.NDArray[np.
         For each, the larger of the row bound (the first and last cells plus every other query
         frame's squared distance to the candidate's bounding box) and the column bound (the same
         with the two clips swapped); never above the DTW cost with any window (see the module
-        docstring). ``tests/test_index.py`` checks that on real and random signals.
+        docstring; tests/test_index.py checks it on real and random signals).
     """
     q = np.asarray(query, dtype=np.float64)
-    n = len(q)
-    out = np.empty(len(cands))
+    if not cands:
+        return np.zeros(0)
+    lo = np.array([c.min(0) for c in cands])
+    hi = np.array([c.max(0) for c in cands])
+    first = np.array([np.sum((q[0] - c[0]) ** 2) for c in cands])
+    last = np.array([np.sum((q[-1] - c[-1]) ** 2) for c in cands])
+    ends = first + last
+    inner = q[1:-1]
+    # few candidates a call (the exact stage runs on the ones the coarse bound leaves): directly
+    rows = ends + (np.array([_box_sq(inner, a, b).sum() for a, b in zip(lo, hi)]) if len(cands) < 8
+                   else _rows_to_boxes(inner, lo, hi))
     qlo, qhi = q.min(0), q.max(0)
-    # candidates per block: the (n, block, D) row-bound array stays near 64 MB for long queries
-    size = int(max(1, min(BLOCK, 8e6 // max(1, n * q.shape[1]))))
-    for s in range(0, len(cands), size):
-        block = cands[s:s + size]
-        lo = np.array([c.min(0) for c in block])
-        hi = np.array([c.max(0) for c in block])
-        first = np.array([np.sum((q[0] - c[0]) ** 2) for c in block])
-        last = np.array([np.sum((q[-1] - c[-1]) ** 2) for c in block])
-        inner = q[1:-1] if n > 2 else q[:0]
-        rows = first + last + _box_sq(inner[:, None, :], lo[None], hi[None]).sum(0)
-        allc = np.concatenate(block)
-        per_frame = _box_sq(allc, qlo, qhi)
-        starts = np.concatenate([[0], np.cumsum([len(c) for c in block])[:-1]])
-        colsum = np.add.reduceat(per_frame, starts)
-        ends = per_frame[starts] + per_frame[starts + np.array([len(c) for c in block]) - 1]
-        ms = np.array([len(c) for c in block])
-        cols = np.where(ms > 1, colsum - ends + first + last, colsum)
-        if n < 2:
-            rows = _box_sq(q[:, None, :], lo[None], hi[None]).sum(0)
-        out[s:s + len(block)] = np.maximum(rows, cols)
-    return out
+    cols = ends + np.array([_box_sq(c[1:-1], qlo, qhi).sum() for c in cands])
+    return _safe(np.maximum(rows, cols))
 
 
 def _distance_mm(cost: float, n: int, m: int, n_joints: int) -> float:
-    return 1000.0 * float(np.sqrt(cost / ((n + m) * n_joints)))
+    return 1000.0 * float(np.sqrt(max(cost, 0.0) / ((n + m) * n_joints)))
 
 
 def _dtw(a, b, window):
@@ -550,55 +849,82 @@ def _dtw(a, b, window):
 # -- search --------------------------------------------------------------------------------------
 def _query_row(lib: Library, query: str) -> dict[str, Any]:
     """The query's row: the library's own when it holds the unchanged file, else prepared now."""
-    for r, b in zip(lib.rows, lib.bones):
+    for i, r in enumerate(lib.rows):
         if r["path"] == query and r["status"] == "ok" and (is_named(query) or (r["size"], r["mtime_ns"]) == _stamp(query)):
-            return dict(r, bones=b)
+            return dict(r, bones=lib.bones([i])[0])
     row = prepare_row(query, lib.meta.get("mapping"))
     if row["status"] != "ok":
         raise MotionViewerError(f"the query {query}: {row['error']}")
     return row
 
 
-def _candidates(lib: Library, query_path: str) -> tuple[list[int], list[dict[str, Any]]]:
-    ok, errors = [], []
-    for i, r in enumerate(lib.rows):
-        if r["path"] == query_path:
-            continue
-        if r["status"] == "ok":
-            ok.append(i)
-        else:
-            errors.append({"clip": r["path"], "status": "error", "error": r["error"]})
-    return ok, errors
+def _error(lib: Library, i: int, exc: BaseException) -> dict[str, Any]:
+    from motionviewer.batch import _error_text
+
+    return {"clip": lib.rows[i]["path"], "status": "error", "error": _error_text(exc)}
 
 
-def _signals_for(lib: Library, idx: Sequence[int], qrow: Mapping[str, Any]) -> tuple[
-        dict[int, tuple[str, ...]], dict[int, npt.NDArray[np.float64]], list[dict[str, Any]]]:
-    """Each candidate's joints with the query and its signal at the query's lengths (errors apart)."""
-    qlen = dict(zip(qrow["joints"], qrow["lengths"]))
-    by_keep: dict[tuple[str, ...], list[int]] = {}
+class _Query:
+    """The query's signal and lengths for each joint set it meets in the library."""
+
+    def __init__(self, row: Mapping[str, Any]) -> None:
+        self.row = row
+        self.lengths = dict(zip(row["joints"], (float(x) for x in row["lengths"])))
+        self._sig: dict[tuple[str, ...], npt.NDArray[np.float64]] = {}
+
+    def signal(self, keep: tuple[str, ...]) -> npt.NDArray[np.float64]:
+        if keep not in self._sig:
+            r = self.row
+            self._sig[keep] = signals([r["bones"]], [r["joints"]], [r["parents"]], keep, self.lengths)[0]
+        return self._sig[keep]
+
+
+def _first_stage(lib: Library, q: _Query, idx: Sequence[int], prune: bool) -> tuple[
+        dict[int, tuple[str, ...]], np.ndarray, list[dict[str, Any]]]:
+    """Each candidate's joint set with the query and its coarse bound in mm (0 without pruning)."""
+    groups: dict[tuple, list[int]] = {}
     for i in idx:
-        by_keep.setdefault(_pair_joints(qrow["joints"], lib.rows[i]["joints"]), []).append(i)
+        r = lib.rows[i]
+        groups.setdefault((_pair_joints(tuple(q.row["joints"]), r["joints"]), r["joints"], r["parents"]), []).append(i)
     keeps: dict[int, tuple[str, ...]] = {}
-    sigs: dict[int, npt.NDArray[np.float64]] = {}
-    errors: list[dict[str, Any]] = []
+    lb = np.zeros(len(lib.rows))
+    errors = []
+    for (keep, _, _), members in groups.items():
+        try:
+            qs = q.signal(keep)
+            if prune:
+                cost = coarse_bounds(lib, members, keep, qs, q.lengths, _Sorted(qs[1:-1]))
+                m = np.array([lib.rows[i]["n_frames"] for i in members])
+                lb[members] = 1000.0 * np.sqrt(cost / ((len(qs) + m) * len(keep)))
+        except Exception as exc:  # noqa: BLE001 - as style_distance: a pair that cannot be made is an error entry
+            errors += [_error(lib, i, exc) for i in members]
+            continue
+        keeps.update(dict.fromkeys(members, keep))
+    return keeps, lb, errors
+
+
+def _block_signals(lib: Library, block: Sequence[int], keeps: Mapping[int, tuple[str, ...]],
+                   lengths: Mapping[str, float]) -> dict[int, Any]:
+    """The signals of a block of candidates, one :func:`signals` call per joint set (an exception
+    in place of a signal that cannot be made)."""
+    bones = dict(zip(block, lib.bones(block)))
+    by_keep: dict[tuple[str, ...], list[int]] = {}
+    for i in block:
+        by_keep.setdefault(keeps[i], []).append(i)
+    out: dict[int, Any] = {}
     for keep, members in by_keep.items():
         try:
-            got = signals([lib.bones[i] for i in members], [lib.rows[i]["joints"] for i in members],  # type: ignore[misc]
-                          [lib.rows[i]["parents"] for i in members], keep, qlen)
-        except Exception as exc:  # noqa: BLE001 - as style_distance: the pair is an error entry
-            from motionviewer.batch import _error_text
-
-            errors += [{"clip": lib.rows[i]["path"], "status": "error", "error": _error_text(exc)} for i in members]
-            continue
-        for i, s in zip(members, got):
-            keeps[i], sigs[i] = keep, s
-    return keeps, sigs, errors
-
-
-def _hit(lib, i, cost, n_q, sig, keep) -> dict[str, Any]:
-    return {"clip": lib.rows[i]["path"], "status": "ok", "error": None,
-            "distance_mm": round(_distance_mm(cost, n_q, len(sig), len(keep)), 4), "dtw_cost": float(cost),
-            "n_frames": len(sig), "n_joints": len(keep)}
+            got = signals([bones[i] for i in members], [lib.rows[i]["joints"] for i in members],
+                          [lib.rows[i]["parents"] for i in members], keep, lengths)
+        except Exception:  # noqa: BLE001 - one at a time, so that each bad clip gets its own error
+            got = []
+            for i in members:
+                try:
+                    got += signals([bones[i]], [lib.rows[i]["joints"]], [lib.rows[i]["parents"]], keep, lengths)
+                except Exception as exc:  # noqa: BLE001 - the pair is an error entry, as in style_distance
+                    got.append(exc)
+        out.update(zip(members, got))
+    return out
 
 
 def search(lib: Library, query: str, *, top: int | None = 5, window: int | None = None,
@@ -623,53 +949,63 @@ def search(lib: Library, query: str, *, top: int | None = 5, window: int | None 
     -------
     (hits, errors, stats)
         ``hits`` and ``errors`` as :func:`~motionviewer.batch.rank_similar` gives them (the same
-        keys and distances); ``stats``: ``candidates``, ``dtw`` (full DTWs run), ``pruned``
-        (share of candidates skipped) and the time of each stage in ms.
+        keys and distances); ``stats``: ``candidates``, ``read`` (clips whose frames were read),
+        ``dtw`` (full DTWs run), ``pruned`` (share of candidates without a DTW) and the time of
+        each stage in ms.
     """
     t0 = time.perf_counter()
-    qrow = _query_row(lib, query)
-    idx, errors = _candidates(lib, query)
-    if not idx and not errors:
+    q = _Query(_query_row(lib, query))
+    idx = [i for i, r in enumerate(lib.rows) if r["path"] != query]
+    if not idx:
         raise MotionViewerError("no clip to compare with the query")
-    qlen = dict(zip(qrow["joints"], qrow["lengths"]))
-    keeps, sigs, errs = _signals_for(lib, idx, qrow)
+    errors = [{"clip": lib.rows[i]["path"], "status": "error", "error": lib.rows[i]["error"]}
+              for i in idx if lib.rows[i]["status"] != "ok"]
+    prune = bool(prune and top)
+    keeps, lb1, errs = _first_stage(lib, q, [i for i in idx if lib.rows[i]["status"] == "ok"], prune)
     errors += errs
-    qsig = {k: signals([qrow["bones"]], [qrow["joints"]], [qrow["parents"]], k, qlen)[0] for k in set(keeps.values())}
+    order = sorted(keeps, key=lambda i: (lb1[i], i))
     t1 = time.perf_counter()
-    order = list(sigs)
-    lb_mm = np.zeros(len(order))
-    if prune and top:
-        for k in set(keeps.values()):
-            sel = [t for t, i in enumerate(order) if keeps[i] == k]
-            lb = lower_bounds(qsig[k], [sigs[order[t]] for t in sel])
-            n_q = len(qsig[k])
-            lb_mm[sel] = [_distance_mm(max(v, 0.0), n_q, len(sigs[order[t]]), len(k)) for v, t in zip(lb, sel)]
-    t2 = time.perf_counter()
     hits: list[dict[str, Any]] = []
-    kth = np.inf
-    for t in np.argsort(lb_mm, kind="stable"):
-        if top and len(hits) >= top and lb_mm[t] > kth + MARGIN_MM:
+    kth, n_read, t_dtw = np.inf, 0, 0.0
+    pos = 0
+    while pos < len(order):
+        if prune and len(hits) >= top and lb1[order[pos]] > kth + MARGIN_MM:  # type: ignore[operator]
             break  # every later bound is larger still
-        i = order[t]
-        q = qsig[keeps[i]]
-        try:
-            cost = _dtw(q, sigs[i], window)
-        except Exception as exc:  # noqa: BLE001 - as style_distance: the pair is an error entry
-            from motionviewer.batch import _error_text
-
-            errors.append({"clip": lib.rows[i]["path"], "status": "error", "error": _error_text(exc)})
-            continue
-        hits.append(_hit(lib, i, cost, len(q), sigs[i], keeps[i]))
-        if top and len(hits) >= top:
-            kth = sorted(h["distance_mm"] for h in hits)[top - 1]
-    t3 = time.perf_counter()
+        block = [i for i in order[pos:pos + BLOCK] if not (prune and lb1[i] > kth + MARGIN_MM)]
+        pos += BLOCK
+        n_read += len(block)
+        sigs = _block_signals(lib, block, keeps, q.lengths)
+        for i in block:
+            keep = keeps[i]
+            qs = q.signal(keep)
+            try:
+                sig = sigs[i]
+                if isinstance(sig, BaseException):
+                    raise sig
+                if prune and len(hits) >= top:
+                    lb2 = _distance_mm(float(lower_bounds(qs, [sig])[0]), len(qs), len(sig), len(keep))
+                    if lb2 > kth + MARGIN_MM:
+                        continue
+                t = time.perf_counter()
+                cost = _dtw(qs, sig, window)
+                t_dtw += time.perf_counter() - t
+            except Exception as exc:  # noqa: BLE001 - as style_distance: the pair is an error entry
+                errors.append(_error(lib, i, exc))
+                continue
+            hits.append({"clip": lib.rows[i]["path"], "status": "ok", "error": None,
+                         "distance_mm": round(_distance_mm(cost, len(qs), len(sig), len(keep)), 4),
+                         "dtw_cost": float(cost), "n_frames": len(sig), "n_joints": len(keep)})
+            if top and len(hits) >= top:
+                kth = sorted(h["distance_mm"] for h in hits)[top - 1]
+    t2 = time.perf_counter()
     hits.sort(key=lambda r: (r["distance_mm"], r["clip"]))
     for r, h in enumerate(hits, 1):
         h["rank"] = r
     errors.sort(key=lambda e: e["clip"])
-    stats = {"candidates": len(order), "dtw": len(hits), "pruned": round(1 - len(hits) / len(order), 4) if order else 0.0,
-             "ms": {"signals": round(1e3 * (t1 - t0), 2), "bounds": round(1e3 * (t2 - t1), 2),
-                    "dtw": round(1e3 * (t3 - t2), 2)}}
+    n = len(order)
+    stats = {"candidates": n, "read": n_read, "dtw": len(hits), "pruned": round(1 - len(hits) / n, 4) if n else 0.0,
+             "ms": {"query_and_bounds": round(1e3 * (t1 - t0), 2), "read_and_exact_bounds": round(1e3 * (t2 - t1 - t_dtw), 2),
+                    "dtw": round(1e3 * t_dtw, 2)}}
     return (hits[:top] if top else hits), errors, stats
 
 
@@ -677,7 +1013,7 @@ def search(lib: Library, query: str, *, top: int | None = 5, window: int | None 
 def all_pairs_chunk(chunk: Sequence[str], library: str, window: int | None = None) -> list[dict[str, Any]]:
     """Rows ``(a, b, distance_mm, ...)`` for every clip ``a`` of ``chunk`` against every other clip of
     the library (the unit of work sent to a worker; each worker reads the library once)."""
-    lib = _library_cached(library, _stamp(library))
+    lib = _library_cached(library, _stamp(os.path.join(library, "clips.parquet")))
     rows = []
     for a in chunk:
         try:
@@ -729,7 +1065,7 @@ def all_pairs(library: str | os.PathLike[str], out: str | os.PathLike[str], *, w
     per_a: dict[str, int] = {}
     for a, _ in done:
         per_a[a] = per_a.get(a, 0) + 1
-    todo = [a for a in clips if per_a.get(a, 0) < len(lib.rows) - 1]
+    todo = [a for a in clips if per_a.get(a, 0) < len(clips) - 1]
     t0 = time.perf_counter()
     try:
         with tqdm(total=len(todo), unit="clip", disable=not progress, dynamic_ncols=True) as bar:

@@ -1,6 +1,6 @@
 """``motionviewer index CLIPS... --out LIB``: prepare a collection once for fast style search.
 
-The library is one Parquet file (format in docs/scale.md, code in :mod:`motionviewer.index`);
+The library is a folder of two Parquet files (format in docs/scale.md, code in :mod:`motionviewer.index`);
 ``motionviewer similar QUERY --index LIB`` searches it with the distances of ``similar QUERY
 CLIPS...`` and ``similar --index LIB --all --out map.parquet`` tabulates every pair. This module
 also holds those two ``similar`` modes (:func:`run_similar`), so that similar.py only dispatches.
@@ -24,12 +24,13 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         "index", help="prepare clips once into a style-search library (Parquet)",
         description="Read each of CLIPS (files, folders, globs, names or collections) once, prepare it as `similar` "
                     "does (canonical joints at 30 fps, as unit bone directions so that any query can retarget it to "
-                    "its own bones) and store it in the Parquet library LIB with its source's size and modification "
+                    "its own bones) and store it in the library LIB (a folder of two Parquet files) with its source's size and modification "
                     "time. Incremental: a re-run prepares only new or changed clips and drops files that vanished; "
                     "resumable after an interrupt; a bad clip is a row with its error. Search it with "
                     "`motionviewer similar QUERY --index LIB`.")
     p.add_argument("clips", nargs="+", metavar="CLIPS", help="the collection to index")
-    p.add_argument("--out", "-o", required=True, metavar="LIB", help="the library file (.parquet)")
+    p.add_argument("--out", "-o", required=True, metavar="LIB",
+                   help="the library folder (clips.parquet and bones.parquet; made if missing)")
     p.add_argument("--mapping", metavar="TOML", help="user joint mapping file for every clip")
     p.add_argument("--json", action="store_true", help="print the run's summary as JSON")
     add_execution_options(p)
@@ -43,8 +44,6 @@ def run(args: argparse.Namespace) -> int:
 
     if args.jobs < 1:
         raise MotionViewerError(f"--jobs must be >= 1, got {args.jobs}")
-    if not str(args.out).lower().endswith(".parquet"):
-        raise MotionViewerError(f"{args.out}: the index is a Parquet file and must end in .parquet")
     summary = index.build_index(batch.expand_clips(args.clips), args.out, user_mapping=load_user_mapping(args),
                                 jobs=args.jobs, scheduler=args.scheduler, progress=args.progress)
     for p in summary["dropped"]:
