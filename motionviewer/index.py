@@ -293,22 +293,31 @@ class Library:
         """Positions of the clips that were read."""
         return [i for i, r in enumerate(self.rows) if r["status"] == "ok"]
 
-    def bones(self, idx: Sequence[int]) -> list[npt.NDArray[np.float64]]:
+    def bones(self, idx: Sequence[int], keep: bool = True) -> list[npt.NDArray[np.float64]]:
         """The bone directions of clips ``idx`` (each (n_frames, n_joints, 3)): one row group each,
-        read once and kept."""
+        read once and kept (``keep=False``: not kept, for one pass over a whole library)."""
+        if not keep:
+            need = sorted({int(i) for i in idx if i not in self._bones})
+            got = dict(zip(need, self._read(need)))
+            return [self._bones[int(i)] if int(i) in self._bones else got[int(i)] for i in idx]
         need = sorted({int(i) for i in idx if i not in self._bones})
+        self._bones.update(zip(need, self._read(need)))
+        return [self._bones[int(i)] for i in idx]
+
+    def _read(self, need: Sequence[int]) -> list[npt.NDArray[np.float64]]:
+        out = []
         if need:
             if self._file is None:
                 import pyarrow.parquet as pq
 
                 self._file = pq.ParquetFile(os.path.join(self.path, "bones.parquet"), memory_map=True)
-            col = self._file.read_row_groups(need, columns=["bones"]).column("bones").combine_chunks()
+            col = self._file.read_row_groups(list(need), columns=["bones"]).column("bones").combine_chunks()
             flat = col.values.to_numpy(zero_copy_only=False)
             off = col.offsets.to_numpy()
             for k, i in enumerate(need):
                 r = self.rows[i]
-                self._bones[i] = flat[off[k]:off[k + 1]].reshape(r["n_frames"], len(r["joints"]), 3)
-        return [self._bones[int(i)] for i in idx]
+                out.append(flat[off[k]:off[k + 1]].reshape(r["n_frames"], len(r["joints"]), 3))
+        return out
 
     def stat(self, name: str, idx: Sequence[int], n_joints: int) -> npt.NDArray[np.float64]:
         """Statistic ``name`` of clips ``idx`` (all of ``n_joints`` joints), shape (len(idx), n_joints)."""
@@ -442,6 +451,8 @@ def _write_library(path: str, rows: Sequence[Mapping[str, Any]], meta: Mapping[s
         # slows the read): a query reads the few clips its bounds leave
         with pq.ParquetWriter(tmp, schema, compression="none", write_statistics=False) as w:
             for r in rows:
+                if callable(r.get("bones")):
+                    r = dict(r, bones=r["bones"]())
                 w.write_table(_bones_table([r]).replace_schema_metadata(schema.metadata))
     with atomic_path(os.path.join(path, "clips.parquet")) as tmp:
         pq.write_table(_clips_table(rows, meta), tmp)
@@ -502,9 +513,13 @@ def _old_rows(out: str, meta: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
         row = dict(r, joints=list(r["joints"]), parents=list(r["parents"]), lengths=list(r["lengths"]))
         row.update({s: list(lib.stat(s, [i], len(r["joints"]))[0]) if i in is_ok else None for s in STATS})
         old[r["path"]] = row
-    for i, b in zip(ok, lib.bones(ok)):
-        old[lib.rows[i]["path"]]["bones"] = b
+    for i in ok:  # frames read only if the library is written again, one clip at a time
+        old[lib.rows[i]["path"]]["bones"] = functools.partial(_one_bones, lib, i)
     return old
+
+
+def _one_bones(lib: Library, i: int) -> npt.NDArray[np.float64]:
+    return lib.bones([i], keep=False)[0]
 
 
 def build_index(clips: Sequence[str], out: str | os.PathLike[str], *, user_mapping: dict[str, str] | None = None,
@@ -570,7 +585,8 @@ def build_index(clips: Sequence[str], out: str | os.PathLike[str], *, user_mappi
                 bar.update(len(result))
     finally:
         rows = [keep[p] for p in sorted(keep)]
-        _write_library(out, rows, meta)
+        if todo or dropped or resumed or not old:  # nothing new: the library stays as it is, unwritten
+            _write_library(out, rows, meta)
         shutil.rmtree(parts, ignore_errors=True)
     dt = time.perf_counter() - t0
     return {"n_clips": len(rows), "added": len(todo), "kept": len(rows) - len(todo) - len(resumed),
@@ -662,17 +678,24 @@ def signals(bones: Sequence[npt.NDArray[np.float64]], joints: Sequence[Sequence[
     """
     L = np.array([lengths[n] for n in keep])
     li, ri = keep.index("l_hip"), keep.index("r_hip")  # split_root needs both (a ValueError like its own)
-    poses = []
-    for V, names, par in zip(bones, joints, parents):
-        idx, p = _layout(names, par, keep)
-        poses.append(_root_relative(_joint_major(V[:, list(idx)]), p, L))
-    out = []
-    for pos, h in zip(poses, _headings([pos[[li, ri]] for pos in poses])):
+    # clips of one layout (nearly all of a library) are rebuilt laid end to end: a few numpy calls
+    # per joint for a whole block instead of per clip
+    groups: dict[tuple, list[int]] = {}
+    for k, (names, par) in enumerate(zip(joints, parents)):
+        groups.setdefault(_layout(names, par, keep), []).append(k)
+    out: list[npt.NDArray[np.float64]] = [np.empty(0)] * len(bones)
+    for (idx, p), members in groups.items():
+        pos = _root_relative(_joint_major(np.concatenate([bones[k][:, list(idx)] for k in members])), p, L)
+        sizes = [len(bones[k]) for k in members]
+        cuts = np.cumsum(sizes)[:-1]
+        h = np.concatenate(_headings(np.split(pos[[li, ri]], cuts, axis=2)))
         c, s = np.cos(h), -np.sin(h)
         x = pos[:, 0].copy()
         pos[:, 0] = c * x + s * pos[:, 2]
         pos[:, 2] = c * pos[:, 2] - s * x
-        out.append(np.ascontiguousarray(pos.transpose(2, 0, 1)).reshape(pos.shape[2], -1))
+        flat = np.ascontiguousarray(pos.transpose(2, 0, 1)).reshape(pos.shape[2], -1)
+        for k, sig in zip(members, np.split(flat, cuts)):
+            out[k] = sig
     return out
 
 
@@ -802,13 +825,16 @@ def coarse_bounds(lib: Library, idx: Sequence[int], keep: Sequence[str], query: 
     return _safe(ends + _rows_to_boxes(inner if inner is not None else query[1:-1], box_lo, box_hi))
 
 
-def lower_bounds(query: npt.NDArray[np.float64], cands: Sequence[npt.NDArray[np.float64]]) -> np.ndarray:
+def lower_bounds(query: npt.NDArray[np.float64], cands: Sequence[npt.NDArray[np.float64]],
+                 inner: _Sorted | None = None) -> np.ndarray:
     """Exact lower bounds of the DTW cost ``similar`` computes, one per candidate signal.
 
     Parameters
     ----------
     query : ndarray, shape (n, D)
     cands : sequence of ndarray, each shape (m_c, D)
+    inner : optional
+        ``_Sorted(query[1:-1])``, when the caller keeps it for several calls.
 
     Returns
     -------
@@ -826,12 +852,15 @@ def lower_bounds(query: npt.NDArray[np.float64], cands: Sequence[npt.NDArray[np.
     first = np.array([np.sum((q[0] - c[0]) ** 2) for c in cands])
     last = np.array([np.sum((q[-1] - c[-1]) ** 2) for c in cands])
     ends = first + last
-    inner = q[1:-1]
-    # few candidates a call (the exact stage runs on the ones the coarse bound leaves): directly
-    rows = ends + (np.array([_box_sq(inner, a, b).sum() for a, b in zip(lo, hi)]) if len(cands) < 8
-                   else _rows_to_boxes(inner, lo, hi))
+    rows = ends + _rows_to_boxes(inner if inner is not None else q[1:-1], lo, hi)
     qlo, qhi = q.min(0), q.max(0)
-    cols = ends + np.array([_box_sq(c[1:-1], qlo, qhi).sum() for c in cands])
+    allc = np.concatenate(cands)
+    per_frame = _box_sq(allc, qlo, qhi)
+    sizes = np.array([len(c) for c in cands])
+    starts = np.concatenate([[0], np.cumsum(sizes)[:-1]])
+    # every column but the first and last (whose cells the end terms count), summed per candidate
+    cols = ends + np.add.reduceat(per_frame, starts) - per_frame[starts] - np.where(
+        sizes > 1, per_frame[starts + sizes - 1], 0.0)
     return _safe(np.maximum(rows, cols))
 
 
@@ -871,6 +900,13 @@ class _Query:
         self.row = row
         self.lengths = dict(zip(row["joints"], (float(x) for x in row["lengths"])))
         self._sig: dict[tuple[str, ...], npt.NDArray[np.float64]] = {}
+        self._inner: dict[tuple[str, ...], _Sorted] = {}
+
+    def inner(self, keep: tuple[str, ...]) -> _Sorted:
+        """The query's frames but the first and last, sorted per dimension (for the row bounds)."""
+        if keep not in self._inner:
+            self._inner[keep] = _Sorted(self.signal(keep)[1:-1])
+        return self._inner[keep]
 
     def signal(self, keep: tuple[str, ...]) -> npt.NDArray[np.float64]:
         if keep not in self._sig:
@@ -893,7 +929,7 @@ def _first_stage(lib: Library, q: _Query, idx: Sequence[int], prune: bool) -> tu
         try:
             qs = q.signal(keep)
             if prune:
-                cost = coarse_bounds(lib, members, keep, qs, q.lengths, _Sorted(qs[1:-1]))
+                cost = coarse_bounds(lib, members, keep, qs, q.lengths, q.inner(keep))
                 m = np.array([lib.rows[i]["n_frames"] for i in members])
                 lb[members] = 1000.0 * np.sqrt(cost / ((len(qs) + m) * len(keep)))
         except Exception as exc:  # noqa: BLE001 - as style_distance: a pair that cannot be made is an error entry
@@ -924,6 +960,21 @@ def _block_signals(lib: Library, block: Sequence[int], keeps: Mapping[int, tuple
                 except Exception as exc:  # noqa: BLE001 - the pair is an error entry, as in style_distance
                     got.append(exc)
         out.update(zip(members, got))
+    return out
+
+
+def _exact_bounds(q: _Query, block: Sequence[int], keeps: Mapping[int, tuple[str, ...]],
+                  sigs: Mapping[int, Any]) -> dict[int, float]:
+    """:func:`lower_bounds` of a block's signals in mm (0 for a signal that could not be made)."""
+    out = dict.fromkeys(block, 0.0)
+    by_keep: dict[tuple[str, ...], list[int]] = {}
+    for i in block:
+        if not isinstance(sigs[i], BaseException):
+            by_keep.setdefault(keeps[i], []).append(i)
+    for keep, members in by_keep.items():
+        qs = q.signal(keep)
+        lb = lower_bounds(qs, [sigs[i] for i in members], q.inner(keep))
+        out.update((i, _distance_mm(float(v), len(qs), len(sigs[i]), len(keep))) for i, v in zip(members, lb))
     return out
 
 
@@ -975,17 +1026,16 @@ def search(lib: Library, query: str, *, top: int | None = 5, window: int | None 
         pos += BLOCK
         n_read += len(block)
         sigs = _block_signals(lib, block, keeps, q.lengths)
-        for i in block:
+        lb2 = _exact_bounds(q, block, keeps, sigs) if prune else dict.fromkeys(block, 0.0)
+        for i in sorted(block, key=lambda i: (lb2[i], i)):
             keep = keeps[i]
             qs = q.signal(keep)
             try:
                 sig = sigs[i]
                 if isinstance(sig, BaseException):
                     raise sig
-                if prune and len(hits) >= top:
-                    lb2 = _distance_mm(float(lower_bounds(qs, [sig])[0]), len(qs), len(sig), len(keep))
-                    if lb2 > kth + MARGIN_MM:
-                        continue
+                if prune and len(hits) >= top and lb2[i] > kth + MARGIN_MM:
+                    continue
                 t = time.perf_counter()
                 cost = _dtw(qs, sig, window)
                 t_dtw += time.perf_counter() - t
