@@ -284,7 +284,7 @@ class Library:
 
     path: str
     rows: list[dict[str, Any]]
-    stats: dict[str, npt.NDArray[np.float64]]
+    stats: dict[str, np.ndarray]
     meta: dict[str, Any]
     _bones: dict[int, npt.NDArray[np.float64]] = field(default_factory=dict, repr=False)
     _file: Any = field(default=None, repr=False)
@@ -949,6 +949,7 @@ def _block_signals(lib: Library, block: Sequence[int], keeps: Mapping[int, tuple
         by_keep.setdefault(keeps[i], []).append(i)
     out: dict[int, Any] = {}
     for keep, members in by_keep.items():
+        got: list[Any]
         try:
             got = signals([bones[i] for i in members], [lib.rows[i]["joints"] for i in members],
                           [lib.rows[i]["parents"] for i in members], keep, lengths)
@@ -1012,6 +1013,7 @@ def search(lib: Library, query: str, *, top: int | None = 5, window: int | None 
     errors = [{"clip": lib.rows[i]["path"], "status": "error", "error": lib.rows[i]["error"]}
               for i in idx if lib.rows[i]["status"] != "ok"]
     prune = bool(prune and top)
+    need = top or 0
     keeps, lb1, errs = _first_stage(lib, q, [i for i in idx if lib.rows[i]["status"] == "ok"], prune)
     errors += errs
     order = sorted(keeps, key=lambda i: (lb1[i], i))
@@ -1020,7 +1022,7 @@ def search(lib: Library, query: str, *, top: int | None = 5, window: int | None 
     kth, n_read, t_dtw = np.inf, 0, 0.0
     pos = 0
     while pos < len(order):
-        if prune and len(hits) >= top and lb1[order[pos]] > kth + MARGIN_MM:  # type: ignore[operator]
+        if prune and len(hits) >= need and lb1[order[pos]] > kth + MARGIN_MM:
             break  # every later bound is larger still
         block = [i for i in order[pos:pos + BLOCK] if not (prune and lb1[i] > kth + MARGIN_MM)]
         pos += BLOCK
@@ -1034,7 +1036,7 @@ def search(lib: Library, query: str, *, top: int | None = 5, window: int | None 
                 sig = sigs[i]
                 if isinstance(sig, BaseException):
                     raise sig
-                if prune and len(hits) >= top and lb2[i] > kth + MARGIN_MM:
+                if prune and len(hits) >= need and lb2[i] > kth + MARGIN_MM:
                     continue
                 t = time.perf_counter()
                 cost = _dtw(qs, sig, window)
@@ -1045,8 +1047,8 @@ def search(lib: Library, query: str, *, top: int | None = 5, window: int | None 
             hits.append({"clip": lib.rows[i]["path"], "status": "ok", "error": None,
                          "distance_mm": round(_distance_mm(cost, len(qs), len(sig), len(keep)), 4),
                          "dtw_cost": float(cost), "n_frames": len(sig), "n_joints": len(keep)})
-            if top and len(hits) >= top:
-                kth = sorted(h["distance_mm"] for h in hits)[top - 1]
+            if need and len(hits) >= need:
+                kth = sorted(h["distance_mm"] for h in hits)[need - 1]
     t2 = time.perf_counter()
     hits.sort(key=lambda r: (r["distance_mm"], r["clip"]))
     for r, h in enumerate(hits, 1):

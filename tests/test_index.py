@@ -243,6 +243,29 @@ def test_library_reads_back_without_motionviewer(lib_path, clips):
     assert json.loads(pq.read_schema(os.path.join(lib_path, "clips.parquet")).metadata[b"motionviewer"])["fps"] == 30.0
 
 
+def test_docs_read_back_example_runs(lib_path, tmp_path, monkeypatch):
+    """docs/scale.md's read-back, verbatim: plain pyarrow and numpy."""
+    import re
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[1] / "docs" / "scale.md").read_text(encoding="utf-8")
+    code = re.search(r"Read back without motionviewer:\n\n```python\n(.*?)```", text, re.S).group(1)
+    shutil.copytree(lib_path, tmp_path / "walks.mvindex")
+    monkeypatch.chdir(tmp_path)
+    ns: dict = {}
+    exec(compile(code, "docs/scale.md", "exec"), ns)
+    row, pos = ns["row"], ns["pos"]
+    assert ns["meta"]["format"] == index.FORMAT
+    # a Bandai walk is at 30 fps: the rebuilt positions are the clip retargeted to its own median
+    # bone lengths (the canonical skeleton merges joints, so its bones are not rigid), less the
+    # root's ground point
+    from motionviewer.core.preprocess import retarget
+
+    m = batch._canonical_cached(row["path"], None)
+    P = retarget(m, np.asarray(row["lengths"])).positions
+    np.testing.assert_allclose(pos, P - P[:, :1] * np.array([1.0, 0.0, 1.0]), atol=1e-12)
+
+
 def test_all_pairs_on_a_local_dask_cluster(lib_path, tmp_path):
     pytest.importorskip("dask.distributed")
     pytest.importorskip("matplotlib")
