@@ -320,7 +320,7 @@ def test_cli_index_and_similar(tmp_path, capsys, clips, lib_path):
     small = tmp_path / "small.mvindex"
     assert main(["index", *clips[:2], "--out", str(small), "--no-progress"]) == 0
     assert "2 clips (2 prepared" in capsys.readouterr().out
-    assert main(["index", *clips[:3], "--out", str(small), "--no-progress", "--json"]) == 0
+    assert main(["index", *clips[:3], "--out", str(small), "--no-progress", "--json", "--jobs", "2"]) == 0
     assert json.loads(capsys.readouterr().out)["added"] == 1
 
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 import json
 import shlex
 import sys
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from motionviewer.commands.batch import add_execution_options
 
@@ -102,12 +102,19 @@ def run_similar(args: argparse.Namespace) -> int:
     query = queries[0]
     hits, errors, stats = index.search(index.read_library(args.index), query, top=args.top or None,
                                        window=args.dtw_window)
+    return print_hits(query, hits, errors, args.json, {"search": stats},
+                      f" (of {stats['candidates']} indexed clips; {stats['dtw']} full DTWs)")
+
+
+def print_hits(query: str, hits: list[dict[str, Any]], errors: list[dict[str, Any]], as_json: bool,
+               extra: dict[str, Any] | None = None, note: str = "") -> int:
+    """``similar``'s report (both searches): a ``view`` line per hit, as text or JSON (with ``extra``)."""
     for h in hits:
         h["view"] = shlex.join(["motionviewer", "view", query, h["clip"]])
-    if args.json:
-        print(json.dumps({"query": query, "hits": hits, "errors": errors, "search": stats}, indent=2))
+    if as_json:
+        print(json.dumps({"query": query, "hits": hits, "errors": errors, **(extra or {})}, indent=2))
         return 0
-    print(f"nearest in style to {query} (of {stats['candidates']} indexed clips; {stats['dtw']} full DTWs):")
+    print(f"nearest in style to {query}{note}:")
     for h in hits:
         print(f"  {h['rank']:>3}. {h['distance_mm']:9.2f} mm  {h['clip']}  ({h['n_frames']} frames)")
         print(f"       {h['view']}")

@@ -11,12 +11,10 @@ size out of it.
 
 from __future__ import annotations
 
-import json
-import shlex
 from typing import TYPE_CHECKING
 
 from motionviewer.commands.batch import add_execution_options, check_execution
-from motionviewer.commands.index import add_similar_options
+from motionviewer.commands.index import add_similar_options, print_hits
 
 if TYPE_CHECKING:  # for annotations only (imported where used, to keep start-up short)
     import argparse
@@ -66,15 +64,4 @@ def run(args: argparse.Namespace) -> int:
     hits, errors = batch.rank_similar(query, batch.expand_clips(args.clips), top=args.top or None,
                                       user_mapping=load_user_mapping(args), window=args.dtw_window,
                                       jobs=args.jobs, scheduler=args.scheduler, progress=args.progress)
-    for h in hits:
-        h["view"] = shlex.join(["motionviewer", "view", query, h["clip"]])
-    if args.json:
-        print(json.dumps({"query": query, "hits": hits, "errors": errors}, indent=2))
-        return 0
-    print(f"nearest in style to {query}:")
-    for h in hits:
-        print(f"  {h['rank']:>3}. {h['distance_mm']:9.2f} mm  {h['clip']}  ({h['n_frames']} frames)")
-        print(f"       {h['view']}")
-    for e in errors:
-        print(f"  skipped {e['clip']}: {e['error']}")
-    return 0
+    return print_hits(query, hits, errors, args.json)
