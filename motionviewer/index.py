@@ -57,6 +57,7 @@ from __future__ import annotations
 
 import datetime as _dt
 import functools
+import heapq
 import json
 import logging
 import os
@@ -383,12 +384,22 @@ def _read_clips(path: str) -> tuple[list[dict[str, Any]], dict[str, np.ndarray],
     layouts: dict[str | None, tuple[str, ...]] = {}
     par, poff = _flat_lists(table.column("parents"), np.int64)
     lens, loff = _flat_lists(table.column("lengths"), np.float64)
+    trees: dict[bytes, tuple[int, ...]] = {}
     for i, (r, j) in enumerate(zip(rows, joined)):
         r["joints"] = layouts.setdefault(j, tuple(j.split(",")) if j else ())
-        r["parents"] = tuple(int(p) for p in par[poff[i]:poff[i + 1]])
+        p = par[poff[i]:poff[i + 1]]
+        r["parents"] = trees.setdefault(p.tobytes(), tuple(int(x) for x in p))
         r["lengths"] = lens[loff[i]:loff[i + 1]]
     stats = {s: _flat_lists(table.column(s), np.float64)[0] for s in STATS}
     stats["offsets"] = _flat_lists(table.column(STATS[0]), np.float64)[1]
+    # the lengths by the same offsets as the statistics (one value per joint, 0-padded error rows)
+    if np.array_equal(loff, stats["offsets"]):
+        stats["lengths"] = lens
+    else:
+        stats["lengths"] = np.zeros(len(stats[STATS[0]]))
+    for i in range(len(rows) if stats["lengths"] is not lens else 0):
+        n = min(loff[i + 1] - loff[i], stats["offsets"][i + 1] - stats["offsets"][i])
+        stats["lengths"][stats["offsets"][i]:stats["offsets"][i] + n] = lens[loff[i]:loff[i] + n]
     return rows, stats, meta
 
 
@@ -758,10 +769,11 @@ def _heading_slack(lib: Library, idx: Sequence[int], par: Sequence[int], keep: S
     if par[li] < 0 or par[ri] < 0 or par[par[li]] >= 0 or par[par[ri]] >= 0:
         return np.full(len(idx), np.pi)
     lam_q = lengths["l_hip"] / lengths["r_hip"] if lengths["r_hip"] > 0 else np.inf
-    t = np.array([abs(lam_q - lib.rows[i]["hip_ratio"]) * lib.rows[i]["kappa"] for i in idx])
+    rows = [lib.rows[i] for i in idx]
+    t = np.abs(lam_q - np.array([r["hip_ratio"] for r in rows])) * np.array([r["kappa"] for r in rows])
     with np.errstate(invalid="ignore"):
         E = np.where(t < 1.0, np.arcsin(np.minimum(t, 1.0)), np.pi)
-    steps = np.array([lib.rows[i]["max_step"] for i in idx])
+    steps = np.array([r["max_step"] for r in rows])
     return np.where(np.isfinite(E) & (steps + 2 * E < np.pi), E, np.pi)
 
 
@@ -802,7 +814,7 @@ def coarse_bounds(lib: Library, idx: Sequence[int], keep: Sequence[str], query: 
             A[j, b] = 1.0
             b = par[b]
     st = {s: lib.stat(s, idx, J)[:, list(cols)] for s in STATS}
-    own = np.array([lib.rows[i]["lengths"][list(cols)] for i in idx])
+    own = lib.stat("lengths", idx, J)[:, list(cols)]
     dL = np.array([lengths[n] for n in keep])[None, :] - own
     dL[:, [k for k in range(K) if par[k] < 0]] = 0.0
     up, dn = np.maximum(dL, 0.0), np.minimum(dL, 0.0)
@@ -1020,6 +1032,7 @@ def search(lib: Library, query: str, *, top: int | None = 5, window: int | None 
     t1 = time.perf_counter()
     hits: list[dict[str, Any]] = []
     kth, n_read, t_dtw = np.inf, 0, 0.0
+    best: list[float] = []
     pos = 0
     while pos < len(order):
         if prune and len(hits) >= need and lb1[order[pos]] > kth + MARGIN_MM:
@@ -1047,8 +1060,12 @@ def search(lib: Library, query: str, *, top: int | None = 5, window: int | None 
             hits.append({"clip": lib.rows[i]["path"], "status": "ok", "error": None,
                          "distance_mm": round(_distance_mm(cost, len(qs), len(sig), len(keep)), 4),
                          "dtw_cost": float(cost), "n_frames": len(sig), "n_joints": len(keep)})
-            if need and len(hits) >= need:
-                kth = sorted(h["distance_mm"] for h in hits)[need - 1]
+            if need:  # the need-th best so far: a max-heap of the need smallest distances
+                heapq.heappush(best, -hits[-1]["distance_mm"])
+                if len(best) > need:
+                    heapq.heappop(best)
+                if len(best) == need:
+                    kth = -best[0]
     t2 = time.perf_counter()
     hits.sort(key=lambda r: (r["distance_mm"], r["clip"]))
     for r, h in enumerate(hits, 1):
