@@ -470,14 +470,13 @@ def _write_library(path: str, rows: Sequence[Mapping[str, Any]], meta: Mapping[s
 
 
 def _write_part(path: str, rows: Sequence[Mapping[str, Any]]) -> None:
-    import pyarrow as pa
+    """A journal part: the rows of one finished chunk, frames and all, in one Parquet file."""
     import pyarrow.parquet as pq
 
     from motionviewer.core.io.atomic import atomic_path
 
     with atomic_path(path) as tmp:
-        pq.write_table(pa.Table.from_batches(
-            _clips_table(rows, None).append_column("bones", _bones_table(rows).column("bones")).to_batches()), tmp)
+        pq.write_table(_clips_table(rows, None).append_column("bones", _bones_table(rows).column("bones")), tmp)
 
 
 # -- building ----------------------------------------------------------------------------------

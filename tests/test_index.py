@@ -324,6 +324,20 @@ def test_cli_index_and_similar(tmp_path, capsys, clips, lib_path):
     assert json.loads(capsys.readouterr().out)["added"] == 1
 
 
+def test_cli_all_pairs_and_map(tmp_path, capsys, demo_lib):
+    pytest.importorskip("matplotlib")
+    out, png = tmp_path / "map.parquet", tmp_path / "map.png"
+    assert main(["similar", "--index", demo_lib, "--all", "--out", str(out), "--plot", str(png), "--no-progress",
+                 "--json"]) == 0
+    s = json.loads(capsys.readouterr().out)
+    assert (s["n_pairs"], s["n_clips"], s["plot"], s["labels"]) == (2, 2, str(png), 2) and png.stat().st_size > 5000
+    import pyarrow.parquet as pq
+
+    rows = pq.read_table(out).to_pylist()
+    assert {(r["a"], r["b"]) for r in rows} == {("demo:neutral", "demo:old"), ("demo:old", "demo:neutral")}
+    assert all(r["distance_mm"] > 0 for r in rows)
+
+
 @pytest.mark.parametrize("argv, message", [
     (["similar", "demo:neutral", "--index", "{missing}"], "no style index there"),
     (["similar", "demo:neutral", "demo:old", "--index", "{lib}"], "not both"),
