@@ -7,9 +7,9 @@ candidates the lower bounds prune, and the exhaustive search in the same run.
 2. Libraries of 2, 10, 100, 1,000 and 10,000 entries made of copies of those rows with jittered
    timing (each copy the clip's bone directions time-warped by a random speed of 0.85-1.15 and a
    slow sinusoidal wobble of up to 3 frames, so every copy is a different DTW problem); for each,
-   the whole-process ``similar QUERY --index LIB --top 5`` time (median of ``--runs``), its extra
-   cost over the 2-entry library (the done-when: at most 0.5 s at 1,000+ entries), the share
-   pruned, and, in this process, the exhaustive DTW over the same library (``prune=False``) with
+   the whole-process ``similar QUERY --index LIB --top 5`` time and its extra cost over the
+   2-entry library, in turns with it (``--runs`` rounds, medians; the done-when: at most 0.5 s at
+   1,000+ entries), the share pruned, and, in this process, the exhaustive DTW over the same library (``prune=False``) with
    the check that the hits and distances are the same.
 
 The machine has 2 cores shared with other work: read the differences and ratios of the same run.
@@ -87,7 +87,7 @@ def median_cli(runs: int, *args: str) -> tuple[float, str]:
 def main() -> None:
     p = argparse.ArgumentParser()
     p.add_argument("--sizes", default="2,10,100,1000,10000")
-    p.add_argument("--runs", type=int, default=3, help="whole-process queries per size (median)")
+    p.add_argument("--runs", type=int, default=6, help="rounds of whole-process queries per size, in turns with the smallest")
     p.add_argument("--query", default="bandai-walks/dataset-1_walk_normal_001.bvh")
     p.add_argument("--exhaustive-max", type=int, default=1000,
                    help="largest library the in-process exhaustive DTW runs on (it is linear in the size)")
@@ -115,16 +115,28 @@ def main() -> None:
 
     lib = index.read_library(real)
     print(f"\nquery time against library size (jittered copies of the {len(lib.ok())} walks; whole process, "
-          f"median of {args.runs}; top 5)")
+          f"medians of {args.runs} rounds; top 5)")
     print(f"  {'entries':>8} {'query s':>8} {'extra s':>8} {'pruned':>7} {'DTWs':>6} {'query+LB1 ms':>16} "
           f"{'read+LB2 ms':>10} {'DTW ms':>8} {'exhaustive s':>13} {'same':>5}")
-    base = None
-    for n in [int(x) for x in args.sizes.split(",")]:
+    sizes = [int(x) for x in args.sizes.split(",")]
+    base_path = os.path.join(tmp, f"lib{sizes[0]}.mvindex")
+    synthetic(lib, sizes[0], base_path)
+    for n in sizes:
         path = os.path.join(tmp, f"lib{n}.mvindex")
-        synthetic(lib, n, path)
-        t_q, out = median_cli(args.runs, "similar", query, "--index", path, "--top", "5", "--json")
+        if n != sizes[0]:
+            synthetic(lib, n, path)
+        # in turns with the smallest library, so that the machine's drift (2 shared cores whose
+        # load moves by 2-4x within minutes) cancels out of the difference
+        pairs = []
+        for r in range(args.runs):
+            first, second = (path, base_path) if r % 2 else (base_path, path)
+            t1, o1 = cli("similar", query, "--index", first, "--top", "5", "--json")
+            t2, o2 = cli("similar", query, "--index", second, "--top", "5", "--json")
+            t_n, t_b, out = (t2, t1, o2) if first == base_path else (t1, t2, o1)
+            pairs.append((t_n, t_b))
+        t_q = float(np.median([a for a, _ in pairs]))
+        extra = float(np.median([a - b for a, b in pairs]))
         st = json.loads(out)["search"]
-        base = t_q if base is None else base
         ex_s, same_txt = float("nan"), "-"
         if n <= args.exhaustive_max:
             big = index.read_library(path)
@@ -134,10 +146,13 @@ def main() -> None:
             same_txt = str([(h["clip"], h["distance_mm"]) for h in ex] ==
                            [(h["clip"], h["distance_mm"]) for h in json.loads(out)["hits"]])
             del big
-        print(f"  {n:>8} {t_q:>8.3f} {t_q - base:>8.3f} {st['pruned']:>7.1%} {st['dtw']:>6} "
+        print(f"  {n:>8} {t_q:>8.3f} {extra:>8.3f} {st['pruned']:>7.1%} {st['dtw']:>6} "
               f"{st['ms']['query_and_bounds']:>16.1f} {st['ms']['read_and_exact_bounds']:>10.1f} {st['ms']['dtw']:>8.1f} {ex_s:>13.3f} {same_txt:>5}")
-        shutil.rmtree(path)
-    print(f"\n(the first size is the baseline of 'extra'; files in {tmp})")
+        if n != sizes[0]:
+            shutil.rmtree(path)
+    shutil.rmtree(tmp)
+    print(f"\n(extra: the median over the rounds of this size's query time less the {sizes[0]}-entry library's, "
+          "run in turns; the in-process figures are the last round's)")
 
 
 if __name__ == "__main__":

@@ -289,6 +289,14 @@ def test_all_pairs_on_a_local_dask_cluster(lib_path, tmp_path):
     names, D = index.distance_matrix(rows)
     X = index.classical_mds(D)
     assert X.shape == (n, 2) and np.allclose(D, D.T)
+    # the index itself built on the cluster: the same rows as in this process
+    few = [lib.rows[i]["path"] for i in lib.ok()[:3]]
+    there = tmp_path / "dask.mvindex"
+    assert index.build_index(few, there, scheduler="local", jobs=1, progress=False)["added"] == 3
+    built = index.read_library(there)
+    for i, r in enumerate(built.rows):
+        k = next(j for j, x in enumerate(lib.rows) if x["path"] == r["path"])
+        np.testing.assert_array_equal(built.bones([i])[0], lib.bones([k])[0])
 
 
 def test_classical_mds_recovers_points():
