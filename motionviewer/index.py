@@ -48,6 +48,9 @@ horizontal distance ``r`` from the root's vertical (a map that shrinks every dis
 it is a lower bound, and that the heading does not change), and the box of ``(y, r)`` at the
 query's lengths is bounded from the clip's own box and the range of each bone's direction
 (heights are linear in the lengths; ``r`` moves by at most ``sum |dL_b| * max |horizontal u_b|``).
+A candidate left by both is bounded last by a DTW of both signals projected on the query's 12
+principal axes (any orthonormal projection shrinks every cell's cost; a quarter of the full DTW's
+time), which is what separates a query's near copies, whose boxes are the query's own.
 Candidates are taken in order of the bounds and the search stops when the next bound exceeds the
 ``top``-th best distance found (plus the 1e-4 mm of the rounding the ranking uses), so the hits
 are the exhaustive search's, ties included.
@@ -94,6 +97,10 @@ FPS = 30.0
 MARGIN_MM = 1e-4
 #: candidates read, rebuilt and bounded at once in the exact stage
 BLOCK = 32
+#: principal axes of the query for the last bound, a DTW of the projected signals: at 12 the
+#: kernel costs about 6 ns a cell against 23 for the 54-60 coordinates, and on the shared walks the
+#: projected cost is 87-96% of the full one for a query's near copies (4 axes: 48-93%)
+PROJECTED_DIMS = 12
 
 #: per-joint statistics in clips.parquet (one value per joint, in the row's joint order), at the
 #: clip's own bone lengths and heading: the range over frames of the joint's signal coordinates
@@ -912,12 +919,27 @@ class _Query:
         self.lengths = dict(zip(row["joints"], (float(x) for x in row["lengths"])))
         self._sig: dict[tuple[str, ...], npt.NDArray[np.float64]] = {}
         self._inner: dict[tuple[str, ...], _Sorted] = {}
+        self._proj: dict[tuple[str, ...], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
 
     def inner(self, keep: tuple[str, ...]) -> _Sorted:
         """The query's frames but the first and last, sorted per dimension (for the row bounds)."""
         if keep not in self._inner:
             self._inner[keep] = _Sorted(self.signal(keep)[1:-1])
         return self._inner[keep]
+
+    def projected(self, keep: tuple[str, ...]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The query's signal on its :data:`PROJECTED_DIMS` principal axes: (signal, mean, basis (D, k)).
+
+        Any orthonormal basis shrinks every frame-to-frame distance, so the DTW of the projected
+        signals (same steps and window) never exceeds the DTW; the query's own axes keep most of
+        what separates it from near copies of itself (on the shared walks 87-96% of the cost).
+        """
+        if keep not in self._proj:
+            qs = self.signal(keep)
+            mu = qs.mean(axis=0)
+            basis = np.linalg.svd(qs - mu, full_matrices=False)[2][:PROJECTED_DIMS].T
+            self._proj[keep] = (np.ascontiguousarray((qs - mu) @ basis), mu, np.ascontiguousarray(basis))
+        return self._proj[keep]
 
     def signal(self, keep: tuple[str, ...]) -> npt.NDArray[np.float64]:
         if keep not in self._sig:
@@ -1030,7 +1052,7 @@ def search(lib: Library, query: str, *, top: int | None = 5, window: int | None 
     order = sorted(keeps, key=lambda i: (lb1[i], i))
     t1 = time.perf_counter()
     hits: list[dict[str, Any]] = []
-    kth, n_read, t_dtw = np.inf, 0, 0.0
+    kth, n_read, t_dtw, n_projected = np.inf, 0, 0.0, 0
     best: list[float] = []
     pos = 0
     while pos < len(order):
@@ -1051,6 +1073,15 @@ def search(lib: Library, query: str, *, top: int | None = 5, window: int | None 
                 if prune and len(hits) >= need and lb2[i] > kth + MARGIN_MM:
                     continue
                 t = time.perf_counter()
+                if prune and len(hits) >= need and sig.shape[1] > PROJECTED_DIMS:
+                    # a DTW in the query's 12 principal axes: a quarter of the cost, and a lower bound
+                    qp, mu, basis = q.projected(keep)
+                    lb3 = _distance_mm(float(_safe(np.array([_dtw(qp, (sig - mu) @ basis, window)]))[0]),
+                                       len(qs), len(sig), len(keep))
+                    if lb3 > kth + MARGIN_MM:
+                        t_dtw += time.perf_counter() - t
+                        n_projected += 1
+                        continue
                 cost = _dtw(qs, sig, window)
                 t_dtw += time.perf_counter() - t
             except Exception as exc:  # noqa: BLE001 - as style_distance: the pair is an error entry
@@ -1071,9 +1102,9 @@ def search(lib: Library, query: str, *, top: int | None = 5, window: int | None 
         h["rank"] = r
     errors.sort(key=lambda e: e["clip"])
     n = len(order)
-    stats = {"candidates": n, "read": n_read, "dtw": len(hits), "pruned": round(1 - len(hits) / n, 4) if n else 0.0,
+    stats = {"candidates": n, "read": n_read, "projected": n_projected, "dtw": len(hits), "pruned": round(1 - len(hits) / n, 4) if n else 0.0,
              "ms": {"query_and_bounds": round(1e3 * (t1 - t0), 2), "read_and_exact_bounds": round(1e3 * (t2 - t1 - t_dtw), 2),
-                    "dtw": round(1e3 * t_dtw, 2)}}
+                    "dtw": round(1e3 * t_dtw, 2)}}  # the projected DTWs included
     return (hits[:top] if top else hits), errors, stats
 
 

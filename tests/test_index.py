@@ -110,10 +110,28 @@ def test_search_is_the_exhaustive_search(lib_path, clips):
 
 
 def test_bounds_prune_on_real_clips(lib_path, clips):
-    """The normal walk's nearest: the coarse bounds leave most of the CMU takes unread."""
+    """The normal walk's nearest: the bounds spare some DTWs, with the exhaustive search's hits."""
     lib = index.read_library(lib_path)
     hits, _, st = index.search(lib, clips[2], top=1)
     assert st["dtw"] < st["candidates"] and 0 < st["pruned"] < 1
+
+
+def test_near_copies_are_pruned_by_the_projected_dtw(tmp_path, lib_path, clips):
+    """Jittered copies of the query (the benchmark's library): the boxes cannot tell them apart,
+    the projected DTW drops most, and the hits are the exhaustive search's."""
+    import importlib.util
+    from pathlib import Path
+
+    spec = importlib.util.spec_from_file_location("bench_index", Path(__file__).resolve().parents[1] / "benchmarks" / "index.py")
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    lib = index.read_library(lib_path)
+    path = str(tmp_path / "copies.mvindex")
+    bench.synthetic(lib, 60, path)
+    copies = index.read_library(path)
+    hits, _, st = index.search(copies, clips[2], top=3)
+    ex, _, _ = index.search(copies, clips[2], top=3, prune=False)
+    assert _same(hits, ex) and st["projected"] > 0 and st["dtw"] < 10
 
 
 @pytest.mark.parametrize("window", [None, 40, 5])
@@ -133,7 +151,10 @@ def test_bounds_never_exceed_the_dtw_on_real_clips(lib_path, window):
                 continue
             coarse = index.coarse_bounds(lib, [i], keep, qs, qq.lengths)[0]
             exact = index.lower_bounds(qs, [sig])[0]
+            qp, mu, basis = qq.projected(keep)
+            projected = dtw_kernel.dtw_cost(qp, (sig - mu) @ basis, window)
             assert 0 <= coarse <= true and 0 <= exact <= true, (q, lib.rows[i]["path"], coarse, exact, true)
+            assert projected <= true * (1 + 1e-12) and basis.shape == (qs.shape[1], index.PROJECTED_DIMS)
             # the exact bound's row part is the coarse one's with the true box: never looser
             assert exact >= coarse * (1 - 1e-9) - 1e-12
 
