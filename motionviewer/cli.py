@@ -36,7 +36,9 @@ _ORDER = ["view", "info", "synth", "decompose", "demo", "data", "convert", "vide
 #: commands whose process runs the method and nothing else (no GUI, no child processes): their
 #: BLAS libraries start with the one thread the method limits them to anyway (see
 #: :mod:`motionviewer.core.blas`: OpenBLAS's second thread costs ~170 ms of CPU at start-up)
-_ONE_BLAS_THREAD = frozenset({"synth", "decompose"})
+#: (``similar`` and ``index`` too: their only children are joblib or Dask workers; with BLAS's second
+#: thread spinning, the index search's small products made its DTWs 6x slower on 2 cores)
+_ONE_BLAS_THREAD = frozenset({"synth", "decompose", "similar", "index"})
 
 #: top-level modules of the `gui` extra: a command that imports one without it gets one line
 GUI_MODULES = frozenset({"qtpy", "PySide6", "shiboken6", "pyvista", "pyvistaqt", "pyqtgraph", "vtk", "vtkmodules",

@@ -1038,6 +1038,10 @@ def search(lib: Library, query: str, *, top: int | None = 5, window: int | None 
         ``dtw`` (full DTWs run), ``pruned`` (share of candidates without a DTW) and the time of
         each stage in ms.
     """
+    from motionviewer.core.blas import limit_blas_threads
+
+    # small products (bounds, projections): a second BLAS thread only spins against the DTWs
+    limit_blas_threads()
     t0 = time.perf_counter()
     q = _Query(_query_row(lib, query))
     idx = [i for i, r in enumerate(lib.rows) if r["path"] != query]
