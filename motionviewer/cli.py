@@ -30,13 +30,15 @@ from motionviewer import __version__
 __all__ = ["main", "build_parser"]
 
 #: order of the commands in --help; modules not listed come after, alphabetically
-_ORDER = ["view", "info", "synth", "decompose", "demo", "data", "convert", "video", "sweep", "batch", "similar"]
+_ORDER = ["view", "info", "synth", "decompose", "demo", "data", "convert", "video", "sweep", "batch", "similar", "index"]
 
 
 #: commands whose process runs the method and nothing else (no GUI, no child processes): their
 #: BLAS libraries start with the one thread the method limits them to anyway (see
 #: :mod:`motionviewer.core.blas`: OpenBLAS's second thread costs ~170 ms of CPU at start-up)
-_ONE_BLAS_THREAD = frozenset({"synth", "decompose"})
+#: (``similar`` and ``index`` too: their only children are joblib or Dask workers; with BLAS's second
+#: thread spinning, the index search's small products made its DTWs 6x slower on 2 cores)
+_ONE_BLAS_THREAD = frozenset({"synth", "decompose", "similar", "index"})
 
 #: commands that run the method: without the compiled kernels they say so once, on stderr, before
 #: the work (motionviewer.core.kernels; the viewer also keeps it in its status bar)
@@ -72,7 +74,9 @@ def _modules_needed(args) -> list[tuple[str, tuple[str, ...]]]:
     needed: list[tuple[str, tuple[str, ...]]] = []
     if args.command == "batch" and str(getattr(args, "out", "") or "").lower().endswith(".parquet"):
         needed.append(("parquet", ("pyarrow",)))
-    if getattr(args, "scheduler", None):  # batch, similar: a Dask cluster
+    if args.command == "index" or (args.command == "similar" and getattr(args, "index", None)):
+        needed.append(("parquet", ("pyarrow",)))
+    if getattr(args, "scheduler", None):  # batch, similar, index: a Dask cluster
         needed.append(("cluster", ("dask", "distributed")))
     return needed
 
