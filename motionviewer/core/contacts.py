@@ -317,15 +317,17 @@ def _place_leg(pos, hip, knee, ankle, target, lengths, floor):
 
 def _place_toe(ankle, target, old_offset, length, floor_toe):
     """The toe at ``length`` from the ankle toward its target, turned up about the ankle where it
-    would be under the floor, shape (F, 3)."""
+    would be under the floor, shape (F, 3) (``length`` and ``floor_toe`` scalars or one per row)."""
+    length = np.broadcast_to(np.asarray(length, dtype=float), (len(ankle),))
+    floor_toe = np.broadcast_to(np.asarray(floor_toe, dtype=float), (len(ankle),))
     d = target - ankle
     bad = _norm(d) < 1e-6
     d[bad] = old_offset[bad]
     d *= (length / np.maximum(_norm(d), 1e-9))[:, None]
     low = ankle[:, 1] + d[:, 1] < floor_toe
     if low.any():
-        dy = np.clip(floor_toe - ankle[low, 1], -length, length)
-        h = np.sqrt(np.maximum(length ** 2 - dy ** 2, 0.0))
+        dy = np.clip(floor_toe[low] - ankle[low, 1], -length[low], length[low])
+        h = np.sqrt(np.maximum(length[low] ** 2 - dy ** 2, 0.0))
         hn = _norm(d[low][:, [0, 2]])
         scale = np.divide(h, hn, out=np.zeros_like(h), where=hn > 1e-9)
         d[low, 0] *= scale
@@ -335,35 +337,45 @@ def _place_toe(ankle, target, old_offset, length, floor_toe):
 
 
 def two_bone_ik(hip: npt.NDArray[np.float64], knee: npt.NDArray[np.float64], target: npt.NDArray[np.float64],
-                l1: float, l2: float) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+                l1: float | npt.NDArray[np.float64],
+                l2: float | npt.NDArray[np.float64]) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
     """Knee position that puts the ankle at ``target`` with thigh ``l1`` and shank ``l2``.
 
     Parameters
     ----------
     hip, knee, target : ndarray, shape (n_frames, 3)
         Hip and current knee (its bend plane is kept), and the ankle target.
-    l1, l2 : float
-        Thigh and shank lengths.
+    l1, l2 : float or ndarray, shape (n_frames,)
+        Thigh and shank lengths (one per frame where several legs are solved in one batch).
 
     Returns
     -------
     knee_new, ankle_new : ndarray, shape (n_frames, 3)
         ``ankle_new`` is the target, pulled in to the leg's reach where it is too far.
     """
-    v = target - hip
-    d0 = _norm(v)
-    e = v / np.maximum(d0, 1e-9)[:, None]
-    d = np.clip(d0, abs(l1 - l2) + 1e-6, (l1 + l2) * (1 - 1e-4))
+    # in place where it can be: this runs on every frame of both legs at every alpha change
+    e = target - hip
+    d0 = _norm(e)
+    e /= np.maximum(d0, 1e-9)[:, None]
+    d = np.clip(d0, np.abs(l1 - l2) + 1e-6, (l1 + l2) * (1 - 1e-4))
     a = (l1 * l1 - l2 * l2 + d * d) / (2 * d)
     h = np.sqrt(np.maximum(l1 * l1 - a * a, 0.0))
     pole = knee - hip
-    pole = pole - np.einsum("fc,fc->f", pole, e)[:, None] * e
+    pole -= np.einsum("fc,fc->f", pole, e)[:, None] * e
     n = _norm(pole)
     # a straight leg has no bend plane: bend the knee forward (+Z of the hips' frame is unknown
     # here, so keep the previous frame's plane where there is one)
-    fallback = np.cross(e, np.array([1.0, 0.0, 0.0]))
-    pole = np.where(n[:, None] > 1e-6, pole / np.maximum(n, 1e-12)[:, None], fallback)
-    return hip + a[:, None] * e + h[:, None] * pole, hip + d[:, None] * e
+    straight = n <= 1e-6
+    pole /= np.maximum(n, 1e-12)[:, None]
+    if straight.any():
+        pole[straight] = np.cross(e[straight], np.array([1.0, 0.0, 0.0]))
+    pole *= h[:, None]
+    knee_new = e * a[:, None]
+    knee_new += pole
+    knee_new += hip
+    ankle_new = e * d[:, None]
+    ankle_new += hip
+    return knee_new, ankle_new
 
 
 #: how strongly a foot on the floor is held still, against how smoothly its correction changes
@@ -372,6 +384,8 @@ def two_bone_ik(hip: npt.NDArray[np.float64], knee: npt.NDArray[np.float64], tar
 PLANT_HOLD = 1000.0
 #: weight of the correction's curvature (second difference) against the slide and the fade
 PLANT_SMOOTH = 1.0
+#: a move of a foot joint (metres) too small to re-solve the leg for
+PLANT_NEGLIGIBLE = 1e-5
 #: the largest ground-plane move of a planted foot joint (metres)
 PLANT_MOST = 0.05
 #: frames over which a correction fades back to nothing in the air: ``sqrt(1 / data weight)``
@@ -529,10 +543,10 @@ def plant_feet(positions: npt.NDArray[np.float64], joint_names: Sequence[str], l
     floor : dict
         ``{"ankle": h, "toe": h}`` (:func:`motionviewer.core.metrics.floor_heights` of A).
     slides : dict, optional
-        Per side (``"l"``, ``"r"``), the most (n_frames - 1, n_foot_joints, 2) each step of that
-        foot's ankle (and toe) may slide where the foot is down (:func:`blend_slides`): a step
-        that slides more is brought to it, one that slides less is left as it is; default: held
-        still.
+        Per side (``"l"``, ``"r"``), how far (n_frames - 1, n_foot_joints), in metres, each step of
+        that foot's ankle (and toe) may slide where the foot is down (:func:`blend_slides`): a
+        step that slides more is slowed to it in its own direction, one that slides less is left
+        as it is; default: held still.
     height : float
         ``H`` of the floor weight, metres.
 
@@ -542,6 +556,7 @@ def plant_feet(positions: npt.NDArray[np.float64], joint_names: Sequence[str], l
         A copy; only the knees, ankles and toes move.
     """
     pos = np.array(positions, dtype=float)
+    legs = []
     for _, side, hip, knee, ankle, toe in _legs(joint_names):
         js = [ankle] + ([toe] if toe is not None else [])
         kinds = ["ankle"] + (["toe"] if toe is not None else [])
@@ -556,7 +571,7 @@ def plant_feet(positions: npt.NDArray[np.float64], joint_names: Sequence[str], l
             # width of CMU 142_08 vs 142_09 went to -1.9 of its gap), one that slides less is left
             dr = np.diff(xz, axis=0)
             n = _norm(dr)[..., None]
-            target = dr * np.minimum(1.0, _norm(target)[..., None] / np.maximum(n, 1e-12))
+            target = dr * np.minimum(1.0, np.asarray(target)[..., None] / np.maximum(n, 1e-12))
         y = plant_corrections(xz, above, height, target)
         # a foot is moved at most PLANT_MOST: a clip whose foot never leaves the floor in its own
         # world (CMU 142_09's left foot) would otherwise drag the result's stance foot 20 cm
@@ -574,14 +589,45 @@ def plant_feet(positions: npt.NDArray[np.float64], joint_names: Sequence[str], l
         reach = _norm(a_ - h_)
         swung = h_ + v * (reach / np.maximum(_norm(v), 1e-9))[:, None]
         swung[:, 1] = np.maximum(swung[:, 1], floor.get("ankle", -np.inf))
-        moved = np.flatnonzero(_norm(swung - a_) >= 1e-9)
-        if len(moved):
-            pos[moved, knee], pos[moved, ankle] = two_bone_ik(h_[moved], pos[moved, knee], swung[moved],
-                                                              lengths[knee], lengths[ankle])
-        if toe is not None:
-            pos[:, toe] = _place_toe(pos[:, ankle], targets[:, 1], pos[:, toe] - positions[:, ankle], lengths[toe],
-                                     floor.get("toe", -np.inf))
+        # frames moved by less than a hundredth of a millimetre are left as they are
+        moved = np.flatnonzero(_norm(swung - a_) >= PLANT_NEGLIGIBLE)
+        legs.append((hip, knee, ankle, toe, moved, swung[moved], targets[:, 1] if toe is not None else None))
+    _solve_legs(pos, positions, legs, lengths, floor)
     return pos
+
+
+def _solve_legs(pos, positions, legs, lengths, floor):
+    """Both legs' IK, then both toes, each in one batch of frames (in ``pos``).
+
+    ``legs``: ``(hip, knee, ankle, toe, moved frames, ankle targets of those, toe targets (F, 3) or None)``
+    per leg. One call for both legs halves the small-array overhead that was most of an alpha change.
+    """
+    if not legs:
+        return
+    rows = [(knee, ankle, moved) for _, knee, ankle, _, moved, _, _ in legs]
+    hip = np.concatenate([pos[m, h] for h, _, _, _, m, _, _ in legs])
+    if len(hip):
+        k_new, a_new = two_bone_ik(hip, np.concatenate([pos[m, k] for _, k, _, _, m, _, _ in legs]),
+                                   np.concatenate([sw for *_, sw, _ in legs]),
+                                   np.concatenate([np.full(len(m), lengths[k]) for _, k, _, _, m, _, _ in legs]),
+                                   np.concatenate([np.full(len(m), lengths[a]) for _, _, a, _, m, _, _ in legs]))
+        at = 0
+        for knee, ankle, moved in rows:
+            pos[moved, knee], pos[moved, ankle] = k_new[at:at + len(moved)], a_new[at:at + len(moved)]
+            at += len(moved)
+    toes = [(ankle, toe, tt) for _, _, ankle, toe, _, _, tt in legs if toe is not None]
+    picks = [np.flatnonzero((_norm(tt - pos[:, toe]) >= PLANT_NEGLIGIBLE)
+                            | (_norm(pos[:, ankle] - positions[:, ankle]) >= PLANT_NEGLIGIBLE)) for ankle, toe, tt in toes]
+    if sum(len(t) for t in picks):
+        new = _place_toe(np.concatenate([pos[t, a] for (a, _, _), t in zip(toes, picks)]),
+                         np.concatenate([tt[t] for (_, _, tt), t in zip(toes, picks)]),
+                         np.concatenate([pos[t, toe] - positions[t, a] for (a, toe, _), t in zip(toes, picks)]),
+                         np.concatenate([np.full(len(t), lengths[toe]) for (_, toe, _), t in zip(toes, picks)]),
+                         floor.get("toe", -np.inf))
+        at = 0
+        for (_, toe, _), t in zip(toes, picks):
+            pos[t, toe] = new[at:at + len(t)]
+            at += len(t)
 
 
 def _turn(v, cos, sin):
@@ -627,8 +673,8 @@ def foot_slides(positions: npt.NDArray[np.float64], joint_names: Sequence[str], 
 
 
 def blend_slides(slides_a: Mapping[str, tuple[np.ndarray, np.ndarray]], slides_b: Mapping[str, tuple[np.ndarray, np.ndarray]],
-                 alpha: float, heading: npt.NDArray[np.float64], eps: float = 1e-3) -> dict[str, np.ndarray]:
-    """The slide a result's planted feet should have: A's and B's own, each as much as its foot is down.
+                 alpha: float, eps: float = 1e-3) -> dict[str, np.ndarray]:
+    """How far a result's planted feet may slide a step: A's and B's own, each as much as its foot is down.
 
     Per step, ``((1 - alpha) w_A s_A + alpha w_B s_B) / ((1 - alpha) w_A + alpha w_B)`` (``w`` the
     nearness-to-the-floor weights plus ``eps``, so a step where neither foot is down takes the plain
@@ -642,15 +688,14 @@ def blend_slides(slides_a: Mapping[str, tuple[np.ndarray, np.ndarray]], slides_b
     slides_a, slides_b : dict
         :func:`foot_slides` of A and of B in A's timing, per side.
     alpha : float
-    heading : ndarray, shape (n_frames,)
-        The result's heading (A's), to turn the slides into the world.
 
     Returns
     -------
     dict
-        ``{side: (n_frames - 1, n_foot_joints, 2)}`` world slides, for :func:`plant_feet`.
+        ``{side: (n_frames - 1, n_foot_joints)}`` the length of the blended slide of each step
+        (metres), for :func:`plant_feet`: a speed limit, so the walker's frame it was blended in
+        does not matter.
     """
-    cos, sin = np.cos(heading[:-1]), np.sin(heading[:-1])
     out = {}
     for side, (sa, wa) in slides_a.items():
         if side not in slides_b:
@@ -659,5 +704,5 @@ def blend_slides(slides_a: Mapping[str, tuple[np.ndarray, np.ndarray]], slides_b
         ca = (1.0 - alpha) * (wa + eps)
         cb = alpha * (wb + eps)
         g = (ca[:, None, None] * sa + cb[:, None, None] * sb) / (ca + cb)[:, None, None]
-        out[side] = _turn(g, cos, sin)
+        out[side] = _norm(g)
     return out

@@ -564,7 +564,7 @@ class Session:
             if params.feet == "lock":
                 sa, sb = self._slides(params, prep)
                 after = plant_feet(after, prep.joint_names, prep.lengths, floor,
-                                   blend_slides(sa, sb, toward_b, prep.traj_a.heading))
+                                   blend_slides(sa, sb, toward_b))
             else:
                 after = lock_feet(after, prep.joint_names, prep.lengths, contacts, floor, refs, plant=False)
         timings["feet"] = (time.perf_counter() - t0) * 1e3
