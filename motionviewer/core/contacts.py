@@ -21,6 +21,7 @@ so it is not shared).
 from __future__ import annotations
 
 import functools
+import os
 from collections.abc import Mapping, Sequence
 
 import numpy as np
@@ -555,8 +556,9 @@ def plant_feet(positions: npt.NDArray[np.float64], joint_names: Sequence[str], l
     ndarray, shape (n_frames, n_joints, 3)
         A copy; only the knees, ankles and toes move.
     """
-    pos = np.array(positions, dtype=float)
+    pos = np.array(positions, dtype=float, order="C")
     legs = []
+    kernel = None if os.environ.get("MOTIONVIEWER_NO_PLANT_KERNEL") else _plant_kernel()
     for _, side, hip, knee, ankle, toe in _legs(joint_names):
         js = [ankle] + ([toe] if toe is not None else [])
         kinds = ["ankle"] + (["toe"] if toe is not None else [])
@@ -579,6 +581,13 @@ def plant_feet(positions: npt.NDArray[np.float64], joint_names: Sequence[str], l
         targets[..., [0, 2]] += y * np.minimum(1.0, PLANT_MOST / np.maximum(n, 1e-12))
         for i, k in enumerate(kinds):
             targets[:, i, 1] = np.maximum(targets[:, i, 1], floor.get(k, -np.inf))
+        if kernel is not None:  # the same frame by frame in C (core/_plant.c): 4-5x faster
+            kernel.legs(pos, pos.shape[0], pos.shape[1], hip, knee, ankle, -1 if toe is None else toe,
+                        np.ascontiguousarray(targets[:, 0]),
+                        np.ascontiguousarray(targets[:, 1]) if toe is not None else np.zeros(3),
+                        float(lengths[knee]), float(lengths[ankle]), float(lengths[toe]) if toe is not None else 0.0,
+                        float(floor.get("ankle", -np.inf)), float(floor.get("toe", -np.inf)), PLANT_NEGLIGIBLE)
+            continue
         # the leg swings about the hip toward the target, keeping the hip-to-ankle distance (so the
         # knee keeps its flexion, which is style); only where that would put the ankle under the
         # floor is the ankle raised to it and the knee bent. The raise is continuous (zero where

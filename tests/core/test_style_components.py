@@ -261,3 +261,23 @@ def test_pentadiagonal_solver_kernel_and_python_agree():
         D, l1, l2 = np.empty(n), np.empty(max(n - 1, 1)), np.empty(max(n - 2, 1))
         xp = contacts._penta_python(np.diag(A).copy(), o1, o2, b.copy(), D, l1, l2)
         assert np.allclose(xp, x, atol=1e-12)
+
+
+def test_the_compiled_leg_solve_is_the_numpy_one(demo_session, monkeypatch):
+    from motionviewer.core import contacts
+
+    if contacts._plant_kernel() is None:
+        pytest.skip("the compiled kernels are not built here (the numpy path is the only one)")
+    p = Params().validate()
+    prep = demo_session.prepared(p)
+    floor = demo_session._feet_data(p)[0]
+    sa, sb = demo_session._slides(p, prep)
+    for alpha in (0.0, 0.4, 1.0):
+        before = demo_session.synthesize(p.replace(alpha=alpha)).before_restoration
+        slides = contacts.blend_slides(sa, sb, alpha)
+        fast = contacts.plant_feet(before, prep.joint_names, prep.lengths, floor, slides)
+        monkeypatch.setenv("MOTIONVIEWER_NO_PLANT_KERNEL", "1")
+        slow = contacts.plant_feet(before, prep.joint_names, prep.lengths, floor, slides)
+        monkeypatch.delenv("MOTIONVIEWER_NO_PLANT_KERNEL")
+        assert np.abs(fast - slow).max() < 1e-12
+        assert alpha > 0 or np.abs(fast - before).max() < 1e-9
