@@ -137,3 +137,20 @@ def test_small_fixes_from_the_reliability_run(capsys, tmp_path, bandai_normal, b
     short = a.with_positions(a.positions[:10])
     m = Session(short, load_motion(bandai_old)).synthesize(Params(k=40, f=1.0)).metrics
     assert m["ratio_to_svd_bound"] == 1.0 and math.isfinite(m["rmse_mm"])
+
+
+def test_synth_bvh_says_the_joint_count_info_reads(tmp_path):
+    # issue 24: a result BVH's count (with the helpers that aim the collar and hip bones) as info has it
+    import re
+    import subprocess
+    import sys
+
+    out = tmp_path / "r.bvh"
+    run = subprocess.run([sys.executable, "-m", "motionviewer", "synth", "demo:neutral", "demo:limp-left", "--out",
+                          str(out)], capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr
+    said = re.search(r"in the file (\d+) \(\+(\d+) end sites\)", run.stdout)
+    info = subprocess.run([sys.executable, "-m", "motionviewer", "info", str(out), "--json"], capture_output=True,
+                          text=True, timeout=300)
+    d = json.loads(info.stdout)
+    assert said and int(said.group(1)) == d["n_joints"]

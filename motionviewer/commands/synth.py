@@ -123,8 +123,21 @@ def run(args: argparse.Namespace) -> int:
     else:
         print_metrics(rec)
         if args.out:
-            print(f"  wrote            {args.out} (+ {args.out}.json)")
+            print(f"  wrote            {args.out} (+ {args.out}.json){_file_joints(result.motion, args.out)}")
     return 0
+
+
+def _file_joints(motion, out) -> str:
+    """What the written file holds where it is not the canonical joints themselves (a BVH adds the
+    zero-length helpers that aim the collar and hip bones), so ``info`` of it says the same."""
+    if str(out).lower().endswith(".bvh"):
+        from motionviewer.core.io.bvh_export import bvh_joint_counts
+
+        n, ends = bvh_joint_counts(motion)
+        if n != len(motion.joint_names):
+            return (f"; {len(motion.joint_names)} joints, in the file {n} (+{ends} end sites) with the "
+                    f"{n - len(motion.joint_names)} zero-length helpers that aim the collar and hip bones")
+    return ""
 
 
 def _ratio(value, width=0) -> str:
