@@ -43,7 +43,7 @@ __all__ = ["ViewerModel", "ViewOptions", "Layer", "LAYER_NAMES", "LAYER_TITLES",
            "check_layer", "nice_ceiling", "InspectorState", "DemoScene", "PairOpened", "ParamsChanged",
            "AlignmentChanged", "DecompositionStarted", "ResultReady", "CamerasReset", "CameraPreset", "OptionsChanged",
            "InspectorChanged", "DemoApplied", "HistoryChanged", "Failed", "Event", "VIEW_NAMES", "caption", "push_recent",
-           "matched_index", "prepare_pair", "scene_of"]
+           "matched_index", "prepare_pair", "scene_of", "StyleCurve", "StyleCurveReady", "style_curve", "CURVE_KS"]
 
 log = logging.getLogger(__name__)
 
@@ -191,7 +191,9 @@ class InspectorState:
     ----------
     enabled : bool
         "colour joints by energy" on the chosen clip's skeleton.
-    clip : {"a", "b"}
+    clip : {"a", "b", "style"}
+        ``"style"``: the basic motions of the style (B's difference from A, the difference
+        synthesis), their weights over A's frames, lit on the synthesised skeleton.
     level : int
         Basic motion, counted from 1.
     component : int or None
@@ -328,6 +330,37 @@ class HistoryChanged:
 
 
 @dataclass(frozen=True)
+class StyleCurve:
+    """Share of the style gap covered against ``k`` for one pair at one ``f`` and ``levels``.
+
+    Attributes
+    ----------
+    ks : tuple of int
+    captured : tuple of float
+        Share of the energy of B's difference from A that all basic motions reproduce
+        (:meth:`motionviewer.core.difference.StyleDifference.captured`), one per ``k``.
+    median_share : tuple of float or None
+        Median over the gait features where A and B differ of the share of their A-to-B gap that
+        A plus every basic motion covers at alpha = 1, before the feet are planted (None: no
+        such feature, or a joint the features need is absent).
+    key : Params
+        The parameters it was computed for, with ``k = 1`` (the cache's key).
+    """
+
+    ks: tuple
+    captured: tuple
+    median_share: tuple
+    key: Any = None
+
+
+@dataclass(frozen=True)
+class StyleCurveReady:
+    """The k plot of the style panel for the shown pair (None: the synthesis form has none)."""
+
+    curve: StyleCurve | None
+
+
+@dataclass(frozen=True)
 class Failed:
     """Something the user asked for cannot be done; nothing changed. ``title`` and ``text`` for a dialog."""
 
@@ -336,7 +369,7 @@ class Failed:
 
 
 Event = Union[PairOpened, ParamsChanged, AlignmentChanged, DecompositionStarted, ResultReady, CamerasReset, CameraPreset,
-              OptionsChanged, InspectorChanged, DemoApplied, HistoryChanged, Failed]
+              OptionsChanged, InspectorChanged, DemoApplied, HistoryChanged, StyleCurveReady, Failed]
 _E = TypeVar("_E")  # one kind of event, for subscribe
 
 
@@ -345,13 +378,15 @@ def caption(p: Params) -> str:
     """The synthesised viewport's caption: the mode and every parameter that shapes the result.
 
     Basic motions are counted from 1 (``exchange 1/3``); ``m`` is named whenever it is above 1,
-    in blend mode too.
+    in blend mode too; the carried basic motions when they are not all of them.
     """
     common = f"alpha={p.alpha:.2f}  k={p.k}  f={p.f:.2f}"
     if p.mode == "exchange":
         head = f"exchange {p.level}/{p.levels} {common}"
     else:
         head = f"blend {common}" + (f"  m={p.levels}" if p.levels > 1 else "")
+        if p.synthesis == "difference" and p.carry != "all":  # the style panel's ticks shape it too
+            head += f"  carry {p.carry}"
     return f"synthesised ({p.synthesis})\n{head}"
 
 
@@ -409,6 +444,54 @@ def prepare_pair(ma: Motion, mb: Motion, params: Params, user_mapping: dict | No
         raise MotionViewerError(str(exc)) from exc
 
 
+#: the k of the style panel's plot: a walk's style needs a few components per basic motion, and
+#: past 6 the curve is flat (the first basic motion holds 75-95% of the difference's energy)
+CURVE_KS = (1, 2, 3, 4, 5, 6)
+
+
+def curve_key(params: Params) -> Params:
+    """What the k plot depends on: ``params`` (validated) with ``k = 1``, alpha 1, every level
+    carried, blend mode (canonical values: no second validation on an alpha change)."""
+    return params.replace(k=1, alpha=1.0, mode="blend", level=1, carry="all")
+
+
+def style_curve(session: Session, params: Params, ks: Sequence[int] = CURVE_KS) -> StyleCurve:
+    """The :class:`StyleCurve` of ``session``'s pair at ``params``' f, levels and options (one
+    decomposition of the difference per ``k``: the viewer runs it off the GUI thread).
+
+    The median feature share is measured on A plus every basic motion at alpha = 1 before the
+    feet are planted, as ``style_components``' per-level ``feature_shares`` are: a full
+    synthesis would also decompose A and B on their own for each ``k`` (measured on the demo,
+    Bandai and CMU pairs: 40-100 ms a point against 15-30 ms, for medians within 0.03 of the
+    planted result's), and filling the Session with those would make a later change of ``k``
+    skip the decomposition the window shows as running.
+    """
+    from motionviewer.core.difference import rebuild_rep
+    from motionviewer.core.preprocess import join_root
+    from motionviewer.core.style import features_of_positions, gap_share
+    from motionviewer.core.synthesis import walk_steps
+
+    base = curve_key(params)
+    prep = session.prepared(base)
+    names, fps = prep.joint_names, base.fps
+    ab: tuple | None
+    try:
+        ab = tuple(features_of_positions(m.positions, names, fps) for m in (prep.a, prep.b_warped))
+    except MotionViewerError:  # a joint the gait features need is absent: the energy alone
+        ab = None
+    captured, median = [], []
+    for kk in ks:
+        sd = session.style_difference(base.replace(k=int(kk)).validate())
+        captured.append(sd.captured())
+        shares: list = []
+        if ab is not None:
+            local, steps = rebuild_rep(sd.rep_a + sd.carried(range(1, base.levels + 1)), prep.parents, prep.lengths)
+            f_out = features_of_positions(join_root(local, walk_steps(prep.traj_a, steps)), names, fps)
+            shares = [v for v in gap_share(ab[0], ab[1], f_out).values() if v is not None]
+        median.append(float(np.median(shares)) if shares else None)
+    return StyleCurve(tuple(int(k) for k in ks), tuple(captured), tuple(median), base)
+
+
 def scene_of(demo: Any) -> DemoScene:
     """The :class:`DemoScene` of a guided demo (:class:`motionviewer.demos.Demo`) or a preset
     (:class:`motionviewer.demos.presets.Preset`): its parameters over the defaults, the view and
@@ -445,10 +528,14 @@ class ViewerModel:
         Drops a decomposition that was submitted and not yet done.
     user_mapping : dict, optional
         Joint-mapping overrides for every clip opened.
+    background : callable, optional
+        ``background(fn)`` runs ``fn()`` (the style panel's k plot) off the caller's thread and
+        hands its value to :meth:`style_curve_done`; by default ``fn`` runs at once.
     """
 
     def __init__(self, params: Params | None = None, submit: Callable | None = None,
-                 cancel: Callable | None = None, user_mapping: dict | None = None) -> None:
+                 cancel: Callable | None = None, user_mapping: dict | None = None,
+                 background: Callable | None = None) -> None:
         self.params: Params = (params or Params()).validate()
         self.motions: dict = {"a": None, "b": None}
         self.specs: dict = {"a": None, "b": None}
@@ -470,6 +557,12 @@ class ViewerModel:
         self._undo: list = []
         self._redo: list = []
         self._last_fields: frozenset | None = None
+        #: the k plot: the window's second worker (``background``), its curves per pair and
+        #: settings (emptied for a new pair), and the curve last shown
+        self.background = background
+        self._curves: dict = {}
+        self._curve_wanted: Params | None = None
+        self.curve: StyleCurve | None = None
 
     # -- events ------------------------------------------------------------------------------
     # overloads: a callback for one kind of event is typed for that kind (mypy checks its use)
@@ -507,6 +600,7 @@ class ViewerModel:
         self.motions = {"a": ma, "b": mb}
         self.specs = dict(specs or {"a": ma.source or ma.name, "b": mb.source or mb.name})
         self.result = None
+        self._curves, self._curve_wanted = {}, None
         self._reset_synth_camera = True
         stages = invalidated(self.params, params) | {"prepare", "decompose", "blend", "alpha"}
         self._set(params)
@@ -538,13 +632,30 @@ class ViewerModel:
     def changes_for(self, changes: Mapping[str, Any]) -> dict:
         """The user's ``changes`` with the rules applied: an exchange swaps the basic motion
         (alpha 1) unless alpha is given; leaving it gives the user's blend alpha back; fewer basic
-        motions bring the exchanged one down with them."""
+        motions bring the exchanged one down with them, and carry all of the new ones (a carry
+        naming a basic motion above ``levels`` is invalid, and one of fewer would drop the rest)."""
         out = exchange_alpha(self.params.mode, changes)
         if out.get("mode") == "blend" and self.params.mode == "exchange" and "alpha" not in changes:
             out["alpha"] = self.blend_alpha
         if "levels" in out and "level" not in out and self.params.level > out["levels"]:
             out["level"] = max(1, out["levels"])
+        if "levels" in out and "carry" not in out and out["levels"] != self.params.levels:
+            out["carry"] = "all"
         return out
+
+    def set_carry(self, level: int, on: bool) -> bool:
+        """Carry basic motion ``level`` (1-based) in the blend or not: one step of undo of its own
+        (a tick is an edit, not a drag: two ticks are two steps). False in exchange mode (it
+        carries ``level`` alone) or for an impossible level (after :class:`Failed`)."""
+        if self.params.mode == "exchange":
+            return self.fail("Cannot change the carried basic motions",
+                             "exchange mode carries the exchanged basic motion alone; switch to blend mode")
+        carried = set(self.params.carried)
+        carried = carried | {int(level)} if on else carried - {int(level)}
+        self._last_fields = None
+        ok = self.update(carry=",".join(map(str, sorted(carried))) or "none")
+        self._last_fields = None
+        return ok
 
     def update(self, params: Params | None = None, *, record: bool = True, **changes: Any) -> bool:
         """Apply a whole Params or field changes (validated once); re-run what they invalidate.
@@ -678,7 +789,66 @@ class ViewerModel:
         if new_bm:
             self._clamp_inspector(len(result.basic_motions[0].levels))
         self._emit(ResultReady(result, caption(params), reset, new_bm))
+        self.request_style_curve()
         return True
+
+    # -- the style panel ---------------------------------------------------------------------
+    def style_basic_motions(self) -> Any:
+        """The style's basic motions of the shown result (the difference synthesis's
+        :class:`~motionviewer.core.decomposition.BasicMotions`, over A's frames), or None."""
+        r = self.result
+        if r is None or self.session is None or r.params.synthesis != "difference":
+            return None
+        return self.session.style_difference(r.params).basic_motions  # cached: it made the result
+
+    def request_style_curve(self) -> None:
+        """Show the k plot of the shown result's pair and settings: at once when cached, else
+        computed by ``background`` (:func:`style_curve`); :class:`StyleCurveReady` either way."""
+        r, session = self.result, self.session
+        if r is None or session is None or r.params.synthesis != "difference":
+            self._curve_wanted = None
+            if self.curve is not None:
+                self.curve = None
+                self._emit(StyleCurveReady(None))
+            return
+        key = curve_key(r.params)
+        if key in self._curves:
+            self._curve_wanted = None
+            if self.curve is not self._curves[key]:
+                self.curve = self._curves[key]
+                self._emit(StyleCurveReady(self.curve))
+            return
+        if key == self._curve_wanted:
+            return  # already on its way
+        self._curve_wanted = key
+        if self.curve is not None:  # another pair's or f's curve must not stand for this one meanwhile
+            self.curve = None
+            self._emit(StyleCurveReady(None))
+        job = lambda: (session, style_curve(session, key))  # noqa: E731 - handed to a thread
+        if self.background is None:
+            try:
+                self.style_curve_done(job())
+            except (MotionViewerError,) + FALLBACK_ERRORS as exc:
+                self.style_curve_failed(str(exc))
+        else:
+            self.background(job)
+
+    def style_curve_done(self, made: tuple) -> None:
+        """A k plot computed, ``(session, curve)``: kept for its pair and settings, shown if they
+        are still the shown ones (one of a pair closed since is dropped)."""
+        session, curve = made
+        if session is not self.session:
+            return
+        self._curves[curve.key] = curve
+        if curve.key == self._curve_wanted:
+            self._curve_wanted = None
+            self.curve = curve
+            self._emit(StyleCurveReady(curve))
+
+    def style_curve_failed(self, message: str) -> None:
+        """The k plot could not be made: said in the log (the plot is an aid; the result stands)."""
+        self._curve_wanted = None
+        log.warning("the style panel's k plot: %s", message)
 
     @property
     def busy(self) -> bool:
