@@ -6,7 +6,13 @@ weight curve ``W[:, k]`` is plotted over the clip's frames, and the joints are l
 "All components" shows the level's total per-joint energy. For one component the inspector also
 names the component of the other clip it was matched with for the blend (core's Hungarian matching
 on |cosine|, :func:`motionviewer.core.synthesis.match_components`), and *show its match* jumps there.
-Nothing is computed here beyond reading what core made.
+
+The third choice, *style (B - A)*, inspects the style itself (the default ``difference``
+synthesis, :mod:`motionviewer.core.difference`): the basic motions of B's difference from A, their
+weights over A's frames, lit on the **synthesised** skeleton (the result is A plus alpha times
+them). There a joint stands for the bone ending at it, and the hips for the pelvis's height and
+step. The style panel (:mod:`motionviewer.gui.style_panel`) selects its levels through the same
+state, so one place lights the joints. Nothing is computed here beyond reading what core made.
 """
 
 from __future__ import annotations
@@ -23,7 +29,7 @@ log = logging.getLogger(__name__)
 
 
 def joint_values(basic_motions: Any, joint_names: Sequence[str], level: int, component: int | None,
-                 view_joint_names: Sequence[str]) -> np.ndarray:
+                 view_joint_names: Sequence[str], root_weight: float = 1.0, amplitude: bool = False) -> np.ndarray:
     """Per-joint energy of one component (or all, ``component=None``) on a view's joints.
 
     Parameters
@@ -36,6 +42,14 @@ def joint_values(basic_motions: Any, joint_names: Sequence[str], level: int, com
     component : int or None
     view_joint_names : sequence of str, length J
         Joints of the skeleton to colour; joints the decomposition does not have get 0.
+    root_weight : float
+        The weight the decomposition gave the root's group (the style's
+        :data:`~motionviewer.core.difference.ROOT_WEIGHT`): divided out, so that the pelvis's
+        height and step are on the bones' scale (metres) and do not outshine every bone.
+    amplitude : bool
+        The square root of the energy (how far the bone moves, RMS) rather than the energy: the
+        style's energy sits on one or two bones (a limp's shin), and on an energy scale every
+        other bone it moves would look unlit.
 
     Returns
     -------
@@ -45,8 +59,12 @@ def joint_values(basic_motions: Any, joint_names: Sequence[str], level: int, com
 
     C = np.asarray(basic_motions.levels[level].C)
     energy = joint_energy(C)  # (K, N)
-    e = energy.sum(0) if component is None else energy[component]
+    e = np.array(energy.sum(0) if component is None else energy[component], dtype=float)
     names = list(joint_names)
+    if root_weight != 1.0 and "hips" in names:  # the canonical root (map_to_canonical)
+        e[names.index("hips")] /= root_weight ** 2
+    if amplitude:
+        e = np.sqrt(np.maximum(e, 0.0))
     out = np.zeros(len(view_joint_names))
     for i, n in enumerate(view_joint_names):
         if n in names:
@@ -73,6 +91,7 @@ class ComponentInspector(QtWidgets.QWidget):
         self.clip = QtWidgets.QComboBox()
         self.clip.addItem("clip A", "a")
         self.clip.addItem("clip B", "b")
+        self.clip.addItem("style (B - A)", "style")
         self.level = QtWidgets.QSpinBox()
         self.level.setRange(1, 1)
         self.level.setPrefix("basic motion ")
@@ -80,7 +99,9 @@ class ComponentInspector(QtWidgets.QWidget):
         self.component.setMinimumContentsLength(13)  # "all components" shows whole
         self.enabled.setToolTip("light the joints of the chosen component on that clip's skeleton "
                                 "(brighter = more energy)")
-        self.clip.setToolTip("whose decomposition to inspect: clip A or clip B (B in A's timing)")
+        self.clip.setToolTip("whose decomposition to inspect: clip A, clip B (B in A's timing), or the style: "
+                             "what B's walk does differently from A's, split into basic motions and lit on the "
+                             "synthesised skeleton (the default synthesis)")
         self.level.setToolTip("which basic motion (1 = the first, largest)")
         self.component.setToolTip("one component, or all of them (the sum of the weights)")
         # two rows: the dock shares the right column with the controls, and one row of four
@@ -113,6 +134,9 @@ class ComponentInspector(QtWidgets.QWidget):
         self._matching = None
         self._x: np.ndarray | None = None  # frames the weight curves are drawn over (A's, or B's own matched frames)
         self._pair = None
+        self._style: Any = None  # the style's BasicMotions (difference synthesis), or None
+        #: the synthesised skeleton is lit by the style (its colours to give back when it is not)
+        self.lit_synth = False
         self._wanted: int | None = None
         self.joint_names: tuple = ()
         self.enabled.toggled.connect(lambda _: self.selection_changed.emit())
@@ -149,6 +173,13 @@ class ComponentInspector(QtWidgets.QWidget):
     def view_name(self) -> str:
         return self.clip.currentData()
 
+    @property
+    def root_weight(self) -> float:
+        """The root group's weight in the decomposition shown (the style's weighs the pelvis x10)."""
+        from motionviewer.core.difference import ROOT_WEIGHT
+
+        return ROOT_WEIGHT if self.view_name == "style" else 1.0
+
     def selection(self) -> tuple | None:
         """(clip ``"a"``/``"b"``, level, component or None) or None when off or nothing decomposed."""
         if not self.enabled.isChecked() or self._pair is None:
@@ -158,6 +189,8 @@ class ComponentInspector(QtWidgets.QWidget):
     def basic_motions(self) -> Any:
         if self._pair is None:
             return None
+        if self.view_name == "style":
+            return self._style
         return self._pair[0 if self.view_name == "a" else 1]
 
     def select(self, clip: str = "a", component: int | None = None) -> None:
@@ -176,7 +209,7 @@ class ComponentInspector(QtWidgets.QWidget):
 
     def matched(self, clip: str, level: int, component: int | None) -> Any:
         """``(other clip, its component, |cosine|)`` matched with ``component`` of ``clip``, or None."""
-        if self._matching is None or component is None or level >= len(self._matching):
+        if self._matching is None or component is None or level >= len(self._matching) or clip == "style":
             return None
         m = self._matching[level]
         order = list(m["order"])
@@ -206,10 +239,13 @@ class ComponentInspector(QtWidgets.QWidget):
         if hit is not None:
             self.select(hit[0], hit[1])
 
-    def set_decomposition(self, pair: Any, joint_names: Sequence[str] = ()) -> None:
-        """The pair of BasicMotions (A's, B's) of the current result over ``joint_names``, or None."""
+    def set_decomposition(self, pair: Any, joint_names: Sequence[str] = (), style: Any = None) -> None:
+        """The pair of BasicMotions (A's, B's) of the current result over ``joint_names``, or None;
+        ``style``: the style's BasicMotions over A's frames (None: the synthesis form has none,
+        and the *style* choice is off)."""
         self._pair = pair
         self.joint_names = tuple(joint_names)
+        self.set_style(style if pair is not None else None, refresh=False)
         if pair is None:
             self.curve.setData([], [])
             self.joints.setText("no decomposition yet")
@@ -220,6 +256,20 @@ class ComponentInspector(QtWidgets.QWidget):
         self.level.setRange(1, n_levels)
         self.level.blockSignals(blocked)
         self._refresh()
+
+    def set_style(self, style: Any, refresh: bool = True) -> None:
+        """The style's BasicMotions (None: the synthesis form has none; the *style* choice is
+        then off, and clip A shown if it was chosen). A new synthesis form is no new
+        decomposition: the window calls this on every result."""
+        if style is self._style and refresh:
+            return
+        self._style = style
+        item = self.clip.model().item(self.clip.findData("style"))  # type: ignore[attr-defined]
+        item.setEnabled(style is not None)
+        if style is None and self.view_name == "style":
+            self.clip.setCurrentIndex(self.clip.findData("a"))  # refreshes
+        elif refresh and self.view_name == "style":
+            self._refresh()
 
     def _refresh(self, components=True):
         bm = self.basic_motions()
@@ -245,9 +295,10 @@ class ComponentInspector(QtWidgets.QWidget):
         y = W.sum(1) if k is None else W[:, k]
         x = self._x if self._x is not None and len(self._x) == len(y) else np.arange(len(y))
         self.curve.setData(x, y)
-        self.plot.setLabel("bottom", f"frame of clip {self.view_name.upper()}")
+        self.plot.setLabel("bottom", "frame of clip A" if self.view_name == "style" else
+                           f"frame of clip {self.view_name.upper()}")
         self.plot.setLabel("left", "sum of weights" if k is None else f"weight {k + 1}")
-        e = joint_values(bm, self.joint_names, level, k, self.joint_names)
+        e = joint_values(bm, self.joint_names, level, k, self.joint_names, self.root_weight)  # shares: of the energy
         total = e.sum()
         order = np.argsort(-e)
         parts = [f"{self.joint_names[i]} {100 * e[i] / total:.0f}%" for i in order[:6] if total > 0 and e[i] > 0]
@@ -290,15 +341,25 @@ class ComponentInspector(QtWidgets.QWidget):
 
 
 def colour_skeletons(inspector: ComponentInspector, views: dict) -> None:
-    """Colour the joints of the chosen clip's skeleton by the inspector's selection; the other
-    skeleton (and both when the inspector is off) get their usual colours back (no render)."""
+    """Colour the joints of the chosen clip's skeleton by the inspector's selection (the style's
+    on the synthesised one); the others (all when the inspector is off) get their usual colours
+    back (no render). The result coloured by its distance from a clip (View menu) keeps those
+    colours: two colourings of one skeleton would read as one."""
     sel = inspector.selection()
-    for name in ("a", "b"):
+    for name in ("a", "b", "synth"):
         v = views[name]
         if v.stage is None:
             continue
-        if sel is not None and sel[0] == name:
-            v.stage.set_joint_colors(joint_values(inspector.basic_motions(), inspector.joint_names, sel[1], sel[2],
-                                                  v.motion.joint_names))
-        else:
+        if name == "synth" and v.distance_clim is not None:
+            inspector.lit_synth = False
+            continue
+        if sel is not None and sel[0] == ("style" if name == "synth" else name):
+            values = joint_values(inspector.basic_motions(), inspector.joint_names, sel[1], sel[2],
+                                  v.motion.joint_names, inspector.root_weight, name == "synth")
+            # the result's unlit bones start a third up the ramp: its dark end vanished on the background
+            top = float(values.max()) if values.size and values.max() > 0 else 1.0
+            v.stage.set_joint_colors(values, clim=(-0.5 * top, top) if name == "synth" else None)
+            inspector.lit_synth = inspector.lit_synth or name == "synth"
+        elif name != "synth" or inspector.lit_synth:
             v.stage.reset_colors()
+            inspector.lit_synth = False if name == "synth" else inspector.lit_synth
