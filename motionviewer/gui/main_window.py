@@ -34,6 +34,7 @@ from motionviewer.gui.playback import PlaybackBar, PlaybackClock
 from motionviewer.gui.settings import MOTION_SUFFIXES, make_settings
 from motionviewer.gui.skeleton_view import ViewportGrid
 from motionviewer.gui.style_meter import StyleMeter
+from motionviewer.gui.style_panel import install_style_panel
 from motionviewer.gui.workers import Worker, run_off_thread
 from motionviewer.params import Params, solver_used
 from motionviewer.sources import open_motion
@@ -97,6 +98,7 @@ class MainWindow(QtWidgets.QMainWindow):
         menus.build(self)
         menus.shortcuts(self)
         self._connect()
+        self.style_panel = install_style_panel(self)  # its dock, worker and subscriptions (gui/style_panel.py)
         self.controls.set_params(self.model.params)
         self.resize(1500, 950)
         if restore:
@@ -306,8 +308,9 @@ class MainWindow(QtWidgets.QMainWindow):
         self.style_meter.set_style(r.metrics.get("style"), r.metrics.get("energy_share"))
         if e.new_decomposition:
             self.inspector.set_matching(r.metrics.get("matching"))
-            self.inspector.set_decomposition(r.basic_motions, r.prepared.joint_names)
+            self.inspector.set_decomposition(r.basic_motions, r.prepared.joint_names, self.model.style_basic_motions())
             self._sync_inspector_widget()
+        colour_skeletons(self.inspector, self.views)  # draw_layers gave the skeletons their layer's colours
         # only the synthesised view changed: pose and render it alone (an alpha change must be
         # on screen within a frame)
         synth.show_frame(self.clock.frame)
@@ -457,5 +460,6 @@ class MainWindow(QtWidgets.QMainWindow):
             self.clock.pause()
             self.save_settings()
             self.worker.wait(10000)
+            self.style_panel.worker.wait(10000)
             self.grid.close_plotter()
         super().closeEvent(event)
