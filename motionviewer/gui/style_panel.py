@@ -405,6 +405,7 @@ def install_style_panel(w: Any) -> StylePanel:
     m.subscribe(lambda e: panel.show_curve(e.curve), vm.StyleCurveReady)
     m.subscribe(lambda e: panel.select(*_lit(e.state)), vm.InspectorChanged)
     m.subscribe(lambda e: panel.show_curve(None), vm.PairOpened)
+    m.subscribe(lambda e: _relight(w), vm.OptionsChanged)
     panel.carry_toggled.connect(m.set_carry)
     panel.level_selected.connect(lambda level, comp: _light(w, level, comp))
     return panel
@@ -435,6 +436,17 @@ def _light(w: Any, level: int | None, component: int | None) -> None:
             m.set_inspector(enabled=False)
         return
     m.set_inspector(enabled=True, clip="style", level=int(level), component=component)
+
+
+def _relight(w: Any) -> None:
+    """The style's bones lit again once the distance colouring is turned off (it gave the result
+    its layer's colours back)."""
+    from motionviewer.gui.inspector import colour_skeletons
+
+    sel = w.inspector.selection()
+    if sel is not None and sel[0] == "style":
+        colour_skeletons(w.inspector, w.views)
+        w.render_all()
 
 
 def _on_result(w: Any, panel: StylePanel, e: Any) -> None:

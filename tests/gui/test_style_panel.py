@@ -155,6 +155,12 @@ def test_selecting_a_level_lights_its_bones_on_the_result(window, qtbot):
     w.set_params(alpha=0.8)
     assert w.inspector.lit_synth and panel.tree.currentItem() is panel.tree.topLevelItem(0)
     assert np.array_equal(rgb(), values_to_rgb(values, clim=(-0.5 * values.max(), values.max())))
+    # the distance colouring takes the result over, and gives the lit bones back when it is off
+    w.model.set_options(distance_from="a")
+    assert not w.inspector.lit_synth
+    w.model.set_options(distance_from=None)
+    assert w.inspector.lit_synth
+    assert np.array_equal(rgb(), values_to_rgb(values, clim=(-0.5 * values.max(), values.max())))
     # back to clip A in the inspector: the result gets its own colours back, the selection clears
     w.inspector.clip.setCurrentIndex(w.inspector.clip.findData("a"))
     assert not w.inspector.lit_synth and panel.tree.currentItem() is None
