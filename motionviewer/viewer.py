@@ -550,6 +550,12 @@ class ViewerModel:
         self.blend_alpha: float = self.params.alpha if self.params.mode == "blend" else 0.5
         self._submit = submit
         self._cancel = cancel or (lambda: None)
+        #: the k plot: the window's second worker (``background``), its curves per pair and
+        #: settings (emptied for a new pair), and the curve last shown
+        self.background = background
+        self._curves: dict = {}
+        self._curve_wanted: Params | None = None
+        self.curve: StyleCurve | None = None
         self._pending: Params | None = None
         self._reset_synth_camera = True
         self._listeners: list = []
@@ -557,12 +563,6 @@ class ViewerModel:
         self._undo: list = []
         self._redo: list = []
         self._last_fields: frozenset | None = None
-        #: the k plot: the window's second worker (``background``), its curves per pair and
-        #: settings (emptied for a new pair), and the curve last shown
-        self.background = background
-        self._curves: dict = {}
-        self._curve_wanted: Params | None = None
-        self.curve: StyleCurve | None = None
 
     # -- events ------------------------------------------------------------------------------
     # overloads: a callback for one kind of event is typed for that kind (mypy checks its use)
@@ -642,20 +642,6 @@ class ViewerModel:
         if "levels" in out and "carry" not in out and out["levels"] != self.params.levels:
             out["carry"] = "all"
         return out
-
-    def set_carry(self, level: int, on: bool) -> bool:
-        """Carry basic motion ``level`` (1-based) in the blend or not: one step of undo of its own
-        (a tick is an edit, not a drag: two ticks are two steps). False in exchange mode (it
-        carries ``level`` alone) or for an impossible level (after :class:`Failed`)."""
-        if self.params.mode == "exchange":
-            return self.fail("Cannot change the carried basic motions",
-                             "exchange mode carries the exchanged basic motion alone; switch to blend mode")
-        carried = set(self.params.carried)
-        carried = carried | {int(level)} if on else carried - {int(level)}
-        self._last_fields = None
-        ok = self.update(carry=",".join(map(str, sorted(carried))) or "none")
-        self._last_fields = None
-        return ok
 
     def update(self, params: Params | None = None, *, record: bool = True, **changes: Any) -> bool:
         """Apply a whole Params or field changes (validated once); re-run what they invalidate.
@@ -793,6 +779,21 @@ class ViewerModel:
         return True
 
     # -- the style panel ---------------------------------------------------------------------
+    def set_carry(self, level: int, on: bool) -> bool:
+        """Carry basic motion ``level`` (1-based) in the blend or not: one step of undo of its own
+        (a tick is an edit, not a drag: two ticks are two steps). False in exchange mode (it
+        carries ``level`` alone) or for an impossible level (after :class:`Failed`)."""
+        if self.params.mode == "exchange":
+            return self.fail("Cannot change the carried basic motions",
+                             "exchange mode carries the exchanged basic motion alone; switch to blend mode")
+        carried = set(self.params.carried)
+        carried = carried | {int(level)} if on else carried - {int(level)}
+        # successive changes of one field are one step of undo here (a drag): a tick is not one
+        self._last_fields = None
+        ok = self.update(carry=",".join(map(str, sorted(carried))) or "none")
+        self._last_fields = None
+        return ok
+
     def style_basic_motions(self) -> Any:
         """The style's basic motions of the shown result (the difference synthesis's
         :class:`~motionviewer.core.decomposition.BasicMotions`, over A's frames), or None."""
