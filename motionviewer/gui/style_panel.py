@@ -391,8 +391,10 @@ def install_style_panel(w: Any) -> StylePanel:
     from motionviewer.gui.controls import in_scroll_area
 
     panel = StylePanel(defer=w.defer_plots)
-    # scrolled rather than squeezed: at 1280 x 720 its labels overlapped the list
-    w.style_panel_dock = dock = w._dock(TITLE, in_scroll_area(panel, 0), QtCore.Qt.DockWidgetArea.RightDockWidgetArea)
+    w.style_panel_dock = dock = QtWidgets.QDockWidget(TITLE, w)
+    dock.setObjectName(TITLE.replace(" ", "_"))  # the window's saved state finds it by this name
+    dock.setWidget(in_scroll_area(panel, 0))  # scrolled rather than squeezed: at 1280 x 720 its labels overlapped the list
+    w.addDockWidget(QtCore.Qt.DockWidgetArea.RightDockWidgetArea, dock)
     w.tabifyDockWidget(w.style_dock, dock)
     w.metrics_dock.raise_()
     _add_view_action(w, dock)

@@ -11,6 +11,7 @@ from qtpy import QtCore, QtWidgets
 from motionviewer import viewer as vm
 from motionviewer.core.pipeline import Params, Session
 from motionviewer.gui.inspector import joint_values
+from motionviewer.gui.style_meter import LABELS
 from motionviewer.gui.style_panel import bones_text, features_text, share_text
 from motionviewer.render import values_to_rgb
 from motionviewer.sources import open_motion
@@ -180,6 +181,25 @@ def test_inspector_style_choice_is_off_for_forms_without_basic_motions_of_the_st
     assert w.model.curve is None
 
 
+def test_a_cancelling_block_is_said_in_the_panel_and_the_status_bar(window):
+    """Core's block where its components cancel (the defaults keep out of that region, and a
+    pair that cancels depends on the decomposition's version: the block is core's own, marked)."""
+    import dataclasses
+
+    from motionviewer.gui import style_panel
+
+    w = window
+    block = dict(w.result.metrics["style_components"], cancelling=True, cancellation=23.3,
+                 note="the components cancel each other (their energies add up to 23.3x the energy of their sum, "
+                      "over 3x): single components and levels mean little here; lower k or levels")
+    r = dataclasses.replace(w.result, metrics=dict(w.result.metrics, style_components=block))
+    style_panel._on_result(w, w.style_panel, vm.ResultReady(r, "", False, False))
+    assert w.style_panel.note.isVisible() and w.style_panel.note.text() == block["note"]
+    assert "cancel each other" in w.statusBar().currentMessage()
+    style_panel._on_result(w, w.style_panel, vm.ResultReady(w.result, "", False, False))
+    assert not w.style_panel.note.isVisible()
+
+
 def test_cancelling_components_are_said_in_the_panel_and_the_status_bar(make_window, wait_result, bandai_normal,
                                                                         bandai_old):
     params = Params(k=10, levels=7)
@@ -209,5 +229,5 @@ def test_model_rules_without_a_window():
 def test_bones_and_features_read_as_words():
     assert bones_text(["hips", "l_knee", "r_knee", "l_ankle"]) == "pelvis (height and step), knees, left ankle"
     assert features_text({"knee_range_l": 0.96, "pelvis_bob": -0.2, "arm_swing": None, "step_width": 0.1}) == \
-        "left knee range 96%, pelvis bob -20%"
+        f"{LABELS['knee_range_l']} 96%, {LABELS['pelvis_bob']} -20%"
     assert [share_text(s) for s in (0.827, 0.003, 0.0)] == ["83%", "0.3%", "0%"]
