@@ -825,11 +825,8 @@ class ViewerModel:
                              "exchange mode carries the exchanged basic motion alone; switch to blend mode")
         carried = set(self.params.carried)
         carried = carried | {int(level)} if on else carried - {int(level)}
-        # successive changes of one field are one step of undo here (a drag): a tick is not one
-        self._last_fields = None
-        ok = self.update(carry=",".join(map(str, sorted(carried))) or "none")
-        self._last_fields = None
-        return ok
+        # no edit id: each tick is its own step of undo (update merges only changes of one edit)
+        return self.update(carry=",".join(map(str, sorted(carried))) or "none")
 
     def style_basic_motions(self) -> Any:
         """The style's basic motions of the shown result (the difference synthesis's

@@ -231,7 +231,7 @@ class ComponentInspector(QtWidgets.QWidget):
             self.goto_match.setEnabled(False)
             return
         other, j, sim = hit
-        self.match.setText(f"blended with clip {other.upper()}'s component {j + 1} (|cos| {sim:.2f})")
+        self.match.setText(f"blended with clip {other.upper()}'s component {j + 1} (|cos|\u00a0{sim:.2f})")  # no break inside the figure
         self.goto_match.setEnabled(True)
 
     def _goto_match(self):
