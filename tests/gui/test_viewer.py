@@ -505,7 +505,7 @@ def test_inspector_names_and_shows_the_matched_component(bandai_window, qtbot):
     ins.component.setCurrentIndex(ins.component.findData(2))
     C1, C2 = (bm.levels[0].C for bm in w.result.basic_motions)
     order, _, sim = match_components(C1, C2)   # what core matched for the blend
-    assert f"clip B's component {order[2] + 1} (|cos| {sim[2]:.2f})" in ins.match.text()
+    assert f"clip B's component {order[2] + 1} (|cos|\u00a0{sim[2]:.2f})" in ins.match.text()
     assert ins.goto_match.isEnabled()
     qtbot.mouseClick(ins.goto_match, QtCore.Qt.MouseButton.LeftButton)
     assert ins.view_name == "b" and ins.component.currentData() == order[2]
