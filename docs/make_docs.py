@@ -14,6 +14,8 @@ Every image is made by running ``motionviewer`` itself, exactly as a user would:
   style meter tab in front and the timeline, at alpha 0.8 (the View menu's options are not
   command-line flags, so a short script drives the window through the same calls the menu
   makes; see :data:`OVERLAY`);
+- ``viewer-style-components.png``: the style panel (the style's basic motions, a level lit, the k
+  plot) on the built-in limp (:data:`STYLE_PANEL`);
 - ``viewer-1280x720-demo.png``, ``viewer-1280x720-advanced.png``, ``viewer-1920x1080.png``: the
   window at the two sizes its layout is made for, with a guided demo open and with *Advanced*
   unfolded (:data:`LAYOUT`);
@@ -128,6 +130,54 @@ LAYOUT = textwrap.dedent("""
 """)
 
 
+#: the style panel's screenshot (issue 26): the demo limp at alpha 1, the style's first basic motion
+#: selected (its bones lit on the result) and unfolded, the k plot computed
+STYLE_PANEL = textwrap.dedent("""
+    import sys, time
+    from motionviewer.gui.app import ensure_display, make_app, teardown, _wait_idle
+    ensure_display(start_xvfb=True)
+    app = make_app()
+    from qtpy import QtCore
+    from motionviewer.gui.main_window import MainWindow
+    from motionviewer.params import Params
+    out = sys.argv[1]
+    w = MainWindow(restore=False)
+    w.resize(1600, 1000)
+    w.setAttribute(QtCore.Qt.WidgetAttribute.WA_DontShowOnScreen, True)
+    w.show()
+    app.processEvents()
+    try:
+        w.open_pair("demo:neutral", "demo:limp-left", Params(alpha=1.0), report=False)
+        _wait_idle(w)
+        t0 = time.time()
+        while w.model.curve is None and time.time() - t0 < 120:
+            app.processEvents()
+            time.sleep(0.02)
+        w.style_panel_dock.raise_()
+        w.resizeDocks([w.controls_dock, w.metrics_dock], [300, 700], QtCore.Qt.Orientation.Vertical)
+        w.resizeDocks([w.controls_dock], [440], QtCore.Qt.Orientation.Horizontal)
+        panel = w.style_panel
+        panel.tree.topLevelItem(0).setExpanded(True)
+        panel.tree.setCurrentItem(panel.tree.topLevelItem(0))  # as a click on the row: lights its bones
+        w.clock.seek(40)
+        w.show_frame(40)
+        for _ in range(5):
+            app.processEvents()
+        w.save_screenshot(out)
+    finally:
+        teardown(w)
+""")
+
+
+def style_panel(out):
+    """``viewer-style-components.png``: the style's basic motions in the viewer (the guide's figure)."""
+    t0 = time.perf_counter()
+    done = subprocess.run([sys.executable, "-c", STYLE_PANEL, str(out)], cwd=ROOT, capture_output=True, text=True)
+    if done.returncode != 0:
+        sys.exit(f"failed ({done.returncode}): the style panel screenshot\n{done.stderr}")
+    print(f"  {time.perf_counter() - t0:5.1f} s  style panel ... {out}")
+
+
 def viewer_layouts():
     """``viewer-1280x720-demo.png`` (a guided demo open), ``viewer-1280x720-advanced.png`` and
     ``viewer-1920x1080.png``: the window at the two sizes its layout is made for."""
@@ -204,12 +254,13 @@ def main(argv=None):
     mv("view", "--screenshot", DOCS / "screenshot.png", "--frame", 40, "--size", "1500x950")
     viewer_overlay(a, b, DOCS / "viewer-style.png", size="1280x720")  # the size the layout is made to fit
     viewer_layouts()
+    style_panel(DOCS / "viewer-style-components.png")
     mv("view", a, b, "--screenshot", DOCS / "viewer.png", "--frame", 40, "--size", "1400x860")
     mv("view", a, b, "--screenshot", DOCS / "viewer-plot.png", "--frame", 40, "--size", "1400x860", "--viewport", "plot")
     mv("video", a, b, "--out", DOCS / "walk.gif", "--size", "840x315", "--fps", "15", "--frames", "45", "--no-progress",
        "--no-sidecar")
     mv("sweep", a, b, "--param", "f", "--values", "0,0.1,...,1", "--plot", DOCS / "sweep-f.png")
-    mv("sweep", a, b, "--param", "k", "--values", "2,4,...,20", "--plot", DOCS / "sweep-k.png")
+    mv("sweep", a, b, "--param", "k", "--values", "1,2,...,8", "--plot", DOCS / "sweep-k.png")
     update_guide(demos_section())
     if not args.quick:
         viewer_gif(a, b, DOCS / "viewer.gif")
