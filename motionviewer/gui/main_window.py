@@ -300,7 +300,8 @@ class MainWindow(QtWidgets.QMainWindow):
         sc = r.metrics.get("style_components")  # the style's own basic motions, where it has them
         shares = [lv["energy_share"] for lv in sc["levels"]] if sc else r.metrics.get("energy_share")
         self.style_meter.set_style(r.metrics.get("style"), shares,
-                                   (r.metrics.get("distance_to_a_mm"), r.metrics.get("distance_to_b_mm")))
+                                   (r.metrics.get("distance_to_a_mm"), r.metrics.get("distance_to_b_mm")),
+                                   "the style's basic motions" if sc else "A's basic motions")
         if e.new_decomposition:
             self.inspector.set_matching(r.metrics.get("matching"))
             self.inspector.set_decomposition(r.basic_motions, r.prepared.joint_names, self.model.style_basic_motions())

@@ -270,10 +270,11 @@ class StyleMeter(QtWidgets.QWidget):
         return out + [self.energy.text()]
 
     def set_style(self, style: dict | None, energy_share: Sequence[float] | None = None,
-                  distances_mm: tuple | None = None) -> None:
+                  distances_mm: tuple | None = None, of: str = "A's basic motions") -> None:
         """Show a result's ``metrics["style"]`` (None clears), its basic motions' energy shares and
         its distances from A and B (mm, as under Metrics); one repaint of the table (see the
-        module's docstring)."""
+        module's docstring). ``of`` names whose basic motions the shares are (the style's own, in
+        the difference synthesis)."""
         from motionviewer.gui.controls import format_metric
 
         line = ""
@@ -289,6 +290,6 @@ class StyleMeter(QtWidgets.QWidget):
         text = ""
         if energy_share:
             parts = [f"{i}: {100 * float(e):.1f}%" for i, e in enumerate(energy_share, start=1)]
-            text = "energy of A's basic motions: " + ", ".join(parts)
+            text = f"energy of {of}: " + ", ".join(parts)
         if text != self.energy.text():
             self.energy.setText(text)

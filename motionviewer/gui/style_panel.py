@@ -41,7 +41,7 @@ __all__ = ["StylePanel", "install_style_panel", "bones_text", "features_text", "
 log = logging.getLogger(__name__)
 
 #: the dock's title (the View menu names it so too)
-TITLE = "Basic motions"  # a tab beside "Style" (the meter): short, so the five tabs fit the column
+TITLE = "Motions"  # the style's basic motions; a tab beside "Style" (the meter): short, so five tabs fit 340 px
 #: the number of gait features a row names (the details under the list name them all)
 ROW_FEATURES = 2
 _PLURAL = {"foot": "feet"}
