@@ -201,14 +201,16 @@ def test_a_cancelling_block_is_said_in_the_panel_and_the_status_bar(window):
 
 
 def test_cancelling_components_are_said_in_the_panel_and_the_status_bar(make_window, wait_result, bandai_normal,
-                                                                        bandai_old):
-    params = Params(k=10, levels=7)
-    cancelling = Session(open_motion(str(bandai_normal)), open_motion(str(bandai_old))).style_components(params)
-    if not cancelling["cancelling"]:
-        pytest.skip("these clips' components do not cancel at k = 10, levels = 7")
+                                                                        shared_data):
+    # Bandai normal vs happy at k = 3, f = 0.5: the first level's components sum to 59x the energy
+    # of their sum, and no other start or fewer components fits within 5% (docs/method.md)
+    happy = shared_data / "bandai-walks" / "dataset-1_walk_happy_001.bvh"
+    params = Params(k=3, f=0.5, levels=7)
+    cancelling = Session(open_motion(str(bandai_normal)), open_motion(str(happy))).style_components(params)
+    assert cancelling["cancelling"] and cancelling["cancellation"] > 10
     w = make_window()
-    assert w.open_pair(str(bandai_normal), str(bandai_old), params, report=False)
-    wait_result(w, k=10)
+    assert w.open_pair(str(bandai_normal), str(happy), params, report=False)
+    wait_result(w, k=3)
     assert w.style_panel.note.isVisible() and w.style_panel.note.text() == cancelling["note"]
     assert "cancel each other" in w.statusBar().currentMessage()
 
