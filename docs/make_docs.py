@@ -66,20 +66,31 @@ def mv(*args):
 
 #: the overlay screenshot's script: the window, with what View > Ghost of A / Ghost of B / Colour
 #: the result by distance from A and the Style meter tab do, then File > Save screenshot's call
-OVERLAY = textwrap.dedent("""
+#: the start every screenshot script shares: a display, the application and ``window(size)``
+_WINDOW = textwrap.dedent("""
     import sys
+    import time
     from motionviewer.gui.app import ensure_display, make_app, teardown, _wait_idle
     ensure_display(start_xvfb=True)
     app = make_app()
     from qtpy import QtCore
+    from motionviewer.demos import get_demo
     from motionviewer.gui.main_window import MainWindow
     from motionviewer.params import Params
+
+
+    def window(size):
+        w = MainWindow(restore=False)
+        w.resize(*(int(v) for v in size.split("x")))
+        w.setAttribute(QtCore.Qt.WidgetAttribute.WA_DontShowOnScreen, True)
+        w.show()
+        app.processEvents()
+        return w
+""")
+
+OVERLAY = _WINDOW + textwrap.dedent("""
     a, b, out, frame, size = sys.argv[1:6]
-    w = MainWindow(restore=False)
-    w.resize(*(int(v) for v in size.split("x")))
-    w.setAttribute(QtCore.Qt.WidgetAttribute.WA_DontShowOnScreen, True)
-    w.show()
-    app.processEvents()
+    w = window(size)
     try:
         w.open_pair(a, b, Params(alpha=0.8), report=False)
         _wait_idle(w)
@@ -97,20 +108,9 @@ OVERLAY = textwrap.dedent("""
 
 #: the layout screenshots' script (issue 23): the window at a size, with a guided demo open or
 #: the Advanced parameters unfolded, on the built-in pair the demos use
-LAYOUT = textwrap.dedent("""
-    import sys
-    from motionviewer.gui.app import ensure_display, make_app, teardown, _wait_idle
-    ensure_display(start_xvfb=True)
-    app = make_app()
-    from qtpy import QtCore
-    from motionviewer.demos import get_demo
-    from motionviewer.gui.main_window import MainWindow
+LAYOUT = _WINDOW + textwrap.dedent("""
     out, size, demo, advanced = sys.argv[1:5]
-    w = MainWindow(restore=False)
-    w.resize(*(int(v) for v in size.split("x")))
-    w.setAttribute(QtCore.Qt.WidgetAttribute.WA_DontShowOnScreen, True)
-    w.show()
-    app.processEvents()
+    w = window(size)
     try:
         w.open_pair("demo:neutral", "demo:limp-left", report=False)
         _wait_idle(w)
@@ -132,20 +132,9 @@ LAYOUT = textwrap.dedent("""
 
 #: the style panel's screenshot (issue 26): the demo limp at alpha 1, the style's first basic motion
 #: selected (its bones lit on the result) and unfolded, the k plot computed
-STYLE_PANEL = textwrap.dedent("""
-    import sys, time
-    from motionviewer.gui.app import ensure_display, make_app, teardown, _wait_idle
-    ensure_display(start_xvfb=True)
-    app = make_app()
-    from qtpy import QtCore
-    from motionviewer.gui.main_window import MainWindow
-    from motionviewer.params import Params
+STYLE_PANEL = _WINDOW + textwrap.dedent("""
     out = sys.argv[1]
-    w = MainWindow(restore=False)
-    w.resize(1600, 1000)
-    w.setAttribute(QtCore.Qt.WidgetAttribute.WA_DontShowOnScreen, True)
-    w.show()
-    app.processEvents()
+    w = window("1600x1000")
     try:
         w.open_pair("demo:neutral", "demo:limp-left", Params(alpha=1.0), report=False)
         _wait_idle(w)
