@@ -499,28 +499,13 @@ def style_curve(session: Session, params: Params, ks: Sequence[int] = CURVE_KS) 
     planted result's), and filling the Session with those would make a later change of ``k``
     skip the decomposition the window shows as running.
     """
-    from motionviewer.core.difference import rebuild_rep
-    from motionviewer.core.preprocess import join_root
-    from motionviewer.core.style import features_of_positions, gap_share
-    from motionviewer.core.synthesis import walk_steps
-
     base = curve_key(params)
-    prep = session.prepared(base)
-    names, fps = prep.joint_names, base.fps
-    ab: tuple | None
-    try:
-        ab = tuple(features_of_positions(m.positions, names, fps) for m in (prep.a, prep.b_warped))
-    except MotionViewerError:  # a joint the gait features need is absent: the energy alone
-        ab = None
     captured, median = [], []
     for kk in ks:
-        sd = session.style_difference(base.replace(k=int(kk)).validate())
-        captured.append(sd.captured())
-        shares: list = []
-        if ab is not None:
-            local, steps = rebuild_rep(sd.rep_a + sd.carried(range(1, base.levels + 1)), prep.parents, prep.lengths)
-            f_out = features_of_positions(join_root(local, walk_steps(prep.traj_a, steps)), names, fps)
-            shares = [v for v in gap_share(ab[0], ab[1], f_out).values() if v is not None]
+        p = base.replace(k=int(kk)).validate()
+        captured.append(session.style_difference(p).captured())
+        got = session.carried_gap_shares(p)  # None where a joint the gait features need is absent
+        shares = [v for v in (got or {}).values() if v is not None]
         median.append(float(np.median(shares)) if shares else None)
     return StyleCurve(tuple(int(k) for k in ks), tuple(captured), tuple(median), base)
 

@@ -164,7 +164,7 @@ def _levels(X, levels, k, f, options, smooth=0.0) -> BasicMotions:
     R = np.asarray(X, dtype=float)
     total = float(np.einsum("ij,ij->", R, R))
     out, shares = [], []
-    init = options.pop("init", "best") if "init" in options else "best"
+    init = options.pop("init", "best")
     def fit(kk, i):
         d = decompose_levels(R, 1, kk, f, init=i, **options).levels[0]
         W = gaussian_filter1d(d.W, smooth, axis=0) if smooth > 0 else d.W
@@ -269,7 +269,8 @@ class StyleDifference:
         for d in self.basic_motions.levels:
             for kk in range(d.W.shape[1]):
                 parts += float(np.sum(d.W[:, kk] ** 2) * np.sum(d.C[kk] ** 2))
-        total = self.scale ** -2 * float(np.einsum("ij,ij->", S := self.carried(range(1, len(self.level_parts) + 1)), S))
+        S = self.carried(range(1, len(self.level_parts) + 1)) / self.scale
+        total = float(np.einsum("ij,ij->", S, S))
         if total <= 1e-300:
             return 1.0
         return parts / total

@@ -28,6 +28,7 @@ process (``limit_blas=False`` opts out; see :mod:`motionviewer.core.blas`).
 from __future__ import annotations
 
 import logging
+from collections.abc import Sequence
 import threading
 import time
 from dataclasses import dataclass, field
@@ -47,7 +48,7 @@ from motionviewer.core.metrics import (
     bone_error_mm, displacement_mm, floor_heights, floor_penetration_mm, foot_skate_mm, jitter_mm, pose_distance_mm,
     rmse_mm, skating_mm,
 )
-from motionviewer.core.style import features_of_positions, style_block
+from motionviewer.core.style import features_of_positions, gap_share, style_block
 from motionviewer.core.motion import Motion
 from motionviewer.core.params import PARAM_RANGES, Params  # Params lives with its table; re-exported here
 from motionviewer.core.preprocess import (
@@ -180,6 +181,12 @@ class Prepared:
     @property
     def n_frames(self) -> int:
         return self.X1.shape[0]
+
+    @property
+    def warp_index(self) -> np.ndarray:
+        """B's fractional frame for each of A's frames, the DTW path's index smoothed, shape (F1,):
+        the one warp B's joints, root path and feet are all taken at."""
+        return dtw_mod.smooth_index(self.alignment.index_b, WARP_SMOOTH_FRAMES)
 
     def joint_heights(self, joint: str = "l_ankle") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """One joint's height in A, in B and in B warped to A's timing, shapes (F1,), (F2,), (F1,).
@@ -344,7 +351,7 @@ class Session:
                 return self._difference[key]
         prep = self.prepared(params)
         t0 = time.perf_counter()
-        idx = dtw_mod.smooth_index(prep.alignment.index_b, WARP_SMOOTH_FRAMES)
+        idx = prep.warp_index
         rep_a = style_rep(prep.local_a, trajectory_steps(prep.traj_a), prep.parents, prep.lengths)
         rep_b = style_rep(dtw_mod.warp(prep.local_b, idx), trajectory_steps(prep.traj_b.resampled(idx)), prep.parents,
                           prep.lengths)
@@ -451,13 +458,17 @@ class Session:
         slides in that proportion times alpha, so a result that carries nothing is A, feet included."""
         if params.synthesis != "difference":
             return 1.0 if params.mode == "blend" else 0.0
-        key = params._blend_key() + ("carried share",)
+        sd = self.style_difference(params)
+        whole = sd.captured()
+        return float(np.clip(self._captured_carried(params) / whole, 0.0, 1.0)) if whole > 0 else 0.0
+
+    def _captured_carried(self, params: Params) -> float:
+        """:meth:`StyleDifference.captured` of the carried levels, cached per blend (not per alpha)."""
+        key = params._blend_key() + ("captured carried",)
         with self._lock:
             if key in self._blend:
                 return self._blend[key]
-        sd = self.style_difference(params)
-        whole = sd.captured()
-        share = float(np.clip(sd.captured(params.carried) / whole, 0.0, 1.0)) if whole > 0 else 0.0
+        share = self.style_difference(params).captured(params.carried)
         with self._lock:
             return self._blend.setdefault(key, share)
 
@@ -489,7 +500,7 @@ class Session:
         a = prep.local_a
         steps_a = trajectory_steps(prep.traj_a)
         if params.mode == "blend":
-            steps_b = trajectory_steps(prep.traj_b.resampled(dtw_mod.smooth_index(prep.alignment.index_b, WARP_SMOOTH_FRAMES)))
+            steps_b = trajectory_steps(prep.traj_b.resampled(prep.warp_index))
         else:
             steps_b = steps_a  # an exchange keeps A's stride
         out = (DirectionSlerp(bone_directions(a, prep.parents), bone_directions(target, prep.parents)),
@@ -576,8 +587,8 @@ class Session:
         motion = Motion(after, params.fps, prep.joint_names, prep.parents, name, None, meta)
         return Result(motion, before, metrics, timings, params, prep, bms)
 
-    def _style(self, params, prep, positions):
-        """The ``style`` block (:func:`motionviewer.core.style.style_block`), or None where a joint it needs is absent."""
+    def _features_ab(self, params, prep):
+        """A's and warped B's gait features (cached with the preparation), or None where a joint they need is absent."""
         key = params._prep_key()
         with self._lock:
             ab = self._styles.get(key)
@@ -589,9 +600,38 @@ class Session:
                 ab = False
             with self._lock:
                 self._styles[key] = ab
-        if not ab:
+        return ab or None
+
+    def _style(self, params, prep, positions):
+        """The ``style`` block (:func:`motionviewer.core.style.style_block`), or None where a joint it needs is absent."""
+        ab = self._features_ab(params, prep)
+        if ab is None:
             return None
         return style_block(ab[0], ab[1], features_of_positions(positions, prep.joint_names, params.fps))
+
+    def carried_gap_shares(self, params: Params, levels: Sequence[int] | None = None) -> dict[str, float | None] | None:
+        """The share of each gait feature's A-to-B gap that A plus some basic motions of the style cover.
+
+        At alpha = 1 and before the feet are planted (difference form), for the basic motions
+        ``levels`` (1-based; every one by default). What ``style_components`` reports per level and
+        the viewer's plot of the style against k.
+
+        Returns
+        -------
+        dict or None
+            :func:`motionviewer.core.style.gap_share` of the rebuilt motion; None where a joint the
+            gait features need is absent.
+        """
+        params = params.validate()
+        prep = self.prepared(params)
+        ab = self._features_ab(params, prep)
+        if ab is None:
+            return None
+        sd = self.style_difference(params)
+        levels = range(1, params.levels + 1) if levels is None else levels
+        local, steps = rebuild_rep(sd.rep_a + sd.carried(levels), prep.parents, prep.lengths)
+        world = join_root(local, walk_steps(prep.traj_a, steps))
+        return gap_share(ab[0], ab[1], features_of_positions(world, prep.joint_names, params.fps))
 
     def _slides(self, params: Params, prep: Prepared):
         """:func:`~motionviewer.core.contacts.foot_slides` of A and of B in A's timing (cached with the preparation)."""
@@ -600,7 +640,7 @@ class Session:
             if key in self._feet:
                 return self._feet[key]
         names = prep.joint_names
-        idx = dtw_mod.smooth_index(prep.alignment.index_b, WARP_SMOOTH_FRAMES)
+        idx = prep.warp_index
         sa = foot_slides(prep.a.positions, names, prep.traj_a.heading, floor_heights(prep.a.positions, names))
         # B's feet in B's own world at the warped times: they slide only as much as B's capture does
         sb = foot_slides(dtw_mod.warp(prep.b.positions, idx), names, prep.traj_b.resampled(idx).heading,
@@ -645,29 +685,17 @@ class Session:
             block = self._explain(params)
             with self._lock:
                 self._explained.setdefault(key, block)
-        carried = params.carried
-        sd = self.style_difference(params)
-        return {**block, "carried": list(carried), "captured_carried": sd.captured(carried)}
+        return {**block, "carried": list(params.carried), "captured_carried": self._captured_carried(params)}
 
     def _explain(self, params: Params) -> dict[str, Any]:
-        from motionviewer.core.style import gap_share
-
         prep = self.prepared(params)
         sd = self.style_difference(params)
         names = prep.joint_names
-        ab = self._style(params, prep, prep.a.positions)  # fills the A/B feature cache
-        f_a = f_b = None
-        if ab is not None:
-            f_a, f_b = ab["a"], ab["b"]
         comps = sd.components(names)
         levels = []
         for i, (share, rows) in enumerate(zip(sd.basic_motions.energy_share, comps), start=1):
-            shares: dict[str, float | None] = {}
-            if f_a is not None and f_b is not None:
-                local, steps = rebuild_rep(sd.rep_a + sd.level_parts[i - 1], prep.parents, prep.lengths)
-                world = join_root(local, walk_steps(prep.traj_a, steps))
-                f_out = features_of_positions(world, names, params.fps)
-                shares = {k: (None if v is None else round(v, 4)) for k, v in gap_share(f_a, f_b, f_out).items()}
+            got = self.carried_gap_shares(params, (i,))
+            shares = {} if got is None else {k: (None if v is None else round(v, 4)) for k, v in got.items()}
             joints = [n for n in names if any(n in c["joints"] for c in rows)]
             levels.append({"level": i, "energy_share": float(share), "feature_shares": shares, "joints": joints,
                            "components": [{"joints": c["joints"], "energy_share": round(c["energy_share"], 5)}
@@ -687,6 +715,7 @@ class Session:
         floor = floor_heights(prep.a.positions, names)
         rm, rx = displacement_mm(before, restored)
         lm, lx = displacement_mm(restored, after)
+        skating_ab = self._skating_ab(params, prep)
         metrics.update({
             "feet_moved_mean_mm": lm, "feet_moved_max_mm": lx,
             "synthesis": params.synthesis, "feet": params.feet,
@@ -708,7 +737,7 @@ class Session:
             "matching": [{"order": m["order"].tolist(), "similarity": [round(float(s), 4) for s in m["similarity"]]}
                          for m in bl.matching],
             "skating_mm": skating_mm(after, names, fps, floor),
-            "skating_a_mm": self._skating_ab(params, prep)[0], "skating_b_mm": self._skating_ab(params, prep)[1],
+            "skating_a_mm": skating_ab[0], "skating_b_mm": skating_ab[1],
             "style_components": self.style_components(params),
         })
         return metrics
