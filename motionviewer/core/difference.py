@@ -141,12 +141,19 @@ CANCEL_SLACK = 0.05
 _INITS = ("best", "greedy", "greedy-dense")
 
 
+def _part_energies(d) -> float:
+    """The sum of one decomposition's component energies, ``sum_k ||w_k||^2 ||c_k||^2``."""
+    return float(np.sum(np.sum(d.W ** 2, axis=0) * np.sum(d.C ** 2, axis=1)))
+
+
+def _ratio(parts: float, S: np.ndarray) -> float:
+    total = float(np.einsum("ij,ij->", S, S))
+    return parts / total if total > 1e-300 else 1.0
+
+
 def _cancel(d) -> float:
     """Sum of one level's component energies over the energy of their sum."""
-    parts = float(np.sum(np.sum(d.W ** 2, axis=0) * np.sum(d.C ** 2, axis=1)))
-    R = d.reconstruct()
-    total = float(np.einsum("ij,ij->", R, R))
-    return parts / total if total > 1e-300 else 1.0
+    return _ratio(_part_energies(d), d.reconstruct())
 
 
 def _levels(X, levels, k, f, options, smooth=0.0) -> BasicMotions:
@@ -156,8 +163,8 @@ def _levels(X, levels, k, f, options, smooth=0.0) -> BasicMotions:
     components (their weight curves nearly collinear): the residual is a hair smaller, and each
     component alone means nothing (measured: up to 60x the energy of their sum at k = 3). Where a
     level's components cancel (:data:`CANCEL_LIMIT`), the decomposition's other initialisations
-    are tried, and fewer components, and a fit that does not cancel is kept if it leaves at most :data:`CANCEL_SLACK` more
-    of the level's input than the best fit (measured on Bandai normal vs tired, k = 3, f = 0.4: the
+    and fewer components are tried, and a fit that does not cancel is kept if it leaves at most
+    :data:`CANCEL_SLACK` more of the level's input than the best fit (measured on Bandai normal vs tired, k = 3, f = 0.4: the
     best fit's components summed to 18x the energy of their sum; the dense-start fit, 1.0x, left
     2.4% more, which the next levels take up).
     """
@@ -165,6 +172,7 @@ def _levels(X, levels, k, f, options, smooth=0.0) -> BasicMotions:
     total = float(np.einsum("ij,ij->", R, R))
     out, shares = [], []
     init = options.pop("init", "best")
+
     def fit(kk, i):
         d = decompose_levels(R, 1, kk, f, init=i, **options).levels[0]
         W = gaussian_filter1d(d.W, smooth, axis=0) if smooth > 0 else d.W
@@ -265,15 +273,8 @@ class StyleDifference:
 
     def cancellation(self) -> float:
         """Sum of every component's energy over the energy of their sum (1: no overlap; see CANCEL_LIMIT)."""
-        parts = 0.0
-        for d in self.basic_motions.levels:
-            for kk in range(d.W.shape[1]):
-                parts += float(np.sum(d.W[:, kk] ** 2) * np.sum(d.C[kk] ** 2))
-        S = self.carried(range(1, len(self.level_parts) + 1)) / self.scale
-        total = float(np.einsum("ij,ij->", S, S))
-        if total <= 1e-300:
-            return 1.0
-        return parts / total
+        parts = sum(_part_energies(d) for d in self.basic_motions.levels)
+        return _ratio(parts, self.carried(range(1, len(self.level_parts) + 1)) / self.scale)
 
     def components(self, joint_names: Sequence[str]) -> list[list[dict]]:
         """Per level, per component: the joints (bones) it moves and its share of ``||D||^2``.
