@@ -136,7 +136,7 @@ def rebuild_rep(rep: npt.NDArray[np.float64], parents: Sequence[int], lengths: n
 
 
 #: share of a level's input energy a non-cancelling fit may leave beyond the best fit's
-CANCEL_SLACK = 0.05
+CANCEL_SLACK = 0.10
 #: initialisations tried for a level whose components cancel (the decomposition's own choices)
 _INITS = ("best", "greedy", "greedy-dense")
 
@@ -166,7 +166,10 @@ def _levels(X, levels, k, f, options, smooth=0.0) -> BasicMotions:
     and fewer components are tried, and a fit that does not cancel is kept if it leaves at most
     :data:`CANCEL_SLACK` more of the level's input than the best fit (measured on Bandai normal vs tired, k = 3, f = 0.4: the
     best fit's components summed to 18x the energy of their sum; the dense-start fit, 1.0x, left
-    2.4% more, which the next levels take up).
+    2.4% more, which the next levels take up). 10%, not the 5% first chosen: on Bandai normal vs
+    proud at the defaults every start cancelled (3.9-17x) and three components, 1.0x, left 7.5%
+    more. Where none fits within the slack, the fit that cancels least is kept (not the tightest:
+    the greedy start there was 0.3% tighter and 17x) and the output says so.
     """
     R = np.asarray(X, dtype=float)
     total = float(np.einsum("ij,ij->", R, R))
@@ -189,7 +192,8 @@ def _levels(X, levels, k, f, options, smooth=0.0) -> BasicMotions:
         left = [float(np.sum((R - d.reconstruct()) ** 2)) for d in fits]
         best = min(left)
         ok = [i for i, e in enumerate(left) if e <= best + CANCEL_SLACK * max(before, 1e-300)]
-        pick = min(ok, key=lambda i: (_cancel(fits[i]) > CANCEL_LIMIT, left[i]))
+        # no fit that means something within the slack: the one that cancels least (not the tightest)
+        pick = min(ok, key=lambda i: (_cancel(fits[i]) > CANCEL_LIMIT, max(_cancel(fits[i]), CANCEL_LIMIT), left[i]))
         d = fits[pick]
         R = R - d.reconstruct()
         after = float(np.einsum("ij,ij->", R, R))

@@ -9,6 +9,7 @@ import pytest
 from qtpy import QtCore, QtWidgets
 
 from motionviewer import viewer as vm
+from motionviewer.core.difference import CANCEL_LIMIT
 from motionviewer.core.pipeline import Params, Session
 from motionviewer.gui.inspector import joint_values
 from motionviewer.gui.style_meter import LABELS
@@ -202,15 +203,15 @@ def test_a_cancelling_block_is_said_in_the_panel_and_the_status_bar(window):
 
 def test_cancelling_components_are_said_in_the_panel_and_the_status_bar(make_window, wait_result, bandai_normal,
                                                                         shared_data):
-    # Bandai normal vs happy at k = 3, f = 0.5: the first level's components sum to 59x the energy
-    # of their sum, and no other start or fewer components fits within 5% (docs/method.md)
-    happy = shared_data / "bandai-walks" / "dataset-1_walk_happy_001.bvh"
-    params = Params(k=3, f=0.5, levels=7)
-    cancelling = Session(open_motion(str(bandai_normal)), open_motion(str(happy))).style_components(params)
-    assert cancelling["cancelling"] and cancelling["cancellation"] > 10
+    # Bandai normal vs proud at k = 10: the components sum to over 4x the energy of their sum, and no
+    # other start or fewer components fits within 10% of a level's input (docs/method.md)
+    proud = shared_data / "bandai-walks" / "dataset-1_walk_proud_001.bvh"
+    params = Params(k=10, levels=7)
+    cancelling = Session(open_motion(str(bandai_normal)), open_motion(str(proud))).style_components(params)
+    assert cancelling["cancelling"] and cancelling["cancellation"] > CANCEL_LIMIT
     w = make_window()
-    assert w.open_pair(str(bandai_normal), str(happy), params, report=False)
-    wait_result(w, k=3)
+    assert w.open_pair(str(bandai_normal), str(proud), params, report=False)
+    wait_result(w, k=10)
     assert w.style_panel.note.isVisible() and w.style_panel.note.text() == cancelling["note"]
     assert "cancel each other" in w.statusBar().currentMessage()
 
