@@ -11,7 +11,11 @@ the built-in demo pairs) and alpha in 0, 0.25, ..., 1 it prints, per variant:
 * sk+: the largest excess of the weighted skating measure (:func:`motionviewer.core.metrics.skating_mm`)
   over ``1.2 max(A's, B's own) + 0.5`` mm/frame, over alpha (target <= 0: issue 26)
 * pen: the deepest foot below A's floor over alpha (mm; target <= 5)
-* jit: the largest jitter over alpha as a ratio to A's (target <= 1.5), and to warped B's
+* jit: the largest jitter over alpha as a ratio to A's (target <= 1.5), to warped B's, and (jitAB)
+  to the larger of A's and B's own (a B that shakes more than A, as CMU 142_02 and 142_09 do at
+  2.1-2.6x 142_08's, cannot be reached within 1.5x A's)
+* kept: how much of B's own gait B in A's timing keeps (:func:`motionviewer.core.quality.b_kept`;
+  a warp that holds B still makes every gap share meaningless; target >= 0.8)
 * rest: the largest joint move of bone restoration (mm; target <= 20)
 * peaks: the largest offset (frames) of a swing peak of either foot from A's (target <= 2)
 * ms: median time of an alpha change (blend + post-processing, decomposition cached; target < 2 ms
@@ -95,6 +99,8 @@ def summarise(m):
         "pen": max(r["floor_penetration_mm"] for r in rows),
         "jit": max(r["jitter_mm"] for r in rows) / max(ref["jitter_a_mm"], 1e-9),
         "jit_b": max(r["jitter_mm"] for r in rows) / max(ref["jitter_b_warped_mm"], ref["jitter_a_mm"], 1e-9),
+        "jit_own": max(r["jitter_mm"] for r in rows) / max(ref["jitter_b_mm"], ref["jitter_a_mm"], 1e-9),
+        "kept": ref["b_kept"],
         "rest": max(rest) if rest else float("nan"),
         "peaks": max(max(r["peak_offset_l"], r["peak_offset_r"]) for r in rows),
         "ms": float(np.median([r["blend_ms"] for r in rows])),
@@ -119,11 +125,11 @@ def main(argv=None):
             everything[label][name] = {"summary": summ, "measure": m}
             table.append((label, name, summ))
     hdr = f"{'pair':30s} {'variant':12s} {'fid0':>6s} {'mono':>6s} {'min1':>6s} {'max1':>6s} {'skate':>6s} " \
-          f"{'sk+':>6s} {'pen':>6s} {'jit':>5s} {'jit_b':>5s} {'rest':>6s} {'peaks':>5s} {'ms':>6s}  failing features"
+          f"{'sk+':>6s} {'pen':>6s} {'jit':>5s} {'jit_b':>5s} {'jitAB':>5s} {'kept':>5s} {'rest':>6s} {'peaks':>5s} {'ms':>6s}  failing features"
     print(hdr)
     for label, name, s in table:
         print(f"{label:30s} {name:12s} {s['fid0']:6.1f} {s['mono']:>3d}/{s['n_feat']:<2d} {s['min1']:6.2f} {s['max1']:6.2f} "
-              f"{s['skate']:6.2f} {s['sk_excess']:6.2f} {s['pen']:6.1f} {s['jit']:5.2f} {s['jit_b']:5.2f} {s['rest']:6.1f} "
+              f"{s['skate']:6.2f} {s['sk_excess']:6.2f} {s['pen']:6.1f} {s['jit']:5.2f} {s['jit_b']:5.2f} {s['jit_own']:5.2f} {s['kept']:5.2f} {s['rest']:6.1f} "
               f"{s['peaks']:5.0f} {s['ms']:6.2f}  {','.join(s['failing'])}")
     print("\nper variant over all pairs (counts of pairs meeting each target):")
     for name in VARIANTS:
@@ -133,6 +139,7 @@ def main(argv=None):
               f"{ok(lambda s: not s['failing'])}/{len(rows)}  skate<=1.1xA: {ok(lambda s: s['skate'] <= 1.1)}  "
               f"weighted skating within 1.2x max(A, B) + 0.5: {ok(lambda s: s['sk_excess'] <= 0)}  "
               f"skate<=1.1x max(A, B): {ok(lambda s: s['skate_ab'] <= 1.1)}  pen<=5: {ok(lambda s: s['pen'] <= 5)}  jitter<=1.5xA: {ok(lambda s: s['jit'] <= 1.5)}  "
+              f"jitter<=1.5x max(A, B own): {ok(lambda s: s['jit_own'] <= 1.5)}  B kept>=0.8: {ok(lambda s: s['kept'] >= 0.8)}  "
               f"rest<=20: {ok(lambda s: s['rest'] <= 20)}  peaks<=2: {ok(lambda s: s['peaks'] <= 2)}  "
               f"median ms: {np.median([s['ms'] for s in rows]):.2f}")
     everything["controls"] = controls_table(pairs(args.quick))

@@ -86,9 +86,9 @@ def _claims():
     yield "README: the default feet", m and m.group(1), SPECS["feet"].default
     m = re.search(r"reading of eq\. 5 \(\*(\w+)\*: [^;]*, the default;", README)
     yield "README: the default reading", m and m.group(1), SPECS["reading"].default
-    m = re.search(r"signal DTW aligns \(by default `(\w+)`", README)
+    m = re.search(r"signal DTW aligns \(by default `([\w-]+)`", README)
     yield "README: the default DTW signal", m and m.group(1), SPECS["dtw_feature"].default
-    m = re.search(r"by default on every joint's pose, `--dtw-feature (\w+)`", GUIDE)
+    m = re.search(r"by default on both ankles' heights, each standardised over its clip, `--dtw-feature ([\w-]+)`", GUIDE)
     yield "guide: the default DTW signal", m and m.group(1), SPECS["dtw_feature"].default
     m = re.search(r"\(and is used above k = (\d+)\)", README)
     yield "README: where auto leaves the exact solver", m and int(m.group(1)), EXACT_MAX_K

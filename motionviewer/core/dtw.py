@@ -26,7 +26,7 @@ from motionviewer.core.svd import svd
 
 __all__ = ["Alignment", "align", "reduce_pair", "dtw_numpy", "dtw_c", "warp_index", "smooth_index", "warp", "foot_signal", "FEATURES"]
 
-FEATURES = ("height", "height+velocity", "feet", "position", "pose")
+FEATURES = ("height", "height+velocity", "feet", "feet-z", "position", "pose")
 
 #: principal axes the ``pose`` feature is reduced to before DTW (see :func:`reduce_pair`): on the
 #: 13 benchmark pairs 12 axes gave the same style and timing as all 60 coordinates, 8 lost two pairs
@@ -217,8 +217,10 @@ def foot_signal(local: npt.NDArray[np.float64], joint_names: Sequence[str], join
         Root-relative positions (Y up).
     joint : str
         Canonical joint (default the left ankle, as in the paper).
-    feature : {"height", "height+velocity", "feet", "position", "pose"}
-        ``height``: the joint's height; ``feet``: both ankles' heights (``joint`` is ignored); ``height+velocity``: height and its vertical velocity
+    feature : {"height", "height+velocity", "feet", "feet-z", "position", "pose"}
+        ``height``: the joint's height; ``feet``: both ankles' heights (``joint`` is ignored);
+        ``feet-z``: both ankles' heights, each standardised over its clip (zero mean, unit
+        deviation: the stride's phase, not its amplitude); ``height+velocity``: height and its vertical velocity
         (m/s scaled by 0.1 s so both are in metres); ``position``: its 3 coordinates; ``pose``:
         every joint's coordinates.
 
@@ -230,11 +232,19 @@ def foot_signal(local: npt.NDArray[np.float64], joint_names: Sequence[str], join
         raise ParameterError(f"dtw feature must be one of {', '.join(FEATURES)}, got {feature!r}")
     if feature == "pose":
         return local.reshape(local.shape[0], -1)
-    if feature == "feet":
+    if feature in ("feet", "feet-z"):
         missing = [n for n in ("l_ankle", "r_ankle") if n not in joint_names]
         if missing:
-            raise ParameterError(f"dtw feature 'feet' needs both ankles; the clips lack {', '.join(missing)}")
-        return np.column_stack([local[:, joint_names.index(n), 1] for n in ("l_ankle", "r_ankle")])
+            raise ParameterError(f"dtw feature {feature!r} needs both ankles; the clips lack {', '.join(missing)}")
+        feet = np.column_stack([local[:, joint_names.index(n), 1] for n in ("l_ankle", "r_ankle")])
+        if feature == "feet":
+            return feet
+        # z-normalised, as time-series search does: a high-stepping style and a shuffling one then
+        # align on the stride's phase. On raw amplitudes (or on the whole pose) DTW matched a walk
+        # to a held frame of the other clip's standing start (CMU 142_08 vs 142_02: 602 of A's 759
+        # frames on one frame of B, whose "walk" in A's timing stood still). The floor of the
+        # deviation (1 mm) keeps a foot that never moves from dividing by zero.
+        return (feet - feet.mean(axis=0)) / np.maximum(feet.std(axis=0), 1e-3)
     if joint not in joint_names:
         raise ParameterError(f"dtw joint {joint!r} is not among the clips' joints ({', '.join(joint_names)})")
     p = local[:, joint_names.index(joint)]

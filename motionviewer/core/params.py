@@ -123,7 +123,7 @@ WEIGHTS = ("signed", "nonneg")
 SOLVERS = ("auto", "exact", "iht")
 STEPS = ("adaptive", "fixed")
 INITS = ("best", "greedy", "greedy-dense")
-DTW_FEATURES = ("height", "height+velocity", "feet", "position", "pose")
+DTW_FEATURES = ("height", "height+velocity", "feet", "feet-z", "position", "pose")
 EXACT_MAX_K = 12
 _CANONICAL = ("hips", "spine", "neck", "head", "l_shoulder", "l_elbow", "l_wrist", "l_hand", "r_shoulder",
               "r_elbow", "r_wrist", "r_hand", "l_hip", "l_knee", "l_ankle", "l_toe", "r_hip", "r_knee", "r_ankle",
@@ -177,8 +177,9 @@ TABLE: tuple[Spec, ...] = (
     Spec("init", str, "best", "decomposition initialisation", "decompose", choices=INITS, flags=("--init",)),
     Spec("dtw_joint", str, "l_ankle", "canonical joint DTW aligns on", "prepare", choices=_CANONICAL,
          flags=("--dtw-joint",)),
-    Spec("dtw_feature", str, "pose", "signal DTW aligns (pose: every joint, reduced to 12 principal axes; feet: both "
-         "ankle heights; height: the paper's left ankle)", "prepare", choices=DTW_FEATURES,
+    Spec("dtw_feature", str, "feet-z", "signal DTW aligns (feet-z: both ankle heights, each standardised over its clip, "
+         "so two styles align on the stride's phase, not its height; feet: the raw heights; pose: every joint, reduced "
+         "to 12 principal axes; height: the paper's left ankle)", "prepare", choices=DTW_FEATURES,
          flags=("--dtw-feature",)),
     Spec("dtw_window", int, None, "Sakoe-Chiba window half-width in frames", "prepare", 1, 100000,
          optional=True, flags=("--dtw-window",)),

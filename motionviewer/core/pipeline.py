@@ -192,7 +192,7 @@ class Prepared:
         """One joint's height in A, in B and in B warped to A's timing, shapes (F1,), (F2,), (F1,).
 
         A readable curve to draw under the DTW path when the aligned signal itself is not (the
-        ``pose`` feature's principal axes).
+        ``pose`` feature's principal axes, the ``feet-z`` feature's standardised heights).
         """
         j = self.joint_names.index(joint)
         return self.local_a[:, j, 1], self.local_b[:, j, 1], self.b_warped.positions[:, j, 1]

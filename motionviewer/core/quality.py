@@ -37,7 +37,7 @@ if TYPE_CHECKING:  # the pipeline imports this module
     from motionviewer.core.params import Params
     from motionviewer.core.pipeline import Prepared, Session
 
-__all__ = ["measure", "naive_interpolation", "monotone", "ALPHAS"]
+__all__ = ["measure", "naive_interpolation", "monotone", "b_kept", "KEPT_FEATURES", "ALPHAS"]
 
 ALPHAS = (0.0, 0.25, 0.5, 0.75, 1.0)
 
@@ -122,8 +122,39 @@ def measure(session: Session, params: Params, alphas: Sequence[float] = ALPHAS,
            "skating_a_mm": skating_mm(prep.a.positions, names, fps),
            "skating_b_mm": skating_mm(prep.b.positions, names, fps),
            "jitter_a_mm": jitter_mm(prep.a.positions),
-           "jitter_b_warped_mm": jitter_mm(prep.b_warped.positions)}
+           "jitter_b_mm": jitter_mm(prep.b.positions),
+           "jitter_b_warped_mm": jitter_mm(prep.b_warped.positions),
+           "b_kept": b_kept(prep)}
     return {"a": f_a, "b": f_b, "reference": ref, "rows": rows}
+
+
+#: the gait features whose size does not depend on timing: B in A's timing should keep B's own
+KEPT_FEATURES = ("knee_range_l", "knee_range_r", "arm_swing")
+
+
+def b_kept(prep: Prepared) -> float:
+    """How much of B's own gait B in A's timing keeps: the smallest ratio, over the timing-free
+    features :data:`KEPT_FEATURES`, of warped B's value to B's own (1: all of it).
+
+    Every gap share is measured against warped B, so a warp that holds B on a few frames makes a
+    standing B the target and every share look fine; this is the check on the warp itself. The
+    pose DTW that was the default held 602 of A's 759 frames on one standing frame of CMU 142_02
+    (0.08 here); the z-scored feet that replaced it keep 0.84-0.99 on the 13 benchmark pairs.
+
+    Parameters
+    ----------
+    prep : Prepared
+        A session's preparation (``prep.b``: B at the working rate, ``prep.b_warped``: in A's timing).
+
+    Returns
+    -------
+    float
+        The smallest of the ratios.
+    """
+    names, fps = prep.joint_names, prep.a.fps
+    own = features_of_positions(prep.b.positions, names, fps)
+    warped = features_of_positions(prep.b_warped.positions, names, fps)
+    return float(min(warped[k] / own[k] if abs(own[k]) > 1e-9 else 1.0 for k in KEPT_FEATURES))
 
 
 def monotone(shares: Sequence[float], tol: float = 0.1) -> bool:

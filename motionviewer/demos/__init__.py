@@ -93,13 +93,14 @@ DEMOS = [
         "dtw", "Lining up two walks in time (dynamic time warping)",
         "Two people never step at the same moments, so before their motions can be compared frame "
         "by frame, one has to be stretched in time to match the other. Dynamic time warping compares "
-        "the two clips' poses frame by frame (the paper used the left ankle's height alone; the whole "
-        "pose keeps arms and both legs in step) and finds the cheapest way to pair every frame of A "
-        "with a frame of B, never going back in time. The plot shows the left ankle's height of "
+        "the two clips' ankle heights frame by frame (the paper used the left ankle alone; both "
+        "ankles keep both legs in step), each scaled to its own clip's range so that a high step "
+        "and a shuffle line up on where the foot is in its stride, and finds the cheapest way to "
+        "pair every frame of A with a frame of B, never going back in time. The plot shows the left ankle's height of "
         "both, B bent onto A's timeline, and a line for every matched pair. Clip A has {n_a} frames "
         "and B {n_b}; the path pairs them in {path_len} steps, and B's steps moved by up to "
         "{max_shift} frames ({max_shift_s:.2f} s) to line up. What is left, the cost of {cost:.3g}, "
-        "is how different the two poses still are after warping: the limp is a difference of shape, "
+        "is how different the two strides' rhythms still are after warping: the limp is a difference of shape, "
         "not only of timing.",
         {}, highlight="alignment"),  # the counts are in the viewports' captions, the shift and path under the plot
     Demo(

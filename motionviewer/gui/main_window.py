@@ -282,9 +282,9 @@ class MainWindow(QtWidgets.QMainWindow):
 
     def _show_alignment(self, prepared):
         p = self.model.params
-        # the pose's principal axes are no curve to read: draw the joint's height under its path
-        shown = prepared.joint_heights(p.dtw_joint) if p.dtw_feature == "pose" and p.dtw_joint in prepared.joint_names \
-            else None
+        # neither the pose's principal axes nor standardised heights read: draw a height in metres
+        joint = "l_ankle" if p.dtw_feature == "feet-z" else p.dtw_joint
+        shown = prepared.joint_heights(joint) if p.dtw_feature in ("pose", "feet-z") and joint in prepared.joint_names else None
         self.plot.set_alignment(prepared.alignment, feature=p.dtw_feature, joint=p.dtw_joint, shown=shown,
                                 fps=prepared.a.fps)
 

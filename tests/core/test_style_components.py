@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from motionviewer.core.difference import CANCEL_LIMIT, StyleDifference, rebuild_rep, style_rep
-from motionviewer.core.metrics import pose_distance_mm, skating_mm
+from motionviewer.core.metrics import jitter_mm, pose_distance_mm, skating_mm
 from motionviewer.core.params import Params, parse_carry
 from motionviewer.core.errors import ParameterError
 from motionviewer.core.pipeline import Session
@@ -137,7 +137,7 @@ def test_exchange_stays_between_the_clips(demo_session):
 
 
 @pytest.mark.parametrize("pair", [DEMO_PAIRS[0], pytest.param(DEMO_PAIRS[1], marks=pytest.mark.xfail(
-    strict=True, reason="known miss (docs/method.md): at alpha = 0.25 the happy/sad demo skates 13.7 mm/frame "
+    strict=True, reason="known miss (docs/method.md): at alpha = 0.25 the happy/sad demo skates 14.0 mm/frame "
     "against a bound of 13.3 (A's own feet slide 10.7)"))], ids=lambda p: f"{p[0]}-{p[1]}")
 def test_feet_planted_at_every_alpha(pair):
     s = Session(open_motion(pair[0]), open_motion(pair[1]))
@@ -205,12 +205,21 @@ def test_controls_move_the_walk_on_every_shared_pair(shared_sessions):
         assert pose_distance_mm(e1, e2) >= 10.0, (a, b)
 
 
-#: what the default misses on the shared pairs, measured (benchmarks/style_transfer.py; docs/method.md)
+#: what the default misses on the shared pairs, measured (benchmarks/style_transfer.py; docs/method.md),
+#: since the DTW follows B's walk (the pose DTW held B on a standing frame on both CMU pairs, so
+#: their shares were measured against a statue)
+_N = "dataset-1_walk_normal_001"
 KNOWN_MISSES = {
-    # CMU 142_09's left foot never leaves the floor in its own world: holding the result's stance foot
-    # to it narrows the step (step width -1.9 of its 3.6 cm gap at alpha = 1) and leaves the skating
-    # 0.07 mm/frame over its bound at one alpha
-    ("142_08", "142_09"): {"skating", "step_width"},
+    # knee asymmetry, a difference of two ranges, reaches 0.67 / 0.76 of its gap at alpha = 1
+    (_N, "dataset-1_walk_angry_001"): {"knee_asymmetry"},
+    (_N, "dataset-1_walk_old_001"): {"knee_asymmetry"},
+    # B's own capture shakes 1.37x A's: the result's jitter reaches 1.58x A's (the interpolation's 1.51x)
+    (_N, "dataset-1_walk_happy_001"): {"jitter"},
+    # the long CMU takes (turns, pauses): the ranges of blends of curves still out of phase after the
+    # warp dip part way (the interpolation baseline misses the same features); B's own jitter is
+    # 2.1-2.6x A's, and the weighted skating is 0.9-2.1 mm/frame over its bound
+    ("142_08", "142_02"): {"arm_swing", "knee_range_l", "knee_range_r", "skating", "jitter"},
+    ("142_08", "142_09"): {"knee_range_l", "knee_range_r", "skating", "jitter"},
 }
 
 
@@ -236,7 +245,9 @@ def test_quality_holds_on_every_shared_pair(shared_sessions):
             r = s.synthesize(p.replace(alpha=alpha))
             m = r.metrics
             assert m["skating_mm"] <= worst or "skating" in known, (a, b, alpha)
-            assert m["jitter_mm"] <= 1.5 * m["jitter_a_mm"], (a, b, alpha)
+            # where B's own capture shakes more than A's, 1.5x A's would mean smoothing B away
+            shake = max(m["jitter_a_mm"], jitter_mm(prep.b.positions)) if "jitter" in known else m["jitter_a_mm"]
+            assert m["jitter_mm"] <= 1.5 * shake, (a, b, alpha)
             assert m["floor_penetration_mm"] <= 1.0, (a, b, alpha)
             assert m["bone_error_after_mm"] < 1e-6 and m["restore_max_mm"] < 1e-6, (a, b, alpha)
         for level in range(1, p.levels + 1):
@@ -281,3 +292,52 @@ def test_the_compiled_leg_solve_is_the_numpy_one(demo_session, monkeypatch):
         monkeypatch.delenv("MOTIONVIEWER_NO_PLANT_KERNEL")
         assert np.abs(fast - slow).max() < 1e-12
         assert alpha > 0 or np.abs(fast - before).max() < 1e-9
+
+
+def test_b_in_a_timing_walks_as_b_does_on_every_shared_pair(shared_sessions):
+    # the default DTW once held 602 of CMU 142_08's 759 frames on one standing frame of 142_02: B
+    # "in A's timing" stood still, the alpha = 1 result walked 0.5 m in 25 s, and every gap share
+    # was measured against a statue. Warped B must keep B's own gait, and the alpha = 1 result
+    # must travel about as far as B does.
+    from motionviewer.core.quality import b_kept
+
+    for a, b, s in shared_sessions:
+        p = Params(alpha=1.0)
+        prep = s.prepared(p)
+        assert b_kept(prep) >= 0.8, (a, b, b_kept(prep))
+        hips = prep.joint_names.index("hips")
+
+        def travel(pos):
+            return float(np.linalg.norm(np.diff(pos[:, hips][:, [0, 2]], axis=0), axis=1).sum())
+
+        # B's own travel over the frames the warp uses (an open-ended warp uses part of B)
+        idx = prep.warp_index
+        lo, hi = int(np.floor(idx.min())), int(np.ceil(idx.max())) + 1
+        ratio = travel(s.synthesize(p).motion.positions) / travel(prep.b.positions[lo:hi])
+        assert 0.7 <= ratio <= 1.4, (a, b, ratio)
+
+
+def test_z_scored_feet_align_on_phase_not_amplitude():
+    from motionviewer.core import dtw
+
+    t = np.arange(240) / 30.0
+    names = ["l_ankle", "r_ankle"]
+
+    def clip(amplitude, phase, start=0):
+        local = np.zeros((len(t) + start, 2, 3))
+        for j, off in enumerate((0.0, np.pi)):
+            local[start:, j, 1] = 0.1 + amplitude * np.maximum(0.0, np.sin(2 * np.pi * t + off + phase))
+        local[:start, :, 1] = 0.1  # standing first
+        return local
+
+    a = clip(0.08, 0.0)
+    b = clip(0.25, 0.0, start=60)  # a high-stepping walk that stands for 2 s first
+    sa = dtw.foot_signal(a, names, feature="feet-z")
+    sb = dtw.foot_signal(b, names, feature="feet-z")
+    assert np.allclose(sa.mean(axis=0), 0.0) and np.allclose(sa.std(axis=0), 1.0)
+    al = dtw.align(sa, sb, open_end=True)
+    # A's walk is matched to B's walk, in step (the raw heights hold A on B's standing frames)
+    assert np.median(np.abs(al.index_b - (np.arange(240) + 60))) <= 1.0
+    # a foot that never moves does not divide by zero
+    still = np.zeros((10, 2, 3))
+    assert np.all(np.isfinite(dtw.foot_signal(still, names, feature="feet-z")))

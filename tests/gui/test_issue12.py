@@ -65,8 +65,8 @@ def test_dtw_plot_has_a_legend_and_the_warped_plot_spans_as_frames(window):
     p = window.plot
     top, bottom = p.top.titleLabel.text, p.bottom.titleLabel.text
     assert "A (raised)" in top and "B, its own frames" in top and "matched frames" in top
-    assert "every joint (left ankle height shown)" in top  # the default DTW feature, named
-    # the pose's principal axes are not drawn: the left ankle's height is, under the same path
+    assert "both ankle heights, standardised per clip (left ankle height shown)" in top  # the default DTW feature, named
+    # the standardised heights are not drawn: the left ankle's height in metres is, under the same path
     ha, hb, _ = window.prepared.joint_heights("l_ankle")
     np.testing.assert_allclose(p.curve_a.yData - p._offset, ha)
     np.testing.assert_allclose(p.curve_b.yData + p._offset, hb)
