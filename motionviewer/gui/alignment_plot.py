@@ -62,7 +62,7 @@ SIGNAL_TEXT = {
     "height": "{joint} height",
     "height+velocity": "{joint} height and vertical speed (height shown)",
     "feet": "both ankle heights (left ankle shown)",
-    "feet-z": "both ankle heights, standardised per clip (left ankle height shown)",
+    "feet-z": "both ankles, scaled per clip (left height shown)",
     "position": "{joint} position (x shown)",
     "pose": "every joint ({joint} height shown)",
 }

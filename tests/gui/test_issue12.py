@@ -65,7 +65,7 @@ def test_dtw_plot_has_a_legend_and_the_warped_plot_spans_as_frames(window):
     p = window.plot
     top, bottom = p.top.titleLabel.text, p.bottom.titleLabel.text
     assert "A (raised)" in top and "B, its own frames" in top and "matched frames" in top
-    assert "both ankle heights, standardised per clip (left ankle height shown)" in top  # the default DTW feature, named
+    assert "both ankles, scaled per clip (left height shown)" in top  # the default DTW feature, named
     # the standardised heights are not drawn: the left ankle's height in metres is, under the same path
     ha, hb, _ = window.prepared.joint_heights("l_ankle")
     np.testing.assert_allclose(p.curve_a.yData - p._offset, ha)
