@@ -575,8 +575,8 @@ def plant_feet(positions: npt.NDArray[np.float64], joint_names: Sequence[str], l
             n = _norm(dr)[..., None]
             target = dr * np.minimum(1.0, np.asarray(target)[..., None] / np.maximum(n, 1e-12))
         y = plant_corrections(xz, above, height, target)
-        # a foot is moved at most PLANT_MOST: a clip whose foot never leaves the floor in its own
-        # world (CMU 142_09's left foot) would otherwise drag the result's stance foot 20 cm
+        # a foot is moved at most PLANT_MOST: a result whose foot never leaves the floor (CMU 142_09
+        # held standing by the old pose DTW, its left foot always down) was otherwise dragged 20 cm
         n = _norm(y)[..., None]
         targets[..., [0, 2]] += y * np.minimum(1.0, PLANT_MOST / np.maximum(n, 1e-12))
         for i, k in enumerate(kinds):

@@ -458,9 +458,14 @@ class Session:
         slides in that proportion times alpha, so a result that carries nothing is A, feet included."""
         if params.synthesis != "difference":
             return 1.0 if params.mode == "blend" else 0.0
-        sd = self.style_difference(params)
-        whole = sd.captured()
-        return float(np.clip(self._captured_carried(params) / whole, 0.0, 1.0)) if whole > 0 else 0.0
+        key = params._blend_key() + ("carried share",)
+        with self._lock:
+            if key in self._blend:  # per blend, not per alpha: the whole capture was 0.3 ms of every alpha change
+                return self._blend[key]
+        whole = self.style_difference(params).captured()
+        share = float(np.clip(self._captured_carried(params) / whole, 0.0, 1.0)) if whole > 0 else 0.0
+        with self._lock:
+            return self._blend.setdefault(key, share)
 
     def _captured_carried(self, params: Params) -> float:
         """:meth:`StyleDifference.captured` of the carried levels, cached per blend (not per alpha)."""
