@@ -35,7 +35,7 @@ level 2 (targets >= 5, 5, 5 and 10 mm); the difference's energy the levels captu
 level's share, and the components' cancellation (sum of their energies over the energy of their
 sum; the output warns above 3).
 
-Run: ``python benchmarks/style_transfer.py [--quick] [--json out.json]``. Needs ../shared/data
+Run: ``python benchmarks/style_transfer.py [--quick] [--more] [--json out.json]``. Needs ../shared/data
 for the real pairs (the demo pairs always run).
 """
 
@@ -68,6 +68,21 @@ VARIANTS = {
     "default": (dict(), False),
     "diff-floor": (dict(feet="floor"), False),
 }
+
+
+#: more pairs for ``--more``: the CMU pairs swapped, Bandai styles against each other (not normal),
+#: the demo pairs the other way round (the warp, the feet and the jitter meet other cadences)
+MORE = [("cmu-142/142_09.bvh", "cmu-142/142_08.bvh"), ("cmu-142/142_02.bvh", "cmu-142/142_08.bvh"),
+        ("bandai-walks/dataset-1_walk_angry_001.bvh", "bandai-walks/dataset-1_walk_normal_001.bvh"),
+        ("bandai-walks/dataset-1_walk_old_001.bvh", "bandai-walks/dataset-1_walk_proud_001.bvh"),
+        ("bandai-walks/dataset-1_walk_sad_001.bvh", "bandai-walks/dataset-1_walk_happy_001.bvh"),
+        ("bandai-walks/dataset-1_walk_tired_001.bvh", "bandai-walks/dataset-1_walk_not-confident_001.bvh")]
+MORE_DEMO = [("demo:limp-left", "demo:neutral"), ("demo:old", "demo:angry")]
+
+
+def more_pairs():
+    """The ``--more`` pairs that are here (the shared ones need ../shared/data)."""
+    return [(str(DATA / a), str(DATA / b)) for a, b in MORE if (DATA / a).is_file() and (DATA / b).is_file()] + MORE_DEMO
 
 
 def pairs(quick=False):
@@ -113,9 +128,12 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="two Bandai pairs and one demo pair")
     ap.add_argument("--json", help="write every figure to this file")
+    ap.add_argument("--more", action="store_true", help="also 8 more pairs: the CMU pairs swapped, Bandai styles "
+                    "against each other, the demo pairs the other way")
     args = ap.parse_args(argv)
     table, everything = [], {}
-    for a, b in pairs(args.quick):
+    selected = pairs(args.quick) + (more_pairs() if args.more else [])
+    for a, b in selected:
         s = Session(open_motion(a), open_motion(b))
         label = f"{Path(a).stem[-12:]} vs {Path(b).stem[-14:]}"
         everything[label] = {}
@@ -142,8 +160,8 @@ def main(argv=None):
               f"jitter<=1.5x max(A, B own): {ok(lambda s: s['jit_own'] <= 1.5)}  B kept>=0.8: {ok(lambda s: s['kept'] >= 0.8)}  "
               f"rest<=20: {ok(lambda s: s['rest'] <= 20)}  peaks<=2: {ok(lambda s: s['peaks'] <= 2)}  "
               f"median ms: {np.median([s['ms'] for s in rows]):.2f}")
-    everything["controls"] = controls_table(pairs(args.quick))
-    exchange_table(pairs(args.quick))
+    everything["controls"] = controls_table(selected)
+    exchange_table(selected)
     if args.json:
         Path(args.json).write_text(json.dumps(everything, indent=1, default=float))
 

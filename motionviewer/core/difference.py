@@ -167,8 +167,8 @@ def _levels(X, levels, k, f, options, smooth=0.0) -> BasicMotions:
     :data:`CANCEL_SLACK` more of the level's input than the best fit (measured on Bandai normal vs tired, k = 3, f = 0.4: the
     best fit's components summed to 18x the energy of their sum; the dense-start fit, 1.0x, left
     2.4% more, which the next levels take up). 10%, not the 5% first chosen: on Bandai normal vs
-    proud at the defaults every start cancelled (3.9-17x) and three components, 1.0x, left 7.5%
-    more. Where none fits within the slack, the fit that cancels least is kept (not the tightest:
+    proud at the defaults (with the 2-frame warp smoothing of then) every start cancelled
+    (3.9-17x) and three components, 1.0x, left 7.5% more. Where none fits within the slack, the fit that cancels least is kept (not the tightest:
     the greedy start there was 0.3% tighter and 17x) and the output says so.
     """
     R = np.asarray(X, dtype=float)

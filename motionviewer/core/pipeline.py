@@ -66,11 +66,14 @@ __all__ = ["Params", "Session", "Prepared", "Result", "ClipDecomposition", "deco
 
 log = logging.getLogger(__name__)
 
-#: Gaussian width (frames) of the warp-index smoothing: the DTW path's stair steps make warped B
-#: stop and start. Measured on the 13 benchmark pairs (benchmarks/style_transfer.py, with the
-#: both-feet alignment then the default): 2 frames kept the most style (9 pairs with every feature
-#: monotone and >= 0.8 of the gap; 4 frames: 7, 6 frames: 4)
-WARP_SMOOTH_FRAMES = 2
+#: Gaussian width (frames at 30 fps; scaled with the working rate) of the warp-index smoothing:
+#: the DTW path's stair steps make warped B stop and start. Re-measured once the DTW followed B's
+#: walk (feet-z), on the 13 benchmark pairs and 8 more (swapped CMU pairs, Bandai styles against
+#: each other, the demo pairs the other way): 4 frames keeps as many pairs with every feature
+#: monotone and >= 0.8 of the gap as 2 (14 of 21), and brings the jitter within 1.5x A's on 19 of
+#: 21 instead of 15 and the skating within its bound on 17 instead of 16 (6 frames: 14, 19, 16).
+#: Played 1.2-2.3x faster in places, B's third differences grow with the cube of the rate.
+WARP_SMOOTH_FRAMES = 4
 
 
 def _ratio(rmse, bound) -> float:
@@ -186,7 +189,7 @@ class Prepared:
     def warp_index(self) -> np.ndarray:
         """B's fractional frame for each of A's frames, the DTW path's index smoothed, shape (F1,):
         the one warp B's joints, root path and feet are all taken at."""
-        return dtw_mod.smooth_index(self.alignment.index_b, WARP_SMOOTH_FRAMES)
+        return dtw_mod.smooth_index(self.alignment.index_b, WARP_SMOOTH_FRAMES * self.a.fps / 30.0)
 
     def joint_heights(self, joint: str = "l_ankle") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """One joint's height in A, in B and in B warped to A's timing, shapes (F1,), (F2,), (F1,).
@@ -313,7 +316,7 @@ class Session:
         t_dtw = (time.perf_counter() - t0) * 1e3
         t0 = time.perf_counter()
         # the path's stair steps would make warped B stop and start (jitter): smooth the index
-        local_bw = dtw_mod.warp(local_b, dtw_mod.smooth_index(alignment.index_b, WARP_SMOOTH_FRAMES))
+        local_bw = dtw_mod.warp(local_b, dtw_mod.smooth_index(alignment.index_b, WARP_SMOOTH_FRAMES * params.fps / 30.0))
         X1, X2 = flatten(local_a), flatten(local_bw)
         # one deviation pooled over both puts the components in one space; each clip is centred
         # on its own mean pose, so that no dense offset between the two mean poses has to be

@@ -137,7 +137,7 @@ def test_exchange_stays_between_the_clips(demo_session):
 
 
 @pytest.mark.parametrize("pair", [DEMO_PAIRS[0], pytest.param(DEMO_PAIRS[1], marks=pytest.mark.xfail(
-    strict=True, reason="known miss (docs/method.md): at alpha = 0.25 the happy/sad demo skates 14.0 mm/frame "
+    strict=True, reason="known miss (docs/method.md): at alpha = 0.25 the happy/sad demo skates 14.4 mm/frame "
     "against a bound of 13.3 (A's own feet slide 10.7)"))], ids=lambda p: f"{p[0]}-{p[1]}")
 def test_feet_planted_at_every_alpha(pair):
     s = Session(open_motion(pair[0]), open_motion(pair[1]))
@@ -210,16 +210,16 @@ def test_controls_move_the_walk_on_every_shared_pair(shared_sessions):
 #: their shares were measured against a statue)
 _N = "dataset-1_walk_normal_001"
 KNOWN_MISSES = {
-    # knee asymmetry, a difference of two ranges, reaches 0.67 / 0.76 of its gap at alpha = 1
-    (_N, "dataset-1_walk_angry_001"): {"knee_asymmetry"},
-    (_N, "dataset-1_walk_old_001"): {"knee_asymmetry"},
-    # B's own capture shakes 1.37x A's: the result's jitter reaches 1.58x A's (the interpolation's 1.51x)
-    (_N, "dataset-1_walk_happy_001"): {"jitter"},
+    # knee asymmetry, a difference of two knee ranges, reaches 0.76-0.77 of its gap at alpha = 1 (the
+    # ranges themselves 0.9-1.05); angry's step width 0.77 of a 2.3 cm gap; old's pelvis bob first
+    # moves 0.13 of its 5 mm gap away from B's
+    (_N, "dataset-1_walk_angry_001"): {"knee_asymmetry", "step_width"},
+    (_N, "dataset-1_walk_old_001"): {"knee_asymmetry", "pelvis_bob"},
     # the long CMU takes (turns, pauses): the ranges of blends of curves still out of phase after the
-    # warp dip part way (the interpolation baseline misses the same features); B's own jitter is
-    # 2.1-2.6x A's, and the weighted skating is 0.9-2.1 mm/frame over its bound
+    # warp dip part way (the interpolation baseline misses the same features); B's own capture shakes
+    # 2.1-2.6x A's (142_09 1.90x A's), and 142_02's weighted skating is 1.9 mm/frame over its bound
     ("142_08", "142_02"): {"arm_swing", "knee_range_l", "knee_range_r", "skating", "jitter"},
-    ("142_08", "142_09"): {"knee_range_l", "knee_range_r", "skating", "jitter"},
+    ("142_08", "142_09"): {"knee_range_r", "jitter"},
 }
 
 

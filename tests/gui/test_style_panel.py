@@ -201,17 +201,15 @@ def test_a_cancelling_block_is_said_in_the_panel_and_the_status_bar(window):
     assert not w.style_panel.note.isVisible()
 
 
-def test_cancelling_components_are_said_in_the_panel_and_the_status_bar(make_window, wait_result, bandai_normal,
-                                                                        shared_data):
-    # Bandai normal vs proud at k = 10: the components sum to over 4x the energy of their sum, and no
-    # other start or fewer components fits within 10% of a level's input (docs/method.md)
-    proud = shared_data / "bandai-walks" / "dataset-1_walk_proud_001.bvh"
-    params = Params(k=10, levels=7)
-    cancelling = Session(open_motion(str(bandai_normal)), open_motion(str(proud))).style_components(params)
+def test_cancelling_components_are_said_in_the_panel_and_the_status_bar(make_window, wait_result):
+    # the built-in happy/sad pair at the defaults: the first level's components cancel at every start
+    # (5.8-11x) and no fit with fewer components comes within 10% of its input (docs/method.md)
+    params = Params()
+    cancelling = Session(open_motion("demo:happy"), open_motion("demo:sad")).style_components(params)
     assert cancelling["cancelling"] and cancelling["cancellation"] > CANCEL_LIMIT
     w = make_window()
-    assert w.open_pair(str(bandai_normal), str(proud), params, report=False)
-    wait_result(w, k=10)
+    assert w.open_pair("demo:happy", "demo:sad", params, report=False)
+    wait_result(w)
     assert w.style_panel.note.isVisible() and w.style_panel.note.text() == cancelling["note"]
     assert "cancel each other" in w.statusBar().currentMessage()
 
