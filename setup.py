@@ -8,7 +8,7 @@
 
 ``optional=True``: where no C compiler is found the install still succeeds and all fall back to
 their numpy paths (same results, slower; :func:`motionviewer.core.dtw_kernel.available` and
-:func:`motionviewer.core.kernels_available` say which runs, and ``synth``, ``batch`` and the viewer
+:func:`motionviewer.core.kernels.missing` say which runs, and ``synth``, ``batch`` and the viewer
 say it once when the slow path runs).
 
 The C is C99 and builds with GCC, Clang and MSVC (``core/_portable.h``); the optimisation flag is

@@ -48,7 +48,7 @@ def main():
     bl = s.blender(p)
     bm1, bm2 = r.basic_motions
     alphas = iter(np.tile(np.linspace(0, 1, 37), 100))
-    print(f"alpha change, {prep.n_frames} frames x {len(prep.joint_names)} joints, K = 10 (CMU 142_08 + 142_09)")
+    print(f"alpha change, {prep.n_frames} frames x {len(prep.joint_names)} joints (CMU 142_08 + 142_09); the paper's rows at K = 10")
 
     def ours():
         al = next(alphas)
@@ -77,7 +77,7 @@ def main():
     default_ms = tot[len(tot) // 2]
     row(f"default: A + alpha x the style's basic motions (k = {default.k}, {default.levels} levels), rebuilt, "
         "feet planted", default_ms, "ms",
-        f"target < 2 ms; ratio to the baseline {default_ms / naive_ms:.3f}")
+        f"target < 2 ms; ratio to the paper baseline below (another form, k = 10) {default_ms / naive_ms:.3f}")
     for k in ("blend", "feet"):
         row(f"  of which {k}", sorted(per[k])[len(per[k]) // 2], "ms")
     row("paper: blend + denormalise + restore (precomputed)", ours_ms, "ms", "target < 2 ms")

@@ -176,12 +176,13 @@ def controls_table(pair_list):
     for a, b in pair_list:
         s = Session(open_motion(a), open_motion(b))
         p = Params(alpha=1.0)
-        base = s.synthesize(p).motion.positions
+        default = s.synthesize(p)
+        base = default.motion.positions
         row = {name: pose_distance_mm(s.synthesize(p.replace(**ch)).motion.positions, base)
                for name, ch in (("k1", dict(k=1)), ("f005", dict(f=0.05)), ("levels1", dict(levels=1)))}
         e1, e2 = (s.synthesize(p.replace(mode="exchange", level=i)).motion.positions for i in (1, 2))
         row["exchange2"] = pose_distance_mm(e1, e2)
-        sc = s.synthesize(p).metrics["style_components"]
+        sc = default.metrics["style_components"]
         row.update(captured=sc["captured"], level1=sc["levels"][0]["energy_share"], cancellation=sc["cancellation"])
         label = f"{Path(a).stem[-12:]} vs {Path(b).stem[-14:]}"
         out[label] = row

@@ -4,18 +4,15 @@ A foot is in contact on the frames where its lower point (toe, or ankle where th
 within ``height_tol`` of the clip's floor for that joint *and* moves horizontally slower than
 ``max_speed``; blips shorter than ``min_frames`` are dropped and gaps as short are filled.
 
-:func:`lock_feet` works on world positions. Every frame, ankles and toes are kept at or above
-the floor (the reference clip's lowest height of each kind of joint, see
-:func:`motionviewer.core.metrics.floor_heights`). With ``plant=True`` a planted foot hovering above
-its planted height is also pulled down, and each contact interval holds the ankle and the
-toe at one ground-plane point (plus the reference clip's own drift, so a result that already is
-the reference does not move). Corrections are carried through the swings between contacts (a
-smoothstep from one contact's last correction to the next one's first), so the foot makes up the
-difference in the air, never with a pop. The leg then swings about the hip to the new ankle where
-it can (the knee keeps its flexion); otherwise analytic two-bone IK in the plane of hip, target
-and current knee bends it, thigh and shank keeping their lengths. This is position-based IK on the
-canonical joints (the gait generator's rotation-based IK works on its own rig's local rotations,
-so it is not shared).
+:func:`plant_feet` (the default, ``feet="lock"``) holds each foot still as much as it is near the
+floor, one banded least-squares problem per foot, with no contact threshold; the contacts are
+reported (``contact_frames``), not planted. :func:`keep_feet_above_floor` (``feet="floor"``) only
+keeps ankles and toes at or above the floor (the reference clip's lowest height of each kind of
+joint, see :func:`motionviewer.core.metrics.floor_heights`). The leg then swings about the hip to
+the new ankle where it can (the knee keeps its flexion); otherwise analytic two-bone IK in the
+plane of hip, target and current knee bends it, thigh and shank keeping their lengths. This is
+position-based IK on the canonical joints (the gait generator's rotation-based IK works on its own
+rig's local rotations, so it is not shared).
 """
 
 from __future__ import annotations
@@ -29,15 +26,10 @@ import numpy.typing as npt
 
 from motionviewer.core.lite import binary_closing, binary_opening  # scipy.ndimage costs 0.1-0.25 s of start-up
 
-__all__ = ["detect_contacts", "blend_contacts", "contact_correction", "plant_references", "lock_feet", "two_bone_ik",
-           "SIDES", "FootReference", "plant_corrections", "plant_feet", "foot_slides", "blend_slides", "PLANT_HOLD", "PLANT_FADE",
+__all__ = ["detect_contacts", "blend_contacts", "keep_feet_above_floor", "two_bone_ik", "SIDES", "plant_corrections", "plant_feet", "foot_slides", "blend_slides", "PLANT_HOLD", "PLANT_FADE",
            "PLANT_SMOOTH", "PLANT_MOST", "solve_pentadiagonal"]
 
 SIDES = ("l", "r")
-
-#: one side's planted reference (:func:`plant_references`): its foot joints, their reference
-#: positions (F, J, 3) and A's contacts (F,)
-FootReference = tuple[list[int], npt.NDArray[np.float64], npt.NDArray[np.bool_]]
 
 
 def _norm(v):
@@ -127,126 +119,9 @@ def blend_contacts(contacts_a: npt.NDArray[np.bool_], contacts_b: npt.NDArray[np
     return (w > 0.5 + 1e-9) | ((np.abs(w - 0.5) <= 1e-9) & a)
 
 
-def _smoothstep(t):
-    t = np.clip(t, 0.0, 1.0)
-    return t * t * (3.0 - 2.0 * t)
-
-
-def _carry(c, corr):
-    """Carry the corrections through the swings between contacts, in place.
-
-    Between two contacts the correction moves from the first one's last value to the next one's
-    first along a smoothstep, so the foot makes up the difference while it is in the air (and
-    fast) rather than sliding at the ends of a stance; before the first contact and after the
-    last one the nearest correction is held.
-    """
-    F = len(c)
-    if c.all():
-        return corr
-    idx = np.arange(F)
-    prev = np.maximum.accumulate(np.where(c, idx, -1))
-    nxt = np.minimum.accumulate(np.where(c, idx, F)[::-1])[::-1]
-    gap = ~c
-    lo = np.where(prev >= 0, prev, nxt)
-    hi = np.where(nxt < F, nxt, prev)
-    span = np.maximum(hi - lo, 1)
-    t = _smoothstep((idx - lo) / span)
-    corr[gap] = (1.0 - t[gap, None]) * corr[lo[gap]] + t[gap, None] * corr[hi[gap]]
-    return corr
-
-
-def contact_correction(res: npt.NDArray[np.float64], ref: npt.NDArray[np.float64], ref_contact: npt.NDArray[np.bool_],
-                       contact: npt.NDArray[np.bool_], hover: float = 0.01,
-                       max_shift: float = 0.06) -> npt.NDArray[np.float64]:
-    """How far foot joints must move to be planted, per frame, shape of ``res``.
-
-    Inside each contact interval the joint is held at one ground-plane point plus the small drift
-    the reference clip's own foot has there (so where the result already is the reference, nothing
-    moves); it is pulled down where it hovers more than ``hover`` above the reference's height
-    (never pushed up: the floor clamp does that, and the knee's bend in stance stays the result's
-    own). A contact that would drag the foot further than ``max_shift`` is not one the result
-    stands on (a contact carried over from the other clip, or a clip's first frames): it is only
-    planted that far. Between contacts the correction is carried through the swing (:func:`_carry`).
-
-    Parameters
-    ----------
-    res : ndarray, shape (n_frames, 3) or (n_frames, n_feet_joints, 3)
-        The joint(s) in the result (one foot's ankle and toe are planted together).
-    ref : ndarray, shape like ``res``
-        The joint as it should move while planted (A's where A is planted, B's elsewhere), with
-        its height relative to A's floor.
-    ref_contact : ndarray, shape (n_frames,), bool
-        Frames where ``ref``'s ground-plane drift is followed (A's own contacts).
-    contact : ndarray, shape (n_frames,), bool
-        Frames to plant.
-    hover : float
-        Metres above the planted height a planted foot may stay.
-    max_shift : float
-        Largest correction (metres) of one contact; a contact that needs more is scaled down.
-    """
-    c = np.asarray(contact, bool)
-    res = np.asarray(res, dtype=float)
-    ref = np.asarray(ref, dtype=float)
-    one = res.ndim == 2
-    if one:
-        res, ref = res[:, None], ref[:, None]
-    F, J = res.shape[:2]
-    corr = np.zeros((F, J, 3))
-    if c.any():
-        lab_c = (np.cumsum(c & ~np.concatenate([[False], c[:-1]])) - 1)[c]  # interval of each contact frame
-        n = int(lab_c[-1]) + 1
-        # A's own drift within each interval, over the frames where A is planted
-        rc = np.asarray(ref_contact, bool)[c].astype(float)
-        xz_ref = ref[c][..., [0, 2]].reshape(len(lab_c), -1)
-        xz_res = res[c][..., [0, 2]].reshape(len(lab_c), -1)
-        cnt = np.maximum(np.bincount(lab_c, weights=rc, minlength=n), 1)
-        mean_ref = np.stack([np.bincount(lab_c, weights=xz_ref[:, k] * rc, minlength=n)
-                             for k in range(xz_ref.shape[1])], axis=1) / cnt[:, None]
-        drift = rc[:, None] * (xz_ref - mean_ref[lab_c])
-        size = np.bincount(lab_c, minlength=n)
-        anchor = np.stack([np.bincount(lab_c, weights=(xz_res - drift)[:, k], minlength=n)
-                           for k in range(xz_res.shape[1])], axis=1) / size[:, None]
-        cc = np.empty((len(lab_c), J, 3))
-        cc[..., [0, 2]] = (anchor[lab_c] + drift - xz_res).reshape(len(lab_c), J, 2)
-        cc[..., 1] = np.minimum(0.0, ref[c][..., 1] + hover - res[c][..., 1])
-        shift = np.zeros(n)
-        np.maximum.at(shift, lab_c, np.linalg.norm(cc[..., [0, 2]], axis=2).max(axis=1))
-        cc *= np.minimum(1.0, max_shift / np.maximum(shift, 1e-12))[lab_c, None, None]
-        corr[c] = cc
-        corr = _carry(c, corr.reshape(F, -1)).reshape(F, J, 3)
-    return corr[:, 0] if one else corr
-
-
-def plant_references(reference: npt.NDArray[np.float64], reference_contacts: npt.NDArray[np.bool_],
-                     joint_names: Sequence[str], floor: Mapping[str, float],
-                     alternative: npt.NDArray[np.float64] | None = None) -> dict[str, FootReference]:
-    """How each foot joint should move while planted, per side: ``{side: (joints, ref (F, J, 3), A's contacts)}``.
-
-    A's joint where A is planted; elsewhere its ground position is A's but its height is B's (in
-    A's timing) relative to B's floor, put on A's floor. Independent of ``alpha``: computed once.
-    """
-    names = list(joint_names)
-    out = {}
-    for c, side in enumerate(SIDES):
-        js = [(j, kind) for kind in ("ankle", "toe") if (j := _idx(names, f"{side}_{kind}")) is not None]
-        if not js:
-            continue
-        ref_c = np.asarray(reference_contacts[:, c], bool)
-        ref = np.array(reference[:, [j for j, _ in js]], dtype=float)
-        if alternative is not None:
-            for i, (j, kind) in enumerate(js):
-                alt = alternative[:, j, 1]
-                other = alt - alt.min() + floor.get(kind, alt.min())
-                ref[:, i, 1] = np.where(ref_c, ref[:, i, 1], other)
-        out[side] = ([j for j, _ in js], ref, ref_c)
-    return out
-
-
-def lock_feet(positions: npt.NDArray[np.float64], joint_names: Sequence[str], lengths: npt.NDArray[np.float64],
-              contacts: npt.NDArray[np.bool_], floor: Mapping[str, float],
-              references: Mapping[str, FootReference],
-              plant: bool = True) -> npt.NDArray[np.float64]:
-    """Plant contact feet, keep feet above the floor, re-solve the knees.
+def keep_feet_above_floor(positions: npt.NDArray[np.float64], joint_names: Sequence[str],
+                          lengths: npt.NDArray[np.float64], floor: Mapping[str, float]) -> npt.NDArray[np.float64]:
+    """Keep ankles and toes at or above the floor, re-solving the legs (``feet="floor"``).
 
     Parameters
     ----------
@@ -255,37 +130,23 @@ def lock_feet(positions: npt.NDArray[np.float64], joint_names: Sequence[str], le
     joint_names : sequence of str
     lengths : ndarray, shape (n_joints,)
         Bone lengths (from each joint's parent).
-    contacts : ndarray, shape (n_frames, 2), bool
-        Left and right contacts to plant (:func:`blend_contacts`).
     floor : dict
         ``{"ankle": h, "toe": h}`` (:func:`motionviewer.core.metrics.floor_heights` of A).
-    references : dict
-        :func:`plant_references` of A (and B in A's timing): where A's own foot is planted the
-        result's follows its small drift, so at ``alpha = 0`` the result is A exactly.
-    plant : bool
-        False: no planting at all, feet are only kept out of the floor (``feet="floor"``; the
-        default ``feet="lock"`` plants with :func:`plant_feet` instead).
 
     Returns
     -------
     ndarray, shape (n_frames, n_joints, 3)
-        A copy; only the knees, ankles and toes move.
+        A copy; only the knees, ankles and toes move, and only where a foot joint was under the floor.
     """
     pos = np.array(positions, dtype=float)
-    for c, side, hip, knee, ankle, toe in _legs(joint_names):
-        if side not in references:
-            continue
-        js, ref, ref_c = references[side]
-        targets = pos[:, js].copy()
-        if plant:
-            targets += contact_correction(pos[:, js], ref, ref_c, np.asarray(contacts[:, c], bool))
-        for i, j in enumerate(js):
-            kind = "toe" if j == toe else "ankle"
-            targets[:, i, 1] = np.maximum(targets[:, i, 1], floor.get(kind, -np.inf))
-        a_new = _place_leg(pos, hip, knee, ankle, targets[:, js.index(ankle)], lengths, floor)
-        if toe is not None and toe in js:
-            pos[:, toe] = _place_toe(a_new, targets[:, js.index(toe)], pos[:, toe] - positions[:, ankle],
-                                     lengths[toe], floor.get("toe", -np.inf))
+    for _, _, hip, knee, ankle, toe in _legs(joint_names):
+        target = pos[:, ankle].copy()
+        target[:, 1] = np.maximum(target[:, 1], floor.get("ankle", -np.inf))
+        a_new = _place_leg(pos, hip, knee, ankle, target, lengths, floor)
+        if toe is not None:
+            t = pos[:, toe].copy()
+            t[:, 1] = np.maximum(t[:, 1], floor.get("toe", -np.inf))
+            pos[:, toe] = _place_toe(a_new, t, pos[:, toe] - positions[:, ankle], lengths[toe], floor.get("toe", -np.inf))
     return pos
 
 
@@ -592,7 +453,7 @@ def plant_feet(positions: npt.NDArray[np.float64], joint_names: Sequence[str], l
         # knee keeps its flexion, which is style); only where that would put the ankle under the
         # floor is the ankle raised to it and the knee bent. The raise is continuous (zero where
         # the swung ankle is just on the floor): switching between the swung and the unswung
-        # target (lock_feet's _place_leg) made the knees jump, 5-8x A's jitter there
+        # target (keep_feet_above_floor's _place_leg) made the knees jump, 5-8x A's jitter there
         h_, a_ = pos[:, hip], pos[:, ankle]
         v = targets[:, 0] - h_
         reach = _norm(a_ - h_)

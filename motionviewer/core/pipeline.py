@@ -42,7 +42,7 @@ from motionviewer.core.decomposition import BasicMotions, decompose_levels, svd_
 from motionviewer.core.difference import CANCEL_LIMIT, WEIGHT_SMOOTH, StyleDifference, rebuild_rep, style_rep
 from motionviewer.core.errors import MotionViewerError
 from motionviewer.core.contacts import (
-    blend_contacts, blend_slides, detect_contacts, foot_slides, lock_feet, plant_feet, plant_references,
+    blend_contacts, blend_slides, detect_contacts, foot_slides, keep_feet_above_floor, plant_feet,
 )
 from motionviewer.core.metrics import (
     bone_error_mm, displacement_mm, floor_heights, floor_penetration_mm, foot_skate_mm, jitter_mm, pose_distance_mm,
@@ -436,7 +436,7 @@ class Session:
         cb = detect_contacts(prep.b.positions, names, fps)
         idx = np.clip(np.rint(prep.alignment.index_b).astype(int), 0, prep.b.n_frames - 1)
         cb = cb[idx]
-        out = (floor, ca, cb, plant_references(prep.a.positions, ca, names, floor, prep.b_warped.positions))
+        out = (floor, ca, cb)
         with self._lock:
             self._feet.setdefault(key, out)
             return self._feet[key]
@@ -577,7 +577,7 @@ class Session:
         restored = after
         contacts = None
         if feet is not None:
-            floor, ca, cb, refs = feet
+            floor, ca, cb = feet
             toward_b = params.alpha * self._carried_share(params)
             contacts = blend_contacts(ca, cb, toward_b)
             if params.feet == "lock":
@@ -585,7 +585,7 @@ class Session:
                 after = plant_feet(after, prep.joint_names, prep.lengths, floor,
                                    blend_slides(sa, sb, toward_b))
             else:
-                after = lock_feet(after, prep.joint_names, prep.lengths, contacts, floor, refs, plant=False)
+                after = keep_feet_above_floor(after, prep.joint_names, prep.lengths, floor)
         timings["feet"] = (time.perf_counter() - t0) * 1e3
         t0 = time.perf_counter()
         metrics = self._result_metrics(params, prep, bl, before, restored, after, contacts)

@@ -177,11 +177,12 @@ def test_cli_prints_and_exports_style_components():
     text = subprocess.run([sys.executable, "-m", "motionviewer", "synth", "demo:neutral", "demo:limp-left",
                            "--carry", "1,2"], capture_output=True, text=True, timeout=300)
     assert text.returncode == 0, text.stderr
-    lines = [ln for ln in text.stdout.splitlines() if ln.lstrip().startswith(("*", "1 ", "2 ", "3 "))
-             or (ln[:5].strip() == "" and ln.strip()[:1].isdigit())]
     assert "carried: 1, 2" in text.stdout
-    assert len([ln for ln in text.stdout.splitlines() if "components on" in ln]) == Params().levels
-    assert lines
+    rows = [ln for ln in text.stdout.splitlines() if "components on" in ln]
+    assert len(rows) == Params().levels
+    # one line per level, numbered from 1, the carried ones marked with *
+    assert [ln.split()[1] for ln in rows if ln.lstrip().startswith("*")] == ["1", "2"]
+    assert [ln.split()[0].lstrip("*") or ln.split()[1] for ln in rows] == [str(i) for i in range(1, Params().levels + 1)]
 
 
 # -- on the real captures --------------------------------------------------------------------

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from motionviewer.core.contacts import blend_contacts, detect_contacts, lock_feet, plant_references, two_bone_ik
+from motionviewer.core.contacts import blend_contacts, detect_contacts, keep_feet_above_floor, two_bone_ik
 from motionviewer.core.dtw import smooth_index
 from motionviewer.core.motion import bone_lengths
 from motionviewer.core.pipeline import Params, Session
@@ -175,7 +175,7 @@ def test_two_bone_ik_reaches_and_keeps_lengths():
     np.testing.assert_allclose(a[reach], target[reach], atol=1e-9)
 
 
-def test_locking_clip_a_onto_itself_changes_nothing():
+def test_keeping_clip_a_above_its_own_floor_changes_nothing():
     from motionviewer.core.metrics import floor_heights
     from motionviewer.core.pipeline import canonical_clip
 
@@ -183,9 +183,8 @@ def test_locking_clip_a_onto_itself_changes_nothing():
     lengths = np.median(a.bone_lengths(), axis=0)
     floor = floor_heights(a.positions, a.joint_names)
     c = detect_contacts(a.positions, a.joint_names, a.fps, floor)
-    assert c.any(axis=0).all()
-    refs = plant_references(a.positions, c, a.joint_names, floor, a.positions)
-    out = lock_feet(a.positions, a.joint_names, lengths, blend_contacts(c, c, 0.5), floor, refs)
+    assert c.any(axis=0).all() and np.array_equal(blend_contacts(c, c, 0.5), c)
+    out = keep_feet_above_floor(a.positions, a.joint_names, lengths, floor)
     assert np.abs(out - a.positions).max() < 2e-3  # only the retargeting's sub-mm rounding
 
 

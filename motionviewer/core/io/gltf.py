@@ -396,13 +396,6 @@ class _View:
         return out
 
 
-def _accessor(doc, binary, index, path, kind) -> np.ndarray:
-    """Accessor ``index`` as an array (count, n_components), everything about it checked first."""
-    from motionviewer.core.io.bvh import MAX_ABS
-
-    return _View(doc, binary, index, kind, path).decode(MAX_ABS)
-
-
 def _parents_and_order(nodes: list, path) -> tuple[list, list]:
     """Each node's parent (-1 for a root) and the nodes parents first, in O(nodes).
 
